@@ -1,0 +1,1 @@
+"""The ``ductam-report`` command line (see :mod:`ductam_logs.cli.main`)."""

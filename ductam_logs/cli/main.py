@@ -1,0 +1,63 @@
+"""``ductam-report``: the command line. Thin: argument parsing and exit codes only.
+
+Each subcommand lives in its own module of this package and provides ``add_parser(subparsers)``
+(which registers its arguments and sets ``func``) and the function it sets, ``run(args) -> int``.
+Known errors (:class:`~ductam_logs.errors.DuctamError`) become one line ``error: WHERE: reason``
+on stderr and their exit code (2 bad input, 1 check failed); unknown ones show a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from ductam_logs import __version__
+from ductam_logs.errors import DuctamError
+
+#: Subcommand modules, in the order ``--help`` lists them.
+COMMANDS = ("inspect", "simulate", "metrics", "check", "report", "campaign", "demo")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ductam-report",
+        description="DuctAM flight logs to the paper's numbers, figures and checks.",
+        epilog="Run 'ductam-report COMMAND --help' for a command's options and examples.",
+    )
+    parser.add_argument("--version", action="version", version=f"ductam-logs {__version__}")
+    verbosity = parser.add_mutually_exclusive_group()
+    verbosity.add_argument("-q", "--quiet", action="store_true", help="print only results/errors")
+    verbosity.add_argument("-v", "--verbose", action="store_true", help="print more detail")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"ductam_logs.cli.{name}_cmd")
+        except ModuleNotFoundError as err:  # pragma: no cover - only while a command is built
+            if err.name != f"ductam_logs.cli.{name}_cmd":
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except DuctamError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

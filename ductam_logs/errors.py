@@ -1,0 +1,69 @@
+"""The one exception hierarchy of ductam-logs.
+
+Every error the package raises on purpose derives from :class:`DuctamError`, with one subclass
+per layer. Messages carry the offending path (or object) and value, so the CLI can print them as
+one line, ``error: PATH: reason``, and exit with :attr:`DuctamError.exit_code`. Unknown
+exceptions are not caught by the CLI and show a traceback.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+
+__all__ = [
+    "CheckFailedError",
+    "DuctamError",
+    "MetricsError",
+    "ModelError",
+    "ParseError",
+    "ReportError",
+    "SimError",
+    "UsageError",
+]
+
+
+class DuctamError(Exception):
+    """Root of all known ductam-logs errors.
+
+    Args:
+        where: the file, topic or parameter the error is about (shown first).
+        reason: what is wrong, naming the offending value.
+    """
+
+    #: Process exit code the CLI uses for this error (2 = bad input, as evo does).
+    exit_code: int = 2
+
+    def __init__(self, where: str | PathLike[str], reason: str) -> None:
+        self.where = str(where)
+        self.reason = reason
+        super().__init__(f"{self.where}: {reason}")
+
+
+class ModelError(DuctamError):
+    """A time series or metadata object does not satisfy the trial schema."""
+
+
+class ParseError(DuctamError):
+    """A file cannot be read at all (empty, junk, wrong format, unsupported version)."""
+
+
+class MetricsError(DuctamError):
+    """A metric was asked for with arguments that make no sense (not: data is missing)."""
+
+
+class SimError(DuctamError):
+    """Bad simulator parameters, unknown scenario or mode."""
+
+
+class ReportError(DuctamError):
+    """A report or recording cannot be written."""
+
+
+class UsageError(DuctamError):
+    """The command line is inconsistent in a way argparse cannot see."""
+
+
+class CheckFailedError(DuctamError):
+    """One or more paper claims did not reproduce (exit code 1)."""
+
+    exit_code = 1

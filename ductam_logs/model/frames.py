@@ -1,0 +1,189 @@
+"""Frame conventions and rotation helpers.
+
+The trial model has one convention, the paper's:
+
+* world frame ``W``: right-handed, **z up** (x and y horizontal);
+* body frame ``B``: **FLU** (x forward along the ducted fans, y left, z up);
+* quaternions are **(w, x, y, z)**, Hamilton, active body-to-world (``p_W = R(q) p_B``);
+* Euler angles are **ZYX** (yaw psi about z_W, then pitch theta about the new y, then roll phi
+  about x_B), in radians. Positive pitch tilts the thrust axis z_B forward (nose down), so a
+  quadrotor needs positive pitch to push forward, as in the paper (54.3 deg push, -24.0 deg pull).
+
+Sources bring other conventions. A :class:`FrameConvention` names how a source's world and body
+axes map onto ours; :func:`conversion_for` gives the two constant matrices, and
+``R_W_B = C_world @ R_src @ C_body.T``, ``p_W = C_world @ p_src``. Conversions are explicit: the
+manifest (``frame = "ned_flip"``) or the parser options choose them, never a guess.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "FrameConvention",
+    "FrameConversion",
+    "conversion_for",
+    "euler_zyx_from_quat",
+    "normalize_quat",
+    "quat_from_euler_zyx",
+    "quat_from_matrix",
+    "quat_from_rotvec",
+    "quat_from_euler_xyz",
+    "matrix_from_quat",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class FrameConvention(StrEnum):
+    """How a source's axes relate to the trial's z-up world / FLU body."""
+
+    #: Already z-up world and FLU body (ROS ENU/FLU, Vicon, the simulator).
+    ENU = "enu"
+    #: PX4 NED/FRD, mapped with the common mocap "flip": (x, y, z) -> (x, -y, -z). World x stays
+    #: the mocap/PX4 x axis; used when the mocap feeds PX4 its x axis as "north".
+    NED_FLIP = "ned_flip"
+    #: PX4 NED/FRD to ROS ENU by the axis swap (x, y, z) -> (y, x, -z) (as mavros does).
+    NED_TO_ENU = "ned_to_enu"
+    #: OptiTrack Motive's Y-up world (and rigid-body axes): (x, y, z) -> (x, -z, y).
+    Y_UP = "y_up"
+
+
+_FLIP = ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0))
+_SWAP = ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, -1.0))
+_YUP = ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
+_EYE = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+@dataclass(frozen=True)
+class FrameConversion:
+    """Constant axis maps of one convention.
+
+    Attributes:
+        convention: the convention these matrices implement.
+        world: ``C_world``, 3x3, maps source world coordinates to trial world (z up).
+        body: ``C_body``, 3x3, maps source body coordinates to trial body (FLU).
+    """
+
+    convention: FrameConvention
+    world: Matrix3
+    body: Matrix3
+
+    @property
+    def world_matrix(self) -> FloatArray:
+        return np.array(self.world, dtype=np.float64)
+
+    @property
+    def body_matrix(self) -> FloatArray:
+        return np.array(self.body, dtype=np.float64)
+
+    def positions(self, xyz: npt.ArrayLike) -> FloatArray:
+        """World-frame vectors (N, 3) in source axes to trial world axes (same units)."""
+        return np.asarray(xyz, dtype=np.float64) @ self.world_matrix.T
+
+    def body_vectors(self, xyz: npt.ArrayLike) -> FloatArray:
+        """Body-frame vectors (N, 3), e.g. angular velocity or specific force, to FLU."""
+        return np.asarray(xyz, dtype=np.float64) @ self.body_matrix.T
+
+    def quaternions(self, q_wxyz: npt.ArrayLike) -> FloatArray:
+        """Source body-to-world quaternions (N, 4; w, x, y, z) to trial ones, unit length.
+
+        Rows with a NaN stay NaN. The sign of each output quaternion follows the input's.
+        """
+        q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
+        out = np.full_like(q, np.nan)
+        ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 1e-9)
+        if not ok.any():
+            return out
+        rot = matrix_from_quat(q[ok])
+        converted = self.world_matrix @ rot @ self.body_matrix.T
+        q_new = quat_from_matrix(converted)
+        # keep the sign convention of the input where it is unambiguous (w >= 0 by default)
+        out[ok] = q_new
+        return out
+
+
+def conversion_for(convention: FrameConvention | str) -> FrameConversion:
+    """The axis maps of ``convention`` (a :class:`FrameConvention` or its string value)."""
+    conv = FrameConvention(convention)
+    if conv is FrameConvention.ENU:
+        return FrameConversion(conv, _EYE, _EYE)
+    if conv is FrameConvention.NED_FLIP:
+        return FrameConversion(conv, _FLIP, _FLIP)
+    if conv is FrameConvention.NED_TO_ENU:
+        return FrameConversion(conv, _SWAP, _FLIP)
+    return FrameConversion(conv, _YUP, _YUP)
+
+
+def normalize_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
+    """Unit quaternions (N, 4), NaN rows kept NaN, zero-norm rows set to NaN."""
+    q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
+    norm = np.linalg.norm(q, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = q / norm
+    out[~np.isfinite(norm[:, 0]) | (norm[:, 0] < 1e-12)] = np.nan
+    return out
+
+
+def _valid(q: FloatArray) -> npt.NDArray[np.bool_]:
+    return np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 1e-12)
+
+
+def matrix_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
+    """Rotation matrices (N, 3, 3) from (w, x, y, z) quaternions (need not be unit)."""
+    q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
+    return np.asarray(Rotation.from_quat(q, scalar_first=True).as_matrix(), dtype=np.float64)
+
+
+def quat_from_matrix(rot: npt.ArrayLike) -> FloatArray:
+    """(w, x, y, z) unit quaternions with w >= 0 from rotation matrices (N, 3, 3)."""
+    r = np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
+    q = np.asarray(Rotation.from_matrix(r).as_quat(scalar_first=True, canonical=True))
+    return q.astype(np.float64)
+
+
+def euler_zyx_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
+    """(N, 3) roll, pitch, yaw in rad (ZYX intrinsic) from (w, x, y, z); NaN rows stay NaN."""
+    q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
+    out = np.full((q.shape[0], 3), np.nan)
+    ok = _valid(q)
+    if ok.any():
+        ypr = Rotation.from_quat(q[ok], scalar_first=True).as_euler("ZYX")
+        out[ok] = ypr[:, ::-1]
+    return out
+
+
+def quat_from_euler_zyx(roll: npt.ArrayLike, pitch: npt.ArrayLike, yaw: npt.ArrayLike) -> FloatArray:
+    """(w, x, y, z) from ZYX Euler angles in rad (arrays broadcast to N)."""
+    r, p, y = np.broadcast_arrays(
+        np.asarray(roll, np.float64), np.asarray(pitch, np.float64), np.asarray(yaw, np.float64)
+    )
+    ypr = np.stack([y.ravel(), p.ravel(), r.ravel()], axis=1)
+    return np.asarray(Rotation.from_euler("ZYX", ypr).as_quat(scalar_first=True), np.float64)
+
+
+def quat_from_rotvec(rotvec: npt.ArrayLike) -> FloatArray:
+    """(w, x, y, z) from rotation vectors (helical angles; axis * angle, rad), (N, 3)."""
+    rv = np.asarray(rotvec, dtype=np.float64).reshape(-1, 3)
+    out = np.full((rv.shape[0], 4), np.nan)
+    ok = np.all(np.isfinite(rv), axis=1)
+    if ok.any():
+        out[ok] = Rotation.from_rotvec(rv[ok]).as_quat(scalar_first=True)
+    return out
+
+
+def quat_from_euler_xyz(angles: npt.ArrayLike) -> FloatArray:
+    """(w, x, y, z) from Vicon's Euler XYZ angles (rad, (N, 3); rotation R = Rx Ry Rz)."""
+    a = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
+    out = np.full((a.shape[0], 4), np.nan)
+    ok = np.all(np.isfinite(a), axis=1)
+    if ok.any():
+        out[ok] = Rotation.from_euler("XYZ", a[ok]).as_quat(scalar_first=True)
+    return out

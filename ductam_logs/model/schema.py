@@ -1,0 +1,171 @@
+"""Fixed columns of every time-series stream (the single source of truth of docs/schema.md).
+
+Every stream is a :class:`pandas.DataFrame` whose columns are exactly those listed here, in this
+order. ``t`` is the trial clock in seconds (float64). Numeric columns are float64 in SI units;
+a value the source does not have is NaN (the column is still there). Frames: world z up, body FLU,
+quaternions (w, x, y, z) body to world, Euler ZYX (see :mod:`ductam_logs.model.frames`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import StrEnum
+from types import MappingProxyType
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from ductam_logs.errors import ModelError
+
+__all__ = ["COLUMNS", "Column", "StreamKind", "empty_frame", "make_frame", "validate_frame"]
+
+
+class StreamKind(StrEnum):
+    """Names of the time-series streams of a trial."""
+
+    POSITION = "position"
+    ATTITUDE = "attitude"
+    ANGULAR_VELOCITY = "angular_velocity"
+    ACCELERATION = "acceleration"
+    REFERENCE = "reference"
+    ATTITUDE_REFERENCE = "attitude_reference"
+    ACTUATORS = "actuators"
+    RPM = "rpm"
+    FORCE = "force"
+    MARKERS = "markers"
+    EVENTS = "events"
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column: name, unit (``""`` for dimensionless, ``"text"`` for strings), meaning."""
+
+    name: str
+    unit: str
+    doc: str
+
+    @property
+    def is_text(self) -> bool:
+        return self.unit == "text"
+
+
+def _cols(*spec: tuple[str, str, str]) -> tuple[Column, ...]:
+    return (Column("t", "s", "trial clock"),) + tuple(Column(*s) for s in spec)
+
+
+_XYZ_W = (("x", "m", "world x"), ("y", "m", "world y"), ("z", "m", "world z (up)"))
+_V_W = (("vx", "m/s", "world velocity x"), ("vy", "m/s", "world velocity y"),
+        ("vz", "m/s", "world velocity z"))
+_Q = (("qw", "", "quaternion w, body FLU to world"), ("qx", "", "quaternion x"),
+      ("qy", "", "quaternion y"), ("qz", "", "quaternion z"))
+_EUL = (("roll", "rad", "ZYX roll phi"), ("pitch", "rad", "ZYX pitch theta (+ = thrust forward)"),
+        ("yaw", "rad", "ZYX yaw psi"))
+
+COLUMNS: Final[Mapping[StreamKind, tuple[Column, ...]]] = MappingProxyType({
+    StreamKind.POSITION: _cols(*_XYZ_W, *_V_W),
+    StreamKind.ATTITUDE: _cols(*_Q, *_EUL),
+    StreamKind.ANGULAR_VELOCITY: _cols(
+        ("wx", "rad/s", "body FLU rate about x"), ("wy", "rad/s", "body FLU rate about y"),
+        ("wz", "rad/s", "body FLU rate about z")),
+    StreamKind.ACCELERATION: _cols(
+        ("ax", "m/s^2", "body FLU specific force x (IMU, gravity included)"),
+        ("ay", "m/s^2", "body FLU specific force y"), ("az", "m/s^2", "body FLU specific force z")),
+    StreamKind.REFERENCE: _cols(
+        *_XYZ_W, *_V_W,
+        ("ax", "m/s^2", "world acceleration setpoint x"),
+        ("ay", "m/s^2", "world acceleration setpoint y"),
+        ("az", "m/s^2", "world acceleration setpoint z"),
+        ("yaw", "rad", "yaw setpoint"), ("yaw_rate", "rad/s", "yaw-rate setpoint")),
+    StreamKind.ATTITUDE_REFERENCE: _cols(
+        *_Q, *_EUL,
+        ("thrust_x", "", "normalized body thrust setpoint x (ducts, -1..1)"),
+        ("thrust_y", "", "normalized body thrust setpoint y"),
+        ("thrust_z", "", "normalized body thrust setpoint z (rotors, 0..1)")),
+    StreamKind.ACTUATORS: _cols(
+        *((f"u{i}", "", f"normalized command, rotor {i} (0..1)") for i in range(1, 5)),
+        ("u5", "", "normalized command, duct 5 (-1..1, negative = reversed)"),
+        ("u6", "", "normalized command, duct 6 (-1..1, negative = reversed)")),
+    StreamKind.RPM: _cols(
+        *((f"rpm{i}", "rpm", f"rotor {i} speed") for i in range(1, 5)),
+        ("rpm5", "rpm", "duct 5 speed, signed (negative = reversed, pull)"),
+        ("rpm6", "rpm", "duct 6 speed, signed (negative = reversed, pull)")),
+    StreamKind.FORCE: _cols(
+        ("fx", "N", "measured interaction force x (sensor axes; rigs: + = vehicle pushes)"),
+        ("fy", "N", "measured force y"), ("fz", "N", "measured force z"),
+        ("tx", "N m", "measured torque x"), ("ty", "N m", "measured torque y"),
+        ("tz", "N m", "measured torque z")),
+    StreamKind.MARKERS: _cols(
+        ("marker", "text", "marker name"), *_XYZ_W),
+    StreamKind.EVENTS: _cols(
+        ("kind", "text", "mode | log | contact | info"),
+        ("level", "text", "debug | info | warning | error"),
+        ("text", "text", "the message (from the file: data, escape before rendering)")),
+})
+
+
+def column_names(kind: StreamKind) -> tuple[str, ...]:
+    """The column names of ``kind``, in order."""
+    return tuple(c.name for c in COLUMNS[kind])
+
+
+def empty_frame(kind: StreamKind) -> pd.DataFrame:
+    """A zero-row frame of ``kind`` with the right columns and dtypes."""
+    return make_frame(kind, np.zeros(0))
+
+
+def make_frame(
+    kind: StreamKind,
+    t: npt.ArrayLike,
+    columns: Mapping[str, npt.ArrayLike] | None = None,
+) -> pd.DataFrame:
+    """Build a stream frame: ``t`` (s) plus the given columns; absent columns are NaN / "".
+
+    Raises:
+        ModelError: a column name is not part of ``kind`` or a length does not match ``t``.
+    """
+    t_arr = np.asarray(t, dtype=np.float64).ravel()
+    given = dict(columns or {})
+    allowed = column_names(kind)
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise ModelError(kind.value, f"unknown columns {unknown}; allowed {list(allowed)}")
+    data: dict[str, object] = {"t": t_arr}
+    for col in COLUMNS[kind][1:]:
+        if col.name in given:
+            arr = np.asarray(given[col.name])
+            if arr.ndim == 0:
+                arr = np.full(t_arr.shape, arr.item())
+            if arr.shape[0] != t_arr.shape[0]:
+                raise ModelError(
+                    f"{kind.value}.{col.name}", f"has {arr.shape[0]} rows, t has {t_arr.shape[0]}"
+                )
+            data[col.name] = arr.astype(object if col.is_text else np.float64)
+        else:
+            data[col.name] = np.full(t_arr.shape, "" if col.is_text else np.nan,
+                                     dtype=object if col.is_text else np.float64)
+    frame = pd.DataFrame(data)
+    for col in COLUMNS[kind][1:]:
+        if col.is_text:
+            frame[col.name] = frame[col.name].astype("string")
+    return frame
+
+
+def validate_frame(kind: StreamKind, frame: pd.DataFrame, where: str = "") -> None:
+    """Check that ``frame`` has exactly the columns of ``kind`` and a non-decreasing ``t``.
+
+    Raises:
+        ModelError: naming ``where`` (a source path or stream name) and what is wrong.
+    """
+    label = where or kind.value
+    expected = column_names(kind)
+    if tuple(frame.columns) != expected:
+        raise ModelError(label, f"{kind.value} columns {list(frame.columns)} != {list(expected)}")
+    t = frame["t"].to_numpy()
+    if t.dtype != np.float64:
+        raise ModelError(label, f"t has dtype {t.dtype}, expected float64 seconds")
+    if t.size > 1 and not np.all(np.diff(t) >= 0):
+        bad = int(np.count_nonzero(np.diff(t) < 0))
+        raise ModelError(label, f"t decreases at {bad} samples")

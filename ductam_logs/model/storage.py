@@ -1,0 +1,111 @@
+"""Parquet storage of a trial: one file per stream plus ``trial.json`` (metadata, sources,
+issues, and the index of stream files). Any parquet reader (pandas, DuckDB, Spark) can take the
+stream files; :func:`read_parquet` rebuilds the :class:`~ductam_logs.model.trial.Trial`."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, fields
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import pandas as pd
+
+from ductam_logs.errors import ModelError
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import (
+    Clock,
+    DataQualityIssue,
+    IssueKind,
+    Mode,
+    SourceInfo,
+    Stream,
+    Task,
+    Trial,
+    TrialMeta,
+    VehicleParams,
+)
+
+__all__ = ["SCHEMA_VERSION", "read_parquet", "write_parquet"]
+
+SCHEMA_VERSION = 1
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "_"
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, MappingProxyType | dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, tuple | list):
+        return [_jsonable(v) for v in obj]
+    return obj
+
+
+def write_parquet(trial: Trial, directory: str | os.PathLike[str]) -> None:
+    """Write ``trial`` to ``directory`` (created); files are replaced atomically."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    index = []
+    for i, s in enumerate(trial.streams):
+        fname = f"{i:03d}_{_safe(s.kind.value)}_{_safe(s.body)}.parquet"
+        tmp = out / (fname + ".tmp")
+        s.data.to_parquet(tmp, index=False)
+        os.replace(tmp, out / fname)
+        index.append({"file": fname, "kind": s.kind.value, "body": s.body, "source": s.source,
+                      "topic": s.topic, "clock": asdict(s.clock)})
+    doc = {
+        "schema_version": SCHEMA_VERSION,
+        "meta": _jsonable({**{f.name: getattr(trial.meta, f.name) for f in fields(trial.meta)},
+                           "vehicle": asdict(trial.meta.vehicle)}),
+        "sources": [_jsonable({**asdict(s), "details": dict(s.details)}) for s in trial.sources],
+        "issues": [_jsonable(asdict(i)) for i in trial.issues],
+        "streams": index,
+    }
+    fd, tmp_name = tempfile.mkstemp(dir=out, suffix=".json.tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1)
+    os.replace(tmp_name, out / "trial.json")
+
+
+def read_parquet(directory: str | os.PathLike[str]) -> Trial:
+    """Rebuild a trial written by :func:`write_parquet`.
+
+    Raises:
+        ModelError: ``trial.json`` is missing, of another schema version, or inconsistent.
+    """
+    path = Path(directory) / "trial.json"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise ModelError(path, f"cannot read trial index: {err}") from err
+    if doc.get("schema_version") != SCHEMA_VERSION:
+        raise ModelError(path, f"schema_version {doc.get('schema_version')!r} != {SCHEMA_VERSION}")
+    m = doc["meta"]
+    v = m["vehicle"]
+    vehicle = VehicleParams(**{k: tuple(x) if isinstance(x, list) else x for k, x in v.items()})
+    meta = TrialMeta(
+        name=m["name"], task=Task(m["task"]), mode=Mode(m["mode"]), vehicle=vehicle,
+        vehicle_body=m["vehicle_body"], objects=tuple(m["objects"]), notes=m["notes"],
+        extra=MappingProxyType(dict(m["extra"])),
+    )
+    sources = tuple(
+        SourceInfo(**{**s, "clock": Clock(**s["clock"]),
+                      "details": MappingProxyType(dict(s["details"]))})
+        for s in doc["sources"]
+    )
+    issues = tuple(DataQualityIssue(**{**i, "kind": IssueKind(i["kind"])}) for i in doc["issues"])
+    streams = []
+    for entry in doc["streams"]:
+        data = pd.read_parquet(Path(directory) / entry["file"])
+        kind = StreamKind(entry["kind"])
+        for col in data.columns:
+            if data[col].dtype == object:
+                data[col] = data[col].astype("string")
+        streams.append(Stream(kind=kind, body=entry["body"], data=data, source=entry["source"],
+                              topic=entry["topic"], clock=Clock(**entry["clock"])))
+    return Trial(meta=meta, sources=sources, streams=tuple(streams), issues=issues)

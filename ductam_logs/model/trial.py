@@ -1,0 +1,299 @@
+"""The typed trial model: metadata, sources, streams and data-quality issues.
+
+A :class:`Trial` is what every parser produces and every metric and report reads. It is
+immutable: operations such as applying a clock offset return a new trial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from types import MappingProxyType
+
+import pandas as pd
+
+from ductam_logs.errors import ModelError
+from ductam_logs.model.schema import StreamKind, validate_frame
+
+__all__ = [
+    "VEHICLE",
+    "Clock",
+    "DataQualityIssue",
+    "IssueKind",
+    "Mode",
+    "SourceData",
+    "SourceInfo",
+    "Stream",
+    "Task",
+    "Trial",
+    "TrialMeta",
+    "VehicleParams",
+]
+
+#: Name of the vehicle's body in every trial (mocap subjects are mapped onto it).
+VEHICLE = "vehicle"
+
+
+class Task(StrEnum):
+    """The experiment a trial belongs to (paper Sec. IV)."""
+
+    FIGURE8 = "figure8"
+    FORCE_RIG = "force-rig"
+    CART = "cart"
+    DOOR = "door"
+    DRAWER = "drawer"
+    CRATE = "crate"
+    UNKNOWN = "unknown"
+
+
+class Mode(StrEnum):
+    """Flight mode: quad (ducts idle), duct (decoupled longitudinal force), or both in one log."""
+
+    DUCT = "duct"
+    QUAD = "quad"
+    MIXED = "mixed"
+    UNKNOWN = "unknown"
+
+
+class IssueKind(StrEnum):
+    """Kinds of data-quality issue."""
+
+    GAP = "gap"                      # missing samples inside a stream (mocap occlusion, NaN)
+    DROPOUT = "dropout"              # logger dropped data (ULog 'O' messages)
+    CORRUPTION = "corruption"        # unreadable bytes; what precedes them is kept
+    TRUNCATED = "truncated"          # file ends mid-record
+    SAMPLES_LOST = "samples_lost"    # messages or rows that could not be decoded
+    NON_MONOTONIC = "non_monotonic"  # time/frame numbers going backwards (rows kept sorted)
+    NO_DATA = "no_data"              # a topic/field is present but holds no usable values
+    MISSING = "missing"              # an expected topic, column or stream is absent
+    UNITS = "units"                  # odd or unknown units, assumed and said so
+    CLOCK = "clock"                  # clock problems (jumps, unknown epoch)
+    OTHER = "other"
+
+
+@dataclass(frozen=True)
+class DataQualityIssue:
+    """One problem found in a source. ``count`` is the number of samples affected or lost."""
+
+    kind: IssueKind
+    source: str
+    message: str
+    stream: str | None = None
+    count: int = 0
+    t_start_s: float | None = None
+    duration_s: float | None = None
+
+    def __str__(self) -> str:
+        where = f"{self.source}" + (f" [{self.stream}]" if self.stream else "")
+        return f"{where}: {self.kind.value}: {self.message}"
+
+
+@dataclass(frozen=True)
+class Clock:
+    """How a stream's times came onto the trial clock: ``t_trial = t_source_s + offset_s``.
+
+    Attributes:
+        source_clock: the source's own time base, e.g. ``"px4_boot_us"``, ``"vicon_frame"``,
+            ``"ros_header_stamp_ns"``, ``"ros_log_time_ns"``, ``"csv_seconds"``.
+        offset_s: offset added to the source time converted to seconds.
+    """
+
+    source_clock: str
+    offset_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class SourceInfo:
+    """Provenance of one input file (or bag directory)."""
+
+    id: str
+    path: str
+    format: str
+    role: str = ""
+    size_bytes: int = 0
+    sha256: str = ""
+    clock: Clock = Clock("unknown")
+    details: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+
+
+@dataclass(frozen=True, eq=False)
+class Stream:
+    """One time series: ``data`` has exactly the columns of ``kind`` (see schema)."""
+
+    kind: StreamKind
+    body: str
+    data: pd.DataFrame
+    source: str
+    topic: str = ""
+    clock: Clock = Clock("unknown")
+
+    def __post_init__(self) -> None:
+        validate_frame(self.kind, self.data, f"{self.source}:{self.topic or self.kind.value}")
+
+    @property
+    def samples(self) -> int:
+        return len(self.data)
+
+    def shifted(self, delta_s: float) -> Stream:
+        """The same stream with ``delta_s`` added to its times (and to its clock offset)."""
+        data = self.data.copy()
+        data["t"] = data["t"] + delta_s
+        clock = Clock(self.clock.source_clock, self.clock.offset_s + delta_s)
+        return replace(self, data=data, clock=clock)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Vehicle settings used by parsers (channel mapping) and metrics (thrust model).
+
+    Defaults are DuctAM's (paper Sec. II and IV; values the paper does not give are the
+    simulator's documented choices, see ``ductam_logs/sim/params.py``).
+
+    Attributes:
+        mass_kg: total mass (paper: 0.987 kg).
+        rotor_channels: 1-based actuator output / ESC indices of rotors T1..T4.
+        duct_channels: 1-based indices of ducted fans T5, T6.
+        duct_height_m: height of the ducts' thrust line above the CoM, h_d (paper: 0.01 m).
+        size_m: frame size x, y, z (paper: 230 x 220 x 130 mm).
+        rotor_thrust_n_per_rpm2: rotor thrust T = k * rpm^2 (N / rpm^2).
+        duct_push_n_per_rpm2: one duct's thrust for positive rpm (N / rpm^2).
+        duct_pull_n_per_rpm2: one duct's thrust magnitude for negative rpm (N / rpm^2).
+        gravity_m_s2: local gravity.
+    """
+
+    mass_kg: float = 0.987
+    rotor_channels: tuple[int, int, int, int] = (1, 2, 3, 4)
+    duct_channels: tuple[int, int] = (5, 6)
+    duct_height_m: float = 0.01
+    size_m: tuple[float, float, float] = (0.230, 0.220, 0.130)
+    rotor_thrust_n_per_rpm2: float = 8.26e-9
+    duct_push_n_per_rpm2: float = 3.311e-9
+    duct_pull_n_per_rpm2: float = 1.063e-9
+    gravity_m_s2: float = 9.81
+
+
+@dataclass(frozen=True)
+class TrialMeta:
+    """What a trial is: name, task, mode, vehicle and the names of its bodies."""
+
+    name: str
+    task: Task = Task.UNKNOWN
+    mode: Mode = Mode.UNKNOWN
+    vehicle: VehicleParams = VehicleParams()
+    vehicle_body: str = VEHICLE
+    objects: tuple[str, ...] = ()
+    notes: str = ""
+    extra: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+
+
+@dataclass(frozen=True, eq=False)
+class SourceData:
+    """What one parser returns for one file: its provenance, streams and issues."""
+
+    info: SourceInfo
+    streams: tuple[Stream, ...]
+    issues: tuple[DataQualityIssue, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class Trial:
+    """One normalized trial: metadata, sources, streams on one clock, data-quality issues."""
+
+    meta: TrialMeta
+    sources: tuple[SourceInfo, ...]
+    streams: tuple[Stream, ...]
+    issues: tuple[DataQualityIssue, ...] = ()
+
+    # ----------------------------------------------------------------- look-ups
+    def __iter__(self) -> Iterator[Stream]:
+        return iter(self.streams)
+
+    def find(
+        self, kind: StreamKind | str, body: str | None = None, source: str | None = None
+    ) -> tuple[Stream, ...]:
+        """All streams of ``kind`` (optionally of one body and/or source), in source order."""
+        k = StreamKind(kind)
+        return tuple(
+            s for s in self.streams
+            if s.kind is k and (body is None or s.body == body)
+            and (source is None or s.source == source)
+        )
+
+    def stream(
+        self, kind: StreamKind | str, body: str | None = None, source: str | None = None
+    ) -> Stream | None:
+        """The preferred stream of ``kind``: the first match by source order, or None.
+
+        With ``body=None`` the vehicle's stream is preferred for per-body kinds.
+        """
+        if body is None:
+            found = self.find(kind, self.meta.vehicle_body, source) or self.find(kind, None, source)
+        else:
+            found = self.find(kind, body, source)
+        return found[0] if found else None
+
+    def frame(
+        self, kind: StreamKind | str, body: str | None = None, source: str | None = None
+    ) -> pd.DataFrame | None:
+        """The data of :meth:`stream`, or None."""
+        s = self.stream(kind, body, source)
+        return None if s is None else s.data
+
+    def require(self, kind: StreamKind | str, body: str | None = None) -> Stream:
+        """Like :meth:`stream` but raises :class:`ModelError` naming what is missing."""
+        s = self.stream(kind, body)
+        if s is None:
+            raise ModelError(self.meta.name, f"no {StreamKind(kind).value} stream"
+                             + (f" for body {body!r}" if body else ""))
+        return s
+
+    def bodies(self, kind: StreamKind | str) -> tuple[str, ...]:
+        """Distinct body names that have a stream of ``kind``."""
+        return tuple(dict.fromkeys(s.body for s in self.find(kind)))
+
+    def source(self, source_id: str) -> SourceInfo:
+        for info in self.sources:
+            if info.id == source_id:
+                return info
+        raise ModelError(self.meta.name, f"no source {source_id!r}")
+
+    def time_span(self) -> tuple[float, float]:
+        """(first, last) sample time over all streams, s; (nan, nan) for an empty trial."""
+        starts = [float(s.data["t"].iloc[0]) for s in self.streams if s.samples]
+        ends = [float(s.data["t"].iloc[-1]) for s in self.streams if s.samples]
+        if not starts:
+            return (float("nan"), float("nan"))
+        return (min(starts), max(ends))
+
+    # ----------------------------------------------------------------- changes
+    def with_source_offset(self, source_id: str, delta_s: float) -> Trial:
+        """A new trial with ``delta_s`` added to the times of every stream of one source."""
+        self.source(source_id)
+        streams = tuple(s.shifted(delta_s) if s.source == source_id else s for s in self.streams)
+        sources = tuple(
+            replace(i, clock=Clock(i.clock.source_clock, i.clock.offset_s + delta_s))
+            if i.id == source_id else i
+            for i in self.sources
+        )
+        return replace(self, streams=streams, sources=sources)
+
+    def with_streams(self, streams: tuple[Stream, ...]) -> Trial:
+        return replace(self, streams=streams)
+
+    def with_issues(self, *issues: DataQualityIssue) -> Trial:
+        return replace(self, issues=self.issues + tuple(issues))
+
+    # ----------------------------------------------------------------- storage
+    def to_parquet(self, directory: str) -> None:
+        """Write one parquet file per stream plus ``trial.json`` into ``directory``."""
+        from ductam_logs.model.storage import write_parquet
+
+        write_parquet(self, directory)
+
+    @staticmethod
+    def from_parquet(directory: str) -> Trial:
+        """Read back what :meth:`to_parquet` wrote."""
+        from ductam_logs.model.storage import read_parquet
+
+        return read_parquet(directory)
