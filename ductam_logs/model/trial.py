@@ -160,6 +160,10 @@ class VehicleParams:
         duct_push_n_per_rpm2: one duct's thrust for positive rpm (N / rpm^2).
         duct_pull_n_per_rpm2: one duct's thrust magnitude for negative rpm (N / rpm^2).
         gravity_m_s2: local gravity.
+        pwm_min_us / pwm_max_us: PWM range of ``actuator_outputs`` (rotors: min = 0, max = 1).
+        duct_pwm_center_us: PWM of a stopped bidirectional duct ESC; ducts map
+            ``(pwm - center) / (max - center)`` to -1..1 (negative = reversed, pull).
+        max_rotor_rpm / max_duct_rpm: speeds at full command (used to judge RPM plausibility).
     """
 
     mass_kg: float = 0.987
@@ -171,6 +175,11 @@ class VehicleParams:
     duct_push_n_per_rpm2: float = 3.311e-9
     duct_pull_n_per_rpm2: float = 1.063e-9
     gravity_m_s2: float = 9.81
+    pwm_min_us: float = 1000.0
+    pwm_max_us: float = 2000.0
+    duct_pwm_center_us: float = 1500.0
+    max_rotor_rpm: float = 33000.0
+    max_duct_rpm: float = 45000.0
 
 
 @dataclass(frozen=True)
