@@ -29,12 +29,12 @@ __all__ = [
     "FrameConversion",
     "conversion_for",
     "euler_zyx_from_quat",
+    "matrix_from_quat",
     "normalize_quat",
+    "quat_from_euler_xyz",
     "quat_from_euler_zyx",
     "quat_from_matrix",
     "quat_from_rotvec",
-    "quat_from_euler_xyz",
-    "matrix_from_quat",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -160,7 +160,9 @@ def euler_zyx_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
     return out
 
 
-def quat_from_euler_zyx(roll: npt.ArrayLike, pitch: npt.ArrayLike, yaw: npt.ArrayLike) -> FloatArray:
+def quat_from_euler_zyx(
+    roll: npt.ArrayLike, pitch: npt.ArrayLike, yaw: npt.ArrayLike
+) -> FloatArray:
     """(w, x, y, z) from ZYX Euler angles in rad (arrays broadcast to N)."""
     r, p, y = np.broadcast_arrays(
         np.asarray(roll, np.float64), np.asarray(pitch, np.float64), np.asarray(yaw, np.float64)

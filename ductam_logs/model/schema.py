@@ -53,7 +53,7 @@ class Column:
 
 
 def _cols(*spec: tuple[str, str, str]) -> tuple[Column, ...]:
-    return (Column("t", "s", "trial clock"),) + tuple(Column(*s) for s in spec)
+    return (Column("t", "s", "trial clock"), *(Column(*s) for s in spec))
 
 
 _XYZ_W = (("x", "m", "world x"), ("y", "m", "world y"), ("z", "m", "world z (up)"))

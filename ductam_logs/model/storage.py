@@ -87,7 +87,10 @@ def read_parquet(directory: str | os.PathLike[str]) -> Trial:
         raise ModelError(path, f"schema_version {doc.get('schema_version')!r} != {SCHEMA_VERSION}")
     m = doc["meta"]
     v = m["vehicle"]
-    vehicle = VehicleParams(**{k: tuple(x) if isinstance(x, list) else x for k, x in v.items()})
+    vehicle_fields: dict[str, Any] = {
+        k: tuple(x) if isinstance(x, list) else x for k, x in v.items()
+    }
+    vehicle = VehicleParams(**vehicle_fields)
     meta = TrialMeta(
         name=m["name"], task=Task(m["task"]), mode=Mode(m["mode"]), vehicle=vehicle,
         vehicle_body=m["vehicle_body"], objects=tuple(m["objects"]), notes=m["notes"],

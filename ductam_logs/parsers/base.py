@@ -41,7 +41,7 @@ class ParseOptions:
     frame: FrameConvention | None = None
     bodies: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
     topics: tuple[str, ...] = ()
-    vehicle: VehicleParams = VehicleParams()
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
     use_header_stamp: bool = True
     rotation: str = "helical"
     clock_offset_s: float | None = None

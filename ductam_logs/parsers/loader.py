@@ -1,0 +1,110 @@
+"""``ductam_logs.load``: a trial directory, a ``trial.toml`` or a bare log file to a Trial."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ductam_logs.errors import ParseError
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Mode, SourceData, Trial, TrialMeta
+from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.parsers.manifest import MANIFEST_NAME, Manifest, SourceEntry, read_manifest
+from ductam_logs.parsers.registry import detect, get_parser
+
+__all__ = ["find_manifest", "load", "load_source", "mode_from_events"]
+
+
+def find_manifest(path: Path) -> Path | None:
+    """The manifest ``path`` names: itself if a ``.toml``, ``DIR/trial.toml``, else None."""
+    if path.is_file() and path.suffix.lower() == ".toml":
+        return path
+    if path.is_dir() and (path / MANIFEST_NAME).is_file():
+        return path / MANIFEST_NAME
+    return None
+
+
+def load_source(path: Path, options: ParseOptions | None = None,
+                format: str | None = None) -> SourceData:
+    """Parse one file (or bag directory) with the named or detected parser."""
+    parser = get_parser(format) if format else detect(path)
+    if not path.exists():
+        raise ParseError(path, "no such file or directory")
+    return parser.parse(path, options or ParseOptions())
+
+
+def _options(entry: SourceEntry, manifest: Manifest) -> ParseOptions:
+    return ParseOptions(
+        source_id=entry.id, role=entry.role, frame=entry.frame, bodies=entry.bodies,
+        topics=entry.topics, vehicle=manifest.vehicle, use_header_stamp=entry.use_header_stamp,
+        rotation=entry.rotation, clock_offset_s=entry.clock_offset_s,
+    )
+
+
+def mode_from_events(sources: list[SourceData]) -> Mode:
+    """DUCT / QUAD when every logged mode event says so, MIXED when both occur, else UNKNOWN."""
+    seen: set[str] = set()
+    for data in sources:
+        for s in data.streams:
+            if s.kind is StreamKind.EVENTS and s.samples:
+                ev = s.data
+                seen.update(str(v) for v in ev.loc[ev["kind"] == "mode", "text"])
+    modes = seen & {Mode.DUCT.value, Mode.QUAD.value}
+    if len(modes) == 2:
+        return Mode.MIXED
+    if len(modes) == 1:
+        return Mode(modes.pop())
+    return Mode.UNKNOWN
+
+
+def _unique_ids(sources: list[SourceData]) -> None:
+    ids = [s.info.id for s in sources]
+    dupes = {i for i in ids if ids.count(i) > 1}
+    if dupes:
+        raise ParseError(sources[0].info.path,
+                         f"source ids {sorted(dupes)} appear twice; give each [[sources]] an id")
+
+
+def _assemble(meta: TrialMeta, sources: list[SourceData]) -> Trial:
+    _unique_ids(sources)
+    return Trial(
+        meta=meta,
+        sources=tuple(s.info for s in sources),
+        streams=tuple(st for s in sources for st in s.streams),
+        issues=tuple(i for s in sources for i in s.issues),
+    )
+
+
+def load(path: str | os.PathLike[str], options: ParseOptions | None = None,
+         format: str | None = None) -> Trial:
+    """Load one trial.
+
+    Args:
+        path: a directory holding ``trial.toml``, a ``trial.toml`` file, or a bare log file
+            (or ROS 2 bag directory), which becomes a trial of one source.
+        options: parse options for a bare file (a manifest carries its own per source).
+        format: parser name for a bare file (``ductam-report inspect`` lists them); sniffed
+            when None.
+
+    Raises:
+        ParseError: the path, the manifest or a source cannot be read at all (one line naming
+            the file and the reason). Readable damage is kept and reported in ``trial.issues``.
+    """
+    p = Path(path)
+    manifest_path = find_manifest(p)
+    if manifest_path is None:
+        data = load_source(p, options, format)
+        meta = TrialMeta(name=p.stem if p.is_file() else p.name,
+                         mode=mode_from_events([data]), vehicle=(options or ParseOptions()).vehicle)
+        return _assemble(meta, [data])
+    manifest = read_manifest(manifest_path)
+    sources = [load_source(e.path, _options(e, manifest), e.format) for e in manifest.sources]
+    meta = TrialMeta(
+        name=manifest.name, task=manifest.task,
+        mode=manifest.mode if manifest.mode is not None else mode_from_events(sources),
+        vehicle=manifest.vehicle, vehicle_body=manifest.vehicle_body, objects=manifest.objects,
+        notes=manifest.notes,
+    )
+    return _assemble(meta, sources)
+
+
