@@ -1,0 +1,2 @@
+std_msgs/Header header
+mavros_msgs/ESCStatusItem[] esc_status

@@ -1,0 +1,4 @@
+std_msgs/Header header
+int32 rpm
+float32 voltage
+float32 current
