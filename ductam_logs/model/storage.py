@@ -7,9 +7,9 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Mapping
 from dataclasses import asdict, fields
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 import pandas as pd
@@ -39,11 +39,18 @@ def _safe(name: str) -> str:
 
 
 def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, MappingProxyType | dict):
+    if isinstance(obj, Mapping):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, tuple | list):
         return [_jsonable(v) for v in obj]
     return obj
+
+
+def _source_doc(info: SourceInfo) -> dict[str, Any]:
+    doc = {f.name: getattr(info, f.name) for f in fields(info)}
+    doc["clock"] = asdict(info.clock)
+    doc["details"] = dict(info.details)
+    return dict(_jsonable(doc))
 
 
 def write_parquet(trial: Trial, directory: str | os.PathLike[str]) -> None:
@@ -61,8 +68,9 @@ def write_parquet(trial: Trial, directory: str | os.PathLike[str]) -> None:
     doc = {
         "schema_version": SCHEMA_VERSION,
         "meta": _jsonable({**{f.name: getattr(trial.meta, f.name) for f in fields(trial.meta)},
-                           "vehicle": asdict(trial.meta.vehicle)}),
-        "sources": [_jsonable({**asdict(s), "details": dict(s.details)}) for s in trial.sources],
+                           "vehicle": asdict(trial.meta.vehicle),
+                           "extra": dict(trial.meta.extra)}),
+        "sources": [_source_doc(s) for s in trial.sources],
         "issues": [_jsonable(asdict(i)) for i in trial.issues],
         "streams": index,
     }
@@ -94,11 +102,11 @@ def read_parquet(directory: str | os.PathLike[str]) -> Trial:
     meta = TrialMeta(
         name=m["name"], task=Task(m["task"]), mode=Mode(m["mode"]), vehicle=vehicle,
         vehicle_body=m["vehicle_body"], objects=tuple(m["objects"]), notes=m["notes"],
-        extra=MappingProxyType(dict(m["extra"])),
+        extra=dict(m["extra"]),
     )
     sources = tuple(
         SourceInfo(**{**s, "clock": Clock(**s["clock"]),
-                      "details": MappingProxyType(dict(s["details"]))})
+                      "details": dict(s["details"])})
         for s in doc["sources"]
     )
     issues = tuple(DataQualityIssue(**{**i, "kind": IssueKind(i["kind"])}) for i in doc["issues"])

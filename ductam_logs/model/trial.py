@@ -9,7 +9,6 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
-from types import MappingProxyType
 
 import pandas as pd
 
@@ -114,7 +113,11 @@ class SourceInfo:
     size_bytes: int = 0
     sha256: str = ""
     clock: Clock = Clock("unknown")
-    details: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    details: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        # a plain dict of str keeps the object picklable (process pools, Dask)
+        object.__setattr__(self, "details", {str(k): str(v) for k, v in self.details.items()})
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,7 +196,10 @@ class TrialMeta:
     vehicle_body: str = VEHICLE
     objects: tuple[str, ...] = ()
     notes: str = ""
-    extra: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    extra: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "extra", {str(k): str(v) for k, v in self.extra.items()})
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,7 +6,6 @@ import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 from typing import Protocol, runtime_checkable
 
 from ductam_logs.model.frames import FrameConvention
@@ -39,12 +38,16 @@ class ParseOptions:
     source_id: str | None = None
     role: str = ""
     frame: FrameConvention | None = None
-    bodies: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    bodies: Mapping[str, str] = field(default_factory=dict)
     topics: tuple[str, ...] = ()
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     use_header_stamp: bool = True
     rotation: str = "helical"
     clock_offset_s: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bodies", dict(self.bodies))
+        object.__setattr__(self, "topics", tuple(self.topics))
 
 
 @runtime_checkable

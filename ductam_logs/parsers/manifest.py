@@ -6,7 +6,6 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 from ductam_logs.errors import ParseError
@@ -36,7 +35,7 @@ class SourceEntry:
     use_header_stamp: bool = True
     rotation: str = "helical"
     topics: tuple[str, ...] = ()
-    bodies: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    bodies: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -123,7 +122,7 @@ def _source(path: Path, i: int, table: Any) -> SourceEntry:
                                 table.get("use_header_stamp", True), bool),
         rotation=rotation,
         topics=tuple(str(t) for t in topics),
-        bodies=MappingProxyType({str(k): str(v) for k, v in bodies.items()}),
+        bodies={str(k): str(v) for k, v in bodies.items()},
     )
 
 
