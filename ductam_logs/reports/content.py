@@ -1,0 +1,169 @@
+"""What a report shows, independent of how it is drawn: metric rows, contacts, missing parts.
+
+:func:`assemble` runs the metrics layer (and the paper check for the trial's claims) on a trial
+and turns the results into :class:`TrialReport`, which the HTML, comparison, Rerun and campaign
+writers all read. When the metrics layer fails on a trial the report still renders and says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Task, Trial
+from ductam_logs.reports.figures import Interval
+
+__all__ = [
+    "EXPECTED_STREAMS",
+    "MetricRow",
+    "TrialReport",
+    "assemble",
+    "missing_streams",
+    "rows_from_metrics",
+    "unit_of",
+]
+
+#: Streams each task's report needs for its figures and metrics.
+EXPECTED_STREAMS: Mapping[Task, tuple[StreamKind, ...]] = {
+    Task.FIGURE8: (StreamKind.POSITION, StreamKind.ATTITUDE, StreamKind.REFERENCE, StreamKind.RPM),
+    Task.FORCE_RIG: (StreamKind.FORCE, StreamKind.ATTITUDE, StreamKind.RPM),
+    Task.CART: (StreamKind.POSITION, StreamKind.ATTITUDE, StreamKind.RPM),
+    Task.DOOR: (StreamKind.POSITION, StreamKind.ATTITUDE, StreamKind.RPM),
+    Task.DRAWER: (StreamKind.POSITION, StreamKind.ATTITUDE, StreamKind.RPM),
+    Task.CRATE: (StreamKind.POSITION, StreamKind.ATTITUDE, StreamKind.RPM),
+    Task.UNKNOWN: (StreamKind.POSITION, StreamKind.ATTITUDE),
+}
+
+_UNITS = (
+    ("_m_s", "m/s"), ("_deg_s", "deg/s"), ("_m", "m"), ("_cm", "cm"), ("_deg", "deg"),
+    ("_rad", "rad"), ("_s", "s"), ("_g", "g-f"), ("_n", "N"), ("_rpm", "rpm"), ("_pct", "%"),
+    ("_percent", "%"), ("_kg", "kg"), ("_hz", "Hz"), ("rpm_mean", "rpm"), ("rpm_peak", "rpm"),
+)
+
+
+def unit_of(name: str) -> str:
+    """The unit a metric name's suffix states (``tracking_rmse_xy_m`` -> ``m``), or ``""``."""
+    low = name.lower()
+    for suffix, unit in _UNITS:
+        if low.endswith(suffix):
+            return unit
+    return ""
+
+
+@dataclass(frozen=True)
+class MetricRow:
+    """One line of the metrics table.
+
+    Attributes:
+        name: metric name as in the metrics JSON (``mean_abs_pitch_deg``).
+        value: the measured value (float), a short text, or None when it does not apply.
+        unit: unit of ``value`` (from the name's suffix).
+        paper: the paper's value with unit where a claim applies (``"0.69 deg"``), else ``""``.
+        verdict: ``"pass"`` / ``"fail"`` for a checked claim, ``""`` otherwise.
+        note: why the value is missing, or the claim and its tolerance.
+    """
+
+    name: str
+    value: float | str | None
+    unit: str = ""
+    paper: str = ""
+    verdict: str = ""
+    note: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class TrialReport:
+    """A trial and everything its report shows besides the raw streams.
+
+    Attributes:
+        trial: the trial as reported (after the metrics layer's time alignment when it ran).
+        rows: the metrics table.
+        contacts: contact intervals (trial clock, s) to shade on the plots.
+        notes: sentences about what could not be computed (metrics failed, claims unknown).
+        metrics_json: the metrics layer's JSON dict of the trial (for CSV/Parquet/index), or {}.
+    """
+
+    trial: Trial
+    rows: tuple[MetricRow, ...] = ()
+    contacts: tuple[Interval, ...] = ()
+    notes: tuple[str, ...] = ()
+    metrics_json: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def verdicts(self) -> tuple[int, int]:
+        """(passed, failed) counts of the claims checked on this trial."""
+        return (sum(r.verdict == "pass" for r in self.rows),
+                sum(r.verdict == "fail" for r in self.rows))
+
+
+def missing_streams(trial: Trial) -> tuple[StreamKind, ...]:
+    """Streams the trial's task needs that are absent or hold no finite sample."""
+    out = []
+    for kind in EXPECTED_STREAMS.get(trial.meta.task, EXPECTED_STREAMS[Task.UNKNOWN]):
+        frame = trial.frame(kind)
+        if frame is None or frame.empty or not frame.drop(columns="t").notna().to_numpy().any():
+            out.append(kind)
+    return tuple(out)
+
+
+def _is_number(v: object) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def rows_from_metrics(metrics: Mapping[str, Any], reasons: Mapping[str, str] | None = None,
+                      prefix: str = "") -> list[MetricRow]:
+    """Flatten a metrics JSON dict into rows: numbers, strings, booleans, nested dicts.
+
+    ``{"value": x, "reason": r}`` leaves become one row; lists of contacts become a count row;
+    ``None`` values take their reason from ``reasons`` (by name) when given.
+    """
+    reasons = reasons or {}
+    rows: list[MetricRow] = []
+    for key, value in metrics.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            if "value" in value and set(value) <= {"value", "reason", "unit"}:
+                inner = value.get("value")
+                rows.append(MetricRow(name, inner if _is_number(inner) or inner is None
+                                      else str(inner), str(value.get("unit") or unit_of(name)),
+                                      note=str(value.get("reason") or "")))
+            else:
+                rows.extend(rows_from_metrics(value, reasons, f"{name}."))
+        elif isinstance(value, list | tuple):
+            rows.append(MetricRow(name, f"{len(value)} item(s)"))
+        elif value is None:
+            rows.append(MetricRow(name, None, unit_of(name), note=str(reasons.get(key, ""))))
+        elif isinstance(value, bool):
+            rows.append(MetricRow(name, "yes" if value else "no"))
+        elif _is_number(value):
+            v = float(value)
+            rows.append(MetricRow(name, v if math.isfinite(v) else None, unit_of(name)))
+        else:
+            rows.append(MetricRow(name, str(value)))
+    return rows
+
+
+def contacts_from_metrics(metrics: Mapping[str, Any]) -> tuple[Interval, ...]:
+    """Contact intervals from the metrics JSON's ``contacts`` list (``start_s``, ``end_s``)."""
+    out = []
+    items = metrics.get("contacts") or []
+    if isinstance(items, Sequence) and not isinstance(items, str):
+        for item in items:
+            if isinstance(item, Mapping):
+                a, b = item.get("start_s"), item.get("end_s")
+                if isinstance(a, int | float) and isinstance(b, int | float):
+                    out.append(Interval(float(a), float(b), str(item.get("body", ""))))
+    return tuple(out)
+
+
+def assemble(trial: Trial) -> TrialReport:
+    """Run the metrics layer on ``trial`` and build its :class:`TrialReport`.
+
+    Never raises for bad data: a metrics failure becomes a note and an empty metrics table.
+    """
+    from ductam_logs.reports import metrics_bridge
+
+    return metrics_bridge.report_for(trial)

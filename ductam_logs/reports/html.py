@@ -1,0 +1,219 @@
+"""One self-contained HTML report per trial.
+
+Sections: summary (task, mode, duration, sources with formats and clock offsets, streams,
+data-quality warnings, what is missing), the metrics table with the paper's value and verdict
+where a claim applies, the paper-style figures (:mod:`.figures`), and the trial's events. Every
+string from a file is escaped (:func:`~.escape.esc`); figures are ``data:`` images; a CSP forbids
+any fetch, so the page opens offline and requests nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Trial
+from ductam_logs.reports.atomic import write_text_atomic
+from ductam_logs.reports.content import MetricRow, TrialReport, missing_streams
+from ductam_logs.reports.escape import esc, inside, safe_name
+from ductam_logs.reports.figures import RenderedFigure, figures_for
+from ductam_logs.reports.page import page, table
+
+__all__ = [
+    "format_value",
+    "html_file_name",
+    "metrics_section",
+    "render_trial_html",
+    "write_trial_html",
+]
+
+#: Events shown in the events table at most (the rest are counted).
+MAX_EVENTS = 400
+
+
+def html_file_name(trial_name: str) -> str:
+    """The report file name of a trial (safe, inside the output directory)."""
+    return f"{safe_name(trial_name)}.html"
+
+
+def format_value(value: float | str | None, unit: str = "") -> str:
+    """A metric value as escaped text: 4 significant digits, ``n/a`` for None."""
+    if value is None:
+        return '<span class="na">n/a</span>'
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return '<span class="na">n/a</span>'
+        text = f"{value:.4g}" if abs(value) < 1e5 else f"{value:.0f}"
+        return esc(text)
+    return esc(value)
+
+
+def _duration(trial: Trial) -> float:
+    a, b = trial.time_span()
+    return float(b - a) if math.isfinite(a) and math.isfinite(b) else float("nan")
+
+
+def _rate(samples: int, t: np.ndarray) -> str:
+    if samples < 2 or not math.isfinite(float(t[-1] - t[0])) or t[-1] <= t[0]:
+        return ""
+    return f"{(samples - 1) / float(t[-1] - t[0]):.0f}"
+
+
+def _summary(trial: Trial) -> str:
+    meta = trial.meta
+    a, b = trial.time_span()
+    rows = [
+        ("Task", esc(meta.task.value)),
+        ("Mode", f'<span class="badge {esc(meta.mode.value)}">{esc(meta.mode.value)}</span>'),
+        ("Duration", esc(f"{_duration(trial):.2f} s") if math.isfinite(a) else "n/a"),
+        ("Time span", esc(f"{a:.3f} .. {b:.3f} s (trial clock)") if math.isfinite(a) else "n/a"),
+        ("Vehicle", esc(f"{meta.vehicle.mass_kg * 1000:.0f} g, body {meta.vehicle_body!r}")),
+    ]
+    if meta.objects:
+        rows.append(("Objects", esc(", ".join(meta.objects))))
+    if meta.notes:
+        rows.append(("Notes", esc(meta.notes)))
+    for key, value in meta.extra.items():
+        rows.append((esc(key), esc(value)))
+    body = "".join(f"<tr><th>{k}</th><td class=\"wrap\">{v}</td></tr>" for k, v in rows)
+    return f'<table class="kv">{body}</table>'
+
+
+def _sources(trial: Trial) -> str:
+    rows = []
+    for s in trial.sources:
+        rows.append([esc(s.id), f'<span class="wrap">{esc(s.path)}</span>', esc(s.format),
+                     esc(s.role or "-"), esc(f"{s.size_bytes / 1e6:.2f} MB") if s.size_bytes
+                     else "-", esc(s.clock.source_clock), esc(f"{s.clock.offset_s:+.6f}")])
+    if not rows:
+        return '<p class="na">No sources recorded.</p>'
+    return table(["id", "path", "format", "role", "size", "clock", "offset (s)"], rows,
+                 numeric=(6,))
+
+
+def _streams(trial: Trial) -> str:
+    rows = []
+    for s in trial.streams:
+        t = s.data["t"].to_numpy()
+        span = f"{t[0]:.2f} .. {t[-1]:.2f}" if s.samples else "-"
+        rows.append([esc(s.kind.value), esc(s.body), esc(s.source), esc(s.topic),
+                     esc(s.samples), esc(_rate(s.samples, t)), esc(span)])
+    return table(["stream", "body", "source", "topic", "samples", "rate (Hz)", "t (s)"], rows,
+                 numeric=(4, 5))
+
+
+def _warnings(trial: Trial, report: TrialReport, not_drawn: Sequence[str]) -> str:
+    parts = []
+    missing = missing_streams(trial)
+    if missing:
+        parts.append('<div class="box warn" id="missing"><b>Missing streams:</b> '
+                     + esc(", ".join(k.value for k in missing))
+                     + f" (task {esc(trial.meta.task.value)} expects them; the parts of the "
+                       "report that need them are left out).</div>")
+    if not_drawn:
+        parts.append('<div class="box warn"><b>Figures not drawn:</b> '
+                     + esc("; ".join(not_drawn)) + "</div>")
+    for note in report.notes:
+        parts.append(f'<div class="box warn">{esc(note)}</div>')
+    if trial.issues:
+        rows = [[esc(i.kind.value), esc(i.source), esc(i.stream or "-"), esc(i.count or ""),
+                 esc(f"{i.t_start_s:.3f}") if i.t_start_s is not None else "-",
+                 esc(f"{i.duration_s:.3f}") if i.duration_s is not None else "-",
+                 f'<span class="wrap">{esc(i.message)}</span>'] for i in trial.issues]
+        parts.append(table(["issue", "source", "stream", "samples", "t (s)", "duration (s)",
+                            "message"], rows, numeric=(3, 4, 5), table_id="issues"))
+    else:
+        parts.append('<p class="pass">No data-quality issues reported by the parsers.</p>')
+    return "".join(parts)
+
+
+def metrics_section(rows: Sequence[MetricRow]) -> str:
+    """The metrics table: name, value, unit, paper value, verdict, note."""
+    if not rows:
+        return '<p class="na">No metrics computed.</p>'
+    body = []
+    for r in rows:
+        verdict = (f'<span class="{esc(r.verdict)}">{esc(r.verdict.upper())}</span>'
+                   if r.verdict else "")
+        body.append([esc(r.name), format_value(r.value), esc(r.unit), esc(r.paper), verdict,
+                     f'<span class="na">{esc(r.note)}</span>' if r.note else ""])
+    return table(["metric", "value", "unit", "paper", "verdict", "note"], body, numeric=(1,),
+                 table_id="metrics")
+
+
+def _events(trial: Trial) -> str:
+    frames = [(s, s.data) for s in trial.find(StreamKind.EVENTS) if s.samples]
+    if not frames:
+        return '<p class="na">No events logged.</p>'
+    rows: list[list[str]] = []
+    total = 0
+    for s, data in frames:
+        total += len(data)
+        for t, kind, level, text in data[["t", "kind", "level", "text"]].head(
+                MAX_EVENTS - len(rows)).itertuples(index=False):
+            cls = "warn" if str(level) in ("warning", "error") else ""
+            rows.append([esc(f"{t:.3f}"), esc(s.source), esc(kind), f'<span class="{cls}">'
+                         f"{esc(level)}</span>", f'<span class="wrap">{esc(text)}</span>'])
+    note = (f'<p class="na">{total - len(rows)} more events not shown.</p>'
+            if total > len(rows) else "")
+    return table(["t (s)", "source", "kind", "level", "message"], rows, numeric=(0,),
+                 table_id="events") + note
+
+
+def figure_html(fig: RenderedFigure) -> str:
+    """An inline figure with its caption."""
+    return (f'<figure id="{esc(fig.key)}"><img alt="{esc(fig.title)}" src="{fig.data_uri()}">'
+            f"<figcaption><b>{esc(fig.title)}.</b> {esc(fig.caption)}</figcaption></figure>")
+
+
+def _not_drawn(trial: Trial, figures: Sequence[RenderedFigure]) -> list[str]:
+    keys = {f.key for f in figures}
+    wanted = {
+        "figure8": [("fig4a", "trajectory (needs position)"),
+                    ("fig4b", "tracking curves (need position and reference)"),
+                    ("fig4c", "position and attitude (need either)")],
+        "force-rig": [("fig5", "force and equivalent pitch (need a force stream)")],
+    }.get(trial.meta.task.value, [("fig6", "task profiles (need position, attitude or RPM)")]
+          if trial.meta.task.value != "unknown" else [])
+    return [text for key, text in wanted if key not in keys]
+
+
+def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | None = None) -> str:
+    """The complete HTML page of one trial (figures drawn here unless given)."""
+    trial = report.trial
+    figs = list(figures) if figures is not None else figures_for(trial, report.contacts)
+    passed, failed = report.verdicts
+    verdict = ""
+    if passed or failed:
+        cls = "fail" if failed else "pass"
+        verdict = (f'<p>Paper claims on this trial: <span class="{cls}">{passed} passed, '
+                   f"{failed} failed</span>.</p>")
+    contacts = ""
+    if report.contacts:
+        contacts = table(["contact", "start (s)", "end (s)", "duration (s)"], [
+            [esc(c.label or str(i + 1)), esc(f"{c.start_s:.3f}"), esc(f"{c.end_s:.3f}"),
+             esc(f"{c.end_s - c.start_s:.3f}")] for i, c in enumerate(report.contacts)],
+            numeric=(1, 2, 3), table_id="contacts")
+    body = (
+        f"<h1>{esc(trial.meta.name)}</h1>"
+        f'<p class="sub">DuctAM trial report &middot; task {esc(trial.meta.task.value)} '
+        f"&middot; mode {esc(trial.meta.mode.value)}</p>{verdict}"
+        f"<h2>Summary</h2>{_summary(trial)}"
+        f"<h2>Sources</h2>{_sources(trial)}"
+        f"<h2>Streams</h2>{_streams(trial)}"
+        f"<h2>Data quality</h2>{_warnings(trial, report, _not_drawn(trial, figs))}"
+        f"<h2>Metrics</h2>{metrics_section(report.rows)}{contacts}"
+        f"<h2>Figures</h2>{''.join(figure_html(f) for f in figs) or '<p class=na>No figure.</p>'}"
+        f"<h2>Events</h2>{_events(trial)}"
+    )
+    return page(f"{trial.meta.name} - DuctAM report", body)
+
+
+def write_trial_html(report: TrialReport, out_dir: Path, file_name: str | None = None) -> Path:
+    """Write the report of one trial into ``out_dir`` (atomically); returns its path."""
+    path = inside(out_dir, file_name or html_file_name(report.trial.meta.name))
+    return write_text_atomic(path, render_trial_html(report))

@@ -1,0 +1,290 @@
+"""One Rerun recording (``.rrd``) per trial, for scrubbing through a flight in the Rerun viewer.
+
+Layout of the recording (entity paths; timeline ``trial_time``, a duration in seconds on the
+trial clock):
+
+* ``/world``: z-up world (``RIGHT_HAND_Z_UP``), metres.
+* ``/world/vehicle``: the vehicle pose (``Transform3D`` translation + rotation, columnar), with
+  ``/world/vehicle/body`` a 230 x 220 x 130 mm box and ``/world/vehicle/ducts`` the two ducted
+  fans' thrust arrows along body x (length 0.1 m per newton; + = push, - = reversed pull).
+* ``/world/reference`` (reference path) and ``/world/trail`` (flown path) as line strips.
+* ``/world/objects/<body>``: every other tracked body (pose + 0.3 m box), and its path as
+  ``/world/trails/<body>``.
+* ``/events/contacts`` (contact start / end) and ``/events/log`` (the logs' messages): text logs.
+* ``/plots/attitude/{pitch,roll}`` (deg), ``/plots/rpm/{rotor1..4,duct5,duct6}`` (rpm),
+  ``/plots/force/{fx,fy,fz}`` (N), ``/plots/tracking/error_xy`` (m): scalars.
+
+The blueprint puts the 3-D view on the left and the plots and text log on the right.
+rerun-sdk is an optional extra (``pip install ductam-logs[rerun]``), imported only here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from ductam_logs.errors import ReportError
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Trial
+from ductam_logs.reports.atomic import write_atomic
+from ductam_logs.reports.content import TrialReport
+from ductam_logs.reports.escape import inside, safe_name
+from ductam_logs.reports.figures import Interval
+
+__all__ = ["ARROW_M_PER_N", "TIMELINE", "duct_thrust_n", "rrd_file_name", "write_recording"]
+
+#: Name of the trial-clock timeline in every recording.
+TIMELINE = "trial_time"
+#: Length of a thrust arrow per newton of thrust, m/N.
+ARROW_M_PER_N = 0.1
+#: Positions of the two ducted fans in the body frame (FLU, m): side by side, 1 cm above the CoM.
+DUCT_OFFSETS_B = ((0.0, 0.045, 0.01), (0.0, -0.045, 0.01))
+OBJECT_BOX_HALF_M = 0.15
+_MODE_RGB = {"duct": (31, 95, 191), "quad": (200, 50, 30)}
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def rrd_file_name(trial_name: str) -> str:
+    """The recording's file name of a trial (safe, inside the output directory)."""
+    return f"{safe_name(trial_name)}.rrd"
+
+
+def _rerun() -> Any:
+    try:
+        import rerun
+    except ImportError as err:
+        raise ReportError("rerun", "rerun-sdk is not installed; install the extra with `pip "
+                          "install ductam-logs[rerun]` or leave 'rerun' out of --format") from err
+    return rerun
+
+
+def duct_thrust_n(rpm: npt.ArrayLike, push_n_per_rpm2: float, pull_n_per_rpm2: float) -> FloatArray:
+    """Signed thrust of one duct from its signed speed: ``k rpm^2`` (push/pull coefficients), N."""
+    r = np.asarray(rpm, dtype=np.float64)
+    return np.where(r >= 0, push_n_per_rpm2, -pull_n_per_rpm2) * r * r
+
+
+def _finite(frame: pd.DataFrame, cols: Sequence[str]) -> pd.DataFrame:
+    return frame.loc[np.all(np.isfinite(frame[list(cols)].to_numpy(np.float64)), axis=1)]
+
+
+def _entity(rr: Any, name: str) -> str:
+    return str(rr.escape_entity_path_part(name))
+
+
+def _times(rr: Any, t: npt.ArrayLike) -> list[Any]:
+    return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=np.float64))]
+
+
+def _scalars(rec: Any, rr: Any, path: str, t: FloatArray, values: FloatArray, name: str,
+             colour: tuple[int, int, int] | None = None) -> None:
+    ok = np.isfinite(values)
+    if not ok.any():
+        return
+    rec.log(path, rr.SeriesLines(names=name, colors=[colour] if colour else None), static=True)
+    rec.send_columns(path, indexes=_times(rr, t[ok]),
+                     columns=rr.Scalars.columns(scalars=values[ok]))
+
+
+def _pose(rec: Any, rr: Any, path: str, trial: Trial, body: str) -> FloatArray | None:
+    """Send a body's pose columns; returns its finite (N, 3) positions for the trail."""
+    pos = trial.frame(StreamKind.POSITION, body)
+    xyz: FloatArray | None = None
+    if pos is not None and len(pos):
+        good = _finite(pos, ["x", "y", "z"])
+        if len(good):
+            xyz = good[["x", "y", "z"]].to_numpy(np.float64)
+            rec.send_columns(path, indexes=_times(rr, good["t"].to_numpy()),
+                             columns=rr.Transform3D.columns(translation=xyz))
+    att = trial.frame(StreamKind.ATTITUDE, body)
+    if att is not None and len(att):
+        good = _finite(att, ["qw", "qx", "qy", "qz"])
+        if len(good):
+            xyzw = good[["qx", "qy", "qz", "qw"]].to_numpy(np.float64)
+            rec.send_columns(path, indexes=_times(rr, good["t"].to_numpy()),
+                             columns=rr.Transform3D.columns(quaternion=xyzw))
+    return xyz
+
+
+def _strip(xyz: FloatArray, max_points: int = 20000) -> FloatArray:
+    step = max(1, int(np.ceil(len(xyz) / max_points)))
+    return xyz[::step] if step > 1 else xyz
+
+
+def _ducts(rec: Any, rr: Any, trial: Trial) -> None:
+    rpm = trial.frame(StreamKind.RPM)
+    if rpm is None or not len(rpm) or not rpm[["rpm5", "rpm6"]].notna().any().any():
+        return
+    veh = trial.meta.vehicle
+    good = rpm.loc[rpm[["rpm5", "rpm6"]].notna().all(axis=1)]
+    f5 = duct_thrust_n(good["rpm5"], veh.duct_push_n_per_rpm2, veh.duct_pull_n_per_rpm2)
+    f6 = duct_thrust_n(good["rpm6"], veh.duct_push_n_per_rpm2, veh.duct_pull_n_per_rpm2)
+    n = len(good)
+    vectors = np.zeros((n, 2, 3))
+    vectors[:, 0, 0] = f5 * ARROW_M_PER_N
+    vectors[:, 1, 0] = f6 * ARROW_M_PER_N
+    origins = np.broadcast_to(np.asarray(DUCT_OFFSETS_B), (n, 2, 3)).reshape(-1, 3)
+    rec.log("world/vehicle/ducts", rr.Arrows3D.from_fields(
+        colors=[(240, 150, 20)], radii=[0.006], labels=["duct 5", "duct 6"]), static=True)
+    rec.send_columns(
+        "world/vehicle/ducts", indexes=_times(rr, good["t"].to_numpy()),
+        columns=rr.Arrows3D.columns(vectors=vectors.reshape(-1, 3),
+                                    origins=origins).partition(np.full(n, 2)))
+
+
+def _events(rec: Any, rr: Any, trial: Trial, contacts: Sequence[Interval]) -> bool:
+    any_event = False
+    for i, c in enumerate(contacts):
+        label = f" with {c.label}" if c.label else ""
+        rec.set_time(TIMELINE, duration=float(c.start_s))
+        rec.log("events/contacts", rr.TextLog(f"contact {i + 1} starts{label}",
+                                              level=rr.TextLogLevel.INFO))
+        rec.set_time(TIMELINE, duration=float(c.end_s))
+        rec.log("events/contacts", rr.TextLog(
+            f"contact {i + 1} ends{label} after {c.end_s - c.start_s:.2f} s",
+            level=rr.TextLogLevel.INFO))
+        any_event = True
+    levels = {"debug": rr.TextLogLevel.DEBUG, "info": rr.TextLogLevel.INFO,
+              "warning": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
+    for stream in trial.find(StreamKind.EVENTS):
+        data = stream.data
+        ok = np.isfinite(data["t"].to_numpy(np.float64))
+        if not ok.any():
+            continue
+        data = data.loc[ok]
+        texts = [f"[{stream.source}] {k}: {m}" for k, m in zip(data["kind"], data["text"],
+                                                               strict=True)]
+        lv = [str(levels.get(str(x), rr.TextLogLevel.INFO)) for x in data["level"]]
+        rec.send_columns("events/log", indexes=_times(rr, data["t"].to_numpy()),
+                         columns=rr.TextLog.columns(text=texts, level=lv))
+        any_event = True
+    rec.reset_time()
+    return any_event
+
+
+def _tracking_error(trial: Trial) -> tuple[FloatArray, FloatArray] | None:
+    pos, ref = trial.frame(StreamKind.POSITION), trial.frame(StreamKind.REFERENCE)
+    if pos is None or ref is None or len(ref) < 2 or len(pos) == 0:
+        return None
+    ref = _finite(ref, ["x", "y"])
+    if len(ref) < 2:
+        return None
+    t = pos["t"].to_numpy(np.float64)
+    inside_ref = (t >= ref["t"].iloc[0]) & (t <= ref["t"].iloc[-1])
+    t = t[inside_ref]
+    rt = ref["t"].to_numpy(np.float64)
+    ex = pos["x"].to_numpy(np.float64)[inside_ref] - np.interp(t, rt, ref["x"].to_numpy(np.float64))
+    ey = pos["y"].to_numpy(np.float64)[inside_ref] - np.interp(t, rt, ref["y"].to_numpy(np.float64))
+    return t, np.hypot(ex, ey)
+
+
+def _plots(rec: Any, rr: Any, trial: Trial) -> None:
+    att = trial.frame(StreamKind.ATTITUDE)
+    if att is not None and len(att):
+        t = att["t"].to_numpy(np.float64)
+        _scalars(rec, rr, "plots/attitude/pitch", t, np.degrees(att["pitch"].to_numpy(np.float64)),
+                 "pitch (deg)", (31, 95, 191))
+        _scalars(rec, rr, "plots/attitude/roll", t, np.degrees(att["roll"].to_numpy(np.float64)),
+                 "roll (deg)", (46, 158, 68))
+    rpm = trial.frame(StreamKind.RPM)
+    if rpm is not None and len(rpm):
+        t = rpm["t"].to_numpy(np.float64)
+        for i in range(1, 7):
+            name = f"rotor{i}" if i <= 4 else f"duct{i}"
+            _scalars(rec, rr, f"plots/rpm/{name}", t, rpm[f"rpm{i}"].to_numpy(np.float64),
+                     f"{name} (rpm)")
+    forces = trial.find(StreamKind.FORCE)
+    if forces:
+        f = forces[0].data
+        t = f["t"].to_numpy(np.float64)
+        for axis in ("fx", "fy", "fz"):
+            _scalars(rec, rr, f"plots/force/{axis}", t, f[axis].to_numpy(np.float64), f"{axis} (N)")
+    err = _tracking_error(trial)
+    if err is not None:
+        _scalars(rec, rr, "plots/tracking/error_xy", err[0], err[1], "xy error (m)", (200, 50, 30))
+
+
+def _blueprint(rrb: Any, groups: Sequence[str], has_events: bool) -> Any:
+    plots = [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g) for g in groups]
+    if has_events:
+        plots.append(rrb.TextLogView(origin="/events", name="events"))
+    right = rrb.Vertical(*plots) if plots else rrb.TextLogView(origin="/events")
+    return rrb.Blueprint(rrb.Horizontal(rrb.Spatial3DView(origin="/world", name="world"), right,
+                                        column_shares=[3, 2]), collapse_panels=True)
+
+
+def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
+    trial = report.trial
+    rec = rr.RecordingStream("ductam-logs", recording_id=safe_name(trial.meta.name))
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    trial_groups = _plots_dry(trial)
+    has_events = bool(report.contacts) or any(s.samples for s in trial.find(StreamKind.EVENTS))
+    rec.save(str(path), default_blueprint=_blueprint(rrb, trial_groups, has_events))
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    veh = trial.meta.vehicle
+    colour = _MODE_RGB.get(trial.meta.mode.value, (90, 90, 90))
+    rec.log("world/vehicle/body", rr.Boxes3D(half_sizes=[[s / 2 for s in veh.size_m]],
+                                             colors=[colour], labels=[trial.meta.name]),
+            static=True)
+    xyz = _pose(rec, rr, "world/vehicle", trial, trial.meta.vehicle_body)
+    if xyz is not None:
+        rec.log("world/trail", rr.LineStrips3D([_strip(xyz)], colors=[colour], radii=[0.004]),
+                static=True)
+    ref = trial.frame(StreamKind.REFERENCE)
+    if ref is not None and len(ref):
+        good = _finite(ref, ["x", "y", "z"])
+        if len(good):
+            rec.log("world/reference", rr.LineStrips3D(
+                [_strip(good[["x", "y", "z"]].to_numpy(np.float64))], colors=[(20, 20, 20)],
+                radii=[0.003]), static=True)
+    _ducts(rec, rr, trial)
+    for body in trial.bodies(StreamKind.POSITION):
+        if body == trial.meta.vehicle_body:
+            continue
+        base = f"world/objects/{_entity(rr, body)}"
+        obj_xyz = _pose(rec, rr, base, trial, body)
+        rec.log(f"{base}/box", rr.Boxes3D(half_sizes=[[OBJECT_BOX_HALF_M] * 3],
+                                          colors=[(120, 120, 120)], labels=[body]), static=True)
+        if obj_xyz is not None:
+            rec.log(f"world/trails/{_entity(rr, body)}",
+                    rr.LineStrips3D([_strip(obj_xyz)], colors=[(120, 120, 120)]), static=True)
+    _events(rec, rr, trial, report.contacts)
+    _plots(rec, rr, trial)
+    rec.flush(timeout_sec=60.0)
+    rec.disconnect()
+
+
+def _plots_dry(trial: Trial) -> list[str]:
+    """The plot groups :func:`_plots` will fill (for the blueprint, which is saved first)."""
+    groups = []
+    att = trial.frame(StreamKind.ATTITUDE)
+    if att is not None and len(att):
+        groups.append("attitude")
+    rpm = trial.frame(StreamKind.RPM)
+    if rpm is not None and len(rpm):
+        groups.append("rpm")
+    if trial.find(StreamKind.FORCE):
+        groups.append("force")
+    if _tracking_error(trial) is not None:
+        groups.append("tracking")
+    return groups
+
+
+def write_recording(report: TrialReport, out_dir: Path, file_name: str | None = None) -> Path:
+    """Write the ``.rrd`` of one trial into ``out_dir`` (atomically); returns its path.
+
+    Raises:
+        ReportError: rerun-sdk is missing or the file cannot be written.
+    """
+    rr = _rerun()
+    import rerun.blueprint as rrb
+
+    path = inside(out_dir, file_name or rrd_file_name(report.trial.meta.name))
+    return write_atomic(path, lambda tmp: _record(rr, rrb, report, tmp))
