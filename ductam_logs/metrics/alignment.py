@@ -1,0 +1,453 @@
+"""Time (and optional spatial) alignment of a trial's sources onto the flight log.
+
+Each source arrives on its own clock (the loader starts every source at t = 0 unless the manifest
+gives ``clock_offset_s``). Before any metric, the clock offset of every other source that sees the
+vehicle (the motion capture, an onboard bag) is estimated against the **reference source** (the
+flight log, whose clock the controller used) by cross-correlating shared signals:
+
+* height ``z`` (world z up; invariant to a horizontal translation or yaw between the frames), and
+* speed ``|v|`` (invariant to any rigid transform between the frames),
+
+both resampled on a uniform grid (``dt_s``, default 5 ms), low-pass filtered (zero phase) and
+normalized. The normalized cross-correlation (NCC) is computed with validity masks (gaps do not
+count), averaged over the signals that vary enough, searched within ``max_lag_s`` and refined
+below one grid step by a parabola through the peak and its two neighbours.
+
+Quality: ``peak`` is the NCC at the peak (1 = identical shapes); ``ambiguity`` is the highest NCC
+outside the main lobe divided by the peak (near 1 = another lag fits almost as well, as with a
+periodic trajectory and no takeoff in the log). An estimate with ``peak < min_peak`` or
+``ambiguity > max_ambiguity`` is *not applied* and the report says why and by how much.
+
+Spatial alignment (optional, default none: PX4's EKF fuses the Vicon pose, so both share the
+Vicon frame): ``translation_yaw`` (4 DOF) or ``se3`` (Umeyama, no scale) of the other source's
+poses onto the reference positions at matched times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from enum import StrEnum
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from scipy.signal import butter, correlate, correlation_lags, sosfiltfilt
+
+from ductam_logs.errors import MetricsError
+from ductam_logs.metrics.base import NotApplicable, SourceRole, source_role
+from ductam_logs.metrics.resample import interp_columns, uniform_grid
+from ductam_logs.model.frames import euler_zyx_from_quat, matrix_from_quat, quat_from_matrix
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Stream, Trial
+
+__all__ = [
+    "AlignedTrial",
+    "AlignmentReport",
+    "AlignmentSettings",
+    "OffsetEstimate",
+    "SourceAlignment",
+    "SpatialMethod",
+    "SpatialTransform",
+    "align_trial",
+    "estimate_offset",
+    "estimate_spatial",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class SpatialMethod(StrEnum):
+    """Spatial alignment of another source's frame onto the reference's."""
+
+    NONE = "none"
+    TRANSLATION_YAW = "translation_yaw"
+    SE3 = "se3"
+
+
+@dataclass(frozen=True)
+class AlignmentSettings:
+    """How offsets are estimated (times in s).
+
+    Attributes:
+        dt_s: grid step of the correlation (the parabola refines below it).
+        max_lag_s: largest offset searched, either way.
+        cutoff_hz: low-pass cutoff applied to both signals before correlating.
+        min_overlap_s: least overlap of the two signals at a candidate lag.
+        min_peak: least NCC peak for the estimate to be applied.
+        max_ambiguity: largest secondary/primary peak ratio for it to be applied.
+        max_gap_s: samples further apart are a gap (masked, not interpolated).
+        spatial: optional spatial alignment applied after the time offset.
+        reference_source: source id to align onto (default: the flight log).
+    """
+
+    dt_s: float = 0.005
+    max_lag_s: float = 20.0
+    cutoff_hz: float = 2.0
+    min_overlap_s: float = 5.0
+    min_peak: float = 0.7
+    max_ambiguity: float = 0.98
+    max_gap_s: float = 0.2
+    spatial: SpatialMethod = SpatialMethod.NONE
+    reference_source: str | None = None
+
+    def __post_init__(self) -> None:
+        if not (self.dt_s > 0 and self.max_lag_s > 0 and self.cutoff_hz > 0):
+            raise MetricsError("alignment", "dt_s, max_lag_s and cutoff_hz must be > 0")
+        if self.cutoff_hz >= 0.5 / self.dt_s:
+            raise MetricsError("alignment", f"cutoff {self.cutoff_hz} Hz >= Nyquist of dt_s")
+
+
+@dataclass(frozen=True)
+class OffsetEstimate:
+    """``offset_s`` is added to the other source's times to put it on the reference clock."""
+
+    offset_s: float
+    peak: float
+    ambiguity: float
+    signals: tuple[str, ...]
+    overlap_s: float
+
+
+@dataclass(frozen=True)
+class SpatialTransform:
+    """``p_ref = rotation @ p_other + translation_m``; ``rms_residual_m`` after the fit."""
+
+    method: SpatialMethod
+    rotation: tuple[tuple[float, ...], ...]
+    translation_m: tuple[float, float, float]
+    rms_residual_m: float
+
+    @property
+    def matrix(self) -> FloatArray:
+        return np.array(self.rotation, dtype=np.float64)
+
+    @property
+    def yaw_deg(self) -> float:
+        r = self.matrix
+        return float(np.degrees(np.arctan2(r[1, 0], r[0, 0])))
+
+
+@dataclass(frozen=True)
+class SourceAlignment:
+    """What was found and done for one source (``offset_s`` None when it could not be estimated).
+
+    ``applied`` says whether the offset was added to the source's times; ``reason`` says why not
+    (or is None).
+    """
+
+    source: str
+    role: str
+    offset_s: float | None
+    peak: float | None
+    ambiguity: float | None
+    signals: tuple[str, ...]
+    applied: bool
+    reason: str | None = None
+    spatial: SpatialTransform | None = None
+
+    def describe(self) -> str:
+        if self.offset_s is None:
+            return f"{self.source}: not aligned ({self.reason})"
+        state = "applied" if self.applied else f"NOT applied ({self.reason})"
+        return (f"{self.source}: offset {self.offset_s:+.4f} s, peak {self.peak:.3f}, "
+                f"ambiguity {self.ambiguity:.3f} [{'+'.join(self.signals)}], {state}")
+
+
+@dataclass(frozen=True)
+class AlignmentReport:
+    """Alignment of every source onto ``reference_source`` (None: nothing to align onto)."""
+
+    reference_source: str | None
+    sources: tuple[SourceAlignment, ...]
+    reason: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when every source that could be correlated was aligned."""
+        return all(s.applied or s.offset_s is None for s in self.sources)
+
+    def for_source(self, source_id: str) -> SourceAlignment | None:
+        return next((s for s in self.sources if s.source == source_id), None)
+
+
+@dataclass(frozen=True, eq=False)
+class AlignedTrial:
+    trial: Trial
+    report: AlignmentReport
+
+
+# --------------------------------------------------------------------------- signals
+@dataclass(frozen=True, eq=False)
+class _GridSignal:
+    t0: float
+    values: FloatArray
+    mask: npt.NDArray[np.bool_]
+
+
+def _lowpass(x: FloatArray, mask: npt.NDArray[np.bool_], dt: float, cutoff: float) -> FloatArray:
+    """Zero-phase Butterworth low pass; gaps are bridged linearly first, then masked again."""
+    if mask.sum() < 2:
+        return x
+    idx = np.arange(x.size)
+    filled = np.interp(idx, idx[mask], x[mask])
+    sos = butter(2, cutoff, fs=1.0 / dt, output="sos")
+    if filled.size <= 15:
+        return filled
+    return np.asarray(sosfiltfilt(sos, filled), dtype=np.float64)
+
+
+def _signals(
+    frame: pd.DataFrame, settings: AlignmentSettings
+) -> dict[str, _GridSignal] | NotApplicable:
+    t = frame["t"].to_numpy(dtype=np.float64)
+    ok = np.isfinite(t) & np.all(np.isfinite(frame[["x", "y", "z"]].to_numpy(np.float64)), axis=1)
+    if ok.sum() < 10:
+        return NotApplicable(f"only {int(ok.sum())} finite positions")
+    tt = t[ok]
+    grid = uniform_grid(float(tt[0]), float(tt[-1]), settings.dt_s)
+    p = interp_columns(frame.loc[ok], grid, ["x", "y", "z"], max_gap_s=settings.max_gap_s)
+    mask = np.all(np.isfinite(p), axis=1)
+    dt = settings.dt_s
+    z = _lowpass(p[:, 2], mask, dt, settings.cutoff_hz)
+    pf = np.stack([_lowpass(p[:, i], mask, dt, settings.cutoff_hz) for i in range(3)], axis=1)
+    vel = np.gradient(pf, dt, axis=0)
+    speed = np.linalg.norm(vel, axis=1)
+    # the filter's edge transients (at the ends and around gaps) distort the shape: drop
+    # one settling time, 1 / cutoff, on each side of every invalid stretch
+    settle = _erode(mask, round(1.0 / (settings.cutoff_hz * dt)))
+    return {
+        "height": _GridSignal(float(grid[0]), z, settle),
+        "speed": _GridSignal(float(grid[0]), speed, settle),
+    }
+
+
+def _erode(mask: npt.NDArray[np.bool_], n: int) -> npt.NDArray[np.bool_]:
+    """``mask`` with ``n`` samples removed next to each False stretch and at both ends."""
+    if n <= 0 or mask.size == 0:
+        return mask
+    padded = np.concatenate([np.zeros(n, bool), mask, np.zeros(n, bool)]).astype(np.int64)
+    csum = np.concatenate([[0], np.cumsum(1 - padded)])
+    bad_in_window = csum[2 * n + 1:] - csum[: -2 * n - 1]
+    return np.asarray(bad_in_window == 0)
+
+
+def _masked_ncc(a: _GridSignal, b: _GridSignal) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """NCC of a (reference) and b (other) for every lag k (a[i] ~ b[i - k]); also overlap counts."""
+    ma = a.mask.astype(np.float64)
+    mb = b.mask.astype(np.float64)
+    va = np.where(a.mask, a.values, 0.0)
+    vb = np.where(b.mask, b.values, 0.0)
+    # centre for numerical stability (NCC is invariant to it)
+    va = np.where(a.mask, va - va[a.mask].mean(), 0.0)
+    vb = np.where(b.mask, vb - vb[b.mask].mean(), 0.0)
+
+    def c(x: FloatArray, y: FloatArray) -> FloatArray:
+        return np.asarray(correlate(x, y, mode="full", method="fft"), dtype=np.float64)
+
+    n = np.rint(c(ma, mb))
+    sa, sb = c(va, mb), c(ma, vb)
+    saa, sbb, sab = c(va * va, mb), c(ma, vb * vb), c(va, vb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        num = sab - sa * sb / n
+        den = np.sqrt(np.maximum(saa - sa * sa / n, 0.0) * np.maximum(sbb - sb * sb / n, 0.0))
+        ncc = num / den
+    lags = correlation_lags(a.values.size, b.values.size, mode="full").astype(np.float64)
+    return lags, np.where(np.isfinite(ncc), ncc, np.nan), n
+
+
+def _varies(sig: _GridSignal, name: str) -> bool:
+    if sig.mask.sum() < 10:
+        return False
+    spread = float(np.std(sig.values[sig.mask]))
+    return spread > (0.01 if name == "height" else 0.02)
+
+
+def estimate_offset(
+    reference: pd.DataFrame,
+    other: pd.DataFrame,
+    settings: AlignmentSettings | None = None,
+) -> OffsetEstimate | NotApplicable:
+    """Clock offset of ``other`` relative to ``reference`` (two position frames of one body).
+
+    Returns the offset to add to ``other``'s times, with its quality, or the reason none exists.
+    """
+    cfg = settings or AlignmentSettings()
+    sa, sb = _signals(reference, cfg), _signals(other, cfg)
+    if isinstance(sa, NotApplicable):
+        return NotApplicable(f"reference: {sa.reason}")
+    if isinstance(sb, NotApplicable):
+        return NotApplicable(f"other source: {sb.reason}")
+    used = tuple(k for k in ("height", "speed") if _varies(sa[k], k) and _varies(sb[k], k))
+    if not used:
+        return NotApplicable("neither height nor speed varies (std <= 1 cm, 2 cm/s): nothing "
+                             "to correlate")
+    curves = []
+    lags = overlap = np.zeros(0)
+    for name in used:
+        lags, ncc, overlap = _masked_ncc(sa[name], sb[name])
+        curves.append(ncc)
+    stacked = np.stack(curves)
+    score = np.full(stacked.shape[1], np.nan)
+    full = np.all(np.isfinite(stacked), axis=0)
+    score[full] = stacked[:, full].mean(axis=0)
+    dt = cfg.dt_s
+    base = sa["height"].t0 - sb["height"].t0
+    delta = base + lags * dt
+    allowed = (np.abs(delta) <= cfg.max_lag_s) & (overlap * dt >= cfg.min_overlap_s)
+    allowed &= np.isfinite(score)
+    if not allowed.any():
+        return NotApplicable(f"no lag within +-{cfg.max_lag_s} s overlaps >= "
+                             f"{cfg.min_overlap_s} s")
+    s = np.where(allowed, score, -np.inf)
+    k = int(np.argmax(s))
+    peak = float(s[k])
+    frac = 0.0
+    if 0 < k < s.size - 1 and np.isfinite(s[k - 1]) and np.isfinite(s[k + 1]):
+        denom = s[k - 1] - 2.0 * s[k] + s[k + 1]
+        if denom < 0:
+            frac = float(np.clip(0.5 * (s[k - 1] - s[k + 1]) / denom, -0.5, 0.5))
+    # main lobe: walk down from the peak while the score decreases
+    lo = k
+    while lo > 0 and np.isfinite(s[lo - 1]) and s[lo - 1] <= s[lo]:
+        lo -= 1
+    hi = k
+    while hi < s.size - 1 and np.isfinite(s[hi + 1]) and s[hi + 1] <= s[hi]:
+        hi += 1
+    outside = np.concatenate([s[:lo], s[hi + 1:]])
+    outside = outside[np.isfinite(outside)]
+    second = float(outside.max()) if outside.size else 0.0
+    ambiguity = max(second, 0.0) / peak if peak > 0 else 1.0
+    return OffsetEstimate(
+        offset_s=float(base + (lags[k] + frac) * dt), peak=peak, ambiguity=float(ambiguity),
+        signals=used, overlap_s=float(overlap[k] * dt))
+
+
+# --------------------------------------------------------------------------- spatial
+def estimate_spatial(
+    p_other: npt.ArrayLike, p_ref: npt.ArrayLike, method: SpatialMethod | str
+) -> SpatialTransform | NotApplicable:
+    """Rigid transform taking ``p_other`` (N, 3) onto ``p_ref`` (N, 3), least squares.
+
+    ``se3``: Umeyama (1991) without scale; ``translation_yaw``: rotation about z only.
+    """
+    m = SpatialMethod(method)
+    a = np.asarray(p_other, dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(p_ref, dtype=np.float64).reshape(-1, 3)
+    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    a, b = a[ok], b[ok]
+    if a.shape[0] < 3:
+        return NotApplicable(f"only {a.shape[0]} matched positions for spatial alignment")
+    if m is SpatialMethod.NONE:
+        rot = np.eye(3)
+    else:
+        ca, cb = a.mean(axis=0), b.mean(axis=0)
+        if m is SpatialMethod.SE3:
+            cov = (b - cb).T @ (a - ca) / a.shape[0]
+            u, _, vt = np.linalg.svd(cov)
+            d = np.eye(3)
+            if np.linalg.det(u) * np.linalg.det(vt) < 0:
+                d[2, 2] = -1.0
+            rot = u @ d @ vt
+        else:
+            xa, xb = a[:, :2] - ca[:2], b[:, :2] - cb[:2]
+            s_cos = float(np.sum(xa[:, 0] * xb[:, 0] + xa[:, 1] * xb[:, 1]))
+            s_sin = float(np.sum(xa[:, 0] * xb[:, 1] - xa[:, 1] * xb[:, 0]))
+            yaw = np.arctan2(s_sin, s_cos)
+            c, s = np.cos(yaw), np.sin(yaw)
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    trans = b.mean(axis=0) - rot @ a.mean(axis=0)
+    resid = b - (a @ rot.T + trans)
+    rms = float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
+    return SpatialTransform(
+        method=m, rotation=tuple(tuple(float(v) for v in row) for row in rot),
+        translation_m=(float(trans[0]), float(trans[1]), float(trans[2])), rms_residual_m=rms)
+
+
+def _transform_stream(stream: Stream, tf: SpatialTransform) -> Stream:
+    rot = tf.matrix
+    data = stream.data.copy()
+    if stream.kind in (StreamKind.POSITION, StreamKind.MARKERS):
+        xyz = data[["x", "y", "z"]].to_numpy(np.float64) @ rot.T + np.array(tf.translation_m)
+        data[["x", "y", "z"]] = xyz
+        if stream.kind is StreamKind.POSITION:
+            data[["vx", "vy", "vz"]] = data[["vx", "vy", "vz"]].to_numpy(np.float64) @ rot.T
+    elif stream.kind is StreamKind.ATTITUDE:
+        q = data[["qw", "qx", "qy", "qz"]].to_numpy(np.float64)
+        ok = np.all(np.isfinite(q), axis=1)
+        if ok.any():
+            q_new = quat_from_matrix(rot @ matrix_from_quat(q[ok]))
+            qa = q.copy()
+            qa[ok] = q_new
+            data[["qw", "qx", "qy", "qz"]] = qa
+            data[["roll", "pitch", "yaw"]] = euler_zyx_from_quat(qa)
+    else:
+        return stream
+    return replace(stream, data=data)
+
+
+# --------------------------------------------------------------------------- trial
+def _reference_source(trial: Trial, cfg: AlignmentSettings) -> str | None:
+    body = trial.meta.vehicle_body
+    with_pos = [s.source for s in trial.find(StreamKind.POSITION, body) if s.samples > 0]
+    if cfg.reference_source is not None:
+        trial.source(cfg.reference_source)
+        return cfg.reference_source
+    for src in with_pos:
+        if source_role(trial, src) == SourceRole.FLIGHT_LOG.value:
+            return src
+    return with_pos[0] if with_pos else None
+
+
+def align_trial(trial: Trial, settings: AlignmentSettings | None = None) -> AlignedTrial:
+    """Estimate and apply the clock offset (and optional spatial transform) of every source.
+
+    Sources without a vehicle position stream (a force rig, say) are listed as not aligned with
+    the reason. Never raises on bad data; see :class:`AlignmentReport`.
+    """
+    cfg = settings or AlignmentSettings()
+    body = trial.meta.vehicle_body
+    ref_id = _reference_source(trial, cfg)
+    if ref_id is None:
+        return AlignedTrial(trial, AlignmentReport(None, (), "no vehicle position stream"))
+    ref_stream = next(s for s in trial.find(StreamKind.POSITION, body, ref_id) if s.samples)
+    results: list[SourceAlignment] = []
+    out = trial
+    for info in trial.sources:
+        if info.id == ref_id:
+            continue
+        role = source_role(trial, info.id)
+        mine = [s for s in trial.find(StreamKind.POSITION, body, info.id) if s.samples]
+        if not mine:
+            results.append(SourceAlignment(info.id, role, None, None, None, (), False,
+                                           "no vehicle position stream to correlate"))
+            continue
+        est = estimate_offset(ref_stream.data, mine[0].data, cfg)
+        if isinstance(est, NotApplicable):
+            results.append(SourceAlignment(info.id, role, None, None, None, (), False, est.reason))
+            continue
+        why: list[str] = []
+        if est.peak < cfg.min_peak:
+            why.append(f"peak correlation {est.peak:.3f} < {cfg.min_peak}")
+        if est.ambiguity > cfg.max_ambiguity:
+            why.append(f"ambiguity {est.ambiguity:.3f} > {cfg.max_ambiguity}")
+        applied = not why
+        spatial: SpatialTransform | None = None
+        if applied:
+            out = out.with_source_offset(info.id, est.offset_s)
+            if cfg.spatial is not SpatialMethod.NONE:
+                moved = next(s for s in out.find(StreamKind.POSITION, body, info.id) if s.samples)
+                t_o = moved.data["t"].to_numpy(np.float64)
+                p_ref = interp_columns(ref_stream.data, t_o, ["x", "y", "z"], cfg.max_gap_s)
+                tf = estimate_spatial(moved.data[["x", "y", "z"]].to_numpy(np.float64), p_ref,
+                                      cfg.spatial)
+                if isinstance(tf, NotApplicable):
+                    why.append(f"spatial alignment: {tf.reason}")
+                else:
+                    spatial = tf
+                    out = out.with_streams(tuple(
+                        _transform_stream(s, tf) if s.source == info.id else s
+                        for s in out.streams))
+        results.append(SourceAlignment(
+            info.id, role, est.offset_s, est.peak, est.ambiguity, est.signals, applied,
+            "; ".join(why) or None, spatial))
+    return AlignedTrial(out, AlignmentReport(ref_id, tuple(results)))

@@ -1,0 +1,159 @@
+"""Quad / duct mode segmentation.
+
+Preferred source: the logged mode events (``events`` rows with kind ``mode`` and text ``duct`` or
+``quad``; the ULog parser makes them from the ``ductam_mode`` topic). A mode holds from its event
+until the next event of another mode, and the last one until the end of the trial.
+
+Fallback: duct activity. A stretch where either ducted fan turns faster than
+``activity_fraction`` of ``max_duct_rpm`` (or is commanded beyond ``activity_fraction`` when there
+is no RPM) is called duct mode, the rest quad mode; stretches shorter than ``min_segment_s`` are
+merged into their neighbours. This is a proxy: a duct-mode flight with idle ducts reads as quad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.metrics.base import NotApplicable, Window
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Mode, Trial
+
+__all__ = ["ModeSegment", "ModeSegmentation", "SegmentationSource", "mode_segments", "trial_mode"]
+
+
+class SegmentationSource(StrEnum):
+    EVENTS = "events"
+    DUCT_RPM = "duct_rpm"
+    DUCT_COMMAND = "duct_command"
+
+
+@dataclass(frozen=True)
+class ModeSegment:
+    """One stretch of one mode, trial clock s."""
+
+    mode: Mode
+    start_s: float
+    end_s: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+
+@dataclass(frozen=True)
+class ModeSegmentation:
+    segments: tuple[ModeSegment, ...]
+    source: SegmentationSource
+
+    def modes(self) -> tuple[Mode, ...]:
+        return tuple(dict.fromkeys(s.mode for s in self.segments))
+
+    def mode_at(self, t_s: float) -> Mode:
+        for s in self.segments:
+            if s.start_s <= t_s <= s.end_s:
+                return s.mode
+        return Mode.UNKNOWN
+
+    def duration(self, mode: Mode) -> float:
+        return float(sum(s.duration_s for s in self.segments if s.mode is mode))
+
+
+def _from_events(trial: Trial, end_s: float) -> tuple[ModeSegment, ...]:
+    rows: list[tuple[float, Mode]] = []
+    for s in trial.find(StreamKind.EVENTS):
+        d = s.data
+        sel = d["kind"].astype("string").str.lower() == "mode"
+        for t, text in zip(d.loc[sel, "t"].to_numpy(np.float64),
+                           d.loc[sel, "text"].astype("string").str.strip().str.lower(),
+                           strict=True):
+            if text in ("duct", "quad"):
+                rows.append((float(t), Mode(str(text))))
+    rows.sort(key=lambda r: r[0])
+    segs: list[ModeSegment] = []
+    for t, mode in rows:
+        if segs and segs[-1].mode is mode:
+            continue
+        if segs:
+            segs[-1] = ModeSegment(segs[-1].mode, segs[-1].start_s, t)
+        segs.append(ModeSegment(mode, t, max(end_s, t)))
+    return tuple(segs)
+
+
+def _runs(t: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
+          min_segment_s: float) -> tuple[ModeSegment, ...]:
+    edges = np.flatnonzero(np.diff(active.astype(np.int8))) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges, [t.size]])
+    segs: list[ModeSegment] = []
+    for a, b in zip(starts, ends, strict=True):
+        mode = Mode.DUCT if active[a] else Mode.QUAD
+        t0, t1 = float(t[a]), float(t[b] if b < t.size else t[-1])
+        if segs and (segs[-1].mode is mode or t1 - t0 < min_segment_s):
+            segs[-1] = ModeSegment(segs[-1].mode, segs[-1].start_s, t1)
+        elif segs and segs[-1].duration_s < min_segment_s:
+            segs[-1] = ModeSegment(mode, segs[-1].start_s, t1)
+        else:
+            segs.append(ModeSegment(mode, t0, t1))
+    merged: list[ModeSegment] = []
+    for s in segs:
+        if merged and merged[-1].mode is s.mode:
+            merged[-1] = ModeSegment(s.mode, merged[-1].start_s, s.end_s)
+        else:
+            merged.append(s)
+    return tuple(merged)
+
+
+def mode_segments(
+    trial: Trial,
+    window: Window | None = None,
+    activity_fraction: float = 0.05,
+    min_segment_s: float = 0.5,
+) -> ModeSegmentation | NotApplicable:
+    """Segment the trial into quad / duct stretches (see the module docstring)."""
+    win = Window.of(window)
+    _, end = trial.time_span()
+    segs = _from_events(trial, float(end))
+    if segs:
+        clipped = []
+        for s in segs:
+            a = s.start_s if win.start_s is None else max(s.start_s, win.start_s)
+            b = s.end_s if win.end_s is None else min(s.end_s, win.end_s)
+            if b > a:
+                clipped.append(ModeSegment(s.mode, a, b))
+        if clipped:
+            return ModeSegmentation(tuple(clipped), SegmentationSource.EVENTS)
+    params = trial.meta.vehicle
+    rpm = trial.frame(StreamKind.RPM)
+    if rpm is not None and len(rpm) and np.isfinite(rpm[["rpm5", "rpm6"]].to_numpy()).any():
+        part = win.clip(rpm)
+        vals = np.abs(part[["rpm5", "rpm6"]].to_numpy(np.float64))
+        active = np.nanmax(np.nan_to_num(vals, nan=0.0), axis=1) > (
+            activity_fraction * params.max_duct_rpm)
+        if part.shape[0] >= 2:
+            return ModeSegmentation(_runs(part["t"].to_numpy(np.float64), active, min_segment_s),
+                                    SegmentationSource.DUCT_RPM)
+    act = trial.frame(StreamKind.ACTUATORS)
+    if act is not None and len(act) and np.isfinite(act[["u5", "u6"]].to_numpy()).any():
+        part = win.clip(act)
+        vals = np.abs(part[["u5", "u6"]].to_numpy(np.float64))
+        active = np.nanmax(np.nan_to_num(vals, nan=0.0), axis=1) > activity_fraction
+        if part.shape[0] >= 2:
+            return ModeSegmentation(_runs(part["t"].to_numpy(np.float64), active, min_segment_s),
+                                    SegmentationSource.DUCT_COMMAND)
+    return NotApplicable("no mode events, no duct RPM and no duct commands in the window")
+
+
+def trial_mode(trial: Trial, segmentation: ModeSegmentation | NotApplicable) -> Mode:
+    """The trial's mode: the manifest's when given, else from the segmentation (both: mixed)."""
+    if trial.meta.mode is not Mode.UNKNOWN:
+        return trial.meta.mode
+    if isinstance(segmentation, NotApplicable):
+        return Mode.UNKNOWN
+    modes = set(segmentation.modes())
+    if modes == {Mode.DUCT, Mode.QUAD}:
+        return Mode.MIXED
+    return modes.pop() if modes else Mode.UNKNOWN

@@ -1,0 +1,133 @@
+"""Fan speed profiles: ducted fans T5, T6 (signed: negative = reversed = pull) and rotors T1-T4.
+
+Per fan, over the window: signed mean, mean |rpm|, peak (the signed value of the largest |rpm|),
+mean during contact (over the union of the contact intervals), and the sign of the duct effort
+(``push`` / ``pull`` / ``idle``: the sign of the mean during contact, else of the peak; ``idle``
+when below ``idle_fraction`` of the maximum speed). ``aligned`` is the RPM stream on a time axis
+relative to the first contact onset (``t_rel_s``; the paper's RPM figures start at contact).
+All values are in rpm (rev/min), on the stream's own samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ductam_logs.metrics.base import MIN_SAMPLES, NotApplicable, Window
+from ductam_logs.metrics.contact import Contact
+from ductam_logs.model.trial import VehicleParams
+
+__all__ = ["FanProfile", "RpmProfiles", "rpm_profiles"]
+
+DUCTS = ("rpm5", "rpm6")
+ROTORS = ("rpm1", "rpm2", "rpm3", "rpm4")
+
+
+@dataclass(frozen=True)
+class FanProfile:
+    """One fan's speed statistics, rpm."""
+
+    channel: str
+    mean_rpm: float
+    mean_abs_rpm: float
+    peak_rpm: float
+    contact_mean_rpm: float | None
+    sign: str
+    samples: int
+
+
+@dataclass(frozen=True, eq=False)
+class RpmProfiles:
+    """Fan speed statistics over a window and the profile aligned to contact onset.
+
+    ``duct_*`` combine both ducts (means of their samples together; peak = the signed value of
+    the largest |rpm| of either); ``None`` where the ducts have no finite samples.
+    """
+
+    ducts: tuple[FanProfile, ...]
+    rotors: tuple[FanProfile, ...]
+    duct_mean_rpm: float | None
+    duct_peak_rpm: float | None
+    duct_contact_mean_rpm: float | None
+    duct_sign: str | None
+    onset_s: float | None
+    aligned: pd.DataFrame | None
+    window: Window
+
+
+def _sign(value: float, limit: float) -> str:
+    if abs(value) < limit:
+        return "idle"
+    return "push" if value > 0 else "pull"
+
+
+def _in_contacts(t: np.ndarray, contacts: Sequence[Contact]) -> np.ndarray:
+    m = np.zeros(t.shape, dtype=bool)
+    for c in contacts:
+        m |= (t >= c.start_s) & (t <= c.end_s)
+    return m
+
+
+def _profile(t: np.ndarray, v: np.ndarray, name: str, contacts: Sequence[Contact],
+             idle: float) -> FanProfile | None:
+    ok = np.isfinite(v)
+    if ok.sum() < MIN_SAMPLES:
+        return None
+    tv, vv = t[ok], v[ok]
+    peak = float(vv[np.argmax(np.abs(vv))])
+    cm = _in_contacts(tv, contacts)
+    contact_mean = float(vv[cm].mean()) if cm.any() else None
+    sign = _sign(contact_mean if contact_mean is not None else peak, idle)
+    return FanProfile(name, float(vv.mean()), float(np.abs(vv).mean()), peak, contact_mean,
+                      sign, int(ok.sum()))
+
+
+def rpm_profiles(
+    rpm: pd.DataFrame,
+    params: VehicleParams,
+    contacts: Sequence[Contact] = (),
+    window: Window | None = None,
+    *,
+    pre_s: float = 1.0,
+    post_s: float = 5.0,
+    idle_fraction: float = 0.05,
+) -> RpmProfiles | NotApplicable:
+    """Fan profiles of an RPM frame over ``window`` (see the module docstring)."""
+    win = Window.of(window)
+    part = win.clip(rpm)
+    if len(part) < MIN_SAMPLES:
+        return NotApplicable(f"only {len(part)} rpm samples in window {win.describe()}")
+    t = part["t"].to_numpy(np.float64)
+    ducts = tuple(p for c in DUCTS
+                  if (p := _profile(t, part[c].to_numpy(np.float64), c, contacts,
+                                    idle_fraction * params.max_duct_rpm)) is not None)
+    rotors = tuple(p for c in ROTORS
+                   if (p := _profile(t, part[c].to_numpy(np.float64), c, contacts,
+                                     idle_fraction * params.max_rotor_rpm)) is not None)
+    if not ducts and not rotors:
+        return NotApplicable("no finite fan speed in the rpm stream")
+    duct_mean = duct_peak = duct_contact = None
+    duct_sign = None
+    if ducts:
+        dv = part[[p.channel for p in ducts]].to_numpy(np.float64)
+        dt = np.repeat(t[:, None], dv.shape[1], axis=1)
+        ok = np.isfinite(dv)
+        vals, times = dv[ok], dt[ok]
+        duct_mean = float(vals.mean())
+        duct_peak = float(vals[np.argmax(np.abs(vals))])
+        cm = _in_contacts(times, contacts)
+        duct_contact = float(vals[cm].mean()) if cm.any() else None
+        duct_sign = _sign(duct_contact if duct_contact is not None else duct_peak,
+                          idle_fraction * params.max_duct_rpm)
+    onset = min((c.start_s for c in contacts), default=None)
+    aligned = None
+    if onset is not None:
+        sel = (rpm["t"] >= onset - pre_s) & (rpm["t"] <= onset + post_s)
+        aligned = rpm.loc[sel].copy()
+        aligned.insert(0, "t_rel_s", aligned["t"] - onset)
+        aligned = aligned.reset_index(drop=True)
+    return RpmProfiles(ducts, rotors, duct_mean, duct_peak, duct_contact, duct_sign, onset,
+                       aligned, win)
