@@ -1,23 +1,674 @@
-"""Vicon Nexus / Tracker CSV export (scaffold: being implemented)."""
+"""Vicon Nexus / Tracker CSV exports to position, attitude, markers and force streams.
+
+File layout (Nexus "Export CSV" and Tracker "Export to CSV"): one or more sections, each
+
+1. the section name (``Devices``, ``Joints``, ``Model Outputs``, ``Segments``,
+   ``Trajectories``, or Tracker's ``Objects``), possibly padded with delimiters;
+2. the section rate in Hz (the camera frame rate; for ``Devices`` the device rate);
+3. the names row: ``Subject:Item`` once per column group (Tracker writes
+   ``Global Angle Subject:Item``; Devices write ``Device - Quantity``);
+4. ``Frame,Sub Frame,<labels>`` (``RX,RY,RZ,TX,TY,TZ`` / ``X,Y,Z`` / ``Fx,Fy,Fz,Mx,My,Mz``...);
+5. the units row (``rad``/``deg``, ``mm``/``cm``/``m``, ``N``, ``N.mm``...);
+6. data rows, then a blank or all-delimiter line (or the end of the file).
+
+Quirks handled: CRLF, comma padding, ``;`` delimiter with decimal comma, Windows exponents
+(``7.23023e-006``) and NaN spellings (``1.#QNAN``), empty cells (NaN, reported as GAP issues per
+body / marker / device), garbage cells (NaN + a CORRUPTION issue naming line and column),
+frame numbers going backwards (rows sorted, NON_MONOTONIC issue), a truncated last row
+(TRUNCATED issue), rows without a frame number (dropped, SAMPLES_LOST issue). A file whose
+structure is broken (no ``Frame`` row, a rate that is not a number) is a ParseError.
+
+What becomes which stream (``topic`` = the section name):
+
+* ``Objects`` / ``Segments`` groups with ``TX,TY,TZ`` -> ``position``; with ``RX,RY,RZ`` ->
+  ``attitude``. Rotations are helical (rotation vector, Vicon's default) or Euler XYZ
+  (``R = Rx Ry Rz``) with ``options.rotation == "euler_xyz"``; ``RW,RX,RY,RZ`` groups are read as
+  quaternions. Angles in ``rad`` or ``deg`` from the units row (no unit: rad for Objects,
+  deg for Segments, with a UNITS issue); lengths ``mm``/``cm``/``m`` to metres.
+* ``Trajectories`` -> one ``markers`` stream per subject (long format ``t, marker, x, y, z``);
+  a marker ``Subject:Marker`` is named ``Marker``; names without a subject (unlabelled ``*12``)
+  keep their name and go to body ``unlabeled``. Derivative columns (``X'``...) are skipped.
+* ``Model Outputs`` groups with ``X,Y,Z`` in a length unit (joint centres, virtual markers) ->
+  ``markers`` streams per subject (topic ``Model Outputs``); the rest (angles, moments, powers)
+  is skipped with an OTHER issue counting the columns.
+* ``Joints`` (local, parent-relative kinematics) -> skipped with an OTHER issue.
+* ``Devices`` groups of one device (``Plate 1 - Force``, ``Plate 1 - Moment``...) with
+  ``Fx,Fy,Fz`` (N, kN) and ``Mx,My,Mz`` (``N.mm`` -> N m, ``N.m``) -> one ``force`` stream per
+  device, body = the device name (sensor axes as in the file, rotated only by ``options.frame``).
+  Centre-of-pressure and other channels are skipped with an OTHER issue.
+
+Body names: the names-row text without Tracker's ``Global/Local Angle/Position`` prefix;
+``Subject:Subject`` (Tracker objects, e.g. ``DasKebab2:DasKebab2``) -> ``Subject``;
+``Subject:Segment`` with different parts (Nexus segments) -> ``Subject/Segment``.
+``options.bodies`` maps names to trial bodies; its keys may be the raw text (``Subject:Item``),
+the derived name, or the subject. A file with exactly one pose body maps it to ``"vehicle"``
+unless ``options.bodies`` names it or maps some other name to ``"vehicle"``; markers of that
+body's subject follow it. The simulator writes Tracker-style files (``Objects``, subjects
+``DuctAM`` and objects such as ``cart``, mm and rad, 100 Hz, frames from 1), which its manifest
+maps with ``DuctAM = "vehicle"``.
+
+Frames and clock: Vicon's world is z up, so the default convention is ENU (identity);
+``options.frame`` overrides it. There is no time column: with ``first`` the smallest frame
+number in the file, ``t_source = (Frame - first) / rate`` (+ ``Sub Frame / device_rate`` for
+Devices, whose camera rate comes from another section or from the number of sub frames).
+``source_clock = "vicon_frame"``; the offset is ``options.clock_offset_s`` or 0 (the source
+already starts at 0 s).
+"""
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
 
 from ductam_logs.errors import ParseError
-from ductam_logs.model.trial import SourceData
-from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.model.frames import (
+    FrameConvention,
+    FrameConversion,
+    conversion_for,
+    euler_zyx_from_quat,
+    normalize_quat,
+    quat_from_euler_xyz,
+    quat_from_rotvec,
+)
+from ductam_logs.model.schema import StreamKind, make_frame
+from ductam_logs.model.trial import (
+    VEHICLE,
+    Clock,
+    DataQualityIssue,
+    IssueKind,
+    SourceData,
+    SourceInfo,
+    Stream,
+)
+from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
+from ductam_logs.parsers.csv_common import (
+    NumericBlock,
+    gap_issue,
+    head_text,
+    length_scale,
+    line_cells,
+    order_issue,
+    read_numeric_block,
+    read_text,
+    stable_order,
+)
+
+__all__ = ["SECTION_NAMES", "ViconCsvParser"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Section names of Nexus and Tracker exports.
+SECTION_NAMES: Final = ("Devices", "Joints", "Model Outputs", "Segments", "Trajectories",
+                        "Objects")
+_POSE_SECTIONS: Final = ("Objects", "Segments")
+_BLANK = re.compile(r"^[ \t,;]*\r?$", re.M)
+_PREFIX = re.compile(r"^(?:Global|Local)\s+(?:Angle|Position|Rotation|Translation)?\s*",
+                     re.IGNORECASE)
+_ANGLE_TO_RAD: Final = {"rad": 1.0, "radians": 1.0, "deg": np.pi / 180.0, "degrees": np.pi / 180.0}
+_FORCE_TO_N: Final = {"n": 1.0, "kn": 1000.0}
+_MOMENT_TO_NM: Final = {"n.mm": 1e-3, "nmm": 1e-3, "mm.n": 1e-3, "n·mm": 1e-3, "n*mm": 1e-3,
+                        "n.m": 1.0, "nm": 1.0, "m.n": 1.0, "n·m": 1.0, "n*m": 1.0,
+                        "kn.m": 1e3, "kn.mm": 1.0}
+_CLOCK: Final = "vicon_frame"
+_UNLABELED: Final = "unlabeled"
 
 
+# --------------------------------------------------------------------------- header model
+@dataclass(frozen=True)
+class _Group:
+    """One column group: names-row text and its columns (indices, labels, units)."""
+
+    name: str
+    columns: tuple[int, ...]
+    labels: tuple[str, ...]
+    units: tuple[str, ...]
+
+    def column(self, label: str) -> int | None:
+        for c, lab in zip(self.columns, self.labels, strict=True):
+            if lab.upper() == label.upper():
+                return c
+        return None
+
+    def unit(self, label: str) -> str:
+        for lab, u in zip(self.labels, self.units, strict=True):
+            if lab.upper() == label.upper():
+                return u
+        return ""
+
+
+@dataclass(frozen=True)
+class _Section:
+    """One parsed section (rows sorted by frame and sub frame)."""
+
+    name: str
+    line: int
+    rate_hz: float
+    groups: tuple[_Group, ...]
+    frame: FloatArray
+    sub_frame: FloatArray
+    values: FloatArray
+    issues: tuple[DataQualityIssue, ...]
+
+
+@dataclass
+class _Build:
+    """What the stream builders accumulate (local to one parse call)."""
+
+    source: str
+    conv: FrameConversion
+    clock: Clock
+    streams: list[Stream] = field(default_factory=list)
+    issues: list[DataQualityIssue] = field(default_factory=list)
+
+
+def _subject_item(raw: str) -> tuple[str, str]:
+    name = _PREFIX.sub("", raw.strip()).strip()
+    if ":" in name:
+        subject, item = name.split(":", 1)
+        return subject.strip(), item.strip()
+    return "", name
+
+
+def body_name(raw: str) -> str:
+    """Derived body name of a names-row text (see the module docstring)."""
+    subject, item = _subject_item(raw)
+    if not subject:
+        return item
+    if not item or subject == item:
+        return subject
+    return f"{subject}/{item}"
+
+
+def _float_cell(text: str) -> float | None:
+    try:
+        return float(text.strip().replace(",", "."))
+    except ValueError:
+        return None
+
+
+# --------------------------------------------------------------------------- reading
+class _Reader:
+    """Walks the text section by section."""
+
+    def __init__(self, path: Path, text: str) -> None:
+        self.path = path
+        self.text = text
+        self.pos = 0
+        self.line = 1
+        m = re.search(r"^Frame\s*([,;])", text, re.M)
+        if m is None:
+            raise ParseError(path, "no 'Frame,Sub Frame,...' row: not a Vicon CSV export")
+        self.sep = m.group(1)
+
+    def at_end(self) -> bool:
+        return self.pos >= len(self.text)
+
+    def next_line(self) -> str:
+        end = self.text.find("\n", self.pos)
+        if end < 0:
+            end = len(self.text)
+        out = self.text[self.pos:end]
+        self.pos = end + 1
+        self.line += 1
+        return out.rstrip("\r")
+
+    def skip_blank(self) -> None:
+        while not self.at_end():
+            m = _BLANK.match(self.text, self.pos)
+            if m is None:
+                return
+            self.next_line()
+
+    def header_line(self, what: str) -> str:
+        if self.at_end():
+            raise ParseError(self.path, f"line {self.line}: file ends before the {what}")
+        return self.next_line()
+
+
+def _groups(names: list[str], labels: list[str], units: list[str]) -> tuple[_Group, ...]:
+    spans: list[tuple[str, list[int]]] = []
+    for c in range(2, len(labels)):
+        if not labels[c]:
+            continue
+        name = names[c] if c < len(names) else ""
+        if name:
+            spans.append((name, []))
+        elif not spans:
+            spans.append(("", []))
+        spans[-1][1].append(c)
+    return tuple(
+        _Group(name, tuple(cols), tuple(labels[c] for c in cols),
+               tuple(units[c] if c < len(units) else "" for c in cols))
+        for name, cols in spans
+    )
+
+
+def _read_section(reader: _Reader, source: str, first: bool) -> _Section:
+    path, sep = reader.path, reader.sep
+    start_line = reader.line
+    name_cells = [c for c in line_cells(reader.header_line("section name"), sep) if c]
+    name = name_cells[0] if name_cells else ""
+    if name not in SECTION_NAMES and first:
+        raise ParseError(path, f"line {start_line}: {name[:40]!r} is not a Vicon section name "
+                               f"({', '.join(SECTION_NAMES)})")
+    rate_line = reader.line
+    rate_cells = [c for c in line_cells(reader.header_line("rate line"), sep) if c]
+    rate = _float_cell(rate_cells[0]) if rate_cells else None
+    if rate is None or not np.isfinite(rate) or rate <= 0:
+        shown = rate_cells[0][:40] if rate_cells else ""
+        raise ParseError(path, f"line {rate_line}: section {name!r} rate {shown!r} is not a "
+                               "positive number of Hz")
+    names = line_cells(reader.header_line("names row"), sep)
+    frame_line = reader.line
+    labels = line_cells(reader.header_line("'Frame,Sub Frame' row"), sep)
+    if not labels or labels[0] != "Frame":
+        raise ParseError(path, f"line {frame_line}: expected 'Frame{sep}Sub Frame{sep}...' in "
+                               f"section {name!r}, found {sep.join(labels)[:60]!r}")
+    units = line_cells(reader.header_line("units row"), sep)
+    width = len(labels)
+    data_start, data_line = reader.pos, reader.line
+    m = _BLANK.search(reader.text, data_start)
+    data_end = m.start() if m else len(reader.text)
+    block_text = reader.text[data_start:data_end]
+    n_lines = block_text.count("\n")
+    reader.pos = data_end
+    reader.line = data_line + n_lines
+    decimal = "."
+    if sep == ";":
+        first_row = block_text.split("\n", 1)[0]
+        if "," in first_row:
+            decimal = ","
+    block = read_numeric_block(path, block_text, width, data_line, sep, decimal)
+    groups = _groups(names, labels, units)
+    return _finish_section(source, name, start_line, rate, groups, labels, block)
+
+
+def _label(labels: list[str], column: int) -> str:
+    return labels[column] if column < len(labels) else "?"
+
+
+def _finish_section(source: str, name: str, line: int, rate: float, groups: tuple[_Group, ...],
+                    labels: list[str], block: NumericBlock) -> _Section:
+    issues: list[DataQualityIssue] = []
+    values = block.values
+    if block.garbage:
+        shown = ", ".join(
+            f"line {g.line} column {g.column + 1} ({_label(labels, g.column)}) {g.text[:20]!r}"
+            for g in block.garbage[:5])
+        more = f" and {len(block.garbage) - 5} more" if len(block.garbage) > 5 else ""
+        issues.append(DataQualityIssue(
+            IssueKind.CORRUPTION, source,
+            f"{name}: {len(block.garbage)} unreadable cell(s) set to NaN: {shown}{more}",
+            stream=name, count=len(block.garbage)))
+    if block.extra_cells:
+        issues.append(DataQualityIssue(
+            IssueKind.OTHER, source,
+            f"{name}: {block.extra_cells} cell(s) beyond the {len(labels)} labelled columns "
+            "ignored", stream=name, count=block.extra_cells))
+    if block.short_last_row:
+        issues.append(DataQualityIssue(
+            IssueKind.TRUNCATED, source,
+            f"{name}: the last row is cut short (file truncated); its missing cells are NaN",
+            stream=name, count=1))
+    frame = values[:, 0].copy()
+    sub = values[:, 1].copy() if values.shape[1] > 1 else np.zeros(len(values))
+    sub[~np.isfinite(sub)] = 0.0
+    bad = ~np.isfinite(frame)
+    if bad.any():
+        issues.append(DataQualityIssue(
+            IssueKind.SAMPLES_LOST, source,
+            f"{name}: {int(bad.sum())} row(s) without a frame number dropped",
+            stream=name, count=int(bad.sum())))
+        keep = ~bad
+        values, frame, sub = values[keep], frame[keep], sub[keep]
+    key = frame * 1e6 + sub
+    ordered = order_issue(source, name, key, f"{name}: frame number")
+    if ordered is not None:
+        issues.append(ordered)
+    order = stable_order([sub, frame])
+    if order is not None:
+        values, frame, sub = values[order], frame[order], sub[order]
+    if len(frame) == 0:
+        issues.append(DataQualityIssue(IssueKind.NO_DATA, source, f"{name}: no data rows",
+                                       stream=name))
+    return _Section(name, line, rate, groups, frame, sub, values, tuple(issues))
+
+
+# --------------------------------------------------------------------------- naming
+@dataclass(frozen=True)
+class _Naming:
+    """Source names to trial body names (see the module docstring)."""
+
+    bodies: Mapping[str, str]
+    auto_vehicle: str | None  # derived name of the sole pose body mapped to the vehicle
+    auto_subject: str | None
+
+    def pose(self, raw: str) -> str:
+        subject, _ = _subject_item(raw)
+        derived = body_name(raw)
+        for key in (raw.strip(), _PREFIX.sub("", raw.strip()), derived, subject):
+            if key and key in self.bodies:
+                return self.bodies[key]
+        if self.auto_vehicle is not None and derived == self.auto_vehicle:
+            return VEHICLE
+        return derived
+
+    def subject(self, subject: str) -> str:
+        if not subject:
+            return self.bodies.get(_UNLABELED, _UNLABELED)
+        if subject in self.bodies:
+            return self.bodies[subject]
+        if self.auto_subject is not None and subject == self.auto_subject:
+            return VEHICLE
+        return subject
+
+
+def _naming(sections: list[_Section], bodies: Mapping[str, str]) -> _Naming:
+    pose_raw = [g.name for s in sections if s.name in _POSE_SECTIONS for g in s.groups
+                if g.column("TX") is not None or g.column("RX") is not None]
+    derived = list(dict.fromkeys(body_name(r) for r in pose_raw))
+    if len(derived) != 1 or VEHICLE in bodies.values():
+        return _Naming(bodies, None, None)
+    raw = pose_raw[0]
+    subject, _ = _subject_item(raw)
+    keys = {raw.strip(), _PREFIX.sub("", raw.strip()), derived[0], subject}
+    if any(k in bodies for k in keys if k):
+        return _Naming(bodies, None, None)
+    return _Naming(bodies, derived[0], subject or derived[0])
+
+
+def _wanted(topics: tuple[str, ...], section: str, raw: str, naming: _Naming) -> bool:
+    if not topics or section in topics:
+        return True
+    subject, _ = _subject_item(raw)
+    return bool({raw.strip(), body_name(raw), subject, naming.pose(raw)} & set(topics))
+
+
+# --------------------------------------------------------------------------- builders
+def _skipped(b: _Build, section: str, what: str, n: int, labels: list[str]) -> None:
+    if n:
+        shown = ", ".join(dict.fromkeys(labels))[:120]
+        b.issues.append(DataQualityIssue(
+            IssueKind.OTHER, b.source, f"{section}: {n} column(s) skipped ({what}: {shown})",
+            stream=section, count=n))
+
+
+def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Naming,
+                rotation: str) -> list[str]:
+    """Position and attitude streams of one group; returns the labels it did not use."""
+    used: set[str] = set()
+    body = naming.pose(g.name)
+    v = s.values
+    missing = np.zeros(len(t), dtype=bool)
+    tx = [g.column(a) for a in ("TX", "TY", "TZ")]
+    if all(c is not None for c in tx):
+        unit = g.unit("TX")
+        scale = length_scale(unit)
+        if scale is None:
+            scale = 1e-3
+            b.issues.append(DataQualityIssue(
+                IssueKind.UNITS, b.source,
+                f"{s.name} {g.name!r}: length unit {unit!r} unknown, assumed mm",
+                stream=f"position/{body}"))
+        xyz = v[:, [c for c in tx if c is not None]] * scale
+        missing |= ~np.all(np.isfinite(xyz), axis=1)
+        xyz = b.conv.positions(xyz)
+        b.streams.append(Stream(
+            StreamKind.POSITION, body,
+            make_frame(StreamKind.POSITION, t, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}),
+            b.source, topic=s.name, clock=b.clock))
+        used |= {"TX", "TY", "TZ"}
+    q = _rotation(b, s, g, body, rotation)
+    if q is not None:
+        used |= {"RX", "RY", "RZ", "RW"}
+        missing |= ~np.all(np.isfinite(q), axis=1)
+        q = b.conv.quaternions(q)
+        eul = euler_zyx_from_quat(q)
+        b.streams.append(Stream(
+            StreamKind.ATTITUDE, body,
+            make_frame(StreamKind.ATTITUDE, t, {
+                "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
+                "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}),
+            b.source, topic=s.name, clock=b.clock))
+    cols = [c for c in g.columns if c < v.shape[1]]
+    gap = gap_issue(b.source, f"position/{body}", f"{s.name} {body_name(g.name)!r}", t, missing,
+                    cells=int(np.count_nonzero(~np.isfinite(v[:, cols]))))
+    if gap is not None:
+        b.issues.append(gap)
+    return [lab for lab in g.labels if lab.upper() not in used]
+
+
+def _rotation(b: _Build, s: _Section, g: _Group, body: str, rotation: str) -> FloatArray | None:
+    rc = [g.column(a) for a in ("RX", "RY", "RZ")]
+    if not all(c is not None for c in rc):
+        return None
+    v = s.values
+    cw = g.column("RW")
+    if cw is not None:  # quaternion export
+        q = v[:, [cw, *[c for c in rc if c is not None]]]
+        return normalize_quat(q)
+    unit = g.unit("RX").strip().lower()
+    scale = _ANGLE_TO_RAD.get(unit)
+    if scale is None:
+        default = "rad" if s.name == "Objects" else "deg"
+        scale = _ANGLE_TO_RAD[default]
+        b.issues.append(DataQualityIssue(
+            IssueKind.UNITS, b.source,
+            f"{s.name} {g.name!r}: angle unit {unit!r} unknown, assumed {default}",
+            stream=f"attitude/{body}"))
+    angles = v[:, [c for c in rc if c is not None]] * scale
+    if rotation == "euler_xyz":
+        return quat_from_euler_xyz(angles)
+    return quat_from_rotvec(angles)
+
+
+def _markers_stream(b: _Build, section: str, body: str, t: FloatArray, names: list[str],
+                    xyz: FloatArray) -> None:
+    """One long-format markers stream; ``xyz`` is (frames, markers, 3) in metres, source axes."""
+    n, m = xyz.shape[0], xyz.shape[1]
+    flat = b.conv.positions(xyz.reshape(n * m, 3))
+    frame = make_frame(StreamKind.MARKERS, np.repeat(t, m), {
+        "marker": np.tile(np.array(names, dtype=object), n),
+        "x": flat[:, 0], "y": flat[:, 1], "z": flat[:, 2]})
+    b.streams.append(Stream(StreamKind.MARKERS, body, frame, b.source, topic=section,
+                            clock=b.clock))
+    miss = ~np.isfinite(xyz)
+    for k, name in enumerate(names):
+        gap = gap_issue(b.source, f"markers/{body}", f"{section} marker {name!r}", t,
+                        np.any(miss[:, k, :], axis=1), cells=int(miss[:, k, :].sum()))
+        if gap is not None:
+            b.issues.append(gap)
+
+
+def _marker_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
+                   topics: tuple[str, ...]) -> None:
+    by_subject: dict[str, list[tuple[str, list[int], float]]] = {}
+    skipped: list[str] = []
+    for g in s.groups:
+        cols = [g.column(a) for a in ("X", "Y", "Z")]
+        scale = length_scale(g.unit("X"))
+        if not all(c is not None for c in cols) or scale is None:
+            skipped += [f"{body_name(g.name)} {lab}" for lab in g.labels]
+            continue
+        if not _wanted(topics, s.name, g.name, naming):
+            continue
+        subject, item = _subject_item(g.name)
+        by_subject.setdefault(subject, []).append((item, [c for c in cols if c is not None],
+                                                   scale))
+        skipped += [f"{item} {lab}" for lab in g.labels if lab.upper() not in ("X", "Y", "Z")]
+    for subject, markers in by_subject.items():
+        idx = [c for _, cs, _ in markers for c in cs]
+        scales = np.repeat(np.array([sc for _, _, sc in markers]), 3)
+        xyz = (s.values[:, idx] * scales).reshape(len(t), len(markers), 3)
+        _markers_stream(b, s.name, naming.subject(subject), t, [mk for mk, _, _ in markers], xyz)
+    what = "derivatives or non-length outputs" if s.name == "Trajectories" else "not positions"
+    _skipped(b, s.name, what, len(skipped), skipped)
+
+
+def _device_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
+                   topics: tuple[str, ...]) -> None:
+    devices: dict[str, list[_Group]] = {}
+    for g in s.groups:
+        device = g.name.split(" - ", 1)[0].strip() or "device"
+        devices.setdefault(device, []).append(g)
+    skipped: list[str] = []
+    n_skipped = 0
+    for device, groups in devices.items():
+        cols: dict[str, FloatArray] = {}
+        used: set[tuple[str, int]] = set()
+        for g in groups:
+            for c, lab, unit in zip(g.columns, g.labels, g.units, strict=True):
+                key = lab.rsplit(".", 1)[-1].strip().lower()
+                u = unit.strip().lower().replace(" ", "")
+                if key in ("fx", "fy", "fz"):
+                    scale = _FORCE_TO_N.get(u)
+                    if scale is None:
+                        scale = 1.0
+                        b.issues.append(DataQualityIssue(
+                            IssueKind.UNITS, b.source,
+                            f"Devices {device!r} {lab}: force unit {unit!r} unknown, assumed N",
+                            stream=f"force/{device}"))
+                    cols.setdefault(key, s.values[:, c] * scale)
+                    used.add((g.name, c))
+                elif key in ("mx", "my", "mz"):
+                    scale = _MOMENT_TO_NM.get(u)
+                    if scale is None:
+                        scale = 1e-3
+                        b.issues.append(DataQualityIssue(
+                            IssueKind.UNITS, b.source,
+                            f"Devices {device!r} {lab}: moment unit {unit!r} unknown, "
+                            "assumed N.mm", stream=f"force/{device}"))
+                    cols.setdefault(key, s.values[:, c] * scale)
+                    used.add((g.name, c))
+        rest = [f"{device} {lab}" for g in groups for c, lab in zip(g.columns, g.labels,
+                                                                    strict=True)
+                if (g.name, c) not in used]
+        wanted = _wanted(topics, s.name, device, naming)
+        if not any(k in cols for k in ("fx", "fy", "fz")) or not wanted:
+            if wanted:
+                skipped += rest
+                n_skipped += len(rest)
+            continue
+        skipped += rest
+        n_skipped += len(rest)
+        body = naming.bodies.get(device, device)
+        nan = np.full(len(t), np.nan)
+        f = b.conv.positions(np.stack([cols.get(k, nan) for k in ("fx", "fy", "fz")], axis=1))
+        m = b.conv.positions(np.stack([cols.get(k, nan) for k in ("mx", "my", "mz")], axis=1))
+        b.streams.append(Stream(StreamKind.FORCE, body, make_frame(StreamKind.FORCE, t, {
+            "fx": f[:, 0], "fy": f[:, 1], "fz": f[:, 2],
+            "tx": m[:, 0], "ty": m[:, 1], "tz": m[:, 2]}), b.source, topic=s.name,
+            clock=b.clock))
+        present = np.stack([cols[k] for k in ("fx", "fy", "fz") if k in cols], axis=1)
+        miss = ~np.all(np.isfinite(present), axis=1)
+        gap = gap_issue(b.source, f"force/{body}", f"Devices {device!r}", t, miss,
+                        cells=int((~np.isfinite(present)).sum()))
+        if gap is not None:
+            b.issues.append(gap)
+    _skipped(b, s.name, "not force or moment channels", n_skipped, skipped)
+
+
+def _camera_rate(s: _Section, sections: list[_Section]) -> float:
+    others = [o.rate_hz for o in sections if o.name != "Devices"]
+    if others:
+        return others[0]
+    n_sub = int(np.nanmax(s.sub_frame)) + 1 if s.sub_frame.size else 1
+    return s.rate_hz / max(n_sub, 1)
+
+
+# --------------------------------------------------------------------------- the parser
 class ViconCsvParser:
-    """Vicon Nexus / Tracker CSV export."""
+    """Vicon Nexus / Tracker CSV export (sections ``Objects``, ``Segments``, ``Trajectories``,
+    ``Devices``, ``Model Outputs``, ``Joints``); see the module docstring."""
 
     name = "vicon-csv"
-    description = "Vicon Nexus / Tracker CSV export"
-    suffixes: tuple[str, ...] = (".csv", )
+    description = "Vicon Nexus / Tracker CSV export (Objects, Segments, Trajectories, Devices)"
+    suffixes: tuple[str, ...] = (".csv",)
 
     def sniff(self, path: Path) -> bool:
-        return False
+        """True when the first non-empty line is a section name and the next is a rate."""
+        head = head_text(path)
+        if head is None:
+            return False
+        lines = [ln for ln in head.splitlines() if ln.strip(" \t,;\r")]
+        if len(lines) < 2:
+            return False
+        first = lines[0].strip().rstrip(",; \t")
+        rate = lines[1].strip().rstrip(",; \t")
+        return first in SECTION_NAMES and _float_cell(rate) is not None
 
     def parse(self, path: Path, options: ParseOptions) -> SourceData:
-        raise ParseError(path, "vicon-csv parser not implemented yet")
+        """Read every section; see the module docstring for what becomes which stream."""
+        if options.rotation not in ("helical", "euler_xyz"):
+            raise ParseError(path, f"rotation option {options.rotation!r} unknown; "
+                                   "use 'helical' or 'euler_xyz'")
+        source = source_id_for(path, options)
+        text = read_text(path, "Vicon CSV")
+        reader = _Reader(path, text)
+        reader.skip_blank()
+        sections: list[_Section] = []
+        while not reader.at_end():
+            sections.append(_read_section(reader, source, not sections))
+            reader.skip_blank()
+        if not sections:
+            raise ParseError(path, "no Vicon section found")
+        frame = options.frame if options.frame is not None else FrameConvention.ENU
+        offset = options.clock_offset_s if options.clock_offset_s is not None else 0.0
+        clock = Clock(_CLOCK, offset)
+        b = _Build(source, conversion_for(frame), clock)
+        naming = _naming(sections, options.bodies)
+        firsts = [float(np.min(s.frame)) for s in sections if s.frame.size]
+        first = min(firsts) if firsts else 0.0
+        for s in sections:
+            b.issues.extend(s.issues)
+            self._section_streams(b, s, sections, first, offset, naming, options)
+        size, digest = file_digest(path)
+        details = {
+            "sections": ", ".join(s.name for s in sections),
+            "rate_hz": ", ".join(f"{s.name}={s.rate_hz:g}" for s in sections),
+            "frames": ", ".join(
+                f"{s.name}={int(s.frame.min())}-{int(s.frame.max())} ({len(s.frame)} rows)"
+                if s.frame.size else f"{s.name}=none" for s in sections),
+            "first_frame": f"{first:g}",
+            "delimiter": reader.sep,
+            "rotation": options.rotation,
+            "frame": str(frame),
+        }
+        info = SourceInfo(id=source, path=str(path), format=self.name, role=options.role,
+                          size_bytes=size, sha256=digest, clock=clock,
+                          details=MappingProxyType(details))
+        return SourceData(info, tuple(b.streams), tuple(b.issues))
+
+    @staticmethod
+    def _section_streams(b: _Build, s: _Section, sections: list[_Section], first: float,
+                         offset: float, naming: _Naming, options: ParseOptions) -> None:
+        if not s.frame.size:
+            return
+        if s.name == "Devices":
+            cam = _camera_rate(s, sections)
+            t = (s.frame - first) / cam + s.sub_frame / s.rate_hz + offset
+            _device_groups(b, s, t, naming, options.topics)
+            return
+        t = (s.frame - first) / s.rate_hz + offset
+        if s.name in _POSE_SECTIONS:
+            skipped: list[str] = []
+            for g in s.groups:
+                if not _wanted(options.topics, s.name, g.name, naming):
+                    continue
+                skipped += [f"{body_name(g.name)} {lab}"
+                            for lab in _pose_group(b, s, g, t, naming, options.rotation)]
+            _skipped(b, s.name, "not pose columns", len(skipped), skipped)
+        elif s.name in ("Trajectories", "Model Outputs"):
+            _marker_groups(b, s, t, naming, options.topics)
+        else:
+            n = sum(len(g.columns) for g in s.groups)
+            what = ("parent-relative joint kinematics" if s.name == "Joints"
+                    else "unknown section")
+            _skipped(b, s.name, what, n, [g.name for g in s.groups])
