@@ -85,12 +85,15 @@ class FrameConversion:
         return np.array(self.body, dtype=np.float64)
 
     def positions(self, xyz: npt.ArrayLike) -> FloatArray:
-        """World-frame vectors (N, 3) in source axes to trial world axes (same units)."""
-        return np.asarray(xyz, dtype=np.float64) @ self.world_matrix.T
+        """World-frame vectors (N, 3) in source axes to trial world axes (same units).
+
+        A NaN component stays in its own output component (no ``0 * NaN`` spreading).
+        """
+        return _apply_axes(self.world, xyz)
 
     def body_vectors(self, xyz: npt.ArrayLike) -> FloatArray:
         """Body-frame vectors (N, 3), e.g. angular velocity or specific force, to FLU."""
-        return np.asarray(xyz, dtype=np.float64) @ self.body_matrix.T
+        return _apply_axes(self.body, xyz)
 
     def quaternions(self, q_wxyz: npt.ArrayLike) -> FloatArray:
         """Source body-to-world quaternions (N, 4; w, x, y, z) to trial ones, unit length.
@@ -108,6 +111,17 @@ class FrameConversion:
         # keep the sign convention of the input where it is unambiguous (w >= 0 by default)
         out[ok] = q_new
         return out
+
+
+def _apply_axes(matrix: Matrix3, xyz: npt.ArrayLike) -> FloatArray:
+    """``xyz @ matrix.T`` using only the non-zero entries, so NaN does not leak across axes."""
+    v = np.asarray(xyz, dtype=np.float64)
+    out = np.zeros(v.shape, dtype=np.float64)
+    for i, row in enumerate(matrix):
+        for j, c in enumerate(row):
+            if c != 0.0:
+                out[..., i] += c * v[..., j]
+    return out
 
 
 def conversion_for(convention: FrameConvention | str) -> FrameConversion:
