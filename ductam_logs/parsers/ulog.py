@@ -1,23 +1,219 @@
-"""PX4 ULog flight log (scaffold: being implemented)."""
+"""PX4 ULog flight logs (``.ulg``) to trial streams, read with pyulog.
+
+What is read (body ``vehicle`` unless said; instance 0 of a topic is its main stream, other
+instances become extra streams whose topic is ``name[multi_id]``):
+
+============================  ===================  ==========================================
+topic                         stream               notes
+============================  ===================  ==========================================
+vehicle_local_position        position             x y z, vx vy vz
+vehicle_attitude              attitude             q (also body rates in old logs)
+vehicle_angular_velocity      angular_velocity     else vehicle_rates, else vehicle_attitude
+sensor_combined               acceleration         else vehicle_acceleration
+trajectory_setpoint           reference            else vehicle_local_position_setpoint
+vehicle_attitude_setpoint     attitude_reference   q_d, thrust_body
+actuator_motors               actuators            normalized already
+actuator_outputs              actuators            PWM, normalized with VehicleParams
+esc_status                    rpm                  first esc_count ESCs
+vehicle_odometry, vehicle_    position + attitude  pose_frame / velocity_frame respected
+mocap_odometry, vehicle_
+visual_odometry
+logged messages, ductam_mode, events (body "")     one stream, sorted by time
+vehicle_status
+============================  ===================  ==========================================
+
+Clock: ``px4_boot_us``; ``t_trial = timestamp_us * 1e-6 + offset`` with ``offset = -(start
+timestamp of the log)`` unless :attr:`ParseOptions.clock_offset_s` is given. Frames: PX4
+NED/FRD to z-up/FLU with ``ned_flip`` by default (:attr:`ParseOptions.frame` overrides).
+Sample times are never changed. Dropouts, corruption, a cut-off end and empty topics become
+data-quality issues; a file pyulog cannot read at all raises :class:`ParseError`.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Final
 
-from ductam_logs.errors import ParseError
-from ductam_logs.model.trial import SourceData
-from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.model.frames import FrameConvention, conversion_for
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import IssueKind, SourceData, SourceInfo
+from ductam_logs.parsers.base import ParseOptions, source_id_for
+from ductam_logs.parsers.ulog_actuators import (
+    build_actuator_motors,
+    build_actuator_outputs,
+    build_rpm,
+)
+from ductam_logs.parsers.ulog_events import LoggedText, build_events
+from ductam_logs.parsers.ulog_motion import (
+    build_acceleration,
+    build_angular_velocity,
+    build_attitude,
+    build_odometry,
+    build_position,
+)
+from ductam_logs.parsers.ulog_quality import file_issues
+from ductam_logs.parsers.ulog_read import ULogRead, has_ulog_magic, read_ulog
+from ductam_logs.parsers.ulog_setpoints import build_attitude_reference, build_reference
+from ductam_logs.parsers.ulog_topics import Built, TopicTable, ULogContext
+
+__all__ = ["DEFAULT_FRAME", "ULOG_TOPICS", "ULogParser"]
+
+#: The axis convention of PX4 logs unless the options say otherwise.
+DEFAULT_FRAME: Final = FrameConvention.NED_FLIP
+
+#: Every topic the parser reads (pyulog is asked for exactly these).
+ULOG_TOPICS: Final = (
+    "vehicle_local_position", "vehicle_attitude", "vehicle_angular_velocity", "vehicle_rates",
+    "sensor_combined", "vehicle_acceleration", "trajectory_setpoint",
+    "vehicle_local_position_setpoint", "vehicle_attitude_setpoint", "actuator_motors",
+    "actuator_outputs", "esc_status", "vehicle_odometry", "vehicle_mocap_odometry",
+    "vehicle_visual_odometry", "ductam_mode", "vehicle_status",
+)
+
+_Builder = Callable[[ULogContext, TopicTable], "Built | None"]
+
+#: (stream kind, topics in order of preference, builder); the first topic present is used.
+_ONE_OF: Final[tuple[tuple[StreamKind, tuple[str, ...], _Builder], ...]] = (
+    (StreamKind.POSITION, ("vehicle_local_position",), build_position),
+    (StreamKind.ATTITUDE, ("vehicle_attitude",), build_attitude),
+    (StreamKind.ANGULAR_VELOCITY,
+     ("vehicle_angular_velocity", "vehicle_rates", "vehicle_attitude"), build_angular_velocity),
+    (StreamKind.ACCELERATION, ("sensor_combined", "vehicle_acceleration"), build_acceleration),
+    (StreamKind.REFERENCE, ("trajectory_setpoint", "vehicle_local_position_setpoint"),
+     build_reference),
+    (StreamKind.ATTITUDE_REFERENCE, ("vehicle_attitude_setpoint",), build_attitude_reference),
+)
+#: Topics that each give their own streams, in this order after the ones above.
+_EACH: Final[tuple[tuple[str, _Builder], ...]] = (
+    ("actuator_motors", build_actuator_motors),
+    ("actuator_outputs", build_actuator_outputs),
+    ("esc_status", build_rpm),
+    ("vehicle_odometry", build_odometry),
+    ("vehicle_mocap_odometry", build_odometry),
+    ("vehicle_visual_odometry", build_odometry),
+)
+_INFO_KEYS: Final = ("sys_name", "ver_sw", "ver_hw", "ver_sw_branch", "sys_os_name",
+                     "sys_uuid", "time_ref_utc")
+_MAX_DETAIL_CHARS: Final = 500
+
+
+def _tables(read: ULogRead) -> Mapping[str, tuple[TopicTable, ...]]:
+    """The loaded topic instances by name, instance 0 first."""
+    ulog = read.ulog
+    formats = ulog.message_formats
+    by_name: dict[str, list[TopicTable]] = {}
+    for d in ulog.data_list:
+        fmt = formats.get(d.name)
+        counts = {f[2]: int(f[1]) for f in fmt.fields} if fmt is not None else {}
+        by_name.setdefault(d.name, []).append(
+            TopicTable(d.name, int(d.multi_id), MappingProxyType(d.data),
+                       MappingProxyType(counts)))
+    return {k: tuple(sorted(v, key=lambda t: t.multi_id)) for k, v in by_name.items()}
+
+
+def _build_all(ctx: ULogContext, tables: Mapping[str, tuple[TopicTable, ...]]) -> Built:
+    built = Built()
+    for _kind, names, builder in _ONE_OF:
+        for name in names:
+            parts = [builder(ctx, t) for t in tables.get(name, ())]
+            found = [p for p in parts if p is not None]
+            if found:
+                for part in found:
+                    built = built + part
+                break
+    for name, builder in _EACH:
+        for table in tables.get(name, ()):
+            each = builder(ctx, table)
+            if each is not None:
+                built = built + each
+    return built
+
+
+def _logged_texts(ulog: Any) -> list[LoggedText]:
+    texts = [LoggedText(int(m.timestamp), int(m.log_level), str(m.message))
+             for m in ulog.logged_messages]
+    for tag, messages in ulog.logged_messages_tagged.items():
+        texts += [LoggedText(int(m.timestamp), int(m.log_level), str(m.message), int(tag))
+                  for m in messages]
+    return texts
+
+
+def _short(value: object) -> str:
+    text = str(value)
+    if len(text) <= _MAX_DETAIL_CHARS:
+        return text
+    return f"{text[:_MAX_DETAIL_CHARS]}... ({len(text)} chars)"
+
+
+def _details(read: ULogRead, frame: FrameConvention, loaded: Sequence[str]) -> dict[str, str]:
+    """Provenance facts of the log as str -> str."""
+    ulog = read.ulog
+    info = ulog.msg_info_dict
+    details = {key: _short(info[key]) for key in _INFO_KEYS if key in info}
+    release = ulog.get_version_info_str()
+    if release:
+        details["ver_sw_release"] = release
+    start, last = int(ulog.start_timestamp), int(ulog.last_timestamp)
+    details.update({
+        "start_timestamp_us": str(start),
+        "last_timestamp_us": str(last),
+        "duration_s": f"{(last - start) * 1e-6:.6f}",
+        "appended_data": "true" if ulog.has_data_appended else "false",
+        "file_corruption": "true" if ulog.file_corruption else "false",
+        "truncated_bytes": str(read.tail.bytes_lost),
+        "dropouts": str(len(ulog.dropouts)),
+        "dropout_total_ms": str(sum(int(d.duration) for d in ulog.dropouts)),
+        "frame": frame.value,
+        "topics": ",".join(loaded),
+    })
+    for key, value in info.items():
+        if isinstance(value, str | int | float) and key not in _INFO_KEYS:
+            details[f"info.{key}"] = _short(value)
+    return details
 
 
 class ULogParser:
-    """PX4 ULog flight log."""
+    """PX4 ULog flight log (pyulog)."""
 
     name = "ulog"
-    description = "PX4 ULog flight log"
-    suffixes: tuple[str, ...] = (".ulg", )
+    description = "PX4 ULog flight log (.ulg): pose, setpoints, actuators, ESC rpm, events"
+    suffixes: tuple[str, ...] = (".ulg",)
 
     def sniff(self, path: Path) -> bool:
-        return False
+        """True for a file starting with the ULog magic bytes (whatever its suffix)."""
+        return path.is_file() and has_ulog_magic(path)
 
     def parse(self, path: Path, options: ParseOptions) -> SourceData:
-        raise ParseError(path, "ulog parser not implemented yet")
+        """Read ``path`` into streams on the trial clock (see the module docstring)."""
+        path = Path(path)
+        wanted = [t for t in ULOG_TOPICS if not options.topics or t in options.topics]
+        read = read_ulog(path, wanted)
+        ulog = read.ulog
+        frame = FrameConvention(options.frame or DEFAULT_FRAME)
+        start_us = int(ulog.start_timestamp)
+        offset = (options.clock_offset_s if options.clock_offset_s is not None
+                  else -start_us * 1e-6)
+        source = source_id_for(path, options)
+        ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle)
+        tables = _tables(read)
+        built = _build_all(ctx, tables)
+        built = built + build_events(ctx, _logged_texts(ulog), _first(tables, "ductam_mode"),
+                                     _first(tables, "vehicle_status"))
+        issues = list(built.issues) + file_issues(ctx, read, wanted, tables)
+        kinds = {s.kind for s in built.streams}
+        if StreamKind.POSITION not in kinds and StreamKind.ATTITUDE not in kinds:
+            issues.append(ctx.issue(IssueKind.MISSING, "no vehicle position or attitude in "
+                                    "this log (no local position, attitude or odometry topic)"))
+        info = SourceInfo(
+            id=source, path=str(path), format=self.name, role=options.role or "flight_log",
+            size_bytes=read.size_bytes, sha256=read.sha256, clock=ctx.clock,
+            details=MappingProxyType(_details(read, frame, sorted(tables))),
+        )
+        return SourceData(info, built.streams, tuple(issues))
+
+
+def _first(tables: Mapping[str, tuple[TopicTable, ...]], name: str) -> TopicTable | None:
+    found = tables.get(name, ())
+    return found[0] if found else None

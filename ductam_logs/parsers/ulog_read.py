@@ -1,0 +1,203 @@
+"""Reading a PX4 ULog file with pyulog, and checking how its last message ends.
+
+:func:`read_ulog` reads the file once into memory (the bytes also give the size and sha256 of
+the source), lets pyulog parse the wanted topics from memory, turns every pyulog failure into a
+one-line :class:`~ductam_logs.errors.ParseError`, captures what pyulog prints about corruption
+(instead of letting it reach stdout) and finds where the last complete message ends, so that a
+truncated file can be reported with the number of bytes lost.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+from ductam_logs.errors import ParseError
+
+__all__ = ["ULOG_MAGIC", "TailCheck", "ULogRead", "find_tail", "has_ulog_magic", "read_ulog"]
+
+#: The first 7 bytes of every ULog file ("ULog" + 0x01 0x12 0x35).
+ULOG_MAGIC: Final = b"ULog\x01\x12\x35"
+#: Header length: magic, version byte, uint64 start timestamp (us).
+HEADER_BYTES: Final = 16
+
+#: ULog message types of the specification (B, F, I, M, P, Q, A, R, D, L, C, S, O).
+_KNOWN_TYPES: Final = frozenset(b"BFIMPQARDLCSO")
+_SYNC_MAGIC: Final = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
+_HEADER = struct.Struct("<HB")
+#: Messages a tail anchor must be followed by (or the end) to count as a real message start.
+_ANCHOR_MESSAGES: Final = 8
+_ANCHOR_TRIES: Final = 40
+
+
+def has_ulog_magic(path: Path) -> bool:
+    """True when ``path`` is a readable file starting with the ULog magic bytes."""
+    try:
+        with path.open("rb") as fh:
+            return fh.read(len(ULOG_MAGIC)) == ULOG_MAGIC
+    except OSError:
+        return False
+
+
+@dataclass(frozen=True)
+class TailCheck:
+    """How the message sequence ends.
+
+    Attributes:
+        checked: False when no reliable message boundary could be found (then nothing is said).
+        end_offset: byte offset just after the last complete message.
+        file_size: size of the file in bytes.
+        last_type: type letter of the incomplete last message (``""`` if complete).
+    """
+
+    checked: bool
+    end_offset: int
+    file_size: int
+    last_type: str = ""
+
+    @property
+    def truncated(self) -> bool:
+        return self.checked and self.end_offset < self.file_size
+
+    @property
+    def bytes_lost(self) -> int:
+        return self.file_size - self.end_offset if self.truncated else 0
+
+
+@dataclass(frozen=True, eq=False)
+class ULogRead:
+    """A parsed ULog and facts about the file.
+
+    Attributes:
+        ulog: the :class:`pyulog.ULog` object (only the wanted topics are loaded).
+        size_bytes / sha256: of the whole file.
+        tail: where the last complete message ends.
+        pyulog_output: what pyulog printed while parsing (corruption warnings), one line each.
+    """
+
+    ulog: Any
+    size_bytes: int
+    sha256: str
+    tail: TailCheck
+    pyulog_output: tuple[str, ...]
+
+
+def _walk(buf: bytes, start: int) -> tuple[int, int, str] | None:
+    """Follow message headers from ``start``: (end of the last complete message, complete
+    messages walked, type letter of an incomplete last message or ``""``).
+
+    Returns None when a header with an unknown type or zero size is met (then ``start`` is not
+    a message boundary, or the file is corrupt there).
+    """
+    n = len(buf)
+    pos = start
+    count = 0
+    unpack = _HEADER.unpack_from
+    while pos + 3 <= n:
+        size, msg_type = unpack(buf, pos)
+        if msg_type not in _KNOWN_TYPES or size == 0:
+            return None
+        if pos + 3 + size > n:
+            return (pos, count, chr(msg_type))
+        pos += 3 + size
+        count += 1
+    if pos < n:  # 1 or 2 stray bytes: a header cut short
+        return (pos, count, "?")
+    return (pos, count, "")
+
+
+def _appended_offset(buf: bytes) -> int:
+    """The last appended-data offset of the flag-bits message, or 0 (none / no B message)."""
+    if len(buf) < HEADER_BYTES + 3 + 40:
+        return 0
+    size, msg_type = _HEADER.unpack_from(buf, HEADER_BYTES)
+    if msg_type != ord("B") or size < 40:
+        return 0
+    offsets = struct.unpack_from("<3Q", buf, HEADER_BYTES + 3 + 16)
+    valid = [o for o in offsets if HEADER_BYTES < o < len(buf)]
+    return max(valid, default=0)
+
+
+def _anchors(buf: bytes, pattern: bytes, offset: int) -> list[int]:
+    """Up to a few message starts near the end: occurrences of ``pattern`` minus ``offset``."""
+    found: list[int] = []
+    end = len(buf)
+    while len(found) < _ANCHOR_TRIES:
+        idx = buf.rfind(pattern, HEADER_BYTES, end)
+        if idx < 0:
+            break
+        if idx - offset >= HEADER_BYTES:
+            found.append(idx - offset)
+        end = idx + len(pattern) - 1
+    return found
+
+
+def find_tail(buf: bytes, data_msg_ids: Sequence[int]) -> TailCheck:
+    """Where the last complete ULog message of ``buf`` ends.
+
+    Walking every header from the start costs about a third of pyulog's own parse, so the walk
+    starts from an anchor near the end: the last sync message, or the last data message of one
+    of ``data_msg_ids`` (a candidate counts when at least 8 well-formed messages follow it).
+    Without a usable anchor the file is walked from its start (or from the last appended-data
+    offset). When the walk meets bytes that are not messages (corruption that pyulog
+    resynchronised over) nothing is claimed.
+    """
+    n = len(buf)
+    floor = _appended_offset(buf)
+    candidates = _anchors(buf, b"\x08\x00S" + _SYNC_MAGIC, 0)[:4]
+    for msg_id in data_msg_ids[:2]:
+        candidates += _anchors(buf, b"D" + struct.pack("<H", msg_id), 2)
+    for start in sorted({c for c in candidates if c >= floor}, reverse=True):
+        walked = _walk(buf, start)
+        if walked is not None and walked[1] >= _ANCHOR_MESSAGES:
+            return TailCheck(True, walked[0], n, walked[2])
+    walked = _walk(buf, floor or HEADER_BYTES)
+    if walked is None:
+        return TailCheck(False, n, n)
+    return TailCheck(True, walked[0], n, walked[2])
+
+
+class _Capture(io.StringIO):
+    """Collects pyulog's prints."""
+
+
+def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
+    """Parse ``path`` with pyulog, loading only ``topics``.
+
+    Raises:
+        ParseError: the file cannot be opened, is empty, is not a ULog, or pyulog fails on it.
+    """
+    from pyulog import ULog
+    from pyulog.exceptions import ULogException
+
+    try:
+        buf = path.read_bytes()
+    except OSError as err:
+        raise ParseError(path, f"cannot read file ({err.strerror or err})") from err
+    if not buf:
+        raise ParseError(path, "file is empty")
+    if not buf.startswith(ULOG_MAGIC):
+        raise ParseError(path, "not a ULog file (no 'ULog' magic bytes at the start)")
+    if len(buf) < HEADER_BYTES:
+        raise ParseError(path, f"ULog header cut short ({len(buf)} of {HEADER_BYTES} bytes)")
+    out = _Capture()
+    try:
+        with contextlib.redirect_stdout(out):
+            ulog = ULog(io.BytesIO(buf), message_name_filter_list=list(topics),
+                        disable_str_exceptions=True)
+    except ULogException as err:
+        raise ParseError(path, f"pyulog cannot read it: {err}") from err
+    except (struct.error, ValueError, KeyError, IndexError, TypeError, OverflowError,
+            UnicodeDecodeError, EOFError) as err:
+        raise ParseError(path, f"pyulog failed ({type(err).__name__}: {err})") from err
+    ids = sorted(((len(d.data["timestamp"]), d.msg_id) for d in ulog.data_list), reverse=True)
+    tail = find_tail(buf, [msg_id for _, msg_id in ids])
+    lines = tuple(dict.fromkeys(line.strip() for line in out.getvalue().splitlines()
+                                if line.strip()))
+    return ULogRead(ulog, len(buf), hashlib.sha256(buf).hexdigest(), tail, lines)

@@ -1,0 +1,161 @@
+"""Typed access to one pyulog topic instance, and the context the ULog stream builders share.
+
+pyulog gives each topic instance as a dict of flat numpy arrays (``q[0]``..``q[3]``,
+``esc[0].esc_rpm``). :class:`TopicTable` hides that layout: float64 columns by name, vectors by
+base name, and the sample times on the trial clock. Builders never touch pyulog objects.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from ductam_logs.model.frames import FrameConversion
+from ductam_logs.model.schema import StreamKind, make_frame
+from ductam_logs.model.trial import Clock, DataQualityIssue, IssueKind, Stream, VehicleParams
+
+__all__ = ["PX4_BOOT_CLOCK", "Built", "TopicTable", "ULogContext"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: The source clock of every ULog stream: PX4 microseconds since boot.
+PX4_BOOT_CLOCK: Final = "px4_boot_us"
+
+
+@dataclass(frozen=True, eq=False)
+class TopicTable:
+    """One instance of one logged topic.
+
+    Attributes:
+        name: topic name, e.g. ``"actuator_outputs"``.
+        multi_id: instance number (0 = the main instance).
+        columns: pyulog's flattened field arrays (read only here).
+        field_counts: array sizes of the topic's top-level fields from the log's format, e.g.
+            ``{"esc": 8}`` for ``esc_report[8] esc`` (0 for scalars).
+    """
+
+    name: str
+    multi_id: int
+    columns: Mapping[str, npt.NDArray[Any]]
+    field_counts: Mapping[str, int]
+
+    @property
+    def topic(self) -> str:
+        """``name`` for instance 0, else ``name[multi_id]``."""
+        return self.name if self.multi_id == 0 else f"{self.name}[{self.multi_id}]"
+
+    def __len__(self) -> int:
+        return int(self.columns["timestamp"].shape[0])
+
+    def has(self, field: str) -> bool:
+        return field in self.columns
+
+    def has_vector(self, base: str, size: int) -> bool:
+        return all(f"{base}[{i}]" in self.columns for i in range(size))
+
+    def raw(self, field: str) -> npt.NDArray[Any]:
+        """The field's array as logged (its own dtype)."""
+        return self.columns[field]
+
+    def col(self, field: str) -> FloatArray:
+        """The field as float64; all-NaN when the field is absent."""
+        arr = self.columns.get(field)
+        if arr is None:
+            return np.full(len(self), np.nan)
+        return arr.astype(np.float64)
+
+    def first_col(self, *fields: str) -> FloatArray | None:
+        """The first of ``fields`` that exists, as float64, or None."""
+        for f in fields:
+            if f in self.columns:
+                return self.columns[f].astype(np.float64)
+        return None
+
+    def vector(self, base: str, size: int) -> FloatArray:
+        """``base[0]..base[size-1]`` stacked to (N, size) float64; NaN for absent entries."""
+        out = np.full((len(self), size), np.nan)
+        for i in range(size):
+            arr = self.columns.get(f"{base}[{i}]")
+            if arr is not None:
+                out[:, i] = arr
+        return out
+
+    def scalars(self, names: Sequence[str]) -> FloatArray | None:
+        """Fields ``names`` stacked to (N, len(names)) float64 when all exist, else None."""
+        if not all(n in self.columns for n in names):
+            return None
+        return np.stack([self.columns[n].astype(np.float64) for n in names], axis=1)
+
+    def timestamps_us(self, field: str = "timestamp") -> npt.NDArray[np.int64]:
+        return self.columns[field].astype(np.int64)
+
+
+@dataclass(frozen=True)
+class ULogContext:
+    """What every builder needs: axes, clock, vehicle channel mapping, source id.
+
+    Attributes:
+        source: the source id of the streams and issues.
+        conversion: source axes (NED/FRD) to trial axes (z-up / FLU).
+        start_us: the log's start timestamp (us since boot).
+        offset_s: ``t_trial = t_boot_s + offset_s``.
+        vehicle: channel mapping and PWM settings.
+    """
+
+    source: str
+    conversion: FrameConversion
+    start_us: int
+    offset_s: float
+    vehicle: VehicleParams
+
+    @property
+    def clock(self) -> Clock:
+        return Clock(PX4_BOOT_CLOCK, self.offset_s)
+
+    def trial_time(self, t_us: npt.NDArray[np.int64]) -> FloatArray:
+        """Microseconds since boot to the trial clock in s (exact relative to the log start)."""
+        rel = (t_us - np.int64(self.start_us)).astype(np.float64) * 1e-6
+        return rel + (self.start_us * 1e-6 + self.offset_s)
+
+    def issue(self, kind: IssueKind, message: str, stream: str | None = None, count: int = 0,
+              t_start_s: float | None = None, duration_s: float | None = None
+              ) -> DataQualityIssue:
+        return DataQualityIssue(kind, self.source, message, stream, count, t_start_s,
+                                duration_s)
+
+    def stream(self, kind: StreamKind, topic: str, t_us: npt.NDArray[np.int64],
+               columns: Mapping[str, npt.ArrayLike], body: str = "vehicle") -> Built:
+        """A stream on the trial clock; rows are sorted by time when the log's were not."""
+        t = self.trial_time(t_us)
+        issues: tuple[DataQualityIssue, ...] = ()
+        if t.size > 1:
+            backwards = int(np.count_nonzero(np.diff(t) < 0))
+            if backwards:
+                order = np.argsort(t, kind="stable")
+                t = t[order]
+                columns = {k: np.asarray(v)[order] for k, v in columns.items()}
+                issues = (self.issue(IssueKind.NON_MONOTONIC,
+                                     f"{topic}: timestamp goes backwards {backwards} times; "
+                                     "rows sorted by time", kind.value, backwards),)
+        frame: pd.DataFrame = make_frame(kind, t, columns)
+        return Built((Stream(kind, body, frame, self.source, topic, self.clock),), issues)
+
+
+@dataclass(frozen=True, eq=False)
+class Built:
+    """Streams and data-quality issues produced by one builder."""
+
+    streams: tuple[Stream, ...] = ()
+    issues: tuple[DataQualityIssue, ...] = ()
+
+    def __add__(self, other: Built) -> Built:
+        return Built(self.streams + other.streams, self.issues + other.issues)
+
+    @staticmethod
+    def of_issue(issue: DataQualityIssue) -> Built:
+        return Built((), (issue,))
