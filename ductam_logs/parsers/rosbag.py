@@ -1,23 +1,481 @@
-"""ROS 1 bag, ROS 2 bag directory (sqlite3/mcap) or ROS 2 MCAP (scaffold: being implemented)."""
+"""ROS bags: ROS 1 ``.bag``, ROS 2 bag directories (sqlite3 or mcap storage), bare ROS 2
+``.mcap`` / ``.db3``, read with ``rosbags.highlevel.AnyReader``.
+
+Message types and their streams, frames, time and body naming: see
+:mod:`ductam_logs.parsers.ros_messages` and :mod:`ductam_logs.parsers.ros_streams`.
+px4_msgs and mavros_msgs come from the packaged definitions
+(:func:`ductam_logs.parsers.ros_types.typestore`) when the bag stores none.
+
+Nothing is lost silently:
+
+* types nobody reads are counted and listed (one OTHER issue);
+* the counts a bag announces (metadata.yaml, the MCAP statistics, the ROS 1 index) are compared
+  with the messages read; when a ROS 2 bag *directory* yields fewer (rosbags matches storage
+  channels to metadata.yaml by QoS and skips the ones that differ), its storage files are read
+  directly and the issue says how many were recovered;
+* messages that fail to decode are counted (SAMPLES_LOST);
+* a truncated or corrupted MCAP (bare or inside a bag directory) or ROS 1 bag keeps what precedes
+  the damage (TRUNCATED / CORRUPTION, with counts). Empty or junk input is a ParseError.
+"""
 
 from __future__ import annotations
 
+import re
+from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Protocol
 
 from ductam_logs.errors import ParseError
-from ductam_logs.model.trial import SourceData
-from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
+from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
+from ductam_logs.parsers.mcap_scan import MCAP_MAGIC, McapScan, mcap_profile, scan_mcap
+from ductam_logs.parsers.ros_messages import MessageSpec, spec_for
+from ductam_logs.parsers.ros_streams import TopicCollector, context_for
+
+__all__ = ["RosbagParser"]
+
+ROS1_MAGIC = b"#ROSBAG V2.0"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+@dataclass(frozen=True)
+class _Conn:
+    """One topic connection as we need it (rosbags or our own scanners)."""
+
+    topic: str
+    msgtype: str
+    announced: int
+
+
+@dataclass
+class _ReadState:
+    """Counts of one parse (mutable, local to the parse)."""
+
+    read: Counter[str] = field(default_factory=Counter)
+    issues: list[DataQualityIssue] = field(default_factory=list)
+    storage: str = ""
+    ros_version: int = 2
+    start_ns: int | None = None
+    end_ns: int | None = None
+
+
+def _head(path: Path, n: int = 16) -> bytes:
+    try:
+        with path.open("rb") as fh:
+            return fh.read(n)
+    except OSError:
+        return b""
 
 
 class RosbagParser:
-    """ROS 1 bag, ROS 2 bag directory (sqlite3/mcap) or ROS 2 MCAP."""
+    """ROS 1 bag, ROS 2 bag directory (sqlite3/mcap) or ROS 2 MCAP, via rosbags."""
 
     name = "rosbag"
     description = "ROS 1 bag, ROS 2 bag directory (sqlite3/mcap) or ROS 2 MCAP"
-    suffixes: tuple[str, ...] = (".bag", ".mcap", ".db3", "/", )
+    suffixes: tuple[str, ...] = (".bag", ".mcap", ".db3", "/")
 
     def sniff(self, path: Path) -> bool:
+        """ROS 1 magic, a directory with metadata.yaml, a .db3 SQLite file, or ros2 MCAP."""
+        try:
+            if path.is_dir():
+                return (path / "metadata.yaml").is_file()
+            head = _head(path)
+        except OSError:
+            return False
+        if head.startswith(ROS1_MAGIC):
+            return True
+        if head.startswith(SQLITE_MAGIC):
+            return path.suffix.lower() == ".db3"
+        if head.startswith(MCAP_MAGIC):
+            return mcap_profile(path) == "ros2"
         return False
 
     def parse(self, path: Path, options: ParseOptions) -> SourceData:
-        raise ParseError(path, "rosbag parser not implemented yet")
+        """Read the bag into streams; see the module docs for what is read and reported."""
+        if not path.exists():
+            raise ParseError(path, "no such file or directory")
+        if path.is_file() and path.stat().st_size == 0:
+            raise ParseError(path, "file is empty")
+        source_id = source_id_for(path, options)
+        collector = TopicCollector(source_id, options, context_for(options))
+        state = _ReadState()
+        conns = _read_any(path, options, collector, state, source_id)
+        collected = collector.finish()
+        issues = [*state.issues, *collected.issues]
+        issues.extend(_unread_issues(conns, source_id, options))
+        if not collected.streams:
+            issues.append(DataQualityIssue(
+                IssueKind.NO_DATA, source_id,
+                "nothing to normalize: no message of a type this parser reads "
+                f"({len(conns)} topics, {sum(c.announced for c in conns)} messages)"))
+        size, digest = file_digest(path)
+        info = SourceInfo(
+            id=source_id, path=str(path), format=self.name, role=options.role,
+            size_bytes=size, sha256=digest, clock=collected.clock,
+            details=MappingProxyType(_details(state, conns)))
+        return SourceData(info, collected.streams, tuple(issues))
+
+
+# ---------------------------------------------------------------------------- reading
+def _wanted(conns: Sequence[_Conn], options: ParseOptions,
+            collector: TopicCollector) -> set[str]:
+    """Topics to read: known types, restricted by ``options.topics`` (topics or TF frames)."""
+    known = {c.topic for c in conns if spec_for(c.msgtype) is not None}
+    if not options.topics:
+        return known
+    topics = {c.topic for c in conns}
+    chosen = {t for t in options.topics if t in topics}
+    frames = [t for t in options.topics if t not in topics]
+    tf_topics = {c.topic for c in conns if (s := spec_for(c.msgtype)) and s.role == "tf"}
+    if frames:
+        chosen |= tf_topics
+        collector.restrict_tf_frames(frames)
+    return chosen & known
+
+
+def _tf_restriction(options: ParseOptions, conns: Sequence[_Conn],
+                    collector: TopicCollector) -> None:
+    """``bodies`` naming TF child frames restricts TF to those frames."""
+    if options.topics or not options.bodies:
+        return
+    topics = {c.topic for c in conns}
+    frames = [k for k in options.bodies if k not in topics and not k.startswith("/")]
+    tf = any((s := spec_for(c.msgtype)) and s.role == "tf" for c in conns)
+    if frames and tf:
+        collector.restrict_tf_frames(frames)
+
+
+def _read_any(path: Path, options: ParseOptions, collector: TopicCollector,
+              state: _ReadState, source_id: str) -> list[_Conn]:
+    """Read with AnyReader; fall back to the raw scanners on damaged files."""
+    from rosbags.highlevel import AnyReaderError
+
+    is_dir = path.is_dir()
+    head = b"" if is_dir else _head(path)
+    if not is_dir and not head.startswith((ROS1_MAGIC, SQLITE_MAGIC, MCAP_MAGIC)):
+        raise ParseError(path, "not a ROS bag (no ROS 1, SQLite or MCAP magic)")
+    state.ros_version = 1 if head.startswith(ROS1_MAGIC) else 2
+    try:
+        return _read_with_rosbags([path], options, collector, state, source_id, is_dir)
+    except AnyReaderError as err:
+        reason = str(err) or type(err).__name__
+        if head.startswith(MCAP_MAGIC):
+            return _read_mcap_scan([path], options, collector, state, source_id, reason)
+        if head.startswith(ROS1_MAGIC):
+            from ductam_logs.parsers.ros1_scan import read_ros1_scan
+
+            return read_ros1_scan(path, options, collector, state, source_id, reason)
+        if is_dir:
+            files = sorted(path.glob("*.mcap"))
+            if files and "metadata" not in reason.lower():
+                return _read_mcap_scan(files, options, collector, state, source_id, reason,
+                                       announced=_metadata_total(path))
+        raise ParseError(path, f"cannot read bag: {reason}") from err
+
+
+def _read_with_rosbags(paths: Sequence[Path], options: ParseOptions, collector: TopicCollector,
+                       state: _ReadState, source_id: str, is_dir: bool) -> list[_Conn]:
+    from rosbags.highlevel import AnyReader
+
+    from ductam_logs.parsers.ros_types import typestore
+
+    own = typestore(state.ros_version)
+    with AnyReader(list(paths), default_typestore=own) as reader:
+        state.storage = _storage_name(reader, paths[0])
+        if reader.message_count:
+            state.start_ns, state.end_ns = reader.start_time, reader.end_time
+        conns = _merge_conns(_Conn(c.topic, c.msgtype, int(c.msgcount))
+                             for c in reader.connections)
+        _tf_restriction(options, conns, collector)
+        wanted = _wanted(conns, options, collector)
+        selected = [c for c in reader.connections if c.topic in wanted]
+        if selected:
+            _decode_all(reader, own, selected, collector, state)
+    if is_dir:
+        lost = {c.topic: c.announced - state.read[c.topic] for c in conns
+                if c.topic in wanted and state.read[c.topic] < c.announced}
+        if lost:
+            _recover_directory(paths[0], options, collector, state, source_id, lost)
+    else:
+        _compare_counts(conns, wanted, state, source_id, "the file's index")
+    return conns
+
+
+class _Sink(Protocol):
+    def add(self, topic: str, msgtype: str, spec: MessageSpec, msg: Any, log_ns: int) -> None:
+        ...
+
+    def fail(self, topic: str, msgtype: str, spec: MessageSpec, err: BaseException) -> None:
+        ...
+
+
+def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink,
+                state: _ReadState) -> None:
+    """Deserialize and collect every message of ``selected`` connections."""
+    ros1 = state.ros_version == 1
+    own_deser = own.deserialize_ros1 if ros1 else own.deserialize_cdr
+    use_own: dict[int, bool] = {}
+    for conn, log_ns, raw in reader.messages(connections=selected):
+        spec = spec_for(conn.msgtype)
+        assert spec is not None
+        state.read[conn.topic] += 1
+        key = id(conn)
+        try:
+            if use_own.get(key):
+                msg = own_deser(raw, conn.msgtype)
+            else:
+                try:
+                    msg = reader.deserialize(raw, conn.msgtype)
+                except Exception:
+                    if conn.msgtype not in own.fielddefs:
+                        raise
+                    msg = own_deser(raw, conn.msgtype)
+                    use_own[key] = True
+        except Exception as err:  # rosbags raises several kinds on bad bytes / unknown types
+            collector.fail(conn.topic, conn.msgtype, spec, err)
+            continue
+        collector.add(conn.topic, conn.msgtype, spec, msg, int(log_ns))
+
+
+def _merge_conns(conns: Iterable[_Conn]) -> list[_Conn]:
+    """One entry per topic (several connections of a topic are summed)."""
+    by_topic: dict[str, _Conn] = {}
+    for c in conns:
+        have = by_topic.get(c.topic)
+        by_topic[c.topic] = c if have is None else _Conn(c.topic, have.msgtype,
+                                                          have.announced + c.announced)
+    return list(by_topic.values())
+
+
+def _compare_counts(conns: Sequence[_Conn], wanted: set[str], state: _ReadState,
+                    source_id: str, where: str) -> None:
+    short = [(c.topic, c.announced, state.read[c.topic]) for c in conns
+             if c.topic in wanted and state.read[c.topic] < c.announced]
+    if short:
+        lost = sum(a - r for _, a, r in short)
+        detail = ", ".join(f"{t}: {r} of {a}" for t, a, r in short)
+        state.issues.append(DataQualityIssue(
+            IssueKind.SAMPLES_LOST, source_id,
+            f"{lost} messages announced by {where} were not read ({detail})", count=lost))
+
+
+def _recover_directory(path: Path, options: ParseOptions, collector: TopicCollector,
+                       state: _ReadState, source_id: str, lost: dict[str, int]) -> None:
+    """Re-read the storage files of a bag directory for the topics that came up short.
+
+    rosbags matches each storage channel to a metadata.yaml topic by name, type and QoS; a
+    channel whose QoS differs is skipped. Reading the storage file itself has no such match.
+    """
+    from rosbags.highlevel import AnyReader
+
+    from ductam_logs.parsers.ros_types import typestore
+
+    files = sorted([*path.glob("*.mcap"), *path.glob("*.db3")])
+    missing = sum(lost.values())
+    first_pass = {t: state.read[t] for t in lost}
+    announced = {t: first_pass[t] + n for t, n in lost.items()}
+    detail = ", ".join(f"{t}: {first_pass[t]} of {announced[t]}" for t in sorted(lost))
+    head = (f"rosbags yielded {missing} fewer messages than metadata.yaml announces ({detail}), "
+            "as when the QoS profiles in metadata.yaml differ from the storage file's channels")
+    if not files:
+        state.issues.append(DataQualityIssue(
+            IssueKind.SAMPLES_LOST, source_id, head + "; no storage file to read directly",
+            count=missing))
+        return
+    own = typestore(2)
+    sink = _Rebase(collector, state)
+    for f in files:
+        try:
+            with AnyReader([f], default_typestore=own) as reader:
+                selected = [c for c in reader.connections if c.topic in lost]
+                if selected:
+                    _decode_all(reader, own, selected, sink, state)
+        except Exception as err:  # keep what was read; say what stays lost
+            state.issues.append(DataQualityIssue(
+                IssueKind.SAMPLES_LOST, source_id,
+                f"{head}; reading {f.name} directly failed ({err})", count=missing))
+            return
+    got = sum(state.read[t] for t in lost)
+    still = sum(announced.values()) - got
+    msg = (f"{head}; read {', '.join(f.name for f in files)} directly: "
+           f"{got} of {sum(announced.values())} messages of these topics")
+    if still > 0:
+        state.issues.append(DataQualityIssue(IssueKind.SAMPLES_LOST, source_id,
+                                             msg + f", {still} still lost", count=still))
+    else:
+        state.issues.append(DataQualityIssue(IssueKind.OTHER, source_id,
+                                             msg + ", none lost",
+                                             count=got - sum(first_pass.values())))
+
+
+class _Rebase:
+    """Sink used while re-reading short topics: the first pass's rows of a topic are dropped
+    (and its count reset) when the direct read delivers its first message of that topic."""
+
+    def __init__(self, collector: TopicCollector, state: _ReadState) -> None:
+        self._c = collector
+        self._state = state
+        self._reset: set[str] = set()
+
+    def _start(self, topic: str) -> None:
+        if topic not in self._reset:
+            self._c.drop_topic(topic)
+            self._state.read[topic] = 1
+            self._reset.add(topic)
+
+    def add(self, topic: str, msgtype: str, spec: MessageSpec, msg: Any, log_ns: int) -> None:
+        self._start(topic)
+        self._c.add(topic, msgtype, spec, msg, log_ns)
+
+    def fail(self, topic: str, msgtype: str, spec: MessageSpec, err: BaseException) -> None:
+        self._start(topic)
+        self._c.fail(topic, msgtype, spec, err)
+
+
+def _storage_name(reader: Any, path: Path) -> str:
+    if not reader.is2:
+        return "ros1 bag"
+    if path.is_dir():
+        ids = re.findall(r"storage_identifier:\s*(\S+)", _read_text(path / "metadata.yaml"))
+        return f"ros2 bag directory ({ids[0] if ids else 'unknown'} storage)"
+    return "ros2 mcap" if path.suffix.lower() == ".mcap" else "ros2 sqlite3"
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text("utf-8", "replace")
+    except OSError:
+        return ""
+
+
+def _metadata_total(path: Path) -> int | None:
+    """Total message_count of a bag directory's metadata.yaml (top level), or None."""
+    found = re.search(r"^  message_count:\s*(\d+)", _read_text(path / "metadata.yaml"), re.M)
+    return int(found.group(1)) if found else None
+
+
+# ---------------------------------------------------------------------------- damaged MCAP
+def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: TopicCollector,
+                    state: _ReadState, source_id: str, reason: str,
+                    announced: int | None = None) -> list[_Conn]:
+    """Read ROS 2 MCAP files record by record (rosbags refused them: damaged)."""
+    from ductam_logs.parsers.ros_types import typestore
+
+    conns: list[_Conn] = []
+    total_read = 0
+    for f in files:
+        try:
+            scan = scan_mcap(f)
+        except (OSError, ValueError) as err:
+            raise ParseError(f, f"cannot read MCAP: {err}") from err
+        store = typestore(2)
+        _register_schemas(store, scan)
+        state.storage = state.storage or "ros2 mcap (read record by record)"
+        counts = Counter(m.channel_id for m in scan.messages)
+        file_conns = _merge_conns(
+            _Conn(ch.topic, scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas
+                  else "", (scan.announced or {}).get(cid, counts[cid]))
+            for cid, ch in scan.channels.items())
+        conns.extend(file_conns)
+        _tf_restriction(options, file_conns, collector)
+        wanted = _wanted(file_conns, options, collector)
+        for m in sorted(scan.messages, key=lambda m: m.log_time):
+            ch = scan.channels.get(m.channel_id)
+            if ch is None or ch.topic not in wanted:
+                continue
+            typename = scan.schemas[ch.schema_id].name
+            spec = spec_for(typename)
+            assert spec is not None
+            state.read[ch.topic] += 1
+            try:
+                msg = store.deserialize_cdr(m.data, typename)
+            except Exception as err:  # bad bytes in a message
+                collector.fail(ch.topic, typename, spec, err)
+                continue
+            collector.add(ch.topic, typename, spec, msg, m.log_time)
+        total_read += len(scan.messages)
+        if scan.messages:
+            times = [m.log_time for m in scan.messages]
+            state.start_ns = min(times) if state.start_ns is None else min(state.start_ns,
+                                                                           min(times))
+            state.end_ns = max(times) if state.end_ns is None else max(state.end_ns, max(times))
+        state.issues.extend(_damage_issues(f, scan, source_id, reason))
+        if not scan.messages and not scan.channels and scan.damage is not None:
+            raise ParseError(f, f"no readable MCAP records ({scan.damage.reason})")
+    if announced is not None and total_read < announced:
+        state.issues.append(DataQualityIssue(
+            IssueKind.SAMPLES_LOST, source_id,
+            f"metadata.yaml announces {announced} messages, {total_read} could be read",
+            count=announced - total_read))
+    return _merge_conns(conns)
+
+
+def _register_schemas(store: Any, scan: McapScan) -> None:
+    from rosbags.typesys import get_types_from_msg
+
+    for schema in scan.schemas.values():
+        if schema.encoding != "ros2msg":
+            continue
+        try:
+            store.register(get_types_from_msg(schema.data.decode("utf-8"), schema.name))
+        except Exception:  # conflicts with the store's own definitions: keep the store's
+            continue
+
+
+def _damage_issues(path: Path, scan: McapScan, source_id: str,
+                   reason: str) -> Iterator[DataQualityIssue]:
+    d = scan.damage
+    if d is None:
+        return
+    kept = len(scan.messages)
+    lost = (scan.announced_total - kept) if scan.announced_total is not None else 0
+    what = "truncated" if d.truncated else "corrupted"
+    extra = []
+    if d.salvaged:
+        extra.append(f"{d.salvaged} recovered from the cut chunk")
+    if d.resumed:
+        extra.append(f"{d.resumed} read after the damage through the chunk index")
+    if lost > 0:
+        extra.append(f"{lost} of {scan.announced_total} announced are lost")
+    yield DataQualityIssue(
+        IssueKind.TRUNCATED if d.truncated else IssueKind.CORRUPTION, source_id,
+        f"{path.name} is {what} at byte {d.offset} of {d.size} ({d.reason}; rosbags: {reason}); "
+        f"kept the {kept} messages before the damage" + (f" ({'; '.join(extra)})" if extra
+                                                         else ""),
+        count=max(lost, 0))
+
+
+# ---------------------------------------------------------------------------- reporting
+def _unread_issues(conns: Sequence[_Conn], source_id: str,
+                   options: ParseOptions) -> Iterator[DataQualityIssue]:
+    unread = [c for c in conns if spec_for(c.msgtype) is None]
+    if unread:
+        n = sum(c.announced for c in unread)
+        listing = "; ".join(f"{c.topic} ({c.msgtype or 'no schema'}) x{c.announced}"
+                            for c in unread)
+        yield DataQualityIssue(
+            IssueKind.OTHER, source_id,
+            f"{n} messages on {len(unread)} topics of types nobody reads: {listing}", count=n)
+    if options.topics:
+        topics = {c.topic for c in conns}
+        absent = [t for t in options.topics if t not in topics and t.startswith("/")]
+        if absent:
+            yield DataQualityIssue(IssueKind.MISSING, source_id,
+                                   f"topics asked for but not in the bag: {', '.join(absent)}")
+
+
+def _details(state: _ReadState, conns: Sequence[_Conn]) -> dict[str, str]:
+    details = {
+        "storage": state.storage,
+        "ros_version": str(state.ros_version),
+        "topics": "; ".join(f"{c.topic} {c.msgtype} {c.announced}" for c in conns),
+        "messages_announced": str(sum(c.announced for c in conns)),
+        "messages_read": str(sum(state.read.values())),
+    }
+    if state.start_ns is not None and state.end_ns is not None:
+        details["duration_s"] = f"{(state.end_ns - state.start_ns) / 1e9:.3f}"
+        details["start_time_ns"] = str(state.start_ns)
+    return details

@@ -1,0 +1,300 @@
+"""Collect decoded ROS-like messages per topic and turn them into trial streams.
+
+Used by the bag parser and the JSON MCAP parser. A :class:`TopicCollector` receives decoded
+messages one at a time (``add``), keeps their rows in plain lists, and :meth:`finish` builds
+every stream once (vectorized), names its body, puts it on the trial clock and reports problems.
+
+Time (``ParseOptions.use_header_stamp``, default True): a row's time is its ``header.stamp``;
+when the option is off, when the message has no header, or when the stamp is zero, the log time
+(the time the recorder received it) is used, and a CLOCK issue says for how many messages.
+Nanoseconds become seconds; each stream's clock is ``ros_header_stamp_ns`` or
+``ros_log_time_ns`` (the one most of its rows use), and the default offset is minus the first
+time of the source, so the source starts at t = 0 (``ParseOptions.clock_offset_s`` overrides).
+Rows whose time goes backwards are sorted (stable) and reported (NON_MONOTONIC).
+
+Body names (``ParseOptions.bodies`` maps source names to trial bodies and always wins):
+
+1. onboard data (mavros_msgs, px4_msgs, Imu, TwistStamped) belongs to the vehicle
+   (``bodies[topic]`` may rename it);
+2. a pose topic (PoseStamped, PoseWithCovarianceStamped, Odometry) or a force topic
+   (WrenchStamped) is looked up in ``bodies`` by topic, then by its derived name, the last topic
+   segment that is not generic (:func:`~ductam_logs.parsers.ros_messages.topic_body_name`:
+   ``/vrpn_client_node/<Subject>/pose`` -> ``<Subject>``, ``/rig/wrench`` -> ``rig``);
+3. a TF child frame (``/tf``, ``/tf_static``, TransformStamped) is looked up by frame name;
+   every child frame becomes a body, unless ``bodies`` names some child frames (then only
+   those are kept);
+4. unmapped pose bodies named ``DuctAM`` (any case; the project's vehicle) become the vehicle;
+   otherwise, when no name maps to the vehicle and the source has exactly one pose body, that
+   body is the vehicle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.model.frames import FrameConvention, conversion_for
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import VEHICLE, Clock, DataQualityIssue, IssueKind, Stream
+from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.parsers.ros_messages import (
+    ConvertContext,
+    MessageSpec,
+    topic_body_name,
+)
+
+__all__ = ["HEADER_CLOCK", "LOG_CLOCK", "CollectedStreams", "TopicCollector", "context_for"]
+
+HEADER_CLOCK = "ros_header_stamp_ns"
+LOG_CLOCK = "ros_log_time_ns"
+#: Mocap subject names that are this project's vehicle when ``bodies`` does not say otherwise.
+VEHICLE_SUBJECTS = frozenset({"ductam"})
+
+
+def context_for(options: ParseOptions) -> ConvertContext:
+    """Conversion context: px4_msgs convention = ``options.frame`` or NED_FLIP."""
+    return ConvertContext(px4=conversion_for(options.frame or FrameConvention.NED_FLIP),
+                          vehicle=options.vehicle)
+
+
+@dataclass
+class _Group:
+    header_ns: list[int] = field(default_factory=list)
+    log_ns: list[int] = field(default_factory=list)
+    values: list[tuple[Any, ...]] = field(default_factory=list)
+
+
+@dataclass
+class _Topic:
+    topic: str
+    msgtype: str
+    spec: MessageSpec
+    groups: dict[str, _Group] = field(default_factory=dict)
+    messages: int = 0
+    failures: int = 0
+    first_error: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class CollectedStreams:
+    """Streams of one source on the trial clock, their issues, and per-topic counts."""
+
+    streams: tuple[Stream, ...]
+    issues: tuple[DataQualityIssue, ...]
+    clock: Clock
+    messages_read: Mapping[str, int]
+
+
+@dataclass(frozen=True, eq=False)
+class _Pending:
+    kind: StreamKind
+    role: str
+    name: str          # source-side name (derived body, child frame)
+    topic: str
+    header: npt.NDArray[np.int64]  # header stamps, ns; -1 = no header, 0 = zero stamp
+    log: npt.NDArray[np.int64]     # log (receive) times, ns
+    data: Any                      # pd.DataFrame of the kind, t placeholder
+
+
+class TopicCollector:
+    """Accumulates rows per topic and group; one instance per parse (not shared).
+
+    Args:
+        source_id: the source's id (issues name it).
+        options: the parse options (time choice, bodies, clock offset).
+        ctx: conversion context (px4 frame, vehicle channels).
+    """
+
+    def __init__(self, source_id: str, options: ParseOptions, ctx: ConvertContext) -> None:
+        self._source = source_id
+        self._options = options
+        self._ctx = ctx
+        self._topics: dict[str, _Topic] = {}
+        self._tf_frames: frozenset[str] | None = None
+
+    def restrict_tf_frames(self, frames: Sequence[str]) -> None:
+        """Keep only these TF child frames (when the options name some)."""
+        self._tf_frames = frozenset(frames)
+
+    def add(self, topic: str, msgtype: str, spec: MessageSpec, msg: Any, log_ns: int) -> None:
+        """Add one decoded message (its conversion errors are counted, never raised)."""
+        entry = self._topics.get(topic)
+        if entry is None:
+            entry = self._topics[topic] = _Topic(topic, msgtype, spec)
+        entry.messages += 1
+        try:
+            rows = list(spec.rows(msg))
+        except (AttributeError, TypeError, ValueError, IndexError, KeyError) as err:
+            self.fail(topic, msgtype, spec, err)
+            return
+        for group, header_ns, values in rows:
+            if self._tf_frames is not None and spec.role == "tf" and group not in self._tf_frames:
+                continue
+            g = entry.groups.get(group)
+            if g is None:
+                g = entry.groups[group] = _Group()
+            g.header_ns.append(header_ns)
+            g.log_ns.append(log_ns)
+            g.values.append(values)
+
+    def drop_topic(self, topic: str) -> None:
+        """Forget everything collected for ``topic`` (it is about to be read again)."""
+        self._topics.pop(topic, None)
+
+    def fail(self, topic: str, msgtype: str, spec: MessageSpec, err: BaseException) -> None:
+        """Count a message of ``topic`` that could not be decoded or converted."""
+        entry = self._topics.get(topic)
+        if entry is None:
+            entry = self._topics[topic] = _Topic(topic, msgtype, spec)
+            entry.messages += 1
+        entry.failures += 1
+        if not entry.first_error:
+            entry.first_error = f"{type(err).__name__}: {err}"[:200]
+
+    # ------------------------------------------------------------------ finish
+    def finish(self) -> CollectedStreams:
+        """Build all streams, name bodies, apply the clock; issues for everything left out."""
+        issues: list[DataQualityIssue] = []
+        pending: list[_Pending] = []
+        for entry in self._topics.values():
+            if entry.failures:
+                issues.append(DataQualityIssue(
+                    IssueKind.SAMPLES_LOST, self._source,
+                    f"{entry.failures} of {entry.messages} messages of {entry.topic} "
+                    f"({entry.msgtype}) could not be decoded; first error: {entry.first_error}",
+                    stream=entry.topic, count=entry.failures))
+            for group, g in entry.groups.items():
+                pending.extend(self._build(entry, group, g, issues))
+        use_header, shift = self._log_to_header_shift(pending)
+        notes, fallback = _clock_notes(pending) if use_header else ([], 0)
+        if notes:
+            issues.append(DataQualityIssue(
+                IssueKind.CLOCK, self._source,
+                "log time used where header.stamp is missing or zero, shifted onto the header "
+                f"clock by the median (stamp - log time) of the source, {shift / 1e9:+.6f} s: "
+                + "; ".join(notes), count=fallback))
+        times = [np.where(p.header > 0, p.header, p.log + shift) if use_header else p.log
+                 for p in pending]
+        src_clock = HEADER_CLOCK if use_header else LOG_CLOCK
+        names = self._body_names(pending)
+        first = min((int(ns.min()) for ns in times if ns.size), default=0)
+        offset = self._options.clock_offset_s
+        base_s = (first / 1e9 + offset) if offset is not None else 0.0
+        clock = Clock(src_clock, offset if offset is not None else -first / 1e9)
+        streams: list[Stream] = []
+        for p, ns in zip(pending, times, strict=True):
+            t = (ns - first).astype(np.float64) / 1e9 + base_s
+            data = p.data
+            if t.size > 1 and np.any(np.diff(t) < 0):
+                back = int(np.count_nonzero(np.diff(t) < 0))
+                order = np.argsort(t, kind="stable")
+                t = t[order]
+                data = data.iloc[order].reset_index(drop=True)
+                issues.append(DataQualityIssue(
+                    IssueKind.NON_MONOTONIC, self._source,
+                    f"{p.topic}: time goes backwards {back} times; rows sorted by time",
+                    stream=p.kind.value, count=back))
+            data = data.copy()
+            data["t"] = t
+            streams.append(Stream(p.kind, names[(p.role, p.name, p.topic)], data, self._source,
+                                  topic=p.topic, clock=clock))
+        read = {e.topic: e.messages for e in self._topics.values()}
+        return CollectedStreams(tuple(_ordered(streams)), tuple(issues), clock, read)
+
+    def _log_to_header_shift(self, pending: Sequence[_Pending]) -> tuple[bool, int]:
+        """(header clock used?, median stamp - log time in ns over rows with a stamp)."""
+        if not self._options.use_header_stamp:
+            return False, 0
+        diffs = [p.header[p.header > 0] - p.log[p.header > 0] for p in pending]
+        stacked = np.concatenate(diffs) if diffs else np.zeros(0, np.int64)
+        if stacked.size == 0:
+            return False, 0
+        return True, int(np.median(stacked))
+
+    def _build(self, entry: _Topic, group: str, g: _Group,
+               issues: list[DataQualityIssue]) -> list[_Pending]:
+        result = entry.spec.build(g.values, self._ctx, entry.topic)
+        for note in result.notes:
+            issues.append(DataQualityIssue(IssueKind.OTHER, self._source, note,
+                                           stream=entry.topic))
+        header = np.asarray(g.header_ns, dtype=np.int64)
+        log = np.asarray(g.log_ns, dtype=np.int64)
+        role = entry.spec.role
+        name = group if role == "tf" else topic_body_name(entry.topic)
+        out: list[_Pending] = []
+        for part in result.parts:
+            idx = part.rows
+            out.append(_Pending(part.kind, role, name, entry.topic,
+                                header if idx is None else header[idx],
+                                log if idx is None else log[idx], part.data))
+        return out
+
+    def _body_names(self, pending: Sequence[_Pending]) -> dict[tuple[str, str, str], str]:
+        bodies = self._options.bodies
+        names: dict[tuple[str, str, str], str] = {}
+        explicit: set[tuple[str, str, str]] = set()
+        for p in pending:
+            key = (p.role, p.name, p.topic)
+            if p.role == "vehicle":
+                names[key] = bodies.get(p.topic, VEHICLE)
+                continue
+            for source_name in (p.topic, p.name):
+                if source_name in bodies:
+                    names[key] = bodies[source_name]
+                    explicit.add(key)
+                    break
+            else:
+                names[key] = p.name
+        maps_vehicle = VEHICLE in set(bodies.values())
+        pose_keys = [k for k in names if k[0] in ("pose", "tf") and k not in explicit]
+        for k in pose_keys:
+            if names[k].lower() in VEHICLE_SUBJECTS:
+                names[k] = VEHICLE
+                maps_vehicle = True
+        if not maps_vehicle:
+            distinct = {names[k] for k in names if k[0] in ("pose", "tf")}
+            if len(distinct) == 1:
+                only = distinct.pop()
+                for k in pose_keys:
+                    if names[k] == only:
+                        names[k] = VEHICLE
+        return names
+
+
+def _clock_notes(pending: Sequence[_Pending]) -> tuple[list[str], int]:
+    """Per topic: how many rows had no header / a zero stamp (counted once per topic)."""
+    seen: dict[str, tuple[int, int]] = {}
+    for p in pending:
+        no_hdr = int(np.count_nonzero(p.header < 0))
+        zero = int(np.count_nonzero(p.header == 0))
+        have = seen.get(p.topic, (0, 0))
+        if p.kind in (StreamKind.ATTITUDE, StreamKind.ANGULAR_VELOCITY, StreamKind.ACCELERATION):
+            continue  # same rows as the topic's other stream
+        seen[p.topic] = (have[0] + no_hdr, have[1] + zero)
+    notes = []
+    for topic, (no_hdr, zero) in seen.items():
+        parts = ([f"{no_hdr} without a header"] if no_hdr else []) + (
+            [f"{zero} with a zero stamp"] if zero else [])
+        if parts:
+            notes.append(f"{topic}: {', '.join(parts)}")
+    return notes, sum(a + b for a, b in seen.values())
+
+
+_ROLE_ORDER = {StreamKind.POSITION: 0, StreamKind.ATTITUDE: 1}
+
+
+def _ordered(streams: list[Stream]) -> list[Stream]:
+    """Pose streams from pose topics first (mocap before onboard estimates), else as built."""
+    def key(s: Stream) -> int:
+        return 0 if s.kind in _ROLE_ORDER and not s.topic.startswith(("/mavros", "/fmu")) else 1
+    return sorted(streams, key=key)
+
+
+def with_source(collected: CollectedStreams, source_id: str) -> CollectedStreams:
+    """The same streams attributed to another source id."""
+    return replace(collected, streams=tuple(replace(s, source=source_id)
+                                            for s in collected.streams))
