@@ -231,7 +231,13 @@ def _erode(mask: npt.NDArray[np.bool_], n: int) -> npt.NDArray[np.bool_]:
     return np.asarray(bad_in_window == 0)
 
 
-def _masked_ncc(a: _GridSignal, b: _GridSignal) -> tuple[FloatArray, FloatArray, FloatArray]:
+#: Least standard deviation over an overlap for the NCC to be defined (height m, speed m/s).
+_MIN_STD = {"height": 0.005, "speed": 0.01}
+
+
+def _masked_ncc(
+    a: _GridSignal, b: _GridSignal, min_std: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """NCC of a (reference) and b (other) for every lag k (a[i] ~ b[i - k]); also overlap counts."""
     ma = a.mask.astype(np.float64)
     mb = b.mask.astype(np.float64)
@@ -249,8 +255,13 @@ def _masked_ncc(a: _GridSignal, b: _GridSignal) -> tuple[FloatArray, FloatArray,
     saa, sbb, sab = c(va * va, mb), c(ma, vb * vb), c(va, vb)
     with np.errstate(invalid="ignore", divide="ignore"):
         num = sab - sa * sb / n
-        den = np.sqrt(np.maximum(saa - sa * sa / n, 0.0) * np.maximum(sbb - sb * sb / n, 0.0))
-        ncc = num / den
+        var_a = np.maximum(saa - sa * sa / n, 0.0) / n
+        var_b = np.maximum(sbb - sb * sb / n, 0.0) / n
+        ncc = num / (n * np.sqrt(var_a * var_b))
+    # where either side hardly varies over the overlap the NCC is noise: leave it undefined
+    floor = min_std**2
+    ncc[(var_a < floor) | (var_b < floor) | (n < 2)] = np.nan
+    ncc = np.clip(ncc, -1.0, 1.0)
     lags = correlation_lags(a.values.size, b.values.size, mode="full").astype(np.float64)
     return lags, np.where(np.isfinite(ncc), ncc, np.nan), n
 
@@ -284,12 +295,13 @@ def estimate_offset(
     curves = []
     lags = overlap = np.zeros(0)
     for name in used:
-        lags, ncc, overlap = _masked_ncc(sa[name], sb[name])
+        lags, ncc, overlap = _masked_ncc(sa[name], sb[name], _MIN_STD[name])
         curves.append(ncc)
+    # mean over the signals; one undefined at a lag (height where the overlap holds only level
+    # flight) counts 0 there: a lag the distinctive feature cannot confirm scores lower
     stacked = np.stack(curves)
-    score = np.full(stacked.shape[1], np.nan)
-    full = np.all(np.isfinite(stacked), axis=0)
-    score[full] = stacked[:, full].mean(axis=0)
+    defined = np.isfinite(stacked)
+    score = np.where(defined.any(axis=0), np.where(defined, stacked, 0.0).mean(axis=0), np.nan)
     dt = cfg.dt_s
     base = sa["height"].t0 - sb["height"].t0
     delta = base + lags * dt
@@ -302,10 +314,14 @@ def estimate_offset(
     k = int(np.argmax(s))
     peak = float(s[k])
     frac = 0.0
-    if 0 < k < s.size - 1 and np.isfinite(s[k - 1]) and np.isfinite(s[k + 1]):
-        denom = s[k - 1] - 2.0 * s[k] + s[k + 1]
-        if denom < 0:
-            frac = float(np.clip(0.5 * (s[k - 1] - s[k + 1]) / denom, -0.5, 0.5))
+    if 0 < k < s.size - 1:
+        # refine on the signals defined at the peak and both neighbours (no 0 substitutes)
+        both = np.all(defined[:, k - 1:k + 2], axis=1)
+        if both.any():
+            y0, y1, y2 = (stacked[both, k - 1:k + 2]).mean(axis=0)
+            denom = y0 - 2.0 * y1 + y2
+            if denom < 0:
+                frac = float(np.clip(0.5 * (y0 - y2) / denom, -0.5, 0.5))
     # main lobe: walk down from the peak while the score decreases
     lo = k
     while lo > 0 and np.isfinite(s[lo - 1]) and s[lo - 1] <= s[lo]:

@@ -2,7 +2,7 @@
 
 Per fan, over the window: signed mean, mean |rpm|, peak (the signed value of the largest |rpm|),
 mean during contact (over the union of the contact intervals), and the sign of the duct effort
-(``push`` / ``pull`` / ``idle``: the sign of the mean during contact, else of the peak; ``idle``
+(ducts: ``push`` / ``pull`` / ``idle``, rotors ``spinning`` / ``idle``: the sign of the mean during contact, else of the peak; ``idle``
 when below ``idle_fraction`` of the maximum speed). ``aligned`` is the RPM stream on a time axis
 relative to the first contact onset (``t_rel_s``; the paper's RPM figures start at contact).
 All values are in rpm (rev/min), on the stream's own samples.
@@ -58,9 +58,11 @@ class RpmProfiles:
     window: Window
 
 
-def _sign(value: float, limit: float) -> str:
+def _sign(value: float, limit: float, rotor: bool = False) -> str:
     if abs(value) < limit:
         return "idle"
+    if rotor:
+        return "spinning"
     return "push" if value > 0 else "pull"
 
 
@@ -72,7 +74,7 @@ def _in_contacts(t: np.ndarray, contacts: Sequence[Contact]) -> np.ndarray:
 
 
 def _profile(t: np.ndarray, v: np.ndarray, name: str, contacts: Sequence[Contact],
-             idle: float) -> FanProfile | None:
+             idle: float, rotor: bool = False) -> FanProfile | None:
     ok = np.isfinite(v)
     if ok.sum() < MIN_SAMPLES:
         return None
@@ -80,7 +82,7 @@ def _profile(t: np.ndarray, v: np.ndarray, name: str, contacts: Sequence[Contact
     peak = float(vv[np.argmax(np.abs(vv))])
     cm = _in_contacts(tv, contacts)
     contact_mean = float(vv[cm].mean()) if cm.any() else None
-    sign = _sign(contact_mean if contact_mean is not None else peak, idle)
+    sign = _sign(contact_mean if contact_mean is not None else peak, idle, rotor)
     return FanProfile(name, float(vv.mean()), float(np.abs(vv).mean()), peak, contact_mean,
                       sign, int(ok.sum()))
 
@@ -106,7 +108,7 @@ def rpm_profiles(
                                     idle_fraction * params.max_duct_rpm)) is not None)
     rotors = tuple(p for c in ROTORS
                    if (p := _profile(t, part[c].to_numpy(np.float64), c, contacts,
-                                     idle_fraction * params.max_rotor_rpm)) is not None)
+                                     idle_fraction * params.max_rotor_rpm, True)) is not None)
     if not ducts and not rotors:
         return NotApplicable("no finite fan speed in the rpm stream")
     duct_mean = duct_peak = duct_contact = None
