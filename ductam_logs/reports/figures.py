@@ -84,6 +84,7 @@ class RenderedFigure:
     caption: str
     mime: str
     data: bytes
+    width_in: float = 5.2
 
     def data_uri(self) -> str:
         """``data:`` URI of the image (never a network address)."""
@@ -112,7 +113,8 @@ def _render(fig: Any, key: str, title: str, caption: str) -> RenderedFigure:
     buf = io.BytesIO()
     with matplotlib.rc_context({"svg.fonttype": "path", "svg.hashsalt": "ductam"}):
         fig.savefig(buf, format="svg", metadata={"Date": None})
-    return RenderedFigure(key, title, caption, "image/svg+xml", buf.getvalue())
+    width = float(fig.get_size_inches()[0])
+    return RenderedFigure(key, title, caption, "image/svg+xml", buf.getvalue(), width)
 
 
 def _style() -> Any:
@@ -188,7 +190,9 @@ def _fig8_path(trial: Trial, snapshots: int = 14) -> RenderedFigure | None:
         if ref is not None:
             ax.plot(ref["x"], ref["y"], "k--", lw=0.8, label="reference")
         ax.plot(pos["x"], pos["y"], color=colour, label=f"flown ({trial.meta.mode.value})")
-        if att is not None and len(att) and att["qw"].notna().any():
+        extent = float(np.nanmax(np.ptp(pos[["x", "y"]].to_numpy(np.float64), axis=0)))
+        big_enough = extent > 6 * max(trial.meta.vehicle.size_m)
+        if att is not None and len(att) and att["qw"].notna().any() and big_enough:
             full = trial.frame(StreamKind.POSITION)
             assert full is not None
             t_snap = np.linspace(full["t"].iloc[0], full["t"].iloc[-1], snapshots)
@@ -356,8 +360,10 @@ def figures_for(trial: Trial, contacts: Sequence[Interval] = ()) -> list[Rendere
     elif task is Task.FORCE_RIG:
         builders = [_rig_force(trial, contacts), _task_profiles(trial, contacts)]
     elif task is Task.UNKNOWN:
-        builders = [_fig8_path(trial), _fig8_tracking(trial), _position_attitude(trial),
-                    _rig_force(trial, contacts), _task_profiles(trial, contacts)]
+        has_ref = trial.frame(StreamKind.REFERENCE) is not None
+        builders = [_fig8_path(trial) if has_ref else None, _fig8_tracking(trial),
+                    _position_attitude(trial), _rig_force(trial, contacts),
+                    _task_profiles(trial, contacts)]
     else:
         builders = [_task_profiles(trial, contacts), _position_attitude(trial, "fig6b")]
     return [f for f in builders if f is not None]

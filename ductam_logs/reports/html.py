@@ -92,7 +92,23 @@ def _sources(trial: Trial) -> str:
     if not rows:
         return '<p class="na">No sources recorded.</p>'
     return table(["id", "path", "format", "role", "size", "clock", "offset (s)"], rows,
-                 numeric=(6,))
+                 numeric=(6,), table_id="sources")
+
+
+def _alignment(report: TrialReport) -> str:
+    from ductam_logs.reports.metrics_bridge import alignment_rows
+
+    rows = alignment_rows(report.metrics_json)
+    if not rows:
+        return ""
+    body = [[esc(r.source), esc(r.role), esc(f"{r.offset_s:+.4f}") if r.offset_s is not None
+             else "-", esc(f"{r.peak:.3f}") if r.peak is not None else "-",
+             '<span class="pass">applied</span>' if r.applied else '<span class="na">no</span>',
+             f'<span class="na">{esc(r.reason)}</span>'] for r in rows]
+    return ("<p>Clock alignment onto the flight log (cross-correlation of shared signals; "
+            "the offsets above include it when applied):</p>"
+            + table(["source", "role", "estimated offset (s)", "peak", "applied", "note"], body,
+                    numeric=(2, 3), table_id="alignment"))
 
 
 def _streams(trial: Trial) -> str:
@@ -131,10 +147,7 @@ def _warnings(trial: Trial, report: TrialReport, not_drawn: Sequence[str]) -> st
     return "".join(parts)
 
 
-def metrics_section(rows: Sequence[MetricRow]) -> str:
-    """The metrics table: name, value, unit, paper value, verdict, note."""
-    if not rows:
-        return '<p class="na">No metrics computed.</p>'
+def _metric_table(rows: Sequence[MetricRow], table_id: str) -> str:
     body = []
     for r in rows:
         verdict = (f'<span class="{esc(r.verdict)}">{esc(r.verdict.upper())}</span>'
@@ -142,7 +155,25 @@ def metrics_section(rows: Sequence[MetricRow]) -> str:
         body.append([esc(r.name), format_value(r.value), esc(r.unit), esc(r.paper), verdict,
                      f'<span class="na">{esc(r.note)}</span>' if r.note else ""])
     return table(["metric", "value", "unit", "paper", "verdict", "note"], body, numeric=(1,),
-                 table_id="metrics")
+                 table_id=table_id)
+
+
+def metrics_section(rows: Sequence[MetricRow]) -> str:
+    """The metrics table (name, value, unit, paper value, verdict, note); claims first, the
+    metrics that do not apply to this trial folded away with their reasons."""
+    if not rows:
+        return '<p class="na">No metrics computed.</p>'
+    claims = [r for r in rows if r.verdict or r.paper]
+    values = [r for r in rows if r not in claims and r.value is not None]
+    absent = [r for r in rows if r not in claims and r.value is None]
+    parts = []
+    if claims:
+        parts.append("<h3>Paper claims</h3>" + _metric_table(claims, "claims"))
+    parts.append(_metric_table(values, "metrics"))
+    if absent:
+        parts.append(f"<details><summary>{len(absent)} metrics do not apply to this trial "
+                     "(reasons)</summary>" + _metric_table(absent, "metrics-na") + "</details>")
+    return "".join(parts)
 
 
 def _events(trial: Trial) -> str:
@@ -166,7 +197,9 @@ def _events(trial: Trial) -> str:
 
 def figure_html(fig: RenderedFigure) -> str:
     """An inline figure with its caption."""
-    return (f'<figure id="{esc(fig.key)}"><img alt="{esc(fig.title)}" src="{fig.data_uri()}">'
+    width = round(fig.width_in * 125)
+    return (f'<figure id="{esc(fig.key)}"><img alt="{esc(fig.title)}" style="width: {width}px" '
+            f'src="{fig.data_uri()}">'
             f"<figcaption><b>{esc(fig.title)}.</b> {esc(fig.caption)}</figcaption></figure>")
 
 
@@ -203,7 +236,7 @@ def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | N
         f'<p class="sub">DuctAM trial report &middot; task {esc(trial.meta.task.value)} '
         f"&middot; mode {esc(trial.meta.mode.value)}</p>{verdict}"
         f"<h2>Summary</h2>{_summary(trial)}"
-        f"<h2>Sources</h2>{_sources(trial)}"
+        f"<h2>Sources</h2>{_sources(trial)}{_alignment(report)}"
         f"<h2>Streams</h2>{_streams(trial)}"
         f"<h2>Data quality</h2>{_warnings(trial, report, _not_drawn(trial, figs))}"
         f"<h2>Metrics</h2>{metrics_section(report.rows)}{contacts}"

@@ -45,7 +45,8 @@ td.wrap { word-break: break-all; max-width: 420px; }
        background: var(--band); }
 .box.warn { border-color: #e6c47a; background: #fff8e6; }
 figure { margin: 12px 0 18px; }
-figure img { max-width: 100%; height: auto; border: 1px solid var(--line); background: #fff; }
+figure img { max-width: 100%; height: auto; border: 1px solid var(--line);
+             background: #fff; }
 figcaption { color: var(--mute); font-size: 12.5px; margin-top: 3px; }
 .badge { display: inline-block; padding: 1px 7px; border-radius: 9px; font-size: 12px;
          background: var(--band); border: 1px solid var(--line); margin-right: 4px; }
@@ -56,6 +57,8 @@ table.sortable th[aria-sort=ascending]::after { content: " \\25B2"; font-size: 1
 table.sortable th[aria-sort=descending]::after { content: " \\25BC"; font-size: 10px; }
 #js-errors:empty { display: none; }
 #js-errors { color: var(--fail); border: 1px solid var(--fail); padding: 6px; }
+h3 { font-size: 15px; margin: 14px 0 4px; }
+details summary { cursor: pointer; color: var(--mute); margin: 6px 0; }
 footer { margin-top: 30px; color: var(--mute); font-size: 12px; }
 """
 

@@ -1,0 +1,72 @@
+"""``ductam-report campaign DIR --out DIR [--jobs N] [--scheduler ADDRESS]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+EXAMPLES = """\
+examples:
+  ductam-report campaign lab/2026-12-14/ --out reports/
+  ductam-report campaign lab/ --out reports/ --jobs 2 --format html
+  ductam-report campaign lab/ --out reports/ --scheduler tcp://10.0.0.5:8786
+  ductam-report campaign lab/ --out reports/ --force       # redo every trial
+
+Finds every trial under DIR (directories with trial.toml, bare logs, ROS 2 bag directories),
+reports each one (on --jobs local processes, or on a Dask cluster with --scheduler; needs the
+extra: pip install ductam-logs[dask]), and writes DIR/index.html (sortable table of all trials,
+links to each report and recording), metrics.csv and metrics.parquet. A trial that fails is
+listed with its error; the others go on. A second run redoes only the trials whose input files
+changed (content hash kept in --out/.ductam-campaign.json).
+
+exit codes: 0 every trial reported; 1 a paper claim failed on some trial; 2 bad input (DIR
+missing, bad options) or some trial could not be read (listed in the index).
+"""
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "campaign", help="report every trial under a directory, in parallel, with an index",
+        description="Report every trial under DIR in parallel and write an index page with a "
+                    "sortable table of key metrics and verdicts, plus metrics.csv / .parquet.",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("root", type=Path, metavar="DIR", help="directory searched for trials")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
+    p.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                   help="local worker processes (default 1)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="Dask scheduler address (e.g. tcp://host:8786); overrides --jobs")
+    p.add_argument("--format", dest="formats", default="html,rerun", metavar="LIST",
+                   help="comma-separated outputs: html, rerun (default: html,rerun)")
+    p.add_argument("--force", action="store_true", help="redo every trial, changed or not")
+    p.add_argument("--no-compare", dest="compare", action="store_false",
+                   help="do not write duct-vs-quad comparison pages")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ductam_logs.cli.report_cmd import parse_formats
+    from ductam_logs.reports.campaign import CampaignOptions, discover, run_campaign
+    from ductam_logs.reports.progress import Progress
+
+    formats = parse_formats(args.formats)
+    quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
+    total = len(discover(args.root, exclude=[args.out]))
+    bar = Progress(total, "campaign", quiet=quiet, verbose=verbose)
+    options = CampaignOptions(out_dir=args.out, formats=formats, jobs=args.jobs,
+                              scheduler=args.scheduler, compare=args.compare, force=args.force)
+    result = run_campaign(args.root, options, bar)
+    print(f"{len(result.outcomes)} trials ({result.redone} processed, {result.reused} unchanged, "
+          f"{result.errors} failed) in {result.seconds:.1f} s")
+    print(f"index: {result.index}")
+    if verbose:
+        print(f"metrics: {result.csv} {result.parquet}")
+    if result.errors:
+        for o in result.outcomes:
+            if not o.ok:
+                print(f"error: {o.path}: {o.error}", file=sys.stderr)
+        return 2
+    return 1 if result.failed_claims else 0

@@ -1,0 +1,590 @@
+"""Campaigns: every trial under a directory, processed in parallel, with one index page.
+
+:func:`discover` finds the trials (directories with a ``trial.toml``, bare logs any parser
+recognises, ROS 2 bag directories); :func:`run_campaign` loads, measures and reports each one on a
+local process pool (``jobs``) or on a Dask cluster (``scheduler``), then writes
+
+* ``index.html``: a sortable table of all trials with key metrics, verdicts and links;
+* ``metrics.csv`` and ``metrics.parquet``: one row per trial, every scalar metric a column;
+* ``<trial>.html`` / ``<trial>.rrd`` per trial, and ``compare-*.html`` for each task flown in
+  both modes (duct against quad);
+* ``.ductam-campaign.json``: the state that makes a second run redo only the trials whose inputs
+  changed (SHA-256 of every input file's bytes, the tool version and the formats).
+
+A trial that fails is listed with its error and does not stop the others. Every output is written
+atomically (temporary file, then ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from ductam_logs import __version__
+from ductam_logs.errors import ReportError, UsageError
+from ductam_logs.reports.atomic import write_atomic, write_text_atomic
+from ductam_logs.reports.escape import esc, safe_name
+from ductam_logs.reports.page import SORT_SCRIPT, page, table
+from ductam_logs.reports.progress import Progress
+
+__all__ = [
+    "INDEX_METRICS",
+    "STATE_FILE",
+    "CampaignOptions",
+    "CampaignResult",
+    "TrialInput",
+    "TrialOutcome",
+    "discover",
+    "input_hash",
+    "process_trial",
+    "run_campaign",
+    "write_index",
+]
+
+STATE_FILE = ".ductam-campaign.json"
+MANIFEST = "trial.toml"
+#: Metrics shown as columns of the index page (all scalar metrics go to CSV / Parquet).
+INDEX_METRICS = (
+    ("tracking_rmse_xy_m", "xy RMSE (cm)", 100.0),
+    ("mean_abs_pitch_deg", "mean |pitch| (deg)", 1.0),
+    ("max_abs_pitch_deg", "max |pitch| (deg)", 1.0),
+    ("contact_duration_s", "contact (s)", 1.0),
+    ("duct_rpm_peak", "duct peak (rpm)", 1.0),
+    ("max_push_force_g", "push (g-f)", 1.0),
+    ("max_pull_force_g", "pull (g-f)", 1.0),
+)
+_NOT_METRICS = {"null_reasons", "alignment", "notes"}
+_SKIP_SUFFIXES = {".md", ".txt", ".json", ".html", ".rrd", ".png", ".svg", ".pdf", ".parquet",
+                  ".toml", ".yaml", ".yml", ".py", ".log", ".tmp"}
+
+
+@dataclass(frozen=True)
+class TrialInput:
+    """One trial found under the campaign root.
+
+    Attributes:
+        key: unique, file-name-safe id (from the path relative to the root).
+        path: the trial directory, manifest or bare log (what :func:`ductam_logs.load` takes).
+        files: every input file the trial's outputs depend on (for the content hash).
+    """
+
+    key: str
+    path: Path
+    files: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """What processing one trial produced (picklable; stored in the campaign state).
+
+    Attributes:
+        key / path: as in :class:`TrialInput`.
+        name / task / mode: from the trial's metadata ("" when it could not be loaded).
+        ok: loaded and reported; ``error`` says why not otherwise.
+        duration_s: trial length on its clock, s.
+        passed / failed: paper claims checked on this trial.
+        metrics: every scalar metric by dotted name (value None when it does not apply).
+        outputs: output file names written (relative to the output directory).
+        seconds: processing time, s.
+        input_hash: content hash of the inputs this outcome was made from.
+        cached: reused from a previous run.
+    """
+
+    key: str
+    path: str
+    ok: bool
+    name: str = ""
+    task: str = ""
+    mode: str = ""
+    error: str = ""
+    duration_s: float | None = None
+    passed: int = 0
+    failed: int = 0
+    metrics: Mapping[str, float | str | None] = field(default_factory=dict)
+    outputs: tuple[str, ...] = ()
+    seconds: float = 0.0
+    input_hash: str = ""
+    cached: bool = False
+    missing: tuple[str, ...] = ()
+
+    @property
+    def verdict(self) -> str:
+        """``error``, ``fail`` (a claim failed), ``pass`` (claims checked, all pass) or ``-``."""
+        if not self.ok:
+            return "error"
+        if self.failed:
+            return "fail"
+        return "pass" if self.passed else "-"
+
+
+@dataclass(frozen=True)
+class CampaignOptions:
+    """How to run a campaign.
+
+    Attributes:
+        out_dir: where every output goes (created).
+        formats: ``("html",)``, ``("rerun",)`` or both.
+        jobs: local worker processes (1 = in this process).
+        scheduler: Dask scheduler address (``tcp://host:8786``); overrides ``jobs``.
+        compare: also write duct-vs-quad comparison pages per task.
+        force: redo every trial even when its inputs did not change.
+    """
+
+    out_dir: Path
+    formats: tuple[str, ...] = ("html", "rerun")
+    jobs: int = 1
+    scheduler: str | None = None
+    compare: bool = True
+    force: bool = False
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """What a campaign run wrote."""
+
+    outcomes: tuple[TrialOutcome, ...]
+    index: Path
+    csv: Path
+    parquet: Path
+    comparisons: tuple[Path, ...]
+    redone: int
+    reused: int
+    seconds: float
+
+    @property
+    def errors(self) -> int:
+        return sum(not o.ok for o in self.outcomes)
+
+    @property
+    def failed_claims(self) -> int:
+        return sum(o.failed for o in self.outcomes)
+
+
+# --------------------------------------------------------------------------- discovery
+def _sniffs(path: Path) -> bool:
+    from ductam_logs.errors import ParseError
+    from ductam_logs.parsers.registry import detect
+
+    try:
+        detect(path)
+    except (ParseError, OSError):
+        return False
+    return True
+
+
+def _files_under(directory: Path) -> tuple[Path, ...]:
+    return tuple(sorted(p for p in directory.rglob("*") if p.is_file()
+                        and not p.name.startswith(".")))
+
+
+def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
+    """Every trial under ``root``, sorted by path.
+
+    A directory with ``trial.toml`` is one trial (not searched further); a directory a parser
+    recognises (a ROS 2 bag) is one trial; any other file a parser recognises is a bare-log
+    trial. Hidden entries and the ``exclude`` directories (the output) are skipped.
+
+    Raises:
+        UsageError: ``root`` is not a directory.
+    """
+    if not root.is_dir():
+        raise UsageError(root, "campaign input is not a directory")
+    skip = {p.resolve() for p in exclude}
+    found: list[tuple[Path, tuple[Path, ...]]] = []
+    for current, dirs, files in os.walk(root):
+        here = Path(current)
+        if here.resolve() in skip:
+            dirs[:] = []
+            continue
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        if (here / MANIFEST).is_file():
+            found.append((here, _files_under(here)))
+            dirs[:] = []
+            continue
+        if here != root and _sniffs(here):
+            found.append((here, _files_under(here)))
+            dirs[:] = []
+            continue
+        for name in sorted(files):
+            p = here / name
+            if name.startswith(".") or p.suffix.lower() in _SKIP_SUFFIXES:
+                continue
+            if _sniffs(p):
+                found.append((p, (p,)))
+    out: list[TrialInput] = []
+    seen: set[str] = set()
+    for path, inputs in sorted(found):
+        rel = path.relative_to(root).as_posix() or path.name
+        stem = safe_name(rel.replace("/", "-"))
+        key, n = stem, 2
+        while key in seen:
+            key, n = f"{stem}-{n}", n + 1
+        seen.add(key)
+        out.append(TrialInput(key, path, inputs))
+    return out
+
+
+def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
+    """SHA-256 over the tool version, the formats, and every input file's name and bytes."""
+    h = hashlib.sha256()
+    h.update(f"ductam-logs {__version__}\0{','.join(sorted(formats))}\0".encode())
+    for f in trial.files:
+        try:
+            rel = f.relative_to(trial.path).as_posix() if f != trial.path else f.name
+        except ValueError:
+            rel = f.name
+        h.update(rel.encode() + b"\0")
+        try:
+            with f.open("rb") as fh:
+                while block := fh.read(1 << 20):
+                    h.update(block)
+        except OSError as err:
+            h.update(f"unreadable: {err}".encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+# --------------------------------------------------------------------------- one trial
+def _flat_metrics(doc: Mapping[str, Any], prefix: str = "") -> dict[str, float | str | None]:
+    out: dict[str, float | str | None] = {}
+    for key, value in doc.items():
+        if not prefix and key in _NOT_METRICS:
+            continue
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            if "value" in value and set(value) <= {"value", "reason", "unit"}:
+                inner = value.get("value")
+                out[name] = float(inner) if isinstance(inner, int | float) else (
+                    None if inner is None else str(inner))
+            else:
+                out.update(_flat_metrics(value, f"{name}."))
+        elif isinstance(value, bool):
+            out[name] = float(value)
+        elif isinstance(value, int | float):
+            out[name] = float(value) if math.isfinite(float(value)) else None
+        elif isinstance(value, str) or value is None:
+            out[name] = value
+        elif isinstance(value, list | tuple):
+            out[f"{name}.count"] = float(len(value))
+    return out
+
+
+def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
+                  digest: str = "") -> TrialOutcome:
+    """Load, measure and report one trial; never raises (errors become the outcome).
+
+    Top-level and picklable so that process pools and Dask workers can run it.
+    """
+    started = time.perf_counter()
+    base = TrialOutcome(key=trial.key, path=str(trial.path), ok=False, input_hash=digest)
+    try:
+        import ductam_logs
+        from ductam_logs.reports.content import assemble, missing_streams
+        from ductam_logs.reports.html import write_trial_html
+        from ductam_logs.reports.rerun_rec import write_recording
+
+        loaded = ductam_logs.load(trial.path)
+        report = assemble(loaded)
+        out = Path(out_dir)
+        outputs = []
+        if "html" in formats:
+            outputs.append(write_trial_html(report, out, f"{trial.key}.html").name)
+        if "rerun" in formats:
+            outputs.append(write_recording(report, out, f"{trial.key}.rrd").name)
+        a, b = report.trial.time_span()
+        passed, failed = report.verdicts
+        metrics = report.metrics_json.get("metrics", report.metrics_json)
+        return replace(
+            base, ok=True, name=loaded.meta.name, task=loaded.meta.task.value,
+            mode=loaded.meta.mode.value, duration_s=float(b - a) if math.isfinite(a) else None,
+            passed=passed, failed=failed, metrics=_flat_metrics(metrics),
+            outputs=tuple(outputs), seconds=time.perf_counter() - started,
+            missing=tuple(k.value for k in missing_streams(report.trial)))
+    except Exception as err:
+        from ductam_logs.errors import DuctamError
+
+        text = str(err) if isinstance(err, DuctamError) else f"{type(err).__name__}: {err}"
+        return replace(base, error=text.splitlines()[0] if text else type(err).__name__,
+                       seconds=time.perf_counter() - started)
+
+
+def _compare(paths: tuple[str, ...], keys: tuple[str, ...], out_dir: str) -> str:
+    """Write one comparison page of already-reported trials; returns its file name."""
+    import ductam_logs
+    from ductam_logs.reports.comparison import render_comparison_html
+    from ductam_logs.reports.content import assemble
+
+    reports = [assemble(ductam_logs.load(Path(p))) for p in paths]
+    name = safe_name("compare-" + "-vs-".join(keys)) + ".html"
+    write_text_atomic(Path(out_dir) / name,
+                      render_comparison_html(reports, [f"{k}.html" for k in keys]))
+    return name
+
+
+# --------------------------------------------------------------------------- executors
+def _pool_context() -> Any:
+    """``fork`` when it is safe (one thread, POSIX): workers start in milliseconds."""
+    import multiprocessing as mp
+
+    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
+        return mp.get_context("fork")
+    return mp.get_context("spawn")
+
+
+def _warm_imports() -> None:
+    """Import the heavy modules once in the parent, so forked workers share them."""
+    import matplotlib.figure  # noqa: F401
+
+    import ductam_logs.parsers.loader
+    import ductam_logs.reports.html  # noqa: F401
+
+
+def _run_all(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: int,
+             scheduler: str | None) -> Iterator[tuple[int, Any]]:
+    """Run ``fn(*args)`` for every call; yields (index, result or exception) as they finish."""
+    if not calls:
+        return
+    if scheduler:
+        try:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+        except ImportError as err:
+            raise ReportError("--scheduler", "dask.distributed is not installed; install "
+                              "`pip install ductam-logs[dask]`") from err
+        try:
+            client = Client(scheduler, timeout="10s", set_as_default=False)
+        except (OSError, TimeoutError) as err:
+            raise ReportError(scheduler, f"cannot reach the Dask scheduler: {err}") from err
+        try:
+            futures = [client.submit(fn, *args, pure=False) for fn, args in calls]
+            index = {f.key: i for i, f in enumerate(futures)}
+            for fut in dask_completed(futures):
+                try:
+                    yield index[fut.key], fut.result()
+                except Exception as err:
+                    yield index[fut.key], err
+        finally:
+            client.close()
+        return
+    if jobs <= 1 or len(calls) == 1:
+        for i, (fn, args) in enumerate(calls):
+            try:
+                yield i, fn(*args)
+            except Exception as err:
+                yield i, err
+        return
+    _warm_imports()
+    with ProcessPoolExecutor(max_workers=min(jobs, len(calls)), mp_context=_pool_context()) as ex:
+        pending: dict[Future[Any], int] = {ex.submit(fn, *args): i
+                                           for i, (fn, args) in enumerate(calls)}
+        for fut in as_completed(pending):
+            try:
+                yield pending[fut], fut.result()
+            except Exception as err:
+                yield pending[fut], err
+
+
+# --------------------------------------------------------------------------- state
+def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
+    path = out_dir / STATE_FILE
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    if doc.get("tool_version") != __version__:
+        return {}
+    out = {}
+    for key, item in doc.get("trials", {}).items():
+        try:
+            out[key] = TrialOutcome(**{**item, "outputs": tuple(item.get("outputs", ())),
+                                       "missing": tuple(item.get("missing", ()))})
+        except TypeError:
+            continue
+    return out
+
+
+def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
+    doc = {"tool_version": __version__,
+           "trials": {o.key: {**asdict(o), "metrics": dict(o.metrics), "cached": False}
+                      for o in outcomes}}
+    write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
+
+
+# --------------------------------------------------------------------------- outputs
+def _metric_table(outcomes: Sequence[TrialOutcome]) -> Any:
+    import pandas as pd
+
+    names: list[str] = []
+    for o in outcomes:
+        names.extend(n for n in o.metrics if n not in names)
+    rows = []
+    for o in outcomes:
+        row: dict[str, Any] = {"key": o.key, "trial": o.name, "path": o.path, "task": o.task,
+                               "mode": o.mode, "status": "ok" if o.ok else "error",
+                               "error": o.error, "verdict": o.verdict,
+                               "duration_s": o.duration_s, "claims_passed": o.passed,
+                               "claims_failed": o.failed}
+        for n in names:
+            row[f"m.{n}"] = o.metrics.get(n)
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    for col in frame.columns:
+        if col.startswith("m."):
+            numeric = pd.to_numeric(frame[col], errors="coerce")
+            if numeric.notna().sum() == frame[col].notna().sum():
+                frame[col] = numeric.astype("float64")
+            else:
+                frame[col] = frame[col].astype("string")
+    return frame
+
+
+def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
+    """(display text, sort key) of an index cell."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return '<span class="na">-</span>', ""
+    if isinstance(value, str):
+        return esc(value), esc(value)
+    v = value * scale
+    return esc(f"{v:.3g}" if abs(v) < 1e4 else f"{v:.0f}"), esc(repr(v))
+
+
+def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Sequence[Path],
+                title: str = "DuctAM campaign") -> Path:
+    """The index page: a sortable table of every trial with links and verdicts."""
+    rows = []
+    for o in sorted(outcomes, key=lambda x: x.key):
+        html_out = next((x for x in o.outputs if x.endswith(".html")), None)
+        rrd_out = next((x for x in o.outputs if x.endswith(".rrd")), None)
+        name = esc(o.name or o.key)
+        link = f'<a href="{esc(html_out)}">{name}</a>' if html_out else name
+        if rrd_out:
+            link += f' <a class="badge" href="{esc(rrd_out)}">.rrd</a>'
+        cells = [f'<td data-sort="{esc(o.key)}">{link}</td>', f"<td>{esc(o.task or '-')}</td>",
+                 f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
+        text, key = _fmt(o.duration_s)
+        cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
+        for metric, _, scale in INDEX_METRICS:
+            text, key = _fmt(o.metrics.get(metric), scale)
+            cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
+        cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
+        verdict = o.verdict
+        cells.append(f'<td><span class="{esc(verdict if verdict != "-" else "na")}">'
+                     f"{esc(verdict)}</span></td>")
+        detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
+        cells.append(f'<td class="wrap"><span class="{"error" if o.error else "na"}">'
+                     f"{esc(detail)}</span></td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    header = ["trial", "task", "mode", "duration (s)", *[h for _, h, _ in INDEX_METRICS],
+              "claims pass/fail", "verdict", "notes"]
+    head = "".join(f"<th>{esc(h)}</th>" for h in header)
+    grid = (f'<table class="sortable" id="trials"><thead><tr>{head}</tr></thead>'
+            f"<tbody>{''.join(rows)}</tbody></table>")
+    ok = sum(o.ok for o in outcomes)
+    failed = sum(o.failed for o in outcomes)
+    passed = sum(o.passed for o in outcomes)
+    comp = ""
+    if comparisons:
+        comp = "<h2>Comparisons</h2><ul>" + "".join(
+            f'<li><a href="{esc(p.name)}">{esc(p.stem)}</a></li>' for p in comparisons) + "</ul>"
+    summary = table(["trials", "reported", "errors", "claims passed", "claims failed"],
+                    [[esc(len(outcomes)), esc(ok), esc(len(outcomes) - ok), esc(passed),
+                      esc(failed)]], numeric=(0, 1, 2, 3, 4), table_id="summary")
+    body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(outcomes)} trials &middot; click a "
+            "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a> "
+            f"and metrics.parquet</p>{summary}<h2>Trials</h2>{grid}{comp}")
+    return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
+
+
+def _comparison_groups(outcomes: Sequence[TrialOutcome]) -> list[list[TrialOutcome]]:
+    """Per task, one duct and one quad trial (the first of each), when both exist."""
+    groups = []
+    tasks = sorted({o.task for o in outcomes if o.ok and o.task and o.task != "unknown"})
+    for task in tasks:
+        duct = [o for o in outcomes if o.ok and o.task == task and o.mode == "duct"]
+        quad = [o for o in outcomes if o.ok and o.task == task and o.mode == "quad"]
+        if duct and quad:
+            groups.append([sorted(duct, key=lambda o: o.key)[0],
+                           sorted(quad, key=lambda o: o.key)[0]])
+    return groups
+
+
+# --------------------------------------------------------------------------- the campaign
+def run_campaign(root: Path, options: CampaignOptions,
+                 progress: Progress | None = None) -> CampaignResult:
+    """Discover, process (in parallel, incrementally) and index every trial under ``root``.
+
+    Raises:
+        UsageError: ``root`` is not a directory, or ``jobs`` < 1.
+        ReportError: the output directory cannot be written, or the scheduler is unreachable.
+    """
+    started = time.perf_counter()
+    if options.jobs < 1:
+        raise UsageError("--jobs", f"must be at least 1, got {options.jobs}")
+    out = options.out_dir
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ReportError(out, f"cannot create output directory: {err.strerror}") from err
+    trials = discover(root, exclude=[out])
+    state = {} if options.force else _load_state(out)
+    outcomes: dict[str, TrialOutcome] = {}
+    todo: list[tuple[TrialInput, str]] = []
+    for trial in trials:
+        digest = input_hash(trial, options.formats)
+        old = state.get(trial.key)
+        if (old is not None and old.input_hash == digest and old.ok
+                and all((out / f).is_file() for f in old.outputs)):
+            outcomes[trial.key] = replace(old, cached=True)
+        else:
+            todo.append((trial, digest))
+    comparisons_wanted = options.compare and "html" in options.formats
+    bar = progress or Progress(len(trials), "campaign", quiet=True)
+    for o in outcomes.values():
+        bar.step(o.key, "unchanged")
+    calls = [(process_trial, (t, str(out), options.formats, d)) for t, d in todo]
+    for i, result in _run_all(calls, options.jobs, options.scheduler):
+        trial, digest = todo[i]
+        if isinstance(result, BaseException):
+            result = TrialOutcome(trial.key, str(trial.path), ok=False, input_hash=digest,
+                                  error=f"worker failed: {type(result).__name__}: {result}")
+        outcomes[trial.key] = result
+        status = "ok" if result.ok else f"error: {result.error}"
+        bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
+    ordered = tuple(outcomes[t.key] for t in trials)
+    comparisons: list[Path] = []
+    if comparisons_wanted:
+        groups = _comparison_groups(ordered)
+        redone = {t.key for t, _ in todo}
+        calls_c = []
+        for g in groups:
+            name = safe_name("compare-" + "-vs-".join(o.key for o in g)) + ".html"
+            comparisons.append(out / name)
+            if not (out / name).is_file() or any(o.key in redone for o in g):
+                calls_c.append((_compare, (tuple(o.path for o in g), tuple(o.key for o in g),
+                                           str(out))))
+        for _, result in _run_all(calls_c, options.jobs, options.scheduler):
+            if isinstance(result, BaseException):
+                bar.message(f"comparison failed: {type(result).__name__}: {result}")
+    frame = _metric_table(ordered)
+    csv_path = write_text_atomic(out / "metrics.csv", frame.to_csv(index=False))
+
+    def parquet(tmp: Path) -> None:
+        frame.to_parquet(tmp, index=False)
+
+    parquet_path = write_atomic(out / "metrics.parquet", parquet)
+    existing = [p for p in comparisons if p.is_file()]
+    index = write_index(out, ordered, existing)
+    _save_state(out, ordered)
+    bar.close()
+    return CampaignResult(ordered, index, csv_path, parquet_path, tuple(existing),
+                          redone=len(todo), reused=len(trials) - len(todo),
+                          seconds=time.perf_counter() - started)

@@ -1,0 +1,99 @@
+"""A comparison report of two or more trials (duct mode against quad mode on one task).
+
+One self-contained HTML page: the trials side by side (task, mode, duration), their metrics in
+one table (one column per trial, the paper's value where a claim applies), and the overlaid
+figures of :func:`~.figures.overlay_figures` (paths, pitch, duct speed, force).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from ductam_logs.errors import ReportError
+from ductam_logs.reports.atomic import write_text_atomic
+from ductam_logs.reports.content import MetricRow, TrialReport
+from ductam_logs.reports.escape import esc, inside, safe_name
+from ductam_logs.reports.figures import overlay_figures
+from ductam_logs.reports.html import figure_html, format_value, html_file_name
+from ductam_logs.reports.page import page, table
+
+__all__ = ["comparison_file_name", "render_comparison_html", "write_comparison_html"]
+
+
+def comparison_file_name(reports: Sequence[TrialReport]) -> str:
+    """``compare-<first>-vs-<second>[...].html``, safe and bounded in length."""
+    names = "-vs-".join(safe_name(r.trial.meta.name, 40) for r in reports[:4])
+    more = f"-and-{len(reports) - 4}-more" if len(reports) > 4 else ""
+    return f"compare-{names}{more}.html"
+
+
+def _cell(row: MetricRow | None) -> str:
+    if row is None:
+        return '<span class="na">-</span>'
+    text = format_value(row.value)
+    if row.verdict:
+        text += f' <span class="{esc(row.verdict)}">{esc(row.verdict.upper())}</span>'
+    return text
+
+
+def render_comparison_html(reports: Sequence[TrialReport],
+                           links: Sequence[str | None] = ()) -> str:
+    """The comparison page; ``links`` are optional relative links to each trial's own report.
+
+    Raises:
+        ReportError: fewer than two trials.
+    """
+    if len(reports) < 2:
+        raise ReportError("compare", f"a comparison needs two or more trials, got {len(reports)}")
+    trials = [r.trial for r in reports]
+    tasks = sorted({t.meta.task.value for t in trials})
+    note = ""
+    if len(tasks) > 1:
+        note = (f'<div class="box warn">The trials are of different tasks '
+                f"({esc(', '.join(tasks))}); the overlays compare unlike experiments.</div>")
+    head_rows = []
+    for i, r in enumerate(reports):
+        a, b = r.trial.time_span()
+        link = links[i] if i < len(links) else None
+        name = (f'<a href="{esc(link)}">{esc(r.trial.meta.name)}</a>' if link
+                else esc(r.trial.meta.name))
+        passed, failed = r.verdicts
+        head_rows.append([name, esc(r.trial.meta.task.value),
+                          f'<span class="badge {esc(r.trial.meta.mode.value)}">'
+                          f"{esc(r.trial.meta.mode.value)}</span>",
+                          esc(f"{b - a:.2f}"), esc(len(r.contacts)),
+                          esc(f"{passed} / {failed}")])
+    summary = table(["trial", "task", "mode", "duration (s)", "contacts", "claims pass / fail"],
+                    head_rows, numeric=(3, 4), table_id="trials")
+    names: list[str] = []
+    by_trial: list[dict[str, MetricRow]] = []
+    for r in reports:
+        rows = {m.name: m for m in r.rows}
+        by_trial.append(rows)
+        names.extend(n for n in rows if n not in names)
+    metric_rows = []
+    for name in names:
+        first = next((d[name] for d in by_trial if name in d), None)
+        unit = first.unit if first else ""
+        paper = next((d[name].paper for d in by_trial if name in d and d[name].paper), "")
+        metric_rows.append([esc(name), esc(unit), esc(paper),
+                            *[_cell(d.get(name)) for d in by_trial]])
+    metrics = (table(["metric", "unit", "paper", *[t.meta.name for t in trials]], metric_rows,
+                     numeric=tuple(range(3, 3 + len(trials))), table_id="metrics")
+               if metric_rows else '<p class="na">No metrics computed.</p>')
+    figs = overlay_figures(trials, [r.contacts for r in reports])
+    title = " vs ".join(t.meta.name for t in trials)
+    body = (f"<h1>Comparison: {esc(title)}</h1>"
+            f'<p class="sub">{len(trials)} trials, task {esc(", ".join(tasks))}</p>{note}'
+            f"<h2>Trials</h2>{summary}<h2>Metrics</h2>{metrics}"
+            f"<h2>Overlays</h2>{''.join(figure_html(f) for f in figs)}")
+    return page(f"Comparison: {title}", body)
+
+
+def write_comparison_html(reports: Sequence[TrialReport], out_dir: Path,
+                          link_reports: bool = True) -> Path:
+    """Write the comparison page into ``out_dir`` (atomically); links to ``<trial>.html``."""
+    links = [html_file_name(r.trial.meta.name) for r in reports] if link_reports else []
+    path = inside(out_dir, comparison_file_name(reports))
+    return write_text_atomic(path, render_comparison_html(reports, links))
