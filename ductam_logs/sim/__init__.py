@@ -1,0 +1,180 @@
+"""The DuctAM simulator: the paper's vehicle, controller and experiments (Sec. II-IV).
+
+>>> from ductam_logs.sim import simulate, simulate_batch, SCENARIOS
+>>> result = simulate("figure8", "duct", seed=0)               # doctest: +SKIP
+>>> result.truth.frame("attitude")                             # doctest: +SKIP
+>>> batch = simulate_batch("figure8", "quad", range(100), results=False)  # doctest: +SKIP
+>>> batch.summary                                              # doctest: +SKIP
+
+Modules: ``params`` (every value, units, reasoning), ``dynamics`` (Eq. 1, 3-6), ``actuators``,
+``controller`` (Sec. III), ``sensors`` + ``estimator``, ``disturbances``, ``trajectories``,
+``runner`` (the vectorized loop), ``build`` (buffers -> SimResult), ``scenarios`` (the
+experiments; ``scenarios/base.py`` explains how one plugs in). ``writers`` turns a SimResult
+into files.
+
+Overrides (``**overrides`` of :func:`simulate`): ``duration_s`` (s) and any simulator parameter
+by ``section.field`` or unique field name (``ductam_logs.sim.params.override_names()``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ductam_logs.errors import SimError
+from ductam_logs.model.trial import Mode
+from ductam_logs.sim.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ductam_logs.sim.params import SimParams
+    from ductam_logs.sim.result import SimResult
+    from ductam_logs.sim.runner import RawBatch
+    from ductam_logs.sim.scenarios.base import RunRecord, ScenarioSpec
+
+__all__ = ["MODES", "SCENARIOS", "BatchResult", "iter_batch", "simulate", "simulate_batch",
+           "summary_row"]
+
+#: Valid modes of a simulated run.
+MODES = ("duct", "quad")
+
+#: Runs per state array in a batch (bounds the memory of the recordings).
+DEFAULT_CHUNK = 500
+
+
+def _mode(mode: str | Mode) -> Mode:
+    value = mode.value if isinstance(mode, Mode) else str(mode)
+    if value not in MODES:
+        raise SimError("mode", f"unknown mode {value!r}; valid: {', '.join(MODES)}")
+    return Mode(value)
+
+
+def _prepare(scenario: str, overrides: dict[str, Any]) -> tuple[ScenarioSpec, SimParams,
+                                                                 float | None]:
+    from ductam_logs.sim.params import DEFAULT_PARAMS, with_overrides
+    from ductam_logs.sim.scenarios import get_scenario
+
+    spec = get_scenario(scenario)
+    duration = overrides.pop("duration_s", None)
+    if duration is not None:
+        try:
+            duration = float(duration)
+        except (TypeError, ValueError) as err:
+            raise SimError("duration_s", f"expected a number of seconds, got {duration!r}") \
+                from err
+        if not duration > 0 or duration != duration or duration == float("inf"):
+            raise SimError("duration_s", f"must be a finite number > 0, got {duration!r}")
+    params = with_overrides(with_overrides(DEFAULT_PARAMS, spec.param_overrides), overrides)
+    return spec, params, duration
+
+
+def simulate(scenario: str, mode: str | Mode, seed: int = 0, **overrides: Any) -> SimResult:
+    """Simulate one run of ``scenario`` (one of :data:`SCENARIOS`) in ``mode`` (duct | quad).
+
+    The same seed gives the same result bit for bit.
+
+    Raises:
+        SimError: unknown scenario or mode, or a bad override (the message lists the choices).
+    """
+    from ductam_logs.sim.build import iter_results
+    from ductam_logs.sim.runner import run_raw
+
+    m = _mode(mode)
+    spec, params, duration = _prepare(scenario, dict(overrides))
+    raw = run_raw(spec, m, [int(seed)], params, duration_s=duration)
+    return next(iter_results(raw))
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """A Monte-Carlo batch: per-run results (empty with ``results=False``) and a summary
+    table (one row per seed: see :func:`summary_row`)."""
+
+    scenario: str
+    mode: Mode
+    seeds: tuple[int, ...]
+    results: tuple[SimResult, ...]
+    summary: pd.DataFrame
+
+
+def summary_row(record: RunRecord, spec: ScenarioSpec) -> dict[str, Any]:
+    """Per-run figures from the truth: xy RMSE (m) and mean / max |pitch| (deg) over the
+    scenario's tracking window (whole run when it has none), and the outcome."""
+    import numpy as np
+
+    t = record.t
+    lo, hi = spec.tracking_window_s or (-np.inf, np.inf)
+    sel = (t >= lo) & (t <= hi)
+    err = record.p[sel, :2] - record.ref_p[sel, :2]
+    pitch = np.abs(record.euler[sel, 1])
+    outcome = spec.outcome(record)
+    return {
+        "seed": record.seed,
+        "success": outcome.success,
+        "reason": outcome.reason,
+        "xy_rmse_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))) if sel.any() else np.nan,
+        "mean_abs_pitch_deg": float(np.degrees(pitch.mean())) if sel.any() else np.nan,
+        "max_abs_pitch_deg": float(np.degrees(np.max(np.abs(record.euler[:, 1]))))
+        if t.size else np.nan,
+        "aborted_at_s": record.aborted_at_s if record.aborted_at_s is not None else np.nan,
+        "object_displacement_m": outcome.object_displacement_m,
+        "object_rotation_rad": outcome.object_rotation_rad,
+        "contacts": len(record.contacts),
+    }
+
+
+def _chunks(seeds: tuple[int, ...], size: int) -> Iterator[tuple[int, ...]]:
+    for start in range(0, len(seeds), size):
+        yield seeds[start:start + size]
+
+
+def _raw_batches(scenario: str, mode: str | Mode, seeds: Iterable[int], full: bool,
+                 chunk_size: int, overrides: dict[str, Any]) -> Iterator[RawBatch]:
+    from ductam_logs.sim.runner import RecordLevel, run_raw
+
+    m = _mode(mode)
+    seeds_t = tuple(int(s) for s in seeds)
+    if not seeds_t:
+        raise SimError("seeds", "need at least one seed")
+    if chunk_size < 1:
+        raise SimError("chunk_size", f"must be >= 1, got {chunk_size!r}")
+    spec, params, duration = _prepare(scenario, overrides)
+    level = RecordLevel.FULL if full else RecordLevel.TRUTH
+    for chunk in _chunks(seeds_t, chunk_size):
+        yield run_raw(spec, m, chunk, params, level=level, duration_s=duration)
+
+
+def iter_batch(scenario: str, mode: str | Mode, seeds: Iterable[int],
+               chunk_size: int = DEFAULT_CHUNK, **overrides: Any) -> Iterator[SimResult]:
+    """Full per-run results of a vectorized batch, chunk by chunk (bounded memory)."""
+    from ductam_logs.sim.build import iter_results
+
+    for raw in _raw_batches(scenario, mode, seeds, True, chunk_size, dict(overrides)):
+        yield from iter_results(raw)
+
+
+def simulate_batch(scenario: str, mode: str | Mode, seeds: Iterable[int], *,
+                   results: bool = True, chunk_size: int = DEFAULT_CHUNK,
+                   **overrides: Any) -> BatchResult:
+    """Simulate one run per seed, vectorized (``chunk_size`` runs per state array).
+
+    Run ``i`` is bit-identical to ``simulate(scenario, mode, seeds[i])``. With
+    ``results=False`` only the truth is recorded and only the summary is returned (for
+    large Monte-Carlo batches).
+    """
+    import pandas as pd
+
+    from ductam_logs.sim.build import iter_results, run_record
+
+    seeds_t = tuple(int(s) for s in seeds)
+    kept: list[SimResult] = []
+    rows: list[dict[str, Any]] = []
+    for raw in _raw_batches(scenario, mode, seeds_t, results, chunk_size, dict(overrides)):
+        for i in range(len(raw.seeds)):
+            rows.append(summary_row(run_record(raw, i), raw.spec))
+        if results:
+            kept.extend(iter_results(raw))
+    return BatchResult(scenario=scenario, mode=_mode(mode), seeds=seeds_t, results=tuple(kept),
+                       summary=pd.DataFrame(rows))

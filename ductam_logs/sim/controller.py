@@ -1,0 +1,249 @@
+"""The paper's controller (Sec. III), vectorized over runs, switchable quad/duct per run.
+
+Pipeline per step (all arrays (n, ...), world z up, body FLU):
+
+1. Eq. 7, position PD cascade: ``a_d = a_r + K_v (v_r + K_p (p_r - p) - v)`` (the PD part is
+   limited to ``max_accel_xy_m_s2`` horizontally).
+2. ``a_c = a_d - g`` (g = [0, 0, -9.81]), the total desired acceleration of Eq. 11.
+3. Eq. 11-13, duct mode only: in the yaw-aligned frame D (``R_z(psi_r)``),
+   ``a_duct = e1^T R_z^T a_c`` and ``a_c^D = R_z e1 a_duct``; the residual
+   ``a_c^Q = a_c - a_c^D`` goes to the quadrotor. In quad mode ``a_duct = 0`` and ``a_c^Q = a_c``.
+4. Differential flatness: ``z_r = a_c^Q / |a_c^Q|`` (tilt limited to ``max_tilt_rad``),
+   ``y_r = z_r x x_c / |.|`` with ``x_c = [cos psi_r, sin psi_r, 0]``, ``x_r = y_r x z_r``,
+   ``R_r = [x_r y_r z_r]``. Because a_c^Q has no x_d component in duct mode, ``x_r = x_d``:
+   the reference pitch is exactly zero and roll alone handles y_d.
+5. Eq. 8 (quad) / its duct-mode counterpart: collective thrust
+   ``T = m a_c^Q . z_B`` with the measured body z axis (Eq. 8 when a_c^Q = a_c).
+   Eq. 9 (:func:`body_force_setpoint`) gives ``f_b,d = R^T m a_c``; at zero pitch its x
+   component equals ``m a_duct`` (tested), which is what the duct mixer receives.
+6. Eq. 10, attitude error ``R_e = 1/2 (R_r^T R - R^T R_r)^vee``. Eq. 13 writes
+   ``w_d = K_R R_e``; with R_e defined this way (Lee et al.) the restoring rate is
+   ``w_d = -K_R R_e`` (R_e is +delta when R = R_r exp(delta^)): we apply the minus sign.
+   A yaw-rate feed-forward ``yaw_rate_r`` is added about z.
+7. Eq. 14-15, rate PID: ``w_e = w_d - w``, ``tau = J (K_P w_e + K_I int w_e + K_D dw_e/dt)``
+   (gains as angular accelerations, so the torque is J times them; D term low-passed; the
+   integral clamped). The duct moment h_d F_x,d is not fed forward: the integral rejects it.
+8. Quadrotor mixer: the inverse of Eq. 1/3 for [T, tau_x, tau_y, tau_z] -> T1..T4, then each
+   rotor saturated to [idle, max] speed.
+9. Eq. 16, duct mixer: ``[u5, u6] = K_duct a_duct`` with ``k5 = k6`` (normalized thrust
+   commands; ``duct_gain_push`` for a_duct >= 0, ``duct_gain_pull`` below, since the reversed
+   fans are weaker), then the output stage's sqrt thrust curve (actuators.duct_command).
+
+Limits (documented in ControllerParams): PD acceleration 6 m/s^2 horizontal, tilt 45 deg,
+collective thrust 5-90 % of 4 x 9.0 N, rate setpoints 220 / 200 deg/s, rate integral 0.3 rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.sim import so3
+from ductam_logs.sim.actuators import duct_command, rotor_command
+from ductam_logs.sim.params import ActuatorParams, BodyParams, ControllerParams
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+__all__ = [
+    "ControlOutput",
+    "Controller",
+    "Decomposition",
+    "Setpoint",
+    "attitude_error",
+    "attitude_from_acceleration",
+    "body_force_setpoint",
+    "collective_thrust",
+    "decompose_acceleration",
+    "duct_mixer",
+    "position_pd",
+    "quad_mixer",
+]
+
+SQRT_HALF = math.sqrt(0.5)
+
+
+@dataclass
+class Setpoint:
+    """The reference of each run at one step (mutable: a scenario's guidance may edit it).
+
+    Attributes:
+        p, v, a: (n, 3) world position m, velocity m/s, acceleration (feed-forward) m/s^2.
+        yaw, yaw_rate: (n,) rad, rad/s.
+        duct_override: (n,) normalized duct thrust command (-1..1) that replaces the duct
+            mixer's output where finite (force-rig ramps); NaN = use the controller.
+    """
+
+    p: FloatArray
+    v: FloatArray
+    a: FloatArray
+    yaw: FloatArray
+    yaw_rate: FloatArray
+    duct_override: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class Decomposition:
+    """Eq. 11-13: ``a_duct`` (n,) m/s^2 along x_d; ``a_quad`` (n, 3) the residual a_c^Q."""
+
+    a_duct: FloatArray
+    a_quad: FloatArray
+
+
+def position_pd(sp: Setpoint, p: FloatArray, v: FloatArray, ctl: ControllerParams) -> FloatArray:
+    """Eq. 7: desired world acceleration a_d (n, 3), m/s^2."""
+    kp = np.array([ctl.kp_xy, ctl.kp_xy, ctl.kp_z])
+    kv = np.array([ctl.kv_xy, ctl.kv_xy, ctl.kv_z])
+    fb = kv * (sp.v + kp * (sp.p - p) - v)
+    lim = ctl.max_accel_xy_m_s2
+    h = np.sqrt(fb[:, 0] ** 2 + fb[:, 1] ** 2)
+    scale = np.minimum(1.0, lim / np.maximum(h, 1e-9))
+    fb[:, 0] *= scale
+    fb[:, 1] *= scale
+    return sp.a + fb
+
+
+def decompose_acceleration(a_c: FloatArray, yaw_r: FloatArray, duct: BoolArray) -> Decomposition:
+    """Eq. 11-13 for runs in duct mode (``duct`` True); quad-mode rows get a_duct = 0."""
+    c, s = np.cos(yaw_r), np.sin(yaw_r)
+    proj = c * a_c[:, 0] + s * a_c[:, 1]  # e1^T R_z(psi)^T a_c
+    a_duct = np.where(duct, proj, 0.0)
+    a_quad = a_c.copy()
+    a_quad[:, 0] -= c * a_duct
+    a_quad[:, 1] -= s * a_duct
+    return Decomposition(a_duct=a_duct, a_quad=a_quad)
+
+
+def attitude_from_acceleration(a_quad: FloatArray, yaw_r: FloatArray,
+                               max_tilt_rad: float) -> FloatArray:
+    """Differential flatness: R_r (n, 3, 3) whose z axis is along ``a_quad`` (tilt limited)
+    and whose x axis lies in the vertical plane of yaw ``yaw_r``."""
+    a = a_quad.copy()
+    a[:, 2] = np.maximum(a[:, 2], 0.1)  # never ask for thrust pointing down
+    h = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
+    h_max = a[:, 2] * math.tan(max_tilt_rad)
+    scale = np.minimum(1.0, h_max / np.maximum(h, 1e-12))
+    a[:, 0] *= scale
+    a[:, 1] *= scale
+    z_r = so3.normalize(a)
+    x_c = np.stack([np.cos(yaw_r), np.sin(yaw_r), np.zeros_like(yaw_r)], axis=1)
+    y_r = so3.normalize(so3.cross(z_r, x_c))
+    x_r = so3.cross(y_r, z_r)
+    return np.stack([x_r, y_r, z_r], axis=2)
+
+
+def collective_thrust(a_quad: FloatArray, rot: FloatArray, mass_kg: float) -> FloatArray:
+    """Eq. 8: ``T = m a . z_B`` (n,) N with the measured body z axis ``rot[:, :, 2]``."""
+    return mass_kg * so3.dot(a_quad, rot[:, :, 2])
+
+
+def body_force_setpoint(a_c: FloatArray, rot: FloatArray, mass_kg: float) -> FloatArray:
+    """Eq. 9: ``f_b,d = R^T (m a_d - m g) = R^T m a_c`` (n, 3) N, body frame."""
+    return so3.mat_t_vec(rot, mass_kg * a_c)
+
+
+def attitude_error(rot_r: FloatArray, rot: FloatArray) -> FloatArray:
+    """Eq. 10: ``R_e = 1/2 (R_r^T R - R^T R_r)^vee`` (n, 3), rad (small-angle: the rotation
+    vector from R_r to R)."""
+    m = so3.mul_rot_t(rot_r, rot)
+    return np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
+                     m[:, 1, 0] - m[:, 0, 1]], axis=1) * 0.5
+
+
+def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> FloatArray:
+    """Inverse of Eq. 1/3: rotor thrusts (n, 4) N for collective ``thrust_n`` (n,) and
+    torque (n, 3) N m (unsaturated)."""
+    sl = SQRT_HALF * body.arm_length_m
+    tx = torque_b[:, 0] / sl
+    ty = torque_b[:, 1] / sl
+    tz = torque_b[:, 2] / body.drag_torque_m
+    out = np.empty((thrust_n.shape[0], 4))
+    out[:, 0] = (((thrust_n - tx) - ty) - tz) * 0.25
+    out[:, 1] = (((thrust_n + tx) - ty) + tz) * 0.25
+    out[:, 2] = (((thrust_n + tx) + ty) - tz) * 0.25
+    out[:, 3] = (((thrust_n - tx) + ty) + tz) * 0.25
+    return out
+
+
+def duct_mixer(a_duct: FloatArray, ctl: ControllerParams) -> FloatArray:
+    """Eq. 16: normalized thrust commands (n, 2) = K_duct a_duct, k5 = k6, clipped to -1..1."""
+    frac = np.where(a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull) * a_duct
+    frac = np.clip(frac, -1.0, 1.0)
+    return np.stack([frac, frac], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class ControlOutput:
+    """What the controller produced at one step (for the actuators and the logs).
+
+    Attributes:
+        command: (n, 6) normalized actuator commands (rotors 0..1, ducts -1..1).
+        accel_d: (n, 3) Eq. 7 output, m/s^2.
+        rot_r: (n, 3, 3) reference attitude.
+        thrust_n: (n,) collective rotor thrust setpoint, N.
+        duct_frac: (n,) normalized duct thrust command (-1..1).
+        a_duct: (n,) Eq. 12, m/s^2.
+    """
+
+    command: FloatArray
+    accel_d: FloatArray
+    rot_r: FloatArray
+    thrust_n: FloatArray
+    duct_frac: FloatArray
+    a_duct: FloatArray
+
+
+class Controller:
+    """The cascade of Sec. III with its rate-loop state for ``n`` runs."""
+
+    def __init__(self, n: int, body: BodyParams, act: ActuatorParams, ctl: ControllerParams,
+                 dt: float) -> None:
+        self.body, self.act, self.ctl, self.dt = body, act, ctl, dt
+        self.rate_int = np.zeros((n, 3))
+        self.prev_err = np.zeros((n, 3))
+        self.d_filt = np.zeros((n, 3))
+        self._kr = np.array([ctl.k_r_rp, ctl.k_r_rp, ctl.k_r_yaw])
+        self._rate_lim = np.array([ctl.max_rate_rp, ctl.max_rate_rp, ctl.max_rate_yaw])
+        self._kp = np.array([ctl.rate_kp_rp, ctl.rate_kp_rp, ctl.rate_kp_yaw])
+        self._ki = np.array([ctl.rate_ki_rp, ctl.rate_ki_rp, ctl.rate_ki_yaw])
+        self._kd = np.array([ctl.rate_kd_rp, ctl.rate_kd_rp, 0.0])
+        self._j = np.asarray(body.inertia_kg_m2, dtype=np.float64)
+        self._d_alpha = 1.0 - math.exp(-2.0 * math.pi * ctl.rate_d_lpf_hz * dt)
+        t_max = 4.0 * act.rotor_max_thrust_n
+        self._t_lim = (ctl.min_thrust_frac * t_max, ctl.max_thrust_frac * t_max)
+
+    def step(self, sp: Setpoint, p: FloatArray, v: FloatArray, rot: FloatArray, w: FloatArray,
+             duct: BoolArray) -> ControlOutput:
+        """One control step from the estimated state (p, v, rot, w) for modes ``duct`` (n,)."""
+        body, ctl = self.body, self.ctl
+        a_d = position_pd(sp, p, v, ctl)
+        a_c = a_d.copy()
+        a_c[:, 2] += body.gravity_m_s2
+        dec = decompose_acceleration(a_c, sp.yaw, duct)
+        rot_r = attitude_from_acceleration(dec.a_quad, sp.yaw, ctl.max_tilt_rad)
+        thrust = np.clip(collective_thrust(dec.a_quad, rot, body.mass_kg), *self._t_lim)
+        # attitude (Eq. 10, 13) and rates (Eq. 14-15)
+        e_r = attitude_error(rot_r, rot)
+        w_d = -self._kr * e_r
+        w_d[:, 2] += sp.yaw_rate
+        w_d = np.clip(w_d, -self._rate_lim, self._rate_lim)
+        w_e = w_d - w
+        self.rate_int = np.clip(self.rate_int + w_e * self.dt, -ctl.rate_int_limit,
+                                ctl.rate_int_limit)
+        d_raw = (w_e - self.prev_err) / self.dt
+        self.prev_err = w_e
+        self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha
+        torque = self._j * (self._kp * w_e + self._ki * self.rate_int + self._kd * self.d_filt)
+        rotor_thrust = quad_mixer(thrust, torque, body)
+        frac = duct_mixer(dec.a_duct, ctl)[:, 0]
+        frac = np.where(np.isfinite(sp.duct_override), sp.duct_override, frac)
+        command = np.empty((p.shape[0], 6))
+        command[:, :4] = rotor_command(rotor_thrust, self.act)
+        u_duct = duct_command(frac)
+        command[:, 4] = u_duct
+        command[:, 5] = u_duct
+        return ControlOutput(command=command, accel_d=a_d, rot_r=rot_r, thrust_n=thrust,
+                             duct_frac=frac, a_duct=dec.a_duct)

@@ -1,0 +1,95 @@
+"""Rigid-body model of DuctAM (paper Sec. II), vectorized over ``n`` runs.
+
+* Eq. 1: body force ``F_b = [T5 + T6, 0, T1 + T2 + T3 + T4]``.
+* Eq. 3: quadrotor torque, ``s = sqrt(2)/2``:
+  ``tau_q = [s l_q (-T1 + T2 + T3 - T4), s l_q (-T1 - T2 + T3 + T4), c_tau (-T1 + T2 - T3 + T4)]``.
+* Eq. 4: duct torque ``tau_d = [0, h_d F_x,d, 0]`` (ducts h_d above the CoM).
+* Eq. 5: ``m p'' = m g + R F_b`` (+ external force and airframe drag, world frame).
+* Eq. 6: ``J w' = tau_b - w x (J w)`` (+ external torque), J diagonal.
+
+State arrays: ``p``, ``v`` (n, 3) world; ``rot`` (n, 3, 3) body to world; ``w`` (n, 3) body.
+Integration: semi-implicit Euler (velocity first, then position with the new velocity), the
+attitude by the exact exponential of the body rate over the step (Rodrigues), re-orthonormalized
+every step by one polar Newton step. At 500 Hz the error of this scheme is far below the
+disturbances; it is the standard choice of fixed-step multirotor simulators.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.sim import so3
+from ductam_logs.sim.interaction import VehicleState
+from ductam_logs.sim.params import BodyParams
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["BodyWrench", "body_wrench", "hover_state", "specific_force_world", "step_rigid_body"]
+
+SQRT_HALF = math.sqrt(0.5)
+
+
+@dataclass(frozen=True, eq=False)
+class BodyWrench:
+    """Propulsion force ``force_b`` (n, 3) N and torque ``torque_b`` (n, 3) N m, body FLU."""
+
+    force_b: FloatArray
+    torque_b: FloatArray
+
+
+def body_wrench(thrust: FloatArray, body: BodyParams) -> BodyWrench:
+    """Eq. 1, 3, 4 from actuator thrusts ``thrust`` (n, 6) N = [T1..T4, T5, T6] (ducts signed)."""
+    t1, t2, t3, t4 = thrust[:, 0], thrust[:, 1], thrust[:, 2], thrust[:, 3]
+    fx_d = thrust[:, 4] + thrust[:, 5]
+    sl = SQRT_HALF * body.arm_length_m
+    n = thrust.shape[0]
+    force = np.zeros((n, 3))
+    force[:, 0] = fx_d
+    force[:, 2] = ((t1 + t2) + t3) + t4
+    torque = np.empty((n, 3))
+    torque[:, 0] = sl * (((-t1 + t2) + t3) - t4)
+    torque[:, 1] = sl * (((-t1 - t2) + t3) + t4) + body.duct_height_m * fx_d
+    torque[:, 2] = body.drag_torque_m * (((-t1 + t2) - t3) + t4)
+    return BodyWrench(force, torque)
+
+
+def specific_force_world(state: VehicleState, force_b: FloatArray, external_w: FloatArray,
+                         body: BodyParams) -> FloatArray:
+    """Non-gravitational acceleration (n, 3) m/s^2 in the world frame: what an IMU measures
+    (rotated to the world): ``(R F_b + F_ext - c_d v) / m``."""
+    total = so3.matvec(state.rot, force_b) + external_w - body.linear_drag_n_per_m_s * state.v
+    return total / body.mass_kg
+
+
+def step_rigid_body(state: VehicleState, specific_w: FloatArray, torque_b: FloatArray,
+                    dt: float, body: BodyParams) -> None:
+    """Advance ``state`` in place by ``dt`` s (Eq. 5-6).
+
+    Args:
+        specific_w: from :func:`specific_force_world` (gravity is added here).
+        torque_b: total body torque (propulsion + external), N m.
+    """
+    acc = specific_w.copy()
+    acc[:, 2] -= body.gravity_m_s2
+    state.v += acc * dt
+    state.p += state.v * dt
+    jx, jy, jz = body.inertia_kg_m2
+    w = state.w
+    wdot = np.empty_like(w)
+    wdot[:, 0] = (torque_b[:, 0] - (jz - jy) * w[:, 1] * w[:, 2]) / jx
+    wdot[:, 1] = (torque_b[:, 1] - (jx - jz) * w[:, 2] * w[:, 0]) / jy
+    wdot[:, 2] = (torque_b[:, 2] - (jy - jx) * w[:, 0] * w[:, 1]) / jz
+    w_mid = w + 0.5 * wdot * dt
+    state.rot = so3.orthonormalize(so3.mul_rot(state.rot, so3.expm_so3(w_mid * dt)))
+    state.w = w + wdot * dt
+
+
+def hover_state(n: int, position_m: tuple[float, float, float], yaw_rad: float) -> VehicleState:
+    """``n`` vehicles at rest at ``position_m`` with ``yaw_rad`` (level)."""
+    p = np.tile(np.asarray(position_m, dtype=np.float64), (n, 1))
+    rot = so3.rot_z(np.full(n, float(yaw_rad)))
+    return VehicleState(p=p, v=np.zeros((n, 3)), rot=rot, w=np.zeros((n, 3)))

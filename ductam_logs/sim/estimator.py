@@ -1,0 +1,63 @@
+"""A simple estimator standing in for PX4's EKF2 fed by Vicon (Sec. IV-A).
+
+* Position / velocity: a complementary filter. Every physics step predicts with the IMU's
+  specific force rotated by the estimated attitude (``v += (R f_b + g) dt``, ``p += v dt``). At
+  each Vicon frame the residual ``r = z - p_hat(t_capture)`` is formed against the estimate *at
+  the capture time*, and applied ``latency`` later to the current estimate
+  (``p += K_p r dt_m``, ``v += K_v r dt_m``): the delayed-fusion scheme of EKF2's time horizon.
+  With K_p = 16 1/s, K_v = 100 1/s^2 the error dynamics are s^2 + 16 s + 100 (wn 10 rad/s).
+* Attitude: the estimated rotation is the true one times a small EKF error
+  ``R_hat = R (I + hat(delta))`` with ``delta`` a Gauss-Markov process (SensorParams
+  ``att_error_std_rad``, ``att_error_tau_s``): an error model of the EKF's Vicon-aided
+  attitude rather than a second filter, which keeps the inner loop cheap.
+* Angular velocity: the gyro (with its bias and noise), as PX4's ``vehicle_angular_velocity``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.sim import so3
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["Estimator"]
+
+
+class Estimator:
+    """Position/velocity complementary filter with delayed mocap fusion, for ``n`` runs."""
+
+    def __init__(self, p0: FloatArray, v0: FloatArray, gravity_m_s2: float,
+                 pos_gain: float, vel_gain: float, mocap_dt: float) -> None:
+        self.p = p0.copy()
+        self.v = v0.copy()
+        self._g = gravity_m_s2
+        self._kp = pos_gain * mocap_dt
+        self._kv = vel_gain * mocap_dt
+        self._pending: deque[tuple[int, FloatArray]] = deque()
+
+    def predict(self, accel_b: FloatArray, rot_hat: FloatArray, dt: float) -> None:
+        """Propagate by ``dt`` with the IMU specific force (n, 3) body and attitude estimate."""
+        a = so3.matvec(rot_hat, accel_b)
+        a[:, 2] -= self._g
+        self.v += a * dt
+        self.p += self.v * dt
+
+    def capture(self, z: FloatArray, deliver_step: int) -> None:
+        """A Vicon frame measured now (``z`` (n, 3)); it reaches the filter at ``deliver_step``."""
+        self._pending.append((deliver_step, z - self.p))
+
+    def deliver(self, step: int) -> None:
+        """Fuse every residual due at or before ``step``."""
+        while self._pending and self._pending[0][0] <= step:
+            _, r = self._pending.popleft()
+            self.p += self._kp * r
+            self.v += self._kv * r
+
+    @staticmethod
+    def attitude(rot: FloatArray, delta: FloatArray) -> FloatArray:
+        """``R (I + hat(delta))``: the estimate for a true attitude and the EKF error (n, 3)."""
+        return rot + so3.mul_rot(rot, so3.hat(delta))

@@ -1,0 +1,378 @@
+"""The fixed-step simulation loop, vectorized over runs in ONE state array.
+
+:func:`run_raw` integrates ``n = len(seeds)`` runs of one scenario together: every state is an
+``(n, ...)`` array, every step is plain numpy on those arrays, no Python loop over runs inside
+a step. Per physics step (dt = 1 / ``physics_hz``):
+
+1. modes from the scenario's schedule; the setpoint row of the precomputed reference table;
+   the scenario's guidance may edit it (per run);
+2. the estimator fuses the Vicon residuals that are due (latency), the attitude estimate and
+   gyro are formed (:mod:`~ductam_logs.sim.estimator`, :mod:`~ductam_logs.sim.sensors`);
+3. the controller (Sec. III) -> actuator commands; the actuators (lag, saturation, noise) ->
+   thrusts -> propulsion wrench (Eq. 1, 3, 4);
+4. every :class:`~ductam_logs.sim.interaction.Interaction` gets the true state and returns its
+   wrench; gusts are added; the rigid body is advanced (Eq. 5-6);
+5. the IMU samples the new state, the estimator predicts; at Vicon frames the mocap samples;
+6. the instruments' streams are recorded at their own rates (``LoggingRates``); the abort rule
+   is checked every 10 steps.
+
+The raw buffers (:class:`RawBatch`) are turned into per-run :class:`~ductam_logs.sim.result.
+SimResult` objects by :mod:`ductam_logs.sim.build`. Each recorded sample of a stream is taken
+after the step that ends at its time ``t = (k + 1) dt``; stream ``s`` records at steps with
+``(k + 1) % decimation == 0``.
+
+Determinism: all randomness comes from per-run generators (:mod:`~ductam_logs.sim.disturbances`)
+and every per-row computation is elementwise, so run ``i`` of a batch is bit-identical to the
+same seed simulated alone (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.errors import SimError
+from ductam_logs.model.trial import Mode
+from ductam_logs.sim import so3
+from ductam_logs.sim.actuators import Actuators
+from ductam_logs.sim.controller import Controller, Setpoint
+from ductam_logs.sim.disturbances import GaussMarkov, NoiseBank, Purpose
+from ductam_logs.sim.dynamics import (
+    body_wrench,
+    hover_state,
+    specific_force_world,
+    step_rigid_body,
+)
+from ductam_logs.sim.estimator import Estimator
+from ductam_logs.sim.interaction import Interaction
+from ductam_logs.sim.params import SimParams
+from ductam_logs.sim.scenarios.base import (
+    AbortInput,
+    ForceSensor,
+    GuidanceInput,
+    ScenarioContext,
+    ScenarioSpec,
+)
+from ductam_logs.sim.sensors import imu_sample, mocap_position
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["Channel", "RawBatch", "RecordLevel", "run_raw"]
+
+
+class RecordLevel(StrEnum):
+    """What the loop records: everything the instruments see, or only the truth (batches)."""
+
+    FULL = "full"
+    TRUTH = "truth"
+
+
+@dataclass
+class Channel:
+    """One recorded stream of all runs: samples at steps with (k + 1) % decim == 0.
+
+    ``data`` is (n, samples, width); ``t`` (samples,) the sample times, s.
+    """
+
+    decim: int
+    width: int
+    n: int
+    steps: int
+    data: FloatArray = field(init=False)
+    t: FloatArray = field(init=False)
+    count: int = 0
+
+    def __post_init__(self) -> None:
+        samples = self.steps // self.decim
+        self.data = np.full((self.n, samples, self.width), np.nan)
+        self.t = np.full(samples, np.nan)
+
+    def due(self, k: int) -> bool:
+        return (k + 1) % self.decim == 0
+
+    def put(self, t: float, value: FloatArray) -> None:
+        self.data[:, self.count, :] = value.reshape(self.n, self.width)
+        self.t[self.count] = t
+        self.count += 1
+
+    def trimmed(self) -> tuple[FloatArray, FloatArray]:
+        """(t, data) of the samples actually recorded."""
+        return self.t[: self.count], self.data[:, : self.count, :]
+
+
+@dataclass(eq=False)
+class RawBatch:
+    """Everything the loop recorded for one batch (see :mod:`ductam_logs.sim.build`).
+
+    Attributes:
+        spec, mode, seeds, params: what was run.
+        channels: named :class:`Channel` objects (names in ``_channel_layout``).
+        object_names / tracked: the interactions' names and whether mocap tracks them.
+        rig_names: names of the interactions that are force sensors.
+        schedule: the mode schedule used.
+        aborted_at_s: (n,) abort time or NaN; abort_reason: text.
+        messages: guidance log messages (t, mask (n,), text, level).
+        steps_run: physics steps actually integrated.
+    """
+
+    spec: ScenarioSpec
+    mode: Mode
+    seeds: tuple[int, ...]
+    params: SimParams
+    channels: dict[str, Channel]
+    object_names: tuple[str, ...]
+    tracked: tuple[bool, ...]
+    rig_names: tuple[str, ...]
+    schedule: tuple[tuple[float, Mode], ...]
+    aborted_at_s: FloatArray
+    abort_reason: str
+    messages: list[tuple[float, npt.NDArray[np.bool_], str, str]]
+    steps_run: int
+    level: RecordLevel
+
+
+def _schedule_table(schedule: Sequence[tuple[float, Mode]], steps: int,
+                    dt: float) -> npt.NDArray[np.bool_]:
+    duct = np.zeros(steps, dtype=bool)
+    t = np.arange(steps) * dt
+    for t0, m in schedule:
+        if m not in (Mode.DUCT, Mode.QUAD):
+            raise SimError("mode_schedule", f"mode {m!r} is not duct or quad")
+        duct[t >= t0 - 1e-12] = m is Mode.DUCT
+    return duct
+
+
+def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimParams,
+            level: RecordLevel = RecordLevel.FULL, duration_s: float | None = None) -> RawBatch:
+    """Simulate ``len(seeds)`` runs of ``spec`` in ``mode`` together; return the raw buffers."""
+    seeds_t = tuple(int(s) for s in seeds)
+    n = len(seeds_t)
+    if n == 0:
+        raise SimError("seeds", "need at least one seed")
+    dt = params.dt
+    dur = spec.duration_s if duration_s is None else float(duration_s)
+    steps = round(dur / dt)
+    if steps <= 0:
+        raise SimError("duration_s", f"must be > 0, got {dur!r}")
+    body, act, ctl_p, sens, dist, logr = (params.body, params.actuators, params.controller,
+                                          params.sensors, params.disturbances, params.logging)
+    ctx = ScenarioContext(n=n, seeds=seeds_t, mode=mode, params=params)
+
+    # --- reference, modes, objects
+    t_steps = np.arange(steps, dtype=np.float64) * dt
+    ref = spec.trajectory.sample(t_steps)
+    schedule = tuple(spec.mode_schedule(mode, params))
+    duct_table = _schedule_table(schedule, steps, dt)
+    objects: tuple[Interaction, ...] = tuple(spec.interactions(ctx))
+    tracked = tuple(bool(getattr(o, "tracked", True)) for o in objects)
+    rigs = tuple(i for i, o in enumerate(objects) if isinstance(o, ForceSensor))
+    guidance = spec.guidance(ctx) if spec.guidance is not None else None
+
+    # --- state
+    state = hover_state(n, spec.initial_position_m, spec.initial_yaw_rad)
+    hover_each = body.mass_kg * body.gravity_m_s2 / 4.0
+    actuators = Actuators.at_rest(n, act, dt, hover_each)
+    controller = Controller(n, body, act, ctl_p, dt)
+    mocap_decim = params.decimation(sens.mocap_rate_hz)
+    mocap_dt = mocap_decim * dt
+    latency_steps = max(0, round(sens.mocap_latency_s / dt))
+    estimator = Estimator(state.p, state.v, body.gravity_m_s2, sens.est_pos_gain,
+                          sens.est_vel_gain, mocap_dt)
+
+    # --- randomness (per run generators; see disturbances.py)
+    fast = NoiseBank(seeds_t, Purpose.FAST, 18)
+    slow = NoiseBank(seeds_t, Purpose.SLOW, 6, block=64)
+    mocap_noise = NoiseBank(seeds_t, Purpose.MOCAP, 3, block=64)
+    slow_decim = params.decimation(50.0)
+    init = fast.draw()
+    thrust_noise = GaussMarkov(act.thrust_noise_rel, act.thrust_noise_tau_s, dt, init[:, :6])
+    gust_f = GaussMarkov(np.array([1.0, 1.0, 0.5]) * dist.gust_force_std_n,
+                         dist.gust_force_tau_s, dt, init[:, 6:9])
+    gust_t = GaussMarkov(dist.gust_torque_std_n_m, dist.gust_torque_tau_s, dt, init[:, 9:12])
+    init_slow = slow.draw()
+    gyro_bias = GaussMarkov(sens.gyro_bias_std_rad_s, sens.gyro_bias_tau_s, slow_decim * dt,
+                            init_slow[:, :3])
+    att_err = GaussMarkov(sens.att_error_std_rad, sens.att_error_tau_s, slow_decim * dt,
+                          init_slow[:, 3:6])
+
+    # --- recording channels
+    full = level is RecordLevel.FULL
+    ch: dict[str, Channel] = {}
+
+    def add(name: str, rate_or_decim: float | int, width: int, decim: bool = False) -> None:
+        d = int(rate_or_decim) if decim else params.decimation(float(rate_or_decim))
+        ch[name] = Channel(decim=d, width=width, n=n, steps=steps)
+
+    add("truth", logr.truth_hz, 21)       # p3 v3 R9 w3 specific force (body) 3
+    add("truth_ref", logr.truth_hz, 12)   # p3 v3 a3 yaw yaw_rate duct-flag
+    for i, _ in enumerate(objects):
+        add(f"obj{i}", logr.truth_hz, 14)  # p3 q4 force_w3 torque_b3 contact1
+    if full:
+        add("est_att", logr.attitude_hz, 9)
+        add("est_pos", logr.local_position_hz, 6)
+        add("ref", logr.trajectory_setpoint_hz, 11)
+        add("att_sp", logr.attitude_setpoint_hz, 11)  # R_r 9, thrust_x, thrust_z
+        add("gyro", logr.angular_velocity_hz, 3)
+        add("act", logr.actuator_outputs_hz, 6)
+        add("rpm", logr.esc_status_hz, 6)
+        add("fcu_acc", logr.acceleration_hz, 3)
+        add("imu", sens.imu_rate_hz, 6)
+        add("mocap", mocap_decim, 12, decim=True)  # measured p3 + true R9
+        for i in range(len(objects)):
+            if tracked[i]:
+                add(f"obj{i}_mocap", mocap_decim, 7, decim=True)
+        for i in rigs:
+            add(f"rig{i}", logr.rig_hz, 6)
+    channels = tuple(ch.values())
+
+    # --- loop
+    aborted = np.full(n, np.nan)
+    abort_reason = ""
+    alive = np.ones(n, dtype=bool)
+    messages: list[tuple[float, npt.NDArray[np.bool_], str, str]] = []
+    in_contact = np.zeros(n, dtype=bool)
+    contact_force = np.zeros((n, 3))
+    obj_rows: list[FloatArray] = [np.zeros((n, 14)) for _ in objects]
+    nan_n = np.full(n, np.nan)
+    imu = imu_sample(state.rot, np.tile([0.0, 0.0, body.gravity_m_s2], (n, 1)), state.w,
+                     gyro_bias.x, np.zeros((n, 6)), sens)
+    delta = att_err.x
+    t_max_total = 4.0 * act.rotor_max_thrust_n
+    duct_full = np.ones(n, dtype=bool)
+    steps_run = steps
+    for k in range(steps):
+        t = k * dt
+        duct = duct_full if duct_table[k] else ~duct_full
+        sp = Setpoint(p=np.broadcast_to(ref.p[k], (n, 3)).copy(),
+                      v=np.broadcast_to(ref.v[k], (n, 3)).copy(),
+                      a=np.broadcast_to(ref.a[k], (n, 3)).copy(),
+                      yaw=np.full(n, ref.yaw[k]), yaw_rate=np.full(n, ref.yaw_rate[k]),
+                      duct_override=nan_n.copy())
+        estimator.deliver(k)
+        rot_hat = Estimator.attitude(state.rot, delta)
+        if guidance is not None:
+            duct = duct.copy()
+            g = GuidanceInput(t=t, step=k, setpoint=sp, duct=duct, p_est=estimator.p,
+                              v_est=estimator.v, rot_est=rot_hat, truth=state,
+                              in_contact=in_contact, contact_force_w=contact_force)
+            guidance.update(g)
+            messages.extend(g.messages)
+        out = controller.step(sp, estimator.p, estimator.v, rot_hat, imu.gyro_b, duct)
+        xi = fast.draw()
+        thrust = actuators.step(out.command, thrust_noise.step(xi[:, :6]))
+        wrench = body_wrench(thrust, body)
+        f_ext = gust_f.step(xi[:, 6:9]).copy()
+        tau_ext = wrench.torque_b + gust_t.step(xi[:, 9:12])
+        if objects:
+            in_contact = np.zeros(n, dtype=bool)
+            for i, obj in enumerate(objects):
+                w_obj = obj.step(t, dt, state)
+                f_ext += w_obj.force_w
+                tau_ext += w_obj.torque_b
+                in_contact |= w_obj.in_contact
+                row = obj_rows[i]
+                row[:, 7:10] = w_obj.force_w
+                row[:, 10:13] = w_obj.torque_b
+                row[:, 13] = w_obj.in_contact
+            contact_force = f_ext - gust_f.x
+        specific_w = specific_force_world(state, wrench.force_b, f_ext, body)
+        step_rigid_body(state, specific_w, tau_ext, dt, body)
+        # sensors and estimator
+        if (k + 1) % slow_decim == 0:
+            xs = slow.draw()
+            gyro_bias.step(xs[:, :3])
+            delta = att_err.step(xs[:, 3:6])
+        imu = imu_sample(state.rot, specific_w, state.w, gyro_bias.x, xi[:, 12:18], sens)
+        estimator.predict(imu.accel_b, rot_hat, dt)
+        mocap_due = (k + 1) % mocap_decim == 0
+        if mocap_due:
+            z = mocap_position(state.p, mocap_noise.draw(), sens)
+            estimator.capture(z, k + 1 + latency_steps)
+        # recording
+        tk = (k + 1) * dt
+        for i, obj in enumerate(objects):
+            if ch[f"obj{i}"].due(k) or (full and tracked[i] and mocap_due):
+                pos, quat = obj.pose()
+                obj_rows[i][:, 0:3] = pos
+                obj_rows[i][:, 3:7] = quat
+        c = ch["truth"]
+        if c.due(k):
+            c.put(tk, np.concatenate([state.p, state.v, state.rot.reshape(n, 9), state.w,
+                                      so3.mat_t_vec(state.rot, specific_w)], axis=1))
+            ch["truth_ref"].put(tk, np.concatenate(
+                [sp.p, sp.v, sp.a, sp.yaw[:, None], sp.yaw_rate[:, None],
+                 duct[:, None].astype(np.float64)], axis=1))
+            for i in range(len(objects)):
+                ch[f"obj{i}"].put(tk, obj_rows[i])
+        if full:
+            _record_fcu(ch, k, tk, n, estimator, rot_hat, sp, out, imu, actuators,
+                        t_max_total)
+            if mocap_due:
+                ch["mocap"].put(tk, np.concatenate([z, state.rot.reshape(n, 9)], axis=1))
+                for i in range(len(objects)):
+                    if tracked[i]:
+                        ch[f"obj{i}_mocap"].put(tk, obj_rows[i][:, 0:7])
+            for i in rigs:
+                rc = ch[f"rig{i}"]
+                if rc.due(k):
+                    sensor = objects[i]
+                    assert isinstance(sensor, ForceSensor)
+                    rc.put(tk, sensor.force_reading())
+        if (k + 1) % 10 == 0:
+            bad, why = spec.abort(AbortInput(t=tk, state=state, euler=so3.euler_zyx(state.rot)))
+            new = bad & alive
+            if new.any():
+                aborted[new] = tk
+                alive &= ~new
+                abort_reason = why
+                if not alive.any():
+                    steps_run = k + 1
+                    break
+    del channels
+    return RawBatch(spec=spec, mode=mode, seeds=seeds_t, params=params, channels=ch,
+                    object_names=tuple(o.name for o in objects), tracked=tracked,
+                    rig_names=tuple(objects[i].name for i in rigs), schedule=schedule,
+                    aborted_at_s=aborted, abort_reason=abort_reason, messages=messages,
+                    steps_run=steps_run, level=level)
+
+
+def _record_fcu(ch: dict[str, Channel], k: int, tk: float, n: int, est: Estimator,
+                rot_hat: FloatArray, sp: Setpoint, out: object, imu: object,
+                actuators: Actuators, t_max_total: float) -> None:
+    from ductam_logs.sim.controller import ControlOutput
+    from ductam_logs.sim.sensors import ImuSample
+
+    assert isinstance(out, ControlOutput) and isinstance(imu, ImuSample)
+    c = ch["est_att"]
+    if c.due(k):
+        c.put(tk, rot_hat)
+    c = ch["est_pos"]
+    if c.due(k):
+        c.put(tk, np.concatenate([est.p, est.v], axis=1))
+    c = ch["ref"]
+    if c.due(k):
+        c.put(tk, np.concatenate([sp.p, sp.v, sp.a, sp.yaw[:, None],
+                                  sp.yaw_rate[:, None]], axis=1))
+    c = ch["att_sp"]
+    if c.due(k):
+        c.put(tk, np.concatenate([out.rot_r.reshape(n, 9), out.duct_frac[:, None],
+                                  (out.thrust_n / t_max_total)[:, None]], axis=1))
+    c = ch["gyro"]
+    if c.due(k):
+        c.put(tk, imu.gyro_b)
+    c = ch["act"]
+    if c.due(k):
+        c.put(tk, out.command)
+    c = ch["rpm"]
+    if c.due(k):
+        c.put(tk, actuators.rpm)
+    c = ch["fcu_acc"]
+    if c.due(k):
+        c.put(tk, imu.accel_b)
+    c = ch["imu"]
+    if c.due(k):
+        c.put(tk, np.concatenate([imu.accel_b, imu.gyro_b], axis=1))

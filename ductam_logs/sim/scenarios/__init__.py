@@ -1,0 +1,52 @@
+"""The scenarios of paper Sec. IV. Each module ``scenarios/<name>.py`` exposes ``SPEC``, a
+:class:`~ductam_logs.sim.scenarios.base.ScenarioSpec` (see ``base.py`` for how one plugs in).
+
+:func:`get_scenario` imports the module lazily; names are :data:`SCENARIOS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import MappingProxyType
+from typing import Final
+
+from ductam_logs.errors import SimError
+from ductam_logs.sim.scenarios.base import ScenarioSpec
+
+__all__ = ["SCENARIOS", "SCENARIO_MODULES", "get_scenario"]
+
+#: Scenario name -> module (under ``ductam_logs.sim.scenarios``).
+SCENARIO_MODULES: Final = MappingProxyType({
+    "figure8": "figure8",
+    "force-rig": "force_rig",
+    "cart": "cart",
+    "door": "door",
+    "drawer": "drawer",
+    "crate": "crate",
+})
+
+#: The scenario names, in the paper's order.
+SCENARIOS: Final[tuple[str, ...]] = tuple(SCENARIO_MODULES)
+
+
+def get_scenario(name: str) -> ScenarioSpec:
+    """The spec of scenario ``name``.
+
+    Raises:
+        SimError: unknown name (the message lists the valid ones), or a scenario whose module
+            is not available.
+    """
+    if name not in SCENARIO_MODULES:
+        raise SimError("scenario", f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}")
+    modname = f"ductam_logs.sim.scenarios.{SCENARIO_MODULES[name]}"
+    try:
+        module = importlib.import_module(modname)
+    except ModuleNotFoundError as err:
+        if err.name != modname:
+            raise
+        raise SimError("scenario", f"scenario {name!r} is not implemented yet "
+                       f"(no module {modname})") from err
+    spec = getattr(module, "SPEC", None)
+    if not isinstance(spec, ScenarioSpec):
+        raise SimError("scenario", f"{modname} has no SPEC ScenarioSpec")
+    return spec

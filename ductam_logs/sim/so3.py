@@ -1,0 +1,196 @@
+"""Plain-numpy rotation helpers vectorized over runs, for the simulator's inner loop.
+
+Everything here works on stacked arrays: vectors ``(n, 3)``, rotation matrices ``(n, 3, 3)``
+(body to world, columns are the body axes in world coordinates), quaternions ``(n, 4)`` as
+(w, x, y, z). No scipy ``Rotation`` objects and no Python loops over runs: these run at every
+physics step. Products are written out component by component (not BLAS), so one row gives
+bit-identical results whether it is computed alone or inside a batch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = [
+    "cross",
+    "dot",
+    "euler_zyx",
+    "expm_so3",
+    "hat",
+    "mat_t_vec",
+    "matvec",
+    "mul_rot",
+    "mul_rot_t",
+    "normalize",
+    "orthonormalize",
+    "quat_from_rot",
+    "rot_from_quat",
+    "rot_z",
+    "vee",
+]
+
+
+def dot(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise dot product of (n, 3) arrays -> (n,)."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product of (n, 3) arrays (written out: np.cross is slow on small arrays)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def normalize(a: FloatArray) -> FloatArray:
+    """Rows of ``a`` scaled to unit length (rows of zeros stay zero)."""
+    norm = np.sqrt(dot(a, a))
+    return a / np.maximum(norm, 1e-12)[:, None]
+
+
+def matvec(rot: FloatArray, v: FloatArray) -> FloatArray:
+    """``rot @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3)."""
+    return (rot[:, :, 0] * v[:, 0:1] + rot[:, :, 1] * v[:, 1:2]) + rot[:, :, 2] * v[:, 2:3]
+
+
+def mat_t_vec(rot: FloatArray, v: FloatArray) -> FloatArray:
+    """``rot.T @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3)."""
+    return (rot[:, 0, :] * v[:, 0:1] + rot[:, 1, :] * v[:, 1:2]) + rot[:, 2, :] * v[:, 2:3]
+
+
+def mul_rot(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a @ b`` for stacks of 3x3 matrices, written out (deterministic per row)."""
+    return ((a[:, :, 0:1] * b[:, 0:1, :] + a[:, :, 1:2] * b[:, 1:2, :])
+            + a[:, :, 2:3] * b[:, 2:3, :])
+
+
+def mul_rot_t(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a.T @ b`` for stacks of 3x3 matrices."""
+    at = a.transpose(0, 2, 1)
+    return ((at[:, :, 0:1] * b[:, 0:1, :] + at[:, :, 1:2] * b[:, 1:2, :])
+            + at[:, :, 2:3] * b[:, 2:3, :])
+
+
+def hat(v: FloatArray) -> FloatArray:
+    """Skew-symmetric matrices (n, 3, 3) with ``hat(v) @ u == cross(v, u)``."""
+    n = v.shape[0]
+    out = np.zeros((n, 3, 3))
+    out[:, 0, 1] = -v[:, 2]
+    out[:, 0, 2] = v[:, 1]
+    out[:, 1, 0] = v[:, 2]
+    out[:, 1, 2] = -v[:, 0]
+    out[:, 2, 0] = -v[:, 1]
+    out[:, 2, 1] = v[:, 0]
+    return out
+
+
+def vee(m: FloatArray) -> FloatArray:
+    """Inverse of :func:`hat` applied to the skew part: (n, 3, 3) -> (n, 3)."""
+    return np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
+                     m[:, 1, 0] - m[:, 0, 1]], axis=1) * 0.5
+
+
+def expm_so3(phi: FloatArray) -> FloatArray:
+    """Rotation matrices ``exp(hat(phi))`` (Rodrigues) for rotation vectors (n, 3), rad."""
+    theta2 = dot(phi, phi)
+    theta = np.sqrt(theta2)
+    small = theta2 < 1e-12
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    k = hat(phi)
+    # K^2 = phi phi^T - |phi|^2 I
+    k2 = phi[:, :, None] * phi[:, None, :]
+    k2[:, 0, 0] -= theta2
+    k2[:, 1, 1] -= theta2
+    k2[:, 2, 2] -= theta2
+    out = a[:, None, None] * k + b[:, None, None] * k2
+    out[:, 0, 0] += 1.0
+    out[:, 1, 1] += 1.0
+    out[:, 2, 2] += 1.0
+    return out
+
+
+def orthonormalize(rot: FloatArray) -> FloatArray:
+    """One Newton step of the polar decomposition, ``1.5 R - 0.5 R R^T R`` (removes the
+    drift of repeated products; exact for rotations)."""
+    rrt = mul_rot(rot, rot.transpose(0, 2, 1))
+    return 1.5 * rot - 0.5 * mul_rot(rrt, rot)
+
+
+def rot_z(yaw: FloatArray) -> FloatArray:
+    """Rotations about world z by ``yaw`` (n,), rad -> (n, 3, 3)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.zeros((yaw.shape[0], 3, 3))
+    out[:, 0, 0] = c
+    out[:, 0, 1] = -s
+    out[:, 1, 0] = s
+    out[:, 1, 1] = c
+    out[:, 2, 2] = 1.0
+    return out
+
+
+def euler_zyx(rot: FloatArray) -> FloatArray:
+    """(n, 3) roll, pitch, yaw (ZYX, rad) from body-to-world matrices (+pitch = nose down)."""
+    pitch = np.arcsin(np.clip(-rot[:, 2, 0], -1.0, 1.0))
+    roll = np.arctan2(rot[:, 2, 1], rot[:, 2, 2])
+    yaw = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
+    return np.stack([roll, pitch, yaw], axis=1)
+
+
+def quat_from_rot(rot: FloatArray) -> FloatArray:
+    """(w, x, y, z) unit quaternions with w >= 0 from rotation matrices (n, 3, 3).
+
+    Shepperd's method: picks the numerically largest of the four candidates per row.
+    """
+    m = rot
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    cand = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    pick = np.argmax(cand, axis=1)
+    q = np.empty((m.shape[0], 4))
+    for case in range(4):
+        sel = pick == case
+        if not sel.any():
+            continue
+        r = m[sel]
+        if case == 0:
+            s = np.sqrt(1.0 + r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2]) * 2.0
+            q[sel] = np.stack([0.25 * s, (r[:, 2, 1] - r[:, 1, 2]) / s,
+                               (r[:, 0, 2] - r[:, 2, 0]) / s, (r[:, 1, 0] - r[:, 0, 1]) / s], 1)
+        elif case == 1:
+            s = np.sqrt(1.0 + r[:, 0, 0] - r[:, 1, 1] - r[:, 2, 2]) * 2.0
+            q[sel] = np.stack([(r[:, 2, 1] - r[:, 1, 2]) / s, 0.25 * s,
+                               (r[:, 0, 1] + r[:, 1, 0]) / s, (r[:, 0, 2] + r[:, 2, 0]) / s], 1)
+        elif case == 2:
+            s = np.sqrt(1.0 + r[:, 1, 1] - r[:, 0, 0] - r[:, 2, 2]) * 2.0
+            q[sel] = np.stack([(r[:, 0, 2] - r[:, 2, 0]) / s, (r[:, 0, 1] + r[:, 1, 0]) / s,
+                               0.25 * s, (r[:, 1, 2] + r[:, 2, 1]) / s], 1)
+        else:
+            s = np.sqrt(1.0 + r[:, 2, 2] - r[:, 0, 0] - r[:, 1, 1]) * 2.0
+            q[sel] = np.stack([(r[:, 1, 0] - r[:, 0, 1]) / s, (r[:, 0, 2] + r[:, 2, 0]) / s,
+                               (r[:, 1, 2] + r[:, 2, 1]) / s, 0.25 * s], 1)
+    q /= np.sqrt(np.sum(q * q, axis=1, keepdims=True))
+    q[q[:, 0] < 0] *= -1.0
+    return q
+
+
+def rot_from_quat(q: FloatArray) -> FloatArray:
+    """Rotation matrices (n, 3, 3) from (w, x, y, z) quaternions (normalized first)."""
+    q = q / np.sqrt(np.sum(q * q, axis=1, keepdims=True))
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    out = np.empty((q.shape[0], 3, 3))
+    out[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    out[:, 0, 1] = 2 * (x * y - w * z)
+    out[:, 0, 2] = 2 * (x * z + w * y)
+    out[:, 1, 0] = 2 * (x * y + w * z)
+    out[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    out[:, 1, 2] = 2 * (y * z - w * x)
+    out[:, 2, 0] = 2 * (x * z - w * y)
+    out[:, 2, 1] = 2 * (y * z + w * x)
+    out[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
