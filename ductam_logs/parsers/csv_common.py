@@ -192,9 +192,10 @@ def read_numeric_block(
         "na_values": _EXTRA_NA, "skip_blank_lines": False, "low_memory": False,
         "skipinitialspace": True,
     }
+    # pandas turns extra leading cells of the first row into an index: size names by it
+    n_wide = max(width, _line_width(text[: text.find("\n") % (len(text) + 1)], sep))
     try:
-        frame = pd.read_csv(io.StringIO(text), names=list(range(width)), **kwargs)  # type: ignore[call-overload]
-        n_wide = width
+        frame = pd.read_csv(io.StringIO(text), names=list(range(n_wide)), **kwargs)  # type: ignore[call-overload]
     except pd.errors.ParserError:
         n_wide = max(_line_width(ln, sep) for ln in text.splitlines())
         try:

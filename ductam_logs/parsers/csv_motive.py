@@ -341,7 +341,7 @@ class MotiveCsvParser:
                 markers.setdefault((c.type, owner), {}).setdefault(c.name, []).append(c)
             else:
                 other[c.type or "untyped"] = other.get(c.type or "untyped", 0) + 1
-        naming = _Naming.make(list(pose), options)
+        naming = _Naming.make(pose_names, options)
         rot_type = meta.get("Rotation Type", "Quaternion")
         for name, cols in pose.items():
             _pose_stream(b, name, naming.name(name), cols, scale, rot_type)
