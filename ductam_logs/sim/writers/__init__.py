@@ -117,7 +117,7 @@ def _rig(result: SimResult, directory: Path) -> WrittenFile | None:
     return WrittenFile(
         name=FILE_NAMES["rig"], format="force-csv", role="rig", source_id="rig",
         clock=FileClock("csv_seconds", start, float(force.data["t"].iloc[0])),
-        bodies=MappingProxyType({force.body: force.body}) if force.body else MappingProxyType({}),
+        bodies=MappingProxyType({"rig": force.body or "rig"}),
         samples=MappingProxyType({force.body or "rig": force.samples}),
     )
 

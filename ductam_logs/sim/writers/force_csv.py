@@ -3,10 +3,11 @@
 Two rigs (paper Sec. IV-B), chosen by :func:`rig_kind` from the rig stream's body name:
 
 * digital scale (body without ``stand`` in its name): header ``time_s,force_g``; ``force_g`` is
-  the reading in grams-force, ``fx / g * 1000`` (``g`` = ``VehicleParams.gravity_m_s2``);
+  the reading in grams-force, ``fx / g0 * 1000`` (standard gravity ``g0`` = 9.80665 m/s^2, as
+  the instruments use);
 * thrust stand (body name containing ``stand``): header
   ``Time (s),ESC signal (µs),Thrust (kgf),Torque (N·m),Motor Electrical Speed (RPM)``;
-  thrust ``fx / g`` in kgf, torque ``tx``, the duct ESC's PWM and speed (duct 5, the stand's
+  thrust ``fx / g0`` in kgf, torque ``tx``, the duct ESC's PWM and speed (duct 5, the stand's
   motor input, nearest fcu sample; the stand is set up with the motor's pole count, so its
   "electrical" speed column is the shaft rpm, signed).
 
@@ -30,14 +31,25 @@ from ductam_logs.sim.writers._files import write_text_atomic
 from ductam_logs.sim.writers._streams import find_stream, nearest_rows
 from ductam_logs.sim.writers.ulog_px4 import pwm_us
 
-__all__ = ["SCALE_HEADER", "STAND_HEADER", "RigKind", "force_csv_text", "rig_kind",
-           "rig_stream", "write_force_csv"]
+__all__ = [
+    "SCALE_HEADER",
+    "STANDARD_GRAVITY",
+    "STAND_HEADER",
+    "RigKind",
+    "force_csv_text",
+    "rig_kind",
+    "rig_stream",
+    "write_force_csv",
+]
 
 SCALE_HEADER = "time_s,force_g"
 STAND_HEADER = ("Time (s),ESC signal (µs),Thrust (kgf),Torque (N·m),"
                 "Motor Electrical Speed (RPM)")
 
 FloatArray = npt.NDArray[np.float64]
+
+#: Standard gravity g0 (m/s^2): scales and stands convert gram- / kilogram-force with it.
+STANDARD_GRAVITY = 9.80665
 
 
 class RigKind(StrEnum):
@@ -89,7 +101,7 @@ def force_csv_text(result: SimResult) -> str:
     if time_s.size and time_s.min() < -1e-9:
         raise SimError("rig", f"force sample at sim t = {t.min():.3f} s precedes the rig logger "
                        f"start rig_start_s = {result.clocks.rig_start_s} s")
-    g = result.truth.meta.vehicle.gravity_m_s2
+    g = STANDARD_GRAVITY
     fx = force.data["fx"].to_numpy(np.float64)
     if rig_kind(force) is RigKind.SCALE:
         cols = [_fmt(np.maximum(time_s, 0.0), "%.3f"), _fmt(fx / g * 1000.0, "%.1f")]

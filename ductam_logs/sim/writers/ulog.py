@@ -188,7 +188,9 @@ class ULogMessage:
 
 @dataclass(frozen=True)
 class ULogDropout:
-    """A logger dropout (``O``) of ``duration_ms``, placed in the stream at ``timestamp_us``."""
+    """A logger dropout (``O``) of ``duration_ms``, placed in the data after every sample at or
+    before ``timestamp_us`` (the message has no time field: readers date it by the last data
+    message before it)."""
 
     timestamp_us: int
     duration_ms: int
