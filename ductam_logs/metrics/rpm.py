@@ -1,9 +1,10 @@
 """Fan speed profiles: ducted fans T5, T6 (signed: negative = reversed = pull) and rotors T1-T4.
 
 Per fan, over the window: signed mean, mean |rpm|, peak (the signed value of the largest |rpm|),
-mean during contact (over the union of the contact intervals), and the sign of the duct effort
-(ducts: ``push`` / ``pull`` / ``idle``, rotors ``spinning`` / ``idle``: the sign of the mean during contact, else of the peak; ``idle``
-when below ``idle_fraction`` of the maximum speed). ``aligned`` is the RPM stream on a time axis
+mean during contact (over the union of the contact intervals), and the sign of the effort
+(ducts ``push`` / ``pull`` / ``idle``, rotors ``spinning`` / ``idle``: the sign of the mean during
+contact, else of the peak; ``idle`` when below ``idle_fraction`` of the maximum speed).
+``aligned`` is the RPM stream on a time axis
 relative to the first contact onset (``t_rel_s``; the paper's RPM figures start at contact).
 All values are in rpm (rev/min), on the stream's own samples.
 """

@@ -1,0 +1,271 @@
+"""Evaluate the paper's claims (:mod:`.claims`) on observations of trials.
+
+An :class:`Observation` is one trial's metrics (the :meth:`TrialMetrics.to_json_dict` names),
+labelled with its scenario, mode, rig variant and seed, plus the experiment's set-up values
+(payload masses) where known. :func:`evaluate_claims` gives one :class:`ClaimResult` per claim:
+
+* exact: the formula on the paper's own inputs, rounded to the paper's decimals, equals the
+  paper's digits;
+* reproduced: the mean over the matching trials (one per seed) lies in the tolerance band; with
+  two or more runs the 95 % confidence interval of the mean (Student t) is reported too;
+* comparison: the ratio metric(mode) / metric(versus), per seed where seeds pair up, lies in
+  the band.
+
+A claim without any matching trial is *not evaluated* (``passed`` None), which is not a failure;
+a matching trial whose metric is null fails, with the metric's reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from ductam_logs.metrics.claims import Claim, ClaimKind, load_claims
+from ductam_logs.metrics.force_rig import relative_difference_percent
+
+__all__ = [
+    "CheckReport",
+    "ClaimResult",
+    "Observation",
+    "evaluate_claims",
+    "exact_value",
+]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One trial's metrics for the check.
+
+    Attributes:
+        scenario: the task name (``figure8``, ``force-rig``, ``cart``, ...).
+        mode: ``duct`` / ``quad`` / ``mixed``.
+        values: the trial's metrics JSON (names as in ``TrialMetrics.to_json_dict``).
+        variant: the rig for force-rig trials (``scale`` / ``stand``), else None.
+        seed: the simulator seed (None for a real trial).
+        setup: set-up values of the experiment (``payload_kg``), where known.
+        trial: the trial's name (for messages).
+    """
+
+    scenario: str
+    mode: str
+    values: Mapping[str, Any]
+    variant: str | None = None
+    seed: int | None = None
+    setup: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    trial: str = ""
+
+
+@dataclass(frozen=True)
+class ClaimResult:
+    """The verdict on one claim. ``measured`` is the mean over runs (None: nothing measured)."""
+
+    claim: Claim
+    measured: float | None
+    passed: bool | None
+    detail: str
+    runs: int = 0
+    interval: tuple[float, float] | None = None
+    samples: tuple[float, ...] = ()
+
+    @property
+    def band(self) -> tuple[float, float] | None:
+        if self.claim.kind is ClaimKind.EXACT:
+            return None
+        return self.claim.tolerance.band(self.claim.value)
+
+    @property
+    def verdict(self) -> str:
+        return {True: "pass", False: "FAIL", None: "not evaluated"}[self.passed]
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    results: tuple[ClaimResult, ...]
+
+    @property
+    def passed(self) -> int:
+        return sum(1 for r in self.results if r.passed is True)
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for r in self.results if r.passed is False)
+
+    @property
+    def not_evaluated(self) -> int:
+        return sum(1 for r in self.results if r.passed is None)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The check as JSON: claims (id, paper, measured, unit, pass, ...), passed, failed."""
+        rows = []
+        for r in self.results:
+            band = r.band
+            rows.append({
+                "id": r.claim.id, "section": r.claim.section, "quantity": r.claim.quantity,
+                "kind": r.claim.kind.value, "paper": r.claim.value,
+                "measured": _finite(r.measured), "unit": r.claim.unit, "pass": r.passed,
+                "tolerance": (None if r.claim.kind is ClaimKind.EXACT
+                              else r.claim.tolerance.describe(r.claim.value)),
+                "band": None if band is None else [_finite(band[0]), _finite(band[1])],
+                "runs": r.runs,
+                "interval95": None if r.interval is None else [_finite(v) for v in r.interval],
+                "detail": r.detail,
+            })
+        return {"claims": rows, "passed": self.passed, "failed": self.failed,
+                "not_evaluated": self.not_evaluated}
+
+
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+# --------------------------------------------------------------------------- exact
+def _equivalent_pitch(inputs: Mapping[str, float]) -> float:
+    return math.degrees(math.atan2(inputs["force_g"], inputs["mass_g"]))
+
+
+def _relative_difference(inputs: Mapping[str, float]) -> float:
+    return relative_difference_percent(inputs["value"], inputs["reference"])
+
+
+_FORMULAS: Mapping[str, Callable[[Mapping[str, float]], float]] = MappingProxyType({
+    "equivalent_pitch_deg": _equivalent_pitch,
+    "relative_difference_percent": _relative_difference,
+})
+
+
+def exact_value(claim: Claim) -> float:
+    """The unrounded value of an exact claim's formula on its inputs."""
+    if claim.formula not in _FORMULAS:
+        raise KeyError(f"claim {claim.id!r}: unknown formula {claim.formula!r}; "
+                       f"known {sorted(_FORMULAS)}")
+    return _FORMULAS[claim.formula](claim.inputs)
+
+
+def _exact(claim: Claim) -> ClaimResult:
+    raw = exact_value(claim)
+    d = claim.decimals or 0
+    got = f"{raw:.{d}f}"
+    want = f"{claim.value:.{d}f}"
+    return ClaimResult(claim, float(got), got == want,
+                       f"{claim.formula}({dict(claim.inputs)}) = {raw:.6g} -> {got}", 1)
+
+
+# --------------------------------------------------------------------------- measured
+def _stats(values: Sequence[float]) -> tuple[float, tuple[float, float] | None]:
+    arr = np.asarray(values, dtype=np.float64)
+    mean = float(arr.mean())
+    if arr.size < 2:
+        return mean, None
+    from scipy.stats import t as student_t
+
+    half = float(student_t.ppf(0.975, arr.size - 1) * arr.std(ddof=1) / math.sqrt(arr.size))
+    return mean, (mean - half, mean + half)
+
+
+def _matching(claim: Claim, obs: Iterable[Observation], mode: str | None) -> list[Observation]:
+    return [o for o in obs if o.scenario == claim.scenario and o.mode == mode
+            and (claim.variant is None or o.variant == claim.variant)]
+
+
+def _value(claim: Claim, o: Observation, everything: Sequence[Observation]) -> float | str:
+    """A number, or the reason there is none."""
+    metric = claim.metric or ""
+    if metric.startswith("setup:"):
+        key = metric.split(":", 1)[1]
+        if key not in o.setup:
+            return f"{o.trial}: set-up value {key!r} unknown for this trial"
+        return float(o.setup[key]) * claim.factor
+    if metric == "derived:rig_difference_percent":
+        return _rig_difference(o, everything)
+    raw = o.values.get(metric)
+    if raw is None:
+        why = o.values.get("null_reasons", {}).get(metric, "not computed")
+        return f"{o.trial}: {metric} is null ({why})"
+    v = float(raw) * claim.factor
+    return abs(v) if claim.absolute else v
+
+
+def _rig_difference(o: Observation, everything: Sequence[Observation]) -> float | str:
+    """|scale push - stand push| / stand push, %, for the scale and stand runs of one seed."""
+    if o.variant != "scale":
+        return "not a scale trial"
+    stands = [s for s in everything if s.scenario == o.scenario and s.variant == "stand"
+              and s.mode == o.mode and (o.seed is None or s.seed == o.seed)]
+    if not stands:
+        return f"{o.trial}: no stand trial to compare with"
+    a, b = o.values.get("max_push_force_g"), stands[0].values.get("max_push_force_g")
+    if a is None or b is None or float(b) == 0:
+        return f"{o.trial}: max_push_force_g is null or zero"
+    return relative_difference_percent(float(a), float(b))
+
+
+def _reproduced(claim: Claim, obs: Sequence[Observation]) -> ClaimResult:
+    pool = _matching(claim, obs, claim.mode)
+    if claim.metric == "derived:rig_difference_percent":
+        pool = [o for o in obs if o.scenario == claim.scenario and o.mode == claim.mode
+                and o.variant == "scale"]
+    if not pool:
+        return ClaimResult(claim, None, None,
+                           f"no trial of {claim.scenario}/{claim.mode}"
+                           + (f"/{claim.variant}" if claim.variant else ""))
+    values, problems = [], []
+    for o in pool:
+        v = _value(claim, o, obs)
+        (problems if isinstance(v, str) else values).append(v)
+    if problems:
+        return ClaimResult(claim, None, False, "; ".join(str(p) for p in problems[:3]),
+                           len(pool))
+    mean, ci = _stats(values)
+    lo, hi = claim.tolerance.band(claim.value)
+    ok = lo <= mean <= hi
+    detail = f"mean of {len(values)} run(s)" + ("" if ok else
+                                                f" outside [{lo:g}, {hi:g}] {claim.unit}")
+    return ClaimResult(claim, mean, ok, detail, len(values), ci, tuple(values))
+
+
+def _comparison(claim: Claim, obs: Sequence[Observation]) -> ClaimResult:
+    left, right = _matching(claim, obs, claim.mode), _matching(claim, obs, claim.versus)
+    if not left or not right:
+        return ClaimResult(claim, None, None, f"needs trials of {claim.scenario} in both "
+                           f"{claim.mode} and {claim.versus} mode")
+    lv = [(o.seed, _value(claim, o, obs)) for o in left]
+    rv = [(o.seed, _value(claim, o, obs)) for o in right]
+    bad = [v for _, v in (*lv, *rv) if isinstance(v, str)]
+    if bad:
+        return ClaimResult(claim, None, False, "; ".join(str(b) for b in bad[:3]), len(left))
+    rmap = {s: float(v) for s, v in rv}
+    paired = [float(v) / rmap[s] for s, v in lv if s is not None and s in rmap and rmap[s] != 0]
+    if paired:
+        ratios = paired
+        how = f"per-seed ratio over {len(paired)} seed(s)"
+    else:
+        denom = float(np.mean([float(v) for _, v in rv]))
+        if denom == 0:
+            return ClaimResult(claim, None, False, f"{claim.versus}-mode {claim.metric} is 0")
+        ratios = [float(np.mean([float(v) for _, v in lv])) / denom]
+        how = "ratio of the means"
+    mean, ci = _stats(ratios)
+    lo, hi = claim.tolerance.band(claim.value)
+    ok = lo <= mean <= hi
+    return ClaimResult(claim, mean, ok, f"{claim.metric} {claim.mode}/{claim.versus}: {how}",
+                       len(ratios), ci, tuple(ratios))
+
+
+def evaluate_claims(
+    observations: Sequence[Observation], claims: Sequence[Claim] | None = None
+) -> CheckReport:
+    """Verdicts on ``claims`` (default: all of ``claims.toml``) given the observations."""
+    out = []
+    for c in claims if claims is not None else load_claims():
+        if c.kind is ClaimKind.EXACT:
+            out.append(_exact(c))
+        elif c.kind is ClaimKind.REPRODUCED:
+            out.append(_reproduced(c, observations))
+        else:
+            out.append(_comparison(c, observations))
+    return CheckReport(tuple(out))
