@@ -140,7 +140,7 @@ _FORMULAS: Mapping[str, Callable[[Mapping[str, float]], float]] = MappingProxyTy
 
 def exact_value(claim: Claim) -> float:
     """The unrounded value of an exact claim's formula on its inputs."""
-    if claim.formula not in _FORMULAS:
+    if claim.formula is None or claim.formula not in _FORMULAS:
         raise KeyError(f"claim {claim.id!r}: unknown formula {claim.formula!r}; "
                        f"known {sorted(_FORMULAS)}")
     return _FORMULAS[claim.formula](claim.inputs)
@@ -213,10 +213,14 @@ def _reproduced(claim: Claim, obs: Sequence[Observation]) -> ClaimResult:
         return ClaimResult(claim, None, None,
                            f"no trial of {claim.scenario}/{claim.mode}"
                            + (f"/{claim.variant}" if claim.variant else ""))
-    values, problems = [], []
+    values: list[float] = []
+    problems: list[str] = []
     for o in pool:
         v = _value(claim, o, obs)
-        (problems if isinstance(v, str) else values).append(v)
+        if isinstance(v, str):
+            problems.append(v)
+        else:
+            values.append(v)
     if problems:
         return ClaimResult(claim, None, False, "; ".join(str(p) for p in problems[:3]),
                            len(pool))
