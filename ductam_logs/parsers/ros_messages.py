@@ -516,7 +516,7 @@ def _build_vehicle_odometry(values: Sequence[tuple[Any, ...]], ctx: ConvertConte
     c = ctx.px4
     att = _attitude_part(a[:, 3:7], c)
     q = att.data[["qw", "qx", "qy", "qz"]].to_numpy()
-    vframe = a[:, 14].astype(np.int64)
+    vframe = a[:, 13].astype(np.int64)
     vel = c.positions(a[:, 7:10])
     body = vframe == 3
     if body.any():

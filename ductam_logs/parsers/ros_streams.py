@@ -129,7 +129,7 @@ class TopicCollector:
         try:
             rows = list(spec.rows(msg))
         except (AttributeError, TypeError, ValueError, IndexError, KeyError) as err:
-            self.fail(topic, msgtype, spec, err)
+            self._failed(entry, err)
             return
         for group, header_ns, values in rows:
             if self._tf_frames is not None and spec.role == "tf" and group not in self._tf_frames:
@@ -146,11 +146,15 @@ class TopicCollector:
         self._topics.pop(topic, None)
 
     def fail(self, topic: str, msgtype: str, spec: MessageSpec, err: BaseException) -> None:
-        """Count a message of ``topic`` that could not be decoded or converted."""
+        """Count a message of ``topic`` that could not be decoded."""
         entry = self._topics.get(topic)
         if entry is None:
             entry = self._topics[topic] = _Topic(topic, msgtype, spec)
-            entry.messages += 1
+        entry.messages += 1
+        self._failed(entry, err)
+
+    @staticmethod
+    def _failed(entry: _Topic, err: BaseException) -> None:
         entry.failures += 1
         if not entry.first_error:
             entry.first_error = f"{type(err).__name__}: {err}"[:200]
@@ -170,12 +174,15 @@ class TopicCollector:
             for group, g in entry.groups.items():
                 pending.extend(self._build(entry, group, g, issues))
         use_header, shift = self._log_to_header_shift(pending)
-        notes, fallback = _clock_notes(pending) if use_header else ([], 0)
+        notes, fallback = (_clock_notes(pending) if self._options.use_header_stamp
+                           else ([], 0))
         if notes:
+            how = ("shifted onto the header clock by the median (stamp - log time) of the "
+                   f"source, {shift / 1e9:+.6f} s" if use_header
+                   else "no message of the source has a header stamp")
             issues.append(DataQualityIssue(
                 IssueKind.CLOCK, self._source,
-                "log time used where header.stamp is missing or zero, shifted onto the header "
-                f"clock by the median (stamp - log time) of the source, {shift / 1e9:+.6f} s: "
+                f"log time used where header.stamp is missing or zero ({how}): "
                 + "; ".join(notes), count=fallback))
         times = [np.where(p.header > 0, p.header, p.log + shift) if use_header else p.log
                  for p in pending]
