@@ -151,3 +151,33 @@ def test_yuneec_old_style_trajectory_setpoint(shared_data: Path) -> None:
     np.testing.assert_allclose(ref["y"], -tsp["y"], equal_nan=True)
     np.testing.assert_allclose(ref["az"], -tsp["acc_z"], equal_nan=True, atol=1e-6)
     assert np.isfinite(ref["x"]).any()
+
+
+@pytest.mark.parametrize("fraction", [0.25, 0.5, 0.9])
+def test_truncated_real_log_keeps_what_precedes_the_cut(shared_data: Path, tmp_path: Path,
+                                                        fraction: float) -> None:
+    raw = (shared_data / "ulog" / "pyulog_sample_px4_events.ulg").read_bytes()
+    path = tmp_path / "cut.ulg"
+    path.write_bytes(raw[: int(len(raw) * fraction)])
+    data = ULogParser().parse(path, ParseOptions())
+    truncated = [i for i in data.issues if i.kind is IssueKind.TRUNCATED]
+    assert len(truncated) == 1
+    ulog = ULog(str(path), message_name_filter_list=["vehicle_attitude", "sensor_combined"])
+    for kind, topic in ((StreamKind.ATTITUDE, "vehicle_attitude"),
+                        (StreamKind.ACCELERATION, "sensor_combined")):
+        expected = len(ulog.get_dataset(topic).data["timestamp"])
+        assert 0 < stream(data, kind, topic).samples == expected
+
+
+def test_damaged_real_log_is_read_with_a_corruption_issue(shared_data: Path,
+                                                          tmp_path: Path) -> None:
+    raw = bytearray((shared_data / "ulog" / "pyulog_sample_appended_multiple.ulg").read_bytes())
+    rng = np.random.default_rng(7)
+    at = len(raw) // 3
+    raw[at:at] = rng.integers(0, 256, 500, dtype=np.uint8).tobytes()
+    path = tmp_path / "damaged.ulg"
+    path.write_bytes(bytes(raw))
+    data = ULogParser().parse(path, ParseOptions())
+    assert [i for i in data.issues if i.kind is IssueKind.CORRUPTION]
+    assert stream(data, StreamKind.ATTITUDE, "vehicle_attitude").samples > 100
+    assert data.info.details["file_corruption"] == "true"

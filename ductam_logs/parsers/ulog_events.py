@@ -64,13 +64,13 @@ def level_name(level: int) -> str:
 class _Rows:
     """Accumulates event rows from several topics."""
 
-    t_us: list[npt.NDArray[np.int64]]
+    t_us: list[npt.NDArray[np.float64]]
     kind: list[list[str]]
     level: list[list[str]]
     text: list[list[str]]
     topics: list[str]
 
-    def add(self, topic: str, t_us: npt.NDArray[np.int64], kind: str, levels: list[str],
+    def add(self, topic: str, t_us: npt.NDArray[np.float64], kind: str, levels: list[str],
             texts: list[str]) -> None:
         if not texts:
             return
@@ -117,7 +117,7 @@ def build_events(ctx: ULogContext, logged: Sequence[LoggedText],
     rows = _Rows([], [], [], [], [])
     if logged:
         rows.add("logged_messages",
-                 np.array([m.timestamp_us for m in logged], dtype=np.int64), "log",
+                 np.array([m.timestamp_us for m in logged], dtype=np.float64), "log",
                  [level_name(m.level) for m in logged],
                  [_ANSI.sub("", m.text).rstrip() for m in logged])
     if mode is not None and mode.has("mode"):

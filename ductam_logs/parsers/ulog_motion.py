@@ -113,7 +113,7 @@ def build_acceleration(ctx: ULogContext, table: TopicTable) -> Built | None:
     if table.has_vector("accelerometer_m_s2", 3):
         acc = table.vector("accelerometer_m_s2", 3)
         if table.has("accelerometer_timestamp_relative"):
-            rel = table.raw("accelerometer_timestamp_relative").astype(np.int64)
+            rel = table.col("accelerometer_timestamp_relative")
             ok = rel != _RELATIVE_INVALID
             if not ok.all():
                 skipped = int(np.count_nonzero(~ok))

@@ -19,7 +19,7 @@ def _dropouts(ctx: ULogContext, dropouts: Sequence[Any]) -> list[DataQualityIssu
     if not dropouts:
         return []
     total_ms = sum(int(d.duration) for d in dropouts)
-    t_us = np.array([int(d.timestamp) for d in dropouts], dtype=np.int64)
+    t_us = np.array([int(d.timestamp) for d in dropouts], dtype=np.float64)
     t_s = ctx.trial_time(t_us)
     n = len(dropouts)
     return [

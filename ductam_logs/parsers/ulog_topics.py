@@ -91,8 +91,10 @@ class TopicTable:
             return None
         return np.stack([self.columns[n].astype(np.float64) for n in names], axis=1)
 
-    def timestamps_us(self, field: str = "timestamp") -> npt.NDArray[np.int64]:
-        return self.columns[field].astype(np.int64)
+    def timestamps_us(self, field: str = "timestamp") -> FloatArray:
+        """The field (us since boot) as float64: exact for any time below 2**53 us (285
+        years); corrupt huge values stay huge instead of wrapping."""
+        return self.columns[field].astype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -117,9 +119,10 @@ class ULogContext:
     def clock(self) -> Clock:
         return Clock(PX4_BOOT_CLOCK, self.offset_s)
 
-    def trial_time(self, t_us: npt.NDArray[np.int64]) -> FloatArray:
-        """Microseconds since boot to the trial clock in s (exact relative to the log start)."""
-        rel = (t_us - np.int64(self.start_us)).astype(np.float64) * 1e-6
+    def trial_time(self, t_us: FloatArray) -> FloatArray:
+        """Microseconds since boot (float64, integral) to the trial clock in s; the
+        difference to the log start is taken first, so it is exact."""
+        rel = (np.asarray(t_us, dtype=np.float64) - float(self.start_us)) * 1e-6
         return rel + (self.start_us * 1e-6 + self.offset_s)
 
     def issue(self, kind: IssueKind, message: str, stream: str | None = None, count: int = 0,
@@ -128,7 +131,7 @@ class ULogContext:
         return DataQualityIssue(kind, self.source, message, stream, count, t_start_s,
                                 duration_s)
 
-    def stream(self, kind: StreamKind, topic: str, t_us: npt.NDArray[np.int64],
+    def stream(self, kind: StreamKind, topic: str, t_us: FloatArray,
                columns: Mapping[str, npt.ArrayLike], body: str = "vehicle") -> Built:
         """A stream on the trial clock; rows are sorted by time when the log's were not."""
         t = self.trial_time(t_us)
