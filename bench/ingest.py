@@ -90,6 +90,10 @@ def _first_data_row(path: Path) -> int:
     return 0
 
 
+def _rate(mb: float, t: Timing) -> str:
+    return "n/a" if t.median_s is None else f"{mb / t.median_s:.1f}"
+
+
 def _fmt_ms(t: Timing) -> str:
     return "n/a" if t.median_s is None else f"{t.median_s * 1e3:.1f}"
 
@@ -130,13 +134,10 @@ def bench_csvs(data_dir: Path, runs: int) -> list[str]:
             lambda p=path, s=skip: pd.read_csv(p, skiprows=s, header=None),
             runs)
 
-        def rate(t: Timing) -> str:
-            return "n/a" if t.median_s is None else f"{mb / t.median_s:.1f}"
-
         ratio = ("n/a" if ours.median_s is None or theirs.median_s is None
                  else f"{ours.median_s / theirs.median_s:.2f}")
         note = f" ({ours.error})" if ours.error else ""
-        rows.append(f"| {path.name} | {mb:.2f} | {rate(ours)}{note} | {rate(theirs)} "
+        rows.append(f"| {path.name} | {mb:.2f} | {_rate(mb, ours)}{note} | {_rate(mb, theirs)} "
                     f"| {ratio} |")
     return rows
 
