@@ -53,11 +53,13 @@ def _pos_att(t: np.ndarray, body: str, source: str, offset: float = 0.0,
 
 
 def events_frame() -> pd.DataFrame:
-    return make_frame(StreamKind.EVENTS, [0.0, 2.0, 3.0, 3.0, 4.2], {
-        "kind": ["mode", "mode", "contact", "log", "log"],
-        "level": ["info", "info", "info", "warning", "error"],
-        "text": ["quad", "duct", "contact start: cart", "contact force 3.2 N on cart",
-                 "ESC 5 over current"],
+    """Mode switches (the one at 2 s with its own log row, as the simulator writes), a contact
+    and log rows of several levels."""
+    return make_frame(StreamKind.EVENTS, [0.0, 2.0, 2.0, 3.0, 3.0, 4.2], {
+        "kind": ["mode", "mode", "log", "contact", "log", "log"],
+        "level": ["info", "info", "info", "info", "warning", "error"],
+        "text": ["quad", "duct", "DuctAM mode: duct", "contact start: cart",
+                 "contact force 3.2 N on cart", "ESC 5 over current"],
     })
 
 

@@ -77,6 +77,21 @@ def same_rotation(q1: np.ndarray, q2: np.ndarray, atol: float = 1e-6) -> None:
     np.testing.assert_allclose(dots, 1.0, atol=atol)
 
 
+def expected_log_texts(result: SimResult) -> list[tuple[float, str]]:
+    """(t, text) of the logged strings the ULog should hold: every non-mode event, plus a mode
+    message per mode event that has no identical log row at the same time."""
+    ev = fcu(result, StreamKind.EVENTS)
+    rows = list(zip(ev["t"], ev["kind"], ev["text"], strict=True))
+    logged = {(t, x) for t, k, x in rows if k != "mode"}
+    out = []
+    for t, k, x in rows:
+        if k != "mode":
+            out.append((t, x))
+        elif (t, mode_message(x)) not in logged:
+            out.append((t, mode_message(x)))
+    return out
+
+
 def parse_or_skip(name: str, path: Path, options: ParseOptions) -> object:
     try:
         return PARSERS[name].parse(path, options)
@@ -271,12 +286,10 @@ def test_flight_ulog_mode_topic_and_messages(ulog: object, result: SimResult) ->
     np.testing.assert_array_equal(mode["timestamp"].astype(np.int64),
                                   boot_us(np.array([0, 1, 2, 3, 4, 5.0])))
     np.testing.assert_array_equal(mode["mode"], [0, 0, 1, 1, 1, 1])
-    events = fcu(result, StreamKind.EVENTS)
-    expected = [(int(boot_us(np.array([t]))[0]),
-                 mode_message(x) if k == "mode" else x)
-                for t, k, x in zip(events["t"], events["kind"], events["text"], strict=True)]
+    expected = [(int(boot_us(np.array([t]))[0]), x) for t, x in expected_log_texts(result)]
     got = [(m.timestamp, m.message) for m in ulog.logged_messages]
     assert got == expected
+    assert sum(x == mode_message("duct") for _, x in got) == 1  # not doubled by the log row
     levels = [m.log_level_str() for m in ulog.logged_messages]
     assert levels == ["INFO", "INFO", "INFO", "WARNING", "ERROR"]
 
@@ -501,11 +514,8 @@ def test_ulog_ingester_round_trip(trial_dir: Path, result: SimResult) -> None:
     u = fcu(result, StreamKind.ACTUATORS)
     np.testing.assert_allclose(act[["u1", "u5"]], u[["u1", "u5"]], atol=1e-5)
     events = next(s.data for s in data.streams if s.kind is StreamKind.EVENTS)
-    written = fcu(result, StreamKind.EVENTS)
     logs = events[events["kind"] == "log"]
-    texts = [mode_message(x) if k == "mode" else x
-             for k, x in zip(written["kind"], written["text"], strict=True)]
-    assert list(logs["text"]) == texts
+    assert list(logs["text"]) == [x for _, x in expected_log_texts(result)]
     modes = events[events["kind"] == "mode"]
     assert list(modes["text"]) == ["quad", "duct"]
     np.testing.assert_allclose(modes["t"], [0.0, 2.0], atol=1e-6)
@@ -573,3 +583,49 @@ def test_load_trial_directory(trial_dir: Path, result: SimResult) -> None:
     fcu_pos = trial.frame(StreamKind.POSITION, VEHICLE, "fcu")
     assert fcu_pos is not None and fcu_pos["t"].iloc[0] == pytest.approx(0.0, abs=1e-9)
     assert trial.stream(StreamKind.POSITION, OBJECT) is not None
+
+
+# ----------------------------------------------------------------------------- end to end
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory: pytest.TempPathFactory) -> tuple[SimResult, Path]:
+    try:
+        from ductam_logs.sim import simulate
+
+        run = simulate("figure8", "duct", seed=0, duration_s=3.0)
+    except (ImportError, NotImplementedError) as err:
+        pytest.skip(f"the simulator is not available yet: {err}")
+    return run, write_trial(run, tmp_path_factory.mktemp("e2e") / "figure8-duct-s0")
+
+
+def test_simulated_run_reads_back_everywhere(simulated: tuple[SimResult, Path]) -> None:
+    import ductam_logs
+
+    run, directory = simulated
+    doc = json.loads((directory / "ground_truth.json").read_text())
+    u = pyulog.ULog(str(directory / FILE_NAMES["ulog"]))
+    for s in run.recording.fcu:
+        if s.kind is not StreamKind.EVENTS and s.topic:
+            assert len(u.get_dataset(s.topic).data["timestamp"]) == s.samples, s.topic
+    assert not u.dropouts and not u.file_corruption
+    assert doc["files"]["flight.ulg"]["samples"]["logged_messages"] == len(u.logged_messages)
+
+    trial = ductam_logs.load(directory)
+    files = doc["files"]
+    # each source starts at 0 on load; the ground truth's first-sample times put them on the
+    # sim clock, where they must match what the instruments recorded
+    fcu_pos = trial.frame(StreamKind.POSITION, VEHICLE, "fcu")
+    truth = fcu(run, StreamKind.POSITION)
+    np.testing.assert_allclose(fcu_pos["t"] + files["flight.ulg"]["first_sample_sim_s"],
+                               truth["t"], atol=1e-6)
+    np.testing.assert_allclose(fcu_pos[["x", "y", "z"]], truth[["x", "y", "z"]], atol=1e-6)
+    mocap_pos = trial.frame(StreamKind.POSITION, VEHICLE, "mocap")
+    recorded = find_stream(run.recording.mocap, StreamKind.POSITION, SUBJECT).data
+    np.testing.assert_allclose(mocap_pos["t"] + files["mocap.csv"]["first_sample_sim_s"],
+                               recorded["t"], atol=1e-9)
+    np.testing.assert_allclose(mocap_pos[["x", "y", "z"]], recorded[["x", "y", "z"]],
+                               atol=1e-5)
+    onboard = trial.frame(StreamKind.RPM, VEHICLE, "onboard")
+    np.testing.assert_array_equal(onboard["rpm1"], np.round(fcu(run, StreamKind.RPM)["rpm1"]))
+    mode_events = trial.frame(StreamKind.EVENTS, None, "fcu")
+    assert mode_events is not None
+    assert set(mode_events.loc[mode_events["kind"] == "mode", "text"]) <= {"duct", "quad"}

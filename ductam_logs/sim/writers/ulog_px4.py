@@ -24,8 +24,10 @@ esc_status                  ``rpm``: 6 ESCs in ``esc_report[8]``, signed int32 r
 ductam_mode                 ``events`` of kind ``mode``: at each switch and at 1 Hz
 ==========================  ===============================================================
 
-Logged strings (``L``): each ``events`` row; mode rows as ``"DuctAM mode: <duct|quad>"``
-(info), other rows with their own text and level.
+Logged strings (``L``): every ``events`` row that is not a mode row, with its own text and level
+(a ``contact`` row too: ULog has no event kinds); and for each mode row ``"DuctAM mode: <duct|
+quad>"`` (info), unless the events already hold that very log row at the same time (the
+simulator logs one at each switch).
 """
 
 from __future__ import annotations
@@ -407,11 +409,14 @@ def _logged_messages(events: pd.DataFrame | None, result: SimResult) -> tuple[UL
     if events is None or not len(events):
         return ()
     us = ulog_us(result.clocks, events["t"].to_numpy(np.float64), "fcu events")
+    logged = {(int(us[i]), str(row.text)) for i, row in enumerate(events.itertuples(index=False))
+              if str(row.kind) != "mode"}
     out: list[ULogMessage] = []
     for i, row in enumerate(events.itertuples(index=False)):
         kind, level, text = str(row.kind), str(row.level or "info"), str(row.text)
         if kind == "mode":
-            out.append(ULogMessage(int(us[i]), mode_message(text), LogLevel.INFO))
+            if (int(us[i]), mode_message(text)) not in logged:
+                out.append(ULogMessage(int(us[i]), mode_message(text), LogLevel.INFO))
         else:
             out.append(ULogMessage(int(us[i]), text, LogLevel.from_name(level or "info")))
     return tuple(out)
