@@ -22,6 +22,7 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -108,9 +109,9 @@ def bench_ulogs(data_dir: Path, runs: int) -> list[str]:
             "|---|---:|---:|---:|---:|"]
     for path in sorted((data_dir / "ulog").glob("*.ulg")):
         ours, theirs = _time_pair(
-            lambda p=path: load(p),
-            lambda p=path: ULog(str(p), message_name_filter_list=list(ULOG_TOPICS),
-                                disable_str_exceptions=True),
+            partial(load, path),
+            partial(ULog, str(path), message_name_filter_list=list(ULOG_TOPICS),
+                    disable_str_exceptions=True),
             runs)
         ratio = ("n/a" if ours.median_s is None or theirs.median_s is None
                  else f"{ours.median_s / theirs.median_s:.2f}")
@@ -129,10 +130,8 @@ def bench_csvs(data_dir: Path, runs: int) -> list[str]:
     for path in sorted((data_dir / "mocap").glob("*.csv")):
         mb = path.stat().st_size / 1e6
         skip = _first_data_row(path)
-        ours, theirs = _time_pair(
-            lambda p=path: load(p),
-            lambda p=path, s=skip: pd.read_csv(p, skiprows=s, header=None),
-            runs)
+        ours, theirs = _time_pair(partial(load, path),
+                                  partial(pd.read_csv, path, skiprows=skip, header=None), runs)
 
         ratio = ("n/a" if ours.median_s is None or theirs.median_s is None
                  else f"{ours.median_s / theirs.median_s:.2f}")
