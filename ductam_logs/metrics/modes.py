@@ -148,10 +148,15 @@ def mode_segments(
 
 
 def trial_mode(trial: Trial, segmentation: ModeSegmentation | NotApplicable) -> Mode:
-    """The trial's mode: the manifest's when given, else from the segmentation (both: mixed)."""
+    """The trial's mode: the manifest's when given, else from the segmentation (both: mixed);
+    unknown when the segmentation rests on duct commands only."""
     if trial.meta.mode is not Mode.UNKNOWN:
         return trial.meta.mode
     if isinstance(segmentation, NotApplicable):
+        return Mode.UNKNOWN
+    if segmentation.source is SegmentationSource.DUCT_COMMAND:
+        # commands on outputs 5-6 of a log without RPMs say too little (a plain quadrotor's
+        # auxiliary outputs read as "active"): no mode from them
         return Mode.UNKNOWN
     modes = set(segmentation.modes())
     if modes == {Mode.DUCT, Mode.QUAD}:

@@ -2,9 +2,10 @@
 
 Order: (1) time alignment of the sources onto the flight log (:mod:`.alignment`; reported, and
 not applied when its quality is too low); (2) the window: the one given, else for a figure-8
-trial the span during which the reference moves (takeoff and landing excluded), else the whole
-trial; (3) every metric, each a typed result or :class:`~ductam_logs.metrics.base.NotApplicable`
-with its reason.
+trial the span during which the reference moves (takeoff and landing excluded), intersected with
+the trial's own mode's segments when the log also holds the other mode (a duct-mode run that
+takes off in quad mode), else the whole trial; (3) every metric, each a typed result or
+:class:`~ductam_logs.metrics.base.NotApplicable` with its reason.
 
 Stream choices (overridable through :class:`MetricOptions`):
 
@@ -147,6 +148,13 @@ def compute_metrics(
                                                                         NotApplicable):
         win = active_reference_window(reference.data)
         notes.append(f"window: reference in motion {win.describe()}")
+        segs = mode_segments(tr)
+        if (tr.meta.mode in (Mode.DUCT, Mode.QUAD) and not isinstance(segs, NotApplicable)
+                and tr.meta.mode in segs.modes() and len(segs.modes()) > 1):
+            own = [sg for sg in segs.segments if sg.mode is tr.meta.mode]
+            win = win.intersect(Window(own[0].start_s, own[-1].end_s))
+            notes.append(f"window: limited to the {tr.meta.mode.value}-mode segments "
+                         f"({segs.source.value}): {win.describe()}")
     position = select_stream(tr, StreamKind.POSITION, _POSITION_ROLES[opt.position])
     if (opt.position is PositionPreference.AUTO and not isinstance(position, NotApplicable)
             and position.source != report.reference_source):
@@ -177,7 +185,7 @@ def compute_metrics(
     modes = mode_segments(tr, win)
     # ---- contacts
     force_streams = [s for s in tr.find(StreamKind.FORCE) if s.samples]
-    sensor: ContactResult | NotApplicable = NotApplicable("no force stream (no force sensor)")
+    sensor: ContactResult | NotApplicable = NotApplicable("no force sensor stream")
     for fs in force_streams:
         sensor = contacts_from_force(fs, opt.sensor_contact, win)
         if not isinstance(sensor, NotApplicable):
@@ -196,9 +204,8 @@ def compute_metrics(
     elif not isinstance(objc, NotApplicable):
         contacts = objc
     else:
-        contacts = NotApplicable(f"no force sensor ({sensor.reason}); no external-force "
-                                 f"estimate ({estimate.reason}); no tracked object "
-                                 f"({objc.reason})")
+        contacts = NotApplicable(f"{sensor.reason}; no external-force estimate "
+                                 f"({estimate.reason}); no tracked object ({objc.reason})")
     # ---- rpm
     rpm_stream = select_stream(tr, StreamKind.RPM, (SourceRole.FLIGHT_LOG.value, "*"))
     contact_list = _contact_list(contacts)

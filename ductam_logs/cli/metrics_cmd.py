@@ -1,0 +1,111 @@
+"""``ductam-report metrics TRIAL... [--json]``: the paper's metrics of each trial."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+EXAMPLES = """\
+examples:
+  ductam-report metrics trials/figure8-duct-s0
+  ductam-report metrics flight.ulg --json
+  ductam-report metrics trials/* --window 5 35 --position flight_log
+
+JSON: {"trials": [{"trial", "task", "mode", "metrics": {...}}]}; metric names carry their unit
+(tracking_rmse_xy_m, mean_abs_pitch_deg, contact_duration_s, duct_rpm_mean, max_push_force_g, ...);
+a metric that does not apply is null and metrics.null_reasons[name] says why.
+
+Before any metric the sources' clocks are aligned onto the flight log by cross-correlating
+height and speed (reported under metrics.alignment); --no-align skips it.
+Tracking uses the mocap's vehicle pose when there is one (after alignment), else the flight
+log's estimate (--position chooses).
+
+exit codes: 0 metrics computed; 2 a trial could not be read.
+"""
+
+#: Metrics the text output shows (name, label, format).
+_SHOWN = (
+    ("tracking_rmse_xy_m", "xy RMSE", "{:.4f} m"),
+    ("mean_abs_pitch_deg", "mean |pitch|", "{:.3f} deg"),
+    ("max_abs_pitch_deg", "max |pitch|", "{:.2f} deg"),
+    ("contact_duration_s", "contact (longest)", "{:.2f} s"),
+    ("time_to_contact_s", "first contact at", "{:.2f} s"),
+    ("object_displacement_m", "object displacement", "{:.3f} m"),
+    ("yaw_change_deg", "yaw change in contact", "{:.1f} deg"),
+    ("duct_rpm_mean", "duct rpm mean", "{:.0f} rpm"),
+    ("duct_rpm_peak", "duct rpm peak", "{:.0f} rpm"),
+    ("max_push_force_g", "max push", "{:.1f} g-f"),
+    ("max_pull_force_g", "max pull", "{:.1f} g-f"),
+    ("equivalent_pitch_push_deg", "quad pitch for push", "{:.1f} deg"),
+    ("equivalent_pitch_pull_deg", "quad pitch for pull", "{:.1f} deg"),
+)
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "metrics", help="compute the paper's metrics of trials",
+        description="Align each trial's sources in time, then compute tracking RMSE, mean "
+                    "|pitch| (Eq. 17), mode segments, contacts, duct RPM profiles, force-rig "
+                    "figures and task outcomes.",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("trials", nargs="+", metavar="TRIAL",
+                   help="trial directory, trial.toml or a bare log file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--window", nargs=2, type=float, metavar=("START_S", "END_S"),
+                   help="time window on the trial clock (default: per task)")
+    p.add_argument("--position", choices=("auto", "mocap", "flight_log", "onboard"),
+                   default="auto", help="vehicle position stream for tracking (default: auto)")
+    p.add_argument("--no-align", action="store_true", help="do not align the sources' clocks")
+    p.set_defaults(func=run)
+
+
+def trial_entry(trial: Any, window: tuple[float, float] | None = None,
+                options: Any = None) -> dict[str, Any]:
+    """One entry of the ``trials`` list: trial, task, mode, metrics."""
+    from ductam_logs.metrics.summary import compute_metrics
+
+    m = compute_metrics(trial, window, options)
+    mode = m.mode.value if m.mode.value in ("duct", "quad", "mixed") else None
+    return {"trial": m.trial, "task": m.task.value, "mode": mode, "metrics": m.to_json_dict()}
+
+
+def _text(entry: dict[str, Any]) -> str:
+    met = entry["metrics"]
+    lines = [f"{entry['trial']}  task={entry['task']}  mode={entry['mode']}"]
+    for src in met["alignment"]["sources"]:
+        if src["offset_s"] is None:
+            lines.append(f"  align {src['source']}: not aligned ({src['reason']})")
+        else:
+            state = "applied" if src["applied"] else f"NOT applied: {src['reason']}"
+            lines.append(f"  align {src['source']}: {src['offset_s']:+.4f} s "
+                         f"(peak {src['peak']:.3f}, ambiguity {src['ambiguity']:.3f}) {state}")
+    for name, label, fmt in _SHOWN:
+        v = met.get(name)
+        if v is None:
+            why = met["null_reasons"].get(name, "")
+            lines.append(f"  {label:24s} -   ({why})")
+        elif isinstance(v, float) and math.isfinite(v):
+            lines.append(f"  {label:24s} {fmt.format(v)}")
+    contacts = met.get("contacts")
+    if contacts:
+        lines.append(f"  contacts ({met.get('contact_method')}):")
+        lines.extend(f"    {c['start_s']:8.3f} - {c['end_s']:8.3f} s  ({c['duration_s']:.3f} s)"
+                     for c in contacts)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    import ductam_logs
+    from ductam_logs.metrics.base import PositionPreference
+    from ductam_logs.metrics.summary import MetricOptions
+
+    options = MetricOptions(align=not args.no_align, position=PositionPreference(args.position))
+    window = tuple(args.window) if args.window else None
+    entries = [trial_entry(ductam_logs.load(path), window, options) for path in args.trials]
+    if args.json:
+        print(json.dumps({"trials": entries}, indent=1, allow_nan=False))
+    else:
+        print("\n\n".join(_text(e) for e in entries))
+    return 0
