@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -99,3 +100,25 @@ def cart(mode: Mode = Mode.DUCT, name: str = "cart-duct", contact: tuple[float, 
                      extra=MappingProxyType({"operator": "lab <b>A</b>"}))
     return Trial(meta, _sources("flight.ulg", "vicon.csv"),
                  (pos, att, rpm, obj_pos, obj_att, events), (issue,))
+
+
+def write_trial_dir(trial: Trial, directory: Path, formats: tuple[str, ...] = ("ulog", "csv"),
+                    scenario: str | None = None) -> Path:
+    """Write a synthetic trial as real-format files (ULog + Vicon CSV) with the sim writers.
+
+    Streams of source ``flight.ulg`` go to the flight log, those of ``vicon.csv`` to the mocap.
+    """
+    from ductam_logs.sim.result import Outcome, SimClocks, SimRecording, SimResult
+    from ductam_logs.sim.writers import write_trial
+
+    fcu = tuple(s for s in trial.streams if s.source == "flight.ulg")
+    mocap = tuple(s for s in trial.streams if s.source == "vicon.csv")
+    rig_streams = tuple(s for s in trial.streams if s.source == "stand.csv")
+    subject = "DuctAM"
+    result = SimResult(
+        scenario or trial.meta.task.value, trial.meta.task, trial.meta.mode, 0, trial,
+        SimRecording(fcu=fcu, mocap=mocap, imu=(), rig=rig_streams, vehicle_subject=subject),
+        SimClocks(ulog_boot_us_at_t0=12_000_000, vicon_frame1_s=0.0,
+                  mcap_wall_ns_at_t0=1_765_000_000_000_000_000),
+        Outcome(scenario or trial.meta.task.value, trial.meta.mode, True, "synthetic"))
+    return write_trial(result, directory, formats=formats)

@@ -1,0 +1,202 @@
+"""HTML reports: content, escaping of file strings, missing streams, paths, comparison, CLI."""
+
+from __future__ import annotations
+
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+import report_trials as rt
+
+import ductam_logs
+from ductam_logs.cli.main import main
+from ductam_logs.errors import ReportError
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Mode, Task, Trial, TrialMeta
+from ductam_logs.reports.comparison import render_comparison_html
+from ductam_logs.reports.content import TrialReport, assemble, missing_streams
+from ductam_logs.reports.escape import esc, inside, safe_name
+from ductam_logs.reports.html import render_trial_html, write_trial_html
+
+XSS_SUBJECT = "<script>alert('subject')</script>"
+XSS_MESSAGE = '<script>alert("ulog")</script><img src=x onerror=alert(1)>'
+
+
+class _Collect(HTMLParser):
+    """Collects tags, script bodies, attribute URLs and the text of table cells."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[str] = []
+        self.urls: list[str] = []
+        self.scripts: list[str] = []
+        self.text: list[str] = []
+        self._in_script = False
+        self.ids: set[str] = set()
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append(tag)
+        self._in_script = tag == "script"
+        for name, value in attrs:
+            if name in ("src", "href") and value is not None:
+                self.urls.append(value)
+            if name.startswith("on"):
+                self.tags.append(f"handler:{name}")
+            if name == "id" and value:
+                self.ids.add(value)
+
+    def handle_endtag(self, tag: str) -> None:
+        self._in_script = False
+
+    def handle_data(self, data: str) -> None:
+        (self.scripts if self._in_script else self.text).append(data)
+
+
+def _parse(html: str) -> _Collect:
+    p = _Collect()
+    p.feed(html)
+    return p
+
+
+def _assert_offline(doc: _Collect) -> None:
+    for url in doc.urls:
+        assert not re.match(r"^\s*(https?:|//|ftp:|ws:)", url, re.I), url
+        assert url.startswith(("data:", "#")) or "/" not in url.split("#")[0], url
+
+
+@pytest.fixture(scope="module")
+def fig8_html() -> str:
+    return render_trial_html(assemble(rt.figure8(offset_m=0.05)))
+
+
+def test_figure8_report_has_summary_metrics_and_the_three_fig4_panels(fig8_html: str) -> None:
+    doc = _parse(fig8_html)
+    assert {"fig4a", "fig4b", "fig4c", "metrics", "sources"} <= doc.ids
+    text = " ".join(doc.text)
+    assert "figure8" in text and "duct" in text
+    # the analytic 5 cm offset shows as the RMSE in the metrics table
+    row = re.search(r"tracking_rmse_xy_m</td><td class=\"num\">([0-9.]+)</td>", fig8_html)
+    assert row is not None and float(row.group(1)) == pytest.approx(0.05, rel=1e-3)
+    assert "px4_boot_us" in text and "-12.500000" in text      # the source clock and offset
+    _assert_offline(doc)
+    assert 'http-equiv="Content-Security-Policy"' in fig8_html
+    assert "default-src &#x27;none&#x27;" in fig8_html
+
+
+def test_only_our_own_scripts_are_in_the_page(fig8_html: str) -> None:
+    doc = _parse(fig8_html)
+    assert doc.tags.count("script") == 1                # the error hook, nothing else
+    assert not [t for t in doc.tags if t.startswith("handler:")]
+
+
+def test_strings_from_files_are_escaped(tmp_path: Path) -> None:
+    trial_dir = rt.write_trial_dir(rt.cart(subject=XSS_SUBJECT, message=XSS_MESSAGE),
+                                   tmp_path / "xss")
+    trial = ductam_logs.load(trial_dir)
+    assert XSS_SUBJECT in trial.bodies(StreamKind.POSITION)            # survived the files
+    events = trial.frame(StreamKind.EVENTS)
+    assert events is not None and XSS_MESSAGE in set(events["text"])
+    out = write_trial_html(assemble(trial), tmp_path / "out")
+    html = out.read_text(encoding="utf-8")
+    doc = _parse(html)
+    assert doc.tags.count("script") == 1
+    assert not [t for t in doc.tags if t.startswith("handler:")]
+    assert "<script>alert" not in html and "<img src=x" not in html
+    assert esc(XSS_SUBJECT) in html and esc(XSS_MESSAGE) in html
+    text = "".join(doc.text)
+    assert XSS_SUBJECT in text and XSS_MESSAGE in text                  # shown, as text
+    _assert_offline(doc)
+
+
+def test_manifest_and_meta_fields_are_escaped() -> None:
+    html = render_trial_html(TrialReport(rt.cart()))
+    assert "lab &lt;b&gt;A&lt;/b&gt;" in html and "<b>A</b>" not in html
+
+
+def test_missing_streams_still_render_and_say_what_is_missing() -> None:
+    full = rt.cart()
+    only_attitude = full.with_streams(tuple(s for s in full.streams
+                                            if s.kind is StreamKind.ATTITUDE
+                                            and s.body == "vehicle"))
+    assert set(missing_streams(only_attitude)) == {StreamKind.POSITION, StreamKind.RPM}
+    html = render_trial_html(assemble(only_attitude))
+    doc = _parse(html)
+    assert "missing" in doc.ids
+    box = re.search(r'id="missing">(.*?)</div>', html)
+    assert box is not None and "position" in box.group(1) and "rpm" in box.group(1)
+    assert "fig6" in doc.ids                          # the pitch profile is still drawn
+
+
+def test_empty_trial_renders() -> None:
+    empty = Trial(TrialMeta("empty", Task.FIGURE8, Mode.DUCT), (), ())
+    html = render_trial_html(assemble(empty))
+    assert "Missing streams" in html and "No events logged" in html
+    assert "Figures not drawn" in html
+
+
+def test_output_paths_stay_inside_out(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    evil = rt.figure8(name="../../etc/passwd")
+    path = write_trial_html(TrialReport(evil), out)
+    assert path.parent == out.resolve() and path.name == "etc_passwd.html"
+    assert safe_name("..") == "trial" and "/" not in safe_name("a/b\\c\0d")
+    with pytest.raises(ReportError):
+        inside(out, "../escape.html")
+    with pytest.raises(ReportError):
+        write_trial_html(TrialReport(rt.figure8()), out, "../escape.html")
+
+
+def test_rig_report_shows_force_and_equivalent_pitch() -> None:
+    report = assemble(rt.rig())
+    html = render_trial_html(report)
+    assert "fig5" in _parse(html).ids
+    values = {r.name: r.value for r in report.rows}
+    assert values["max_push_force_g"] == pytest.approx(1367, abs=1)
+    assert values["max_pull_force_g"] == pytest.approx(439, abs=1)
+    expected = np.degrees(np.arctan(1367 / 987))
+    assert values["equivalent_pitch_push_deg"] == pytest.approx(expected, abs=0.1)
+
+
+def test_comparison_overlays_duct_and_quad() -> None:
+    duct = assemble(rt.figure8(Mode.DUCT, name="fig8-duct"))
+    quad = assemble(rt.figure8(Mode.QUAD, name="fig8-quad", offset_m=0.075,
+                               pitch_amp_rad=0.05))
+    html = render_comparison_html([duct, quad], ["fig8-duct.html", "fig8-quad.html"])
+    doc = _parse(html)
+    assert {"cmp-path", "cmp-profiles", "metrics", "trials"} <= doc.ids
+    assert "fig8-duct.html" in doc.urls and "fig8-quad.html" in doc.urls
+    rmse = re.search(r"tracking_rmse_xy_m</td><td>m</td><td></td>"
+                     r"<td class=\"num\">([0-9.]+)</td><td class=\"num\">([0-9.]+)</td>", html)
+    assert rmse is not None
+    assert float(rmse.group(1)) == pytest.approx(0.05, rel=1e-3)
+    assert float(rmse.group(2)) == pytest.approx(0.075, rel=1e-3)
+    with pytest.raises(ReportError):
+        render_comparison_html([duct])
+
+
+def test_report_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a = rt.write_trial_dir(rt.figure8(name="f8"), tmp_path / "a")
+    b = rt.write_trial_dir(rt.figure8(Mode.QUAD, name="f8q"), tmp_path / "b")
+    out = tmp_path / "out"
+    code = main(["report", str(a), str(b), "--out", str(out), "--format", "html", "--compare"])
+    assert code == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert "compare-figure8-duct-s0-vs-figure8-quad-s0.html" in names
+    assert {"figure8-duct-s0.html", "figure8-quad-s0.html"} <= set(names)
+    assert not [n for n in names if n.endswith(".tmp")]
+    assert main(["report", str(a), "--out", str(out), "--format", "pdf"]) == 2
+    assert main(["report", str(tmp_path / "nope.ulg"), "--out", str(out)]) == 2
+    assert main(["report", str(a), "--out", str(out), "--compare"]) == 2
+    err = capsys.readouterr().err
+    assert "error: --format: unknown format(s) ['pdf']" in err
+    assert err.count("error:") == 3 and "Traceback" not in err
+
+
+def test_every_subcommand_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
+    for cmd in ("report", "campaign", "demo"):
+        with pytest.raises(SystemExit) as exit_info:
+            main([cmd, "--help"])
+        assert exit_info.value.code == 0
+        assert "examples:" in capsys.readouterr().out

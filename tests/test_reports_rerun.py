@@ -1,0 +1,159 @@
+"""Rerun recordings: read the .rrd back with rerun's own reader and check what it holds."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import report_trials as rt
+
+from ductam_logs.errors import ReportError
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.reports.content import TrialReport
+from ductam_logs.reports.figures import Interval
+from ductam_logs.reports.rerun_rec import ARROW_M_PER_N, duct_thrust_n, write_recording
+
+pytest.importorskip("rerun", reason="rerun-sdk (extra 'rerun') is not installed")
+
+
+def _chunks(path: Path) -> dict[str, list[Any]]:
+    """Entity path -> its chunks, read with rerun.chunk.RrdReader (independent of our code)."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list[Any]] = {}
+    for chunk in RrdReader(path).stream():
+        out.setdefault(chunk.entity_path, []).append(chunk)
+    return out
+
+
+def _column(chunks: list[Any], name: str) -> list[Any]:
+    """All values of one component column (e.g. ``Transform3D:translation``) over chunks."""
+    values: list[Any] = []
+    for c in chunks:
+        batch = c.to_record_batch()
+        if name in batch.schema.names:
+            values.extend(batch.column(name).to_pylist())
+    return values
+
+
+def _texts(chunks: list[Any], name: str) -> list[str]:
+    """Text components: one list (batch) per row, flattened."""
+    return [x for row in _column(chunks, name) for x in row]
+
+
+def _times(chunks: list[Any], name: str) -> np.ndarray:
+    out = []
+    for c in chunks:
+        batch = c.to_record_batch()
+        if name in batch.schema.names and "trial_time" in batch.schema.names:
+            out.extend(batch.column("trial_time").cast("int64").to_pylist())
+    return np.asarray(out, dtype=np.float64) / 1e9
+
+
+@pytest.fixture(scope="module")
+def fig8_rrd(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Any]:
+    trial = rt.figure8(offset_m=0.05)
+    contacts = (Interval(2.0, 3.5, "wall"),)
+    path = write_recording(TrialReport(trial, contacts=contacts),
+                           tmp_path_factory.mktemp("rrd"))
+    return path, trial
+
+
+def test_recording_has_the_documented_entities(fig8_rrd: tuple[Path, Any]) -> None:
+    from rerun.chunk import RrdReader
+
+    path, _ = fig8_rrd
+    reader = RrdReader(path)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    entities = set(_chunks(path))
+    expected = {"/world", "/world/vehicle", "/world/vehicle/body", "/world/vehicle/ducts",
+                "/world/reference", "/world/trail", "/events/contacts",
+                "/plots/attitude/pitch", "/plots/attitude/roll", "/plots/rpm/duct5",
+                "/plots/rpm/rotor1", "/plots/tracking/error_xy"}
+    assert expected <= entities, expected - entities
+    summary = reader.store().summary()                   # the footer/manifest is there
+    assert "/world/vehicle" in summary
+
+
+def test_world_is_z_up_and_vehicle_is_the_paper_box(fig8_rrd: tuple[Path, Any]) -> None:
+    chunks = _chunks(fig8_rrd[0])
+    view = _column(chunks["/world"], "ViewCoordinates:xyz")
+    # rerun's ViewDir codes: Up = 1, Right = 3, Forward = 5 -> x right, y forward, z up
+    assert list(np.asarray(view[0]).ravel()) == [3, 5, 1]
+    half = np.asarray(_column(chunks["/world/vehicle/body"], "Boxes3D:half_sizes")[0])
+    assert np.allclose(half.ravel(), [0.115, 0.110, 0.065])
+
+
+def test_poses_and_series_match_the_trial(fig8_rrd: tuple[Path, Any]) -> None:
+    path, trial = fig8_rrd
+    chunks = _chunks(path)
+    pos = trial.frame(StreamKind.POSITION)
+    trans = np.asarray(_column(chunks["/world/vehicle"], "Transform3D:translation"))
+    trans = trans.reshape(-1, 3)                         # one 3-vector per row
+    assert trans.shape == (len(pos), 3)
+    assert np.allclose(trans, pos[["x", "y", "z"]].to_numpy(), atol=1e-6)
+    t = _times(chunks["/world/vehicle"], "Transform3D:translation")
+    assert np.allclose(t, pos["t"].to_numpy(), atol=1e-9)
+    quats = np.asarray(_column(chunks["/world/vehicle"], "Transform3D:quaternion")).reshape(-1, 4)
+    att = trial.frame(StreamKind.ATTITUDE)
+    assert np.allclose(np.abs(np.sum(quats * att[["qx", "qy", "qz", "qw"]].to_numpy(), axis=1)),
+                       1.0, atol=1e-6)
+    pitch = np.asarray(_column(chunks["/plots/attitude/pitch"], "Scalars:scalars")).ravel()
+    assert np.allclose(pitch, np.degrees(att["pitch"].to_numpy()), atol=1e-9)
+    err = np.asarray(_column(chunks["/plots/tracking/error_xy"], "Scalars:scalars")).ravel()
+    assert np.allclose(err, 0.05, atol=1e-9)             # the analytic 5 cm offset
+
+
+def test_duct_arrows_follow_the_thrust_model(fig8_rrd: tuple[Path, Any]) -> None:
+    path, trial = fig8_rrd
+    chunks = _chunks(path)
+    rows = _column(chunks["/world/vehicle/ducts"], "Arrows3D:vectors")
+    rpm = trial.frame(StreamKind.RPM)
+    assert len(rows) == len(rpm)
+    veh = trial.meta.vehicle
+    k = 137
+    fx = duct_thrust_n(rpm["rpm5"].to_numpy()[k], veh.duct_push_n_per_rpm2,
+                       veh.duct_pull_n_per_rpm2)
+    assert np.asarray(rows[k]).shape == (2, 3)
+    assert np.asarray(rows[k])[0][0] == pytest.approx(float(fx) * ARROW_M_PER_N, rel=1e-6)
+    reversed_row = int(np.argmin(rpm["rpm5"].to_numpy()))
+    assert np.asarray(rows[reversed_row])[0][0] < 0      # reversed fans pull
+
+
+def test_contacts_and_log_messages_are_text_logs(fig8_rrd: tuple[Path, Any]) -> None:
+    chunks = _chunks(fig8_rrd[0])
+    texts = _texts(chunks["/events/contacts"], "TextLog:text")
+    assert len(texts) == 2 and "starts with wall" in texts[0] and "1.50 s" in texts[1]
+    t = _times(chunks["/events/contacts"], "TextLog:text")
+    assert np.allclose(sorted(t), [2.0, 3.5])
+
+
+def test_objects_and_strange_names(tmp_path: Path) -> None:
+    trial = rt.cart(subject="<script>/odd name")
+    path = write_recording(TrialReport(trial, contacts=(Interval(3.0, 9.2),)), tmp_path)
+    entities = set(_chunks(path))
+    objects = [e for e in entities if e.startswith("/world/objects/")]
+    assert any("script" in e for e in objects)
+    assert path.parent == tmp_path.resolve()
+    log = _texts(_chunks(path)["/events/log"], "TextLog:text")
+    assert any("contact detected" in x for x in log)
+
+
+def test_missing_rerun_is_a_clear_report_error(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "rerun", None)      # import rerun -> ImportError
+    with pytest.raises(ReportError, match=r"pip install ductam-logs\[rerun\]"):
+        write_recording(TrialReport(rt.figure8()), tmp_path)
+
+
+def test_trial_without_streams_still_records(tmp_path: Path) -> None:
+    trial = rt.rig()
+    only_force = trial.with_streams(tuple(trial.find(StreamKind.FORCE)))
+    path = write_recording(TrialReport(only_force), tmp_path)
+    chunks = _chunks(path)
+    fx = np.asarray(_column(chunks["/plots/force/fx"], "Scalars:scalars")).ravel()
+    assert fx.max() == pytest.approx(1367 * 9.80665 / 1000)
+    assert "/world/vehicle" not in chunks
