@@ -63,9 +63,12 @@ def events_frame() -> pd.DataFrame:
     })
 
 
-def synthetic_result(with_rig: str | None = None, gap: bool = True) -> SimResult:
-    """A 5 s mixed-mode run; ``with_rig`` = ``"scale"`` / ``"stand"`` adds a rig stream."""
-    t50, t100, t200, t20 = grid(50), grid(100), grid(200), grid(20)
+def synthetic_result(with_rig: str | None = None, gap: bool = True,
+                     duration_s: float = DURATION_S) -> SimResult:
+    """A mixed-mode run (5 s by default); ``with_rig`` = ``"scale"`` / ``"stand"`` adds a rig
+    stream."""
+    end = duration_s
+    t50, t100, t200, t20 = grid(50, 0, end), grid(100, 0, end), grid(200, 0, end), grid(20, 0, end)
     pos, _ = _pos_att(t50, VEHICLE, "fcu")
     _, att = _pos_att(t100, VEHICLE, "fcu")
     rates = Stream(StreamKind.ANGULAR_VELOCITY, VEHICLE, make_frame(
@@ -95,7 +98,7 @@ def synthetic_result(with_rig: str | None = None, gap: bool = True) -> SimResult
     events = Stream(StreamKind.EVENTS, VEHICLE, events_frame(), "fcu")
     fcu = (pos, att, rates, acc, ref, aref, act, rpms, events)
 
-    tm = grid(100, CLOCKS.vicon_frame1_s, DURATION_S)
+    tm = grid(100, CLOCKS.vicon_frame1_s, end)
     mpos, matt = _pos_att(tm, SUBJECT, "mocap")
     if gap:
         data = mpos.data.copy()
@@ -107,7 +110,7 @@ def synthetic_result(with_rig: str | None = None, gap: bool = True) -> SimResult
         StreamKind.ATTITUDE, tm, {"qw": 1 + 0 * tm, "qx": 0 * tm, "qy": 0 * tm, "qz": 0 * tm}),
         "mocap")
     mocap = (mpos, matt, cpos, catt)
-    t400 = grid(400)
+    t400 = grid(400, 0, end)
     imu = (
         Stream(StreamKind.ACCELERATION, VEHICLE, make_frame(
             StreamKind.ACCELERATION, t400, {"ax": 0.3 * np.sin(t400), "ay": 0 * t400,
@@ -118,7 +121,7 @@ def synthetic_result(with_rig: str | None = None, gap: bool = True) -> SimResult
     )
     rig: tuple[Stream, ...] = ()
     if with_rig:
-        tr = grid(80, CLOCKS.rig_start_s, DURATION_S)
+        tr = grid(80, CLOCKS.rig_start_s, end)
         rig = (Stream(StreamKind.FORCE, with_rig, make_frame(
             StreamKind.FORCE, tr, {"fx": 13.0 * np.sin(tr), "tx": 0.02 * np.sin(tr)}), "rig"),)
     truth_pos, truth_att = _pos_att(t100, VEHICLE, "truth")

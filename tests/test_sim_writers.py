@@ -629,3 +629,25 @@ def test_simulated_run_reads_back_everywhere(simulated: tuple[SimResult, Path]) 
     mode_events = trial.frame(StreamKind.EVENTS, None, "fcu")
     assert mode_events is not None
     assert set(mode_events.loc[mode_events["kind"] == "mode", "text"]) <= {"duct", "quad"}
+
+
+def test_two_rigs_get_one_csv_and_topic_each(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from mcap.reader import make_reader
+
+    scale = synthetic_result(with_rig="scale")
+    stand = synthetic_result(with_rig="stand")
+    both = replace(scale, recording=replace(scale.recording,
+                                            rig=scale.recording.rig + stand.recording.rig))
+    out = write_trial(both, tmp_path / "two", formats=["csv", "mcap"])
+    doc = tomllib.loads((out / "trial.toml").read_text())
+    rigs = {s["path"]: s for s in doc["sources"] if s["role"] == "rig"}
+    assert set(rigs) == {"rig_force_scale.csv", "rig_force_stand.csv"}
+    assert {s["id"] for s in rigs.values()} == {"rig_scale", "rig_stand"}
+    assert (out / "rig_force_scale.csv").read_text().startswith(SCALE_HEADER + "\n")
+    assert (out / "rig_force_stand.csv").read_text().startswith(STAND_HEADER + "\n")
+    with (out / FILE_NAMES["mcap"]).open("rb") as fh:
+        topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
+    assert {"/rig/scale/wrench", "/rig/stand/wrench"} <= topics
+    assert "/rig/wrench" not in topics

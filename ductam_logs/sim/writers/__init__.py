@@ -12,7 +12,8 @@ file                format     role         module
 flight.ulg          ulog       flight_log   :mod:`.ulog_px4` (with :mod:`.ulog`)
 mocap.csv           vicon-csv  mocap        :mod:`.vicon_csv`
 onboard.mcap        rosbag     onboard      :mod:`.mcap_ros2`
-rig_force.csv       force-csv  rig          :mod:`.force_csv` (rig trials only)
+rig_force.csv       force-csv  rig          :mod:`.force_csv` (rig trials only; with
+                                            several rigs ``rig_force_<body>.csv``)
 trial.toml          manifest                :mod:`.manifest` (written last)
 ground_truth/ +     parquet +               :mod:`.ground_truth` (true states, clocks,
 ground_truth.json   json                    offsets, outcome)
@@ -34,7 +35,7 @@ import numpy as np
 from ductam_logs.errors import SimError
 from ductam_logs.model.trial import VEHICLE
 from ductam_logs.sim.result import SimResult
-from ductam_logs.sim.writers.force_csv import rig_stream, write_force_csv
+from ductam_logs.sim.writers.force_csv import rig_streams, write_force_csv
 from ductam_logs.sim.writers.ground_truth import write_ground_truth
 from ductam_logs.sim.writers.manifest import write_manifest
 from ductam_logs.sim.writers.mcap_ros2 import TRANSPORT_DELAY_NS, write_onboard_mcap
@@ -108,18 +109,26 @@ def _mcap(result: SimResult, directory: Path) -> WrittenFile:
     )
 
 
-def _rig(result: SimResult, directory: Path) -> WrittenFile | None:
-    force = rig_stream(result)
-    if force is None:
-        return None
-    write_force_csv(result, directory / FILE_NAMES["rig"])
-    start = result.clocks.rig_start_s
-    return WrittenFile(
-        name=FILE_NAMES["rig"], format="force-csv", role="rig", source_id="rig",
-        clock=FileClock("csv_seconds", start, float(force.data["t"].iloc[0])),
-        bodies=MappingProxyType({"rig": force.body or "rig"}),
-        samples=MappingProxyType({force.body or "rig": force.samples}),
-    )
+def _rigs(result: SimResult, directory: Path) -> list[WrittenFile]:
+    rigs = rig_streams(result)
+    out: list[WrittenFile] = []
+    for force in rigs:
+        single = len(rigs) == 1
+        name = FILE_NAMES["rig"] if single else f"rig_force_{_safe(force.body)}.csv"
+        write_force_csv(result, directory / name, force)
+        out.append(WrittenFile(
+            name=name, format="force-csv", role="rig",
+            source_id="rig" if single else f"rig_{_safe(force.body)}",
+            clock=FileClock("csv_seconds", result.clocks.rig_start_s,
+                            float(force.data["t"].iloc[0])),
+            bodies=MappingProxyType({"rig": force.body or "rig"}),
+            samples=MappingProxyType({force.body or "rig": force.samples}),
+        ))
+    return out
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name) or "rig"
 
 
 def _check_formats(formats: Iterable[str]) -> tuple[str, ...]:
@@ -163,9 +172,7 @@ def write_trial(result: SimResult, out_dir: Path,
     if "mcap" in chosen:
         written.append(_mcap(result, directory))
     if "csv" in chosen:
-        rig = _rig(result, directory)
-        if rig is not None:
-            written.append(rig)
+        written.extend(_rigs(result, directory))
     write_ground_truth(result, written, directory)
     write_manifest(result, written, directory)
     return directory

@@ -1,5 +1,7 @@
 """The force rig's log of a simulated run as a CSV (``rig_force.csv``), as a lab records it.
 
+One file per rig force stream (a run normally has at most one rig).
+
 Two rigs (paper Sec. IV-B), chosen by :func:`rig_kind` from the rig stream's body name:
 
 * digital scale (body without ``stand`` in its name): header ``time_s,force_g``; ``force_g`` is
@@ -39,6 +41,7 @@ __all__ = [
     "force_csv_text",
     "rig_kind",
     "rig_stream",
+    "rig_streams",
     "write_force_csv",
 ]
 
@@ -59,10 +62,15 @@ class RigKind(StrEnum):
     STAND = "stand"
 
 
+def rig_streams(result: SimResult) -> tuple[Stream, ...]:
+    """The rigs' non-empty force streams (usually none or one), in recording order."""
+    return tuple(s for s in result.recording.rig if s.kind is StreamKind.FORCE and s.samples)
+
+
 def rig_stream(result: SimResult) -> Stream | None:
-    """The rig's force stream, or None when the run has no rig (or it recorded nothing)."""
-    s = find_stream(result.recording.rig, StreamKind.FORCE)
-    return s if s is not None and s.samples else None
+    """The first rig force stream, or None when the run has no rig (or it recorded nothing)."""
+    found = rig_streams(result)
+    return found[0] if found else None
 
 
 def rig_kind(stream: Stream) -> RigKind:
@@ -87,13 +95,13 @@ def _duct_nearest(result: SimResult, kind: StreamKind, cols: list[str], t: Float
     return out
 
 
-def force_csv_text(result: SimResult) -> str:
-    """The rig CSV text (``\\n`` line ends).
+def force_csv_text(result: SimResult, force: Stream | None = None) -> str:
+    """The CSV text (``\\n`` line ends) of rig stream ``force`` (default: the first rig).
 
     Raises:
         SimError: the run has no rig force stream, or a sample precedes the rig logger start.
     """
-    force = rig_stream(result)
+    force = force if force is not None else rig_stream(result)
     if force is None:
         raise SimError("rig", "the run has no rig force stream to write")
     t = force.data["t"].to_numpy(np.float64)
@@ -118,6 +126,6 @@ def force_csv_text(result: SimResult) -> str:
     return "\n".join([header, *rows]) + "\n"
 
 
-def write_force_csv(result: SimResult, path: Path) -> Path:
+def write_force_csv(result: SimResult, path: Path, force: Stream | None = None) -> Path:
     """Write :func:`force_csv_text` to ``path`` atomically; returns ``path``."""
-    return write_text_atomic(Path(path), force_csv_text(result))
+    return write_text_atomic(Path(path), force_csv_text(result, force))

@@ -18,7 +18,10 @@ topic                              type                                  from
                                                                          ``fcu`` attitude
 /mavros/state                      mavros_msgs/msg/State                 1 Hz, mode OFFBOARD
 /rig/wrench                        geometry_msgs/msg/WrenchStamped       ``rig`` force (rig
-                                                                         trials only)
+                                                                         trials only; NaN
+                                                                         torque written 0;
+                                                                         several rigs:
+                                                                         /rig/<body>/wrench)
 =================================  ====================================  ======================
 
 Times: ``header.stamp`` is the wall clock of the sample, ``SimClocks.mcap_wall_ns_at_t0`` plus
@@ -60,6 +63,7 @@ __all__ = [
     "McapSummary",
     "has_wrench",
     "pose_topic",
+    "wrench_topic",
     "write_onboard_mcap",
 ]
 
@@ -215,19 +219,24 @@ def _state(result: SimResult, order: int) -> Iterator[_Msg]:
                     "system_status": _MAV_STATE_ACTIVE})
 
 
+def wrench_topic(body: str, n_rigs: int = 1) -> str:
+    """``/rig/wrench`` for the only rig of a run, ``/rig/<body>/wrench`` when there are several."""
+    return WRENCH_TOPIC if n_rigs == 1 else f"/rig/{body}/wrench"
+
+
 def _wrench(result: SimResult, order: int) -> Iterator[_Msg]:
-    force = find_stream(result.recording.rig, StreamKind.FORCE)
-    if force is None:
-        return
-    f = force.data[["fx", "fy", "fz"]].to_numpy(np.float64)
-    tq = force.data[["tx", "ty", "tz"]].to_numpy(np.float64)
-    stamps = wall_ns(result.clocks, _t(force))
-    for i in range(f.shape[0]):
-        yield _Msg(int(stamps[i]) + TRANSPORT_DELAY_NS, order, WRENCH_TOPIC,
-                   "geometry_msgs/msg/WrenchStamped",
-                   {"header": _header(int(stamps[i]), force.body or "rig"),
-                    "wrench": {"force": _vec(np.nan_to_num(f[i], nan=0.0)),
-                               "torque": _vec(np.nan_to_num(tq[i], nan=0.0))}})
+    rigs = [s for s in result.recording.rig if s.kind is StreamKind.FORCE and s.samples]
+    for k, force in enumerate(rigs):
+        topic = wrench_topic(force.body, len(rigs))
+        f = force.data[["fx", "fy", "fz"]].to_numpy(np.float64)
+        tq = force.data[["tx", "ty", "tz"]].to_numpy(np.float64)
+        stamps = wall_ns(result.clocks, _t(force))
+        for i in range(f.shape[0]):
+            yield _Msg(int(stamps[i]) + TRANSPORT_DELAY_NS, order + k, topic,
+                       "geometry_msgs/msg/WrenchStamped",
+                       {"header": _header(int(stamps[i]), force.body or "rig"),
+                        "wrench": {"force": _vec(np.nan_to_num(f[i], nan=0.0)),
+                                   "torque": _vec(np.nan_to_num(tq[i], nan=0.0))}})
 
 
 def has_wrench(result: SimResult) -> bool:
