@@ -11,7 +11,9 @@ issue builders. Units: times in seconds, lengths converted to metres by :data:`L
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +24,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from ductam_logs.errors import ParseError
+from ductam_logs.model.frames import FrameConversion, normalize_quat, quat_from_matrix
 from ductam_logs.model.trial import DataQualityIssue, IssueKind
 
 __all__ = [
@@ -29,6 +32,7 @@ __all__ = [
     "BinaryMagic",
     "Cell",
     "NumericBlock",
+    "TextFile",
     "gap_issue",
     "head_text",
     "is_binary",
@@ -37,6 +41,7 @@ __all__ = [
     "order_issue",
     "read_numeric_block",
     "read_text",
+    "to_trial_quaternions",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -111,8 +116,17 @@ def head_text(path: Path, size: int = _SNIFF_BYTES) -> str | None:
         return head.decode("cp1252", errors="replace")
 
 
-def read_text(path: Path, what: str) -> str:
-    """The whole file as text (BOM removed).
+@dataclass(frozen=True)
+class TextFile:
+    """A CSV file read once: its text (BOM removed), size in bytes and sha256 of the bytes."""
+
+    text: str
+    size_bytes: int
+    sha256: str
+
+
+def read_text(path: Path, what: str) -> TextFile:
+    """The whole file as text, with its size and digest (the file is read only once).
 
     Raises:
         ParseError: missing, unreadable, empty, only whitespace, or binary (naming ``what``,
@@ -126,7 +140,7 @@ def read_text(path: Path, what: str) -> str:
         raise ParseError(path, "file is empty")
     if is_binary(raw[:_SNIFF_BYTES]):
         raise ParseError(path, f"binary data, not a {what} text file")
-    return _decode(raw)
+    return TextFile(_decode(raw), len(raw), hashlib.sha256(raw).hexdigest())
 
 
 def line_cells(line: str, sep: str = ",") -> list[str]:
@@ -185,50 +199,65 @@ def read_numeric_block(
     Rows with more cells than ``width`` (comma padding) are read in a second, slower pass;
     non-empty cells beyond ``width`` are counted in :attr:`NumericBlock.extra_cells`.
     """
-    if not text.strip():
+    text = text.rstrip()
+    if not text:
         return NumericBlock(np.zeros((0, width)), (), 0, False)
-    kwargs: dict[str, object] = {
-        "sep": sep, "decimal": decimal, "header": None, "engine": "c",
-        "na_values": _EXTRA_NA, "skip_blank_lines": False, "low_memory": False,
-        "skipinitialspace": True,
-    }
+    raw = text.encode("utf-8")  # the C parser reads bytes faster than a StringIO
     # pandas turns extra leading cells of the first row into an index: size names by it
-    n_wide = max(width, _line_width(text[: text.find("\n") % (len(text) + 1)], sep))
+    newline = text.find("\n")
+    n_wide = max(width, _line_width(text if newline < 0 else text[:newline], sep))
     try:
-        frame = pd.read_csv(io.StringIO(text), names=list(range(n_wide)), **kwargs)  # type: ignore[call-overload]
+        frame = _read_csv(raw, n_wide, sep, decimal)
     except pd.errors.ParserError:
         n_wide = max(_line_width(ln, sep) for ln in text.splitlines())
         try:
-            frame = pd.read_csv(io.StringIO(text), names=list(range(n_wide)), **kwargs)  # type: ignore[call-overload]
+            frame = _read_csv(raw, n_wide, sep, decimal)
         except (pd.errors.ParserError, ValueError) as err:
             raise ParseError(path, f"data rows from line {first_line} unreadable: {err}") from err
     except ValueError as err:
         raise ParseError(path, f"data rows from line {first_line} unreadable: {err}") from err
-    if frame.shape[1] < width:  # pragma: no cover - names= fixes the width
-        raise ParseError(path, f"data rows from line {first_line} have < {width} columns")
     extra = 0
     if n_wide > width:
-        tail = frame.iloc[:, width:]
-        extra = int(tail.notna().to_numpy().sum())
+        extra = int(frame.iloc[:, width:].notna().to_numpy().sum())
         frame = frame.iloc[:, :width]
+    cols = list(range(width)) if only is None else sorted(set(only))
     garbage: list[Cell] = []
-    values = np.full((len(frame), width), np.nan, dtype=np.float64)
-    for j in range(width) if only is None else sorted(set(only)):
-        col = frame.iloc[:, j]
-        if col.dtype.kind in "fiub":
-            values[:, j] = col.to_numpy(dtype=np.float64, na_value=np.nan)
-            continue
-        text_col = col.astype("string").str.strip()
-        if decimal != ".":
-            text_col = text_col.str.replace(decimal, ".", regex=False)
-        num = pd.to_numeric(text_col, errors="coerce")
-        bad = (num.isna() & text_col.notna() & (text_col != "")).to_numpy(dtype=bool)
-        for i in np.flatnonzero(bad):
-            garbage.append(Cell(first_line + int(i), j, str(col.iloc[i])))
-        values[:, j] = num.to_numpy(dtype=np.float64, na_value=np.nan)
-    last = text.rstrip("\r\n").rsplit("\n", 1)[-1]
+    if only is None and all(dt.kind in "fiub" for dt in frame.dtypes):
+        values = frame.to_numpy(dtype=np.float64, na_value=np.nan)
+    else:
+        values = np.full((len(frame), width), np.nan, dtype=np.float64)
+        for j in cols:
+            values[:, j] = _column_values(frame.iloc[:, j], j, first_line, decimal, garbage)
+    # blank lines inside the block are not samples
+    blank = np.all(np.isnan(values[:, cols]), axis=1)
+    if blank.any():
+        values = values[~blank]
+    last = text.rsplit("\n", 1)[-1]
     short = bool(last.strip()) and _line_width(last, sep) < width
     return NumericBlock(values, tuple(garbage), extra, short)
+
+
+def _read_csv(raw: bytes, n_cols: int, sep: str, decimal: str) -> pd.DataFrame:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", pd.errors.DtypeWarning)
+        return pd.read_csv(io.BytesIO(raw), sep=sep, decimal=decimal, header=None,
+                           names=list(range(n_cols)), engine="c", na_values=_EXTRA_NA,
+                           skip_blank_lines=False)
+
+
+def _column_values(col: pd.Series, j: int, first_line: int, decimal: str,
+                   garbage: list[Cell]) -> FloatArray:
+    """One column as float64; cells that are not numbers are NaN and appended to garbage."""
+    if col.dtype.kind in "fiub":
+        return col.to_numpy(dtype=np.float64, na_value=np.nan)
+    text_col = col.astype("string").str.strip()
+    if decimal != ".":
+        text_col = text_col.str.replace(decimal, ".", regex=False)
+    num = pd.to_numeric(text_col, errors="coerce")
+    bad = (num.isna() & text_col.notna() & (text_col != "")).to_numpy(dtype=bool)
+    for i in np.flatnonzero(bad):
+        garbage.append(Cell(first_line + int(i), j, str(col.iloc[i])))
+    return np.asarray(num.to_numpy(dtype=np.float64, na_value=np.nan), dtype=np.float64)
 
 
 def length_scale(unit: str) -> float | None:
@@ -294,3 +323,30 @@ def stable_order(keys: Sequence[FloatArray]) -> npt.NDArray[np.intp] | None:
     if np.array_equal(order, np.arange(primary.size)):
         return None
     return order
+
+
+def _qmul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Hamilton products of (N, 4) (or broadcastable) w, x, y, z quaternions."""
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def to_trial_quaternions(conv: FrameConversion, q_wxyz: npt.ArrayLike) -> FloatArray:
+    """Source body-to-world quaternions to trial ones, as ``conv.quaternions`` does.
+
+    Computed as ``q_world * q * conj(q_body)`` with the two constant axis maps as quaternions
+    (all conventions are proper rotations), which is several times faster than going through
+    rotation matrices. Unit length, ``w >= 0``; rows with a NaN or zero norm are NaN.
+    """
+    q = normalize_quat(q_wxyz)
+    if conv.world == conv.body and np.array_equal(conv.world_matrix, np.eye(3)):
+        out = q
+    else:
+        qw = quat_from_matrix(conv.world_matrix)[0]
+        qb = quat_from_matrix(conv.body_matrix)[0] * np.array([1.0, -1.0, -1.0, -1.0])
+        out = _qmul(_qmul(qw[None, :], q), qb[None, :])
+    return np.asarray(np.where(out[:, :1] < 0, -out, out), dtype=np.float64)

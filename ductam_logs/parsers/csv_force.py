@@ -56,7 +56,7 @@ from ductam_logs.model.trial import (
     SourceInfo,
     Stream,
 )
-from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
+from ductam_logs.parsers.base import ParseOptions, source_id_for
 from ductam_logs.parsers.csv_common import (
     gap_issue,
     head_text,
@@ -155,7 +155,8 @@ class ForceCsvParser:
     def parse(self, path: Path, options: ParseOptions) -> SourceData:
         """Read the force column (and torque) into one ``force`` stream."""
         source = source_id_for(path, options)
-        text = read_text(path, "force CSV")
+        file = read_text(path, "force CSV")
+        text = file.text
         start = len(text) - len(text.lstrip())
         end = text.find("\n", start)
         end = len(text) if end < 0 else end
@@ -216,7 +217,6 @@ class ForceCsvParser:
             issues.append(gap)
         if not t.size:
             issues.append(DataQualityIssue(IssueKind.NO_DATA, source, "no data rows"))
-        size, digest = file_digest(path)
         details = {
             "rig": lay.rig,
             "force_column": lay.force_name,
@@ -226,6 +226,6 @@ class ForceCsvParser:
             "rows": str(len(t)),
         }
         info = SourceInfo(id=source, path=str(path), format=self.name, role=options.role,
-                          size_bytes=size, sha256=digest, clock=clock,
+                          size_bytes=file.size_bytes, sha256=file.sha256, clock=clock,
                           details=MappingProxyType(details))
         return SourceData(info, (stream,), tuple(issues))

@@ -70,9 +70,10 @@ from ductam_logs.model.trial import (
     SourceInfo,
     Stream,
 )
-from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
+from ductam_logs.parsers.base import ParseOptions, source_id_for
 from ductam_logs.parsers.csv_common import (
     NumericBlock,
+    TextFile,
     gap_issue,
     head_text,
     length_scale,
@@ -81,6 +82,7 @@ from ductam_logs.parsers.csv_common import (
     read_numeric_block,
     read_text,
     stable_order,
+    to_trial_quaternions,
 )
 
 __all__ = ["MotiveCsvParser"]
@@ -173,7 +175,8 @@ class MotiveCsvParser:
     def parse(self, path: Path, options: ParseOptions) -> SourceData:
         """Read rigid bodies, bones and markers; see the module docstring."""
         source = source_id_for(path, options)
-        text = read_text(path, "Motive CSV")
+        file = read_text(path, "Motive CSV")
+        text = file.text
         lines_end = text.find("\n")
         first_line = text[: lines_end if lines_end >= 0 else len(text)]
         if not first_line.lstrip('"').startswith("Format Version"):
@@ -219,11 +222,11 @@ class MotiveCsvParser:
         data_text = text[pos:]
         decimal = "," if sep == ";" and "," in data_text[:512] else "."
         block = read_numeric_block(path, data_text, width, line_no, sep, decimal)
-        return self._build(path, options, source, meta, header, labels, block, sep)
+        return self._build(path, options, source, meta, header, labels, block, sep, file)
 
     def _build(self, path: Path, options: ParseOptions, source: str, meta: dict[str, str],
                header: dict[str, list[str]], labels: list[str], block: NumericBlock,
-               sep: str) -> SourceData:
+               sep: str, file: TextFile) -> SourceData:
         issues: list[DataQualityIssue] = []
         values = block.values
         rate = _rate(meta)
@@ -294,7 +297,6 @@ class MotiveCsvParser:
         skipped = self._streams(b, columns, meta, scale, options)
         if values.shape[0] == 0:
             b.issues.append(DataQualityIssue(IssueKind.NO_DATA, source, "no data rows"))
-        size, digest = file_digest(path)
         details = {
             "format_version": meta.get("Format Version", ""),
             "rate_hz": f"{rate:g}" if rate is not None else "",
@@ -308,7 +310,7 @@ class MotiveCsvParser:
             "frame": str(conv.convention),
         }
         info = SourceInfo(id=source, path=str(path), format=self.name, role=options.role,
-                          size_bytes=size, sha256=digest, clock=clock,
+                          size_bytes=file.size_bytes, sha256=file.sha256, clock=clock,
                           details=MappingProxyType(details))
         return SourceData(info, tuple(b.streams), tuple(b.issues))
 
@@ -413,7 +415,7 @@ def _pose_stream(b: _Build, raw: str, body: str, cols: list[_Column], scale: flo
     q = _quaternions(b, raw, cols, rot_type)
     if q is not None:
         missing |= ~np.all(np.isfinite(q), axis=1)
-        q = b.conv.quaternions(q)
+        q = to_trial_quaternions(b.conv, q)
         eul = euler_zyx_from_quat(q)
         b.streams.append(Stream(
             StreamKind.ATTITUDE, body,

@@ -87,7 +87,7 @@ from ductam_logs.model.trial import (
     SourceInfo,
     Stream,
 )
-from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
+from ductam_logs.parsers.base import ParseOptions, source_id_for
 from ductam_logs.parsers.csv_common import (
     NumericBlock,
     gap_issue,
@@ -98,6 +98,7 @@ from ductam_logs.parsers.csv_common import (
     read_numeric_block,
     read_text,
     stable_order,
+    to_trial_quaternions,
 )
 
 __all__ = ["SECTION_NAMES", "ViconCsvParser"]
@@ -109,6 +110,8 @@ SECTION_NAMES: Final = ("Devices", "Joints", "Model Outputs", "Segments", "Traje
                         "Objects")
 _POSE_SECTIONS: Final = ("Objects", "Segments")
 _BLANK = re.compile(r"^[ \t,;]*\r?$", re.M)
+#: The newline that ends a data block: the next line is blank / all delimiters, or the end.
+_BLOCK_END = re.compile(r"\n[ \t,;]*(?:\r?\n|\r?\Z)")
 _PREFIX = re.compile(r"^(?:Global|Local)\s+(?:Angle|Position|Rotation|Translation)?\s*",
                      re.IGNORECASE)
 _ANGLE_TO_RAD: Final = {"rad": 1.0, "radians": 1.0, "deg": np.pi / 180.0, "degrees": np.pi / 180.0}
@@ -274,12 +277,14 @@ def _read_section(reader: _Reader, source: str, first: bool) -> _Section:
     units = line_cells(reader.header_line("units row"), sep)
     width = len(labels)
     data_start, data_line = reader.pos, reader.line
-    m = _BLANK.search(reader.text, data_start)
-    data_end = m.start() if m else len(reader.text)
+    if _BLANK.match(reader.text, data_start):
+        data_end = data_start
+    else:
+        m = _BLOCK_END.search(reader.text, data_start)
+        data_end = m.start() + 1 if m else len(reader.text)
     block_text = reader.text[data_start:data_end]
-    n_lines = block_text.count("\n")
     reader.pos = data_end
-    reader.line = data_line + n_lines
+    reader.line = data_line + block_text.count("\n")
     decimal = "."
     if sep == ";":
         first_row = block_text.split("\n", 1)[0]
@@ -429,7 +434,7 @@ def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Namin
     if q is not None:
         used |= {"RX", "RY", "RZ", "RW"}
         missing |= ~np.all(np.isfinite(q), axis=1)
-        q = b.conv.quaternions(q)
+        q = to_trial_quaternions(b.conv, q)
         eul = euler_zyx_from_quat(q)
         b.streams.append(Stream(
             StreamKind.ATTITUDE, body,
@@ -610,7 +615,8 @@ class ViconCsvParser:
             raise ParseError(path, f"rotation option {options.rotation!r} unknown; "
                                    "use 'helical' or 'euler_xyz'")
         source = source_id_for(path, options)
-        text = read_text(path, "Vicon CSV")
+        file = read_text(path, "Vicon CSV")
+        text = file.text
         reader = _Reader(path, text)
         reader.skip_blank()
         sections: list[_Section] = []
@@ -629,7 +635,6 @@ class ViconCsvParser:
         for s in sections:
             b.issues.extend(s.issues)
             self._section_streams(b, s, sections, first, offset, naming, options)
-        size, digest = file_digest(path)
         details = {
             "sections": ", ".join(s.name for s in sections),
             "rate_hz": ", ".join(f"{s.name}={s.rate_hz:g}" for s in sections),
@@ -642,7 +647,7 @@ class ViconCsvParser:
             "frame": str(frame),
         }
         info = SourceInfo(id=source, path=str(path), format=self.name, role=options.role,
-                          size_bytes=size, sha256=digest, clock=clock,
+                          size_bytes=file.size_bytes, sha256=file.sha256, clock=clock,
                           details=MappingProxyType(details))
         return SourceData(info, tuple(b.streams), tuple(b.issues))
 
