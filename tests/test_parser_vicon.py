@@ -429,3 +429,23 @@ def test_sniff_accepts_only_vicon_sections(tmp_path: Path):
     assert not PARSER.sniff(write(tmp_path, "Objects are here\nno rate\n", "x.csv"))
     assert detect(write(tmp_path, tracker_text([[1, 0, 0, 0, 0, 0, 0, 0]]), "w.csv")) \
         .name == "vicon-csv"
+
+
+def test_extra_cells_quaternion_groups_units_and_no_sub_frame_column(tmp_path: Path):
+    text = ("Objects\n100\n,,Global Angle a:a,,,,,,,\n"
+            "Frame,Sub Frame,RW,RX,RY,RZ,TX,TY,TZ\n,,,,,,m,m,m\n"
+            "1,0,0.7071068,0,0,0.7071068,1,2,3\n2,0,1,0,0,0,1,2,3,,,9\n\n")
+    data = parse(write(tmp_path, text, "q.csv"))
+    q = stream(data, StreamKind.ATTITUDE).data[["qw", "qx", "qy", "qz"]].to_numpy()
+    assert same_rotation(q[0], q_axis_angle((0, 0, 1), math.pi / 2))
+    extra = issues(data, IssueKind.OTHER)
+    assert len(extra) == 1 and extra[0].count == 1 and "beyond the 9" in extra[0].message
+    odd = tracker_text([[1, 0, 0.1, 0, 0, 1, 2, 3]], units=("grad", "furlong"))
+    units = issues(parse(write(tmp_path, odd, "u.csv")), IssueKind.UNITS)
+    assert len(units) == 2
+    assert any("length unit 'furlong' unknown, assumed mm" in u.message for u in units)
+    assert any("angle unit 'grad' unknown, assumed rad" in u.message for u in units)
+    old = "Trajectories\n50\n,S:m1,,\nFrame,X,Y,Z\n,mm,mm,mm\n1,1,2,3\n2,4,5,6\n"
+    mk = stream(parse(write(tmp_path, old, "o.csv")), StreamKind.MARKERS).data
+    np.testing.assert_allclose(mk["t"], [0.0, 0.02])
+    np.testing.assert_allclose(mk["z"], [0.003, 0.006])

@@ -235,9 +235,13 @@ class _Reader:
         return self.next_line()
 
 
+def _has_sub_frame(labels: list[str]) -> bool:
+    return len(labels) > 1 and labels[1].replace(" ", "").lower() == "subframe"
+
+
 def _groups(names: list[str], labels: list[str], units: list[str]) -> tuple[_Group, ...]:
     spans: list[tuple[str, list[int]]] = []
-    for c in range(2, len(labels)):
+    for c in range(2 if _has_sub_frame(labels) else 1, len(labels)):
         if not labels[c]:
             continue
         name = names[c] if c < len(names) else ""
@@ -323,7 +327,7 @@ def _finish_section(source: str, name: str, line: int, rate: float, groups: tupl
             f"{name}: the last row is cut short (file truncated); its missing cells are NaN",
             stream=name, count=1))
     frame = values[:, 0].copy()
-    sub = values[:, 1].copy() if values.shape[1] > 1 else np.zeros(len(values))
+    sub = values[:, 1].copy() if _has_sub_frame(labels) else np.zeros(len(values))
     sub[~np.isfinite(sub)] = 0.0
     bad = ~np.isfinite(frame)
     if bad.any():
