@@ -13,9 +13,12 @@ the chunk index. What happened is returned as a :class:`McapDamage` (the parsers
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
+
+from ductam_logs.model.trial import DataQualityIssue, IssueKind
 
 __all__ = [
     "MCAP_MAGIC",
@@ -24,6 +27,7 @@ __all__ = [
     "McapMessage",
     "McapScan",
     "McapSchema",
+    "damage_issues",
     "mcap_profile",
     "scan_mcap",
 ]
@@ -282,3 +286,28 @@ def _resume_from_index(scan: McapScan, path: Path, damaged_at: int) -> int:
     except Exception:  # no usable summary
         return added
     return added
+
+
+def damage_issues(path: Path, scan: McapScan, source_id: str,
+                  context: str = "") -> Iterator[DataQualityIssue]:
+    """TRUNCATED / CORRUPTION issue of a damaged scan (nothing when the file was whole)."""
+    d = scan.damage
+    if d is None:
+        return
+    kept = len(scan.messages)
+    lost = (scan.announced_total - kept) if scan.announced_total is not None else 0
+    what = "truncated" if d.truncated else "corrupted"
+    extra = []
+    if d.salvaged:
+        extra.append(f"{d.salvaged} recovered from the cut chunk")
+    if d.resumed:
+        extra.append(f"{d.resumed} read after the damage through the chunk index")
+    if lost > 0:
+        extra.append(f"{lost} of {scan.announced_total} announced are lost")
+    yield DataQualityIssue(
+        IssueKind.TRUNCATED if d.truncated else IssueKind.CORRUPTION, source_id,
+        f"{path.name} is {what} at byte {d.offset} of {d.size} ({d.reason}"
+        + (f"; {context}" if context else "") + "); "
+        f"kept {kept} readable messages" + (f" ({'; '.join(extra)})" if extra
+                                                         else ""),
+        count=max(lost, 0))

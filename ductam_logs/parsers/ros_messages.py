@@ -73,6 +73,7 @@ __all__ = [
     "MessageSpec",
     "PartData",
     "base_type",
+    "build_pose",
     "spec_for",
     "stamp_ns",
     "topic_body_name",
@@ -257,7 +258,8 @@ def _rows_tf(msg: Any) -> Iterator[Row]:
         yield str(tf.child_frame_id), _hdr(tf), _transform_values(tf.transform)
 
 
-def _build_pose(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def build_pose(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+    """Rows ``(x, y, z, qw, qx, qy, qz)`` (ENU/FLU) -> position + attitude."""
     a = _arr(values)
     return BuildResult((_position_part(a[:, 0:3]), _attitude_part(a[:, 3:7], ctx.enu)))
 
@@ -595,10 +597,10 @@ def _spec(typename: str, role: Role, rows: RowsFn, build: BuildFn) -> MessageSpe
 
 
 SPECS: dict[str, MessageSpec] = {s.typename: s for s in (
-    _spec("geometry_msgs/msg/PoseStamped", "pose", _rows_pose_stamped, _build_pose),
-    _spec("geometry_msgs/msg/PoseWithCovarianceStamped", "pose", _rows_pose_cov, _build_pose),
-    _spec("geometry_msgs/msg/TransformStamped", "tf", _rows_transform, _build_pose),
-    _spec("tf2_msgs/msg/TFMessage", "tf", _rows_tf, _build_pose),
+    _spec("geometry_msgs/msg/PoseStamped", "pose", _rows_pose_stamped, build_pose),
+    _spec("geometry_msgs/msg/PoseWithCovarianceStamped", "pose", _rows_pose_cov, build_pose),
+    _spec("geometry_msgs/msg/TransformStamped", "tf", _rows_transform, build_pose),
+    _spec("tf2_msgs/msg/TFMessage", "tf", _rows_tf, build_pose),
     _spec("nav_msgs/msg/Odometry", "pose", _rows_odometry, _build_odometry),
     _spec("sensor_msgs/msg/Imu", "vehicle", _rows_imu, _build_imu),
     _spec("geometry_msgs/msg/TwistStamped", "vehicle", _rows_twist, _build_twist),

@@ -24,8 +24,8 @@ Body names (``ParseOptions.bodies`` maps source names to trial bodies and always
    every child frame becomes a body, unless ``bodies`` names some child frames (then only
    those are kept);
 4. unmapped pose bodies named ``DuctAM`` (any case; the project's vehicle) become the vehicle;
-   otherwise, when no name maps to the vehicle and the source has exactly one pose body, that
-   body is the vehicle.
+   otherwise, for a bare file (no ``bodies``, no ``topics`` given) with exactly one pose body
+   (pose topics and TF child frames together), that body is the vehicle.
 """
 
 from __future__ import annotations
@@ -232,6 +232,8 @@ class TopicCollector:
         log = np.asarray(g.log_ns, dtype=np.int64)
         role = entry.spec.role
         name = group if role == "tf" else topic_body_name(entry.topic)
+        if role != "tf" and group:
+            name = f"{name}_{group}"  # several poses on one topic (foxglove.PosesInFrame)
         out: list[_Pending] = []
         for part in result.parts:
             idx = part.rows
@@ -262,7 +264,7 @@ class TopicCollector:
             if names[k].lower() in VEHICLE_SUBJECTS:
                 names[k] = VEHICLE
                 maps_vehicle = True
-        if not maps_vehicle:
+        if not maps_vehicle and not self._options.topics and not bodies:
             distinct = {names[k] for k in names if k[0] in ("pose", "tf")}
             if len(distinct) == 1:
                 only = distinct.pop()

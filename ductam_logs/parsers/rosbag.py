@@ -31,7 +31,13 @@ from typing import Any, Protocol
 from ductam_logs.errors import ParseError
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
-from ductam_logs.parsers.mcap_scan import MCAP_MAGIC, McapScan, mcap_profile, scan_mcap
+from ductam_logs.parsers.mcap_scan import (
+    MCAP_MAGIC,
+    McapScan,
+    damage_issues,
+    mcap_profile,
+    scan_mcap,
+)
 from ductam_logs.parsers.ros_messages import MessageSpec, spec_for
 from ductam_logs.parsers.ros_streams import TopicCollector, context_for
 
@@ -402,7 +408,7 @@ def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: Top
             state.start_ns = min(times) if state.start_ns is None else min(state.start_ns,
                                                                            min(times))
             state.end_ns = max(times) if state.end_ns is None else max(state.end_ns, max(times))
-        state.issues.extend(_damage_issues(f, scan, source_id, reason))
+        state.issues.extend(damage_issues(f, scan, source_id, f"rosbags: {reason}"))
         if not scan.messages and not scan.channels and scan.damage is not None:
             raise ParseError(f, f"no readable MCAP records ({scan.damage.reason})")
     if announced is not None and total_read < announced:
@@ -423,29 +429,6 @@ def _register_schemas(store: Any, scan: McapScan) -> None:
             store.register(get_types_from_msg(schema.data.decode("utf-8"), schema.name))
         except Exception:  # conflicts with the store's own definitions: keep the store's
             continue
-
-
-def _damage_issues(path: Path, scan: McapScan, source_id: str,
-                   reason: str) -> Iterator[DataQualityIssue]:
-    d = scan.damage
-    if d is None:
-        return
-    kept = len(scan.messages)
-    lost = (scan.announced_total - kept) if scan.announced_total is not None else 0
-    what = "truncated" if d.truncated else "corrupted"
-    extra = []
-    if d.salvaged:
-        extra.append(f"{d.salvaged} recovered from the cut chunk")
-    if d.resumed:
-        extra.append(f"{d.resumed} read after the damage through the chunk index")
-    if lost > 0:
-        extra.append(f"{lost} of {scan.announced_total} announced are lost")
-    yield DataQualityIssue(
-        IssueKind.TRUNCATED if d.truncated else IssueKind.CORRUPTION, source_id,
-        f"{path.name} is {what} at byte {d.offset} of {d.size} ({d.reason}; rosbags: {reason}); "
-        f"kept the {kept} messages before the damage" + (f" ({'; '.join(extra)})" if extra
-                                                         else ""),
-        count=max(lost, 0))
 
 
 # ---------------------------------------------------------------------------- reporting
