@@ -587,3 +587,33 @@ def test_source_info_defaults_options_and_digest(tmp_path: Path) -> None:
 def test_topics_option_limits_what_is_read(tmp_path: Path) -> None:
     data = parse(motion_log().write(tmp_path / "m.ulg"), topics=("vehicle_attitude",))
     assert {s.kind for s in data.streams} == {StreamKind.ATTITUDE}
+
+
+# --------------------------------------------------------------------------- the project's writer
+
+def test_reads_what_the_project_ulog_writer_writes(tmp_path: Path) -> None:
+    writer = pytest.importorskip("ductam_logs.sim.writers.ulog")
+    esc_t = np.dtype([("timestamp", "<u8"), ("esc_rpm", "<i4"), ("esc_voltage", "<f4")])
+    esc = np.zeros(3, dtype=[("timestamp", "<u8"), ("esc_count", "u1"), ("esc", esc_t, (8,))])
+    esc["timestamp"] = [2_000_000, 2_010_000, 2_020_000]
+    esc["esc_count"] = 6
+    esc["esc"]["esc_rpm"][:, :6] = [12000, 12100, 12200, 12300, -9000, 9500]
+    mode = np.zeros(4, dtype=[("timestamp", "<u8"), ("mode", "u1")])
+    mode["timestamp"] = [2_000_000, 2_500_000, 3_000_000, 3_500_000]
+    mode["mode"] = [0, 1, 1, 0]
+    att = np.zeros(2, dtype=[("timestamp", "<u8"), ("q", "<f4", (4,))])
+    att["timestamp"] = [2_000_000, 2_004_000]
+    att["q"] = quat_ned(0.0, 0.1, 0.0)
+    path = writer.write_ulog_topics(
+        tmp_path / "w.ulg", [("esc_status", esc), ("ductam_mode", mode), ("vehicle_attitude", att)],
+        messages=[writer.ULogMessage(2_100_000, "contact", writer.LogLevel.WARNING)],
+        dropouts=[writer.ULogDropout(2_010_000, 40)], nested_names={"esc": "esc_report"},
+        start_us=2_000_000)
+    data = parse(path)
+    rpm = only(data, StreamKind.RPM).data
+    np.testing.assert_array_equal(rpm[["rpm1", "rpm5", "rpm6"]].iloc[0], [12000, -9000, 9500])
+    events = only(data, StreamKind.EVENTS).data
+    assert list(events.loc[events["kind"] == "mode", "text"]) == ["quad", "duct", "quad"]
+    assert list(events.loc[events["kind"] == "log", "level"]) == ["warning"]
+    assert only(data, StreamKind.ATTITUDE).data["pitch"].iloc[0] == pytest.approx(-0.1, abs=1e-6)
+    assert [i.duration_s for i in issues_of(data, IssueKind.DROPOUT)] == [0.04]

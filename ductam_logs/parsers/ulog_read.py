@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import io
 import struct
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -187,6 +188,10 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     if len(buf) < HEADER_BYTES:
         raise ParseError(path, f"ULog header cut short ({len(buf)} of {HEADER_BYTES} bytes)")
     out = _Capture()
+    digest = hashlib.sha256()
+    # hashlib releases the GIL on large buffers: hash while pyulog parses
+    hasher = threading.Thread(target=digest.update, args=(buf,), name="ulog-sha256")
+    hasher.start()
     try:
         with contextlib.redirect_stdout(out):
             ulog = ULog(io.BytesIO(buf), message_name_filter_list=list(topics),
@@ -196,8 +201,10 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     except (struct.error, ValueError, KeyError, IndexError, TypeError, OverflowError,
             UnicodeDecodeError, EOFError) as err:
         raise ParseError(path, f"pyulog failed ({type(err).__name__}: {err})") from err
+    finally:
+        hasher.join()
     ids = sorted(((len(d.data["timestamp"]), d.msg_id) for d in ulog.data_list), reverse=True)
     tail = find_tail(buf, [msg_id for _, msg_id in ids])
     lines = tuple(dict.fromkeys(line.strip() for line in out.getvalue().splitlines()
                                 if line.strip()))
-    return ULogRead(ulog, len(buf), hashlib.sha256(buf).hexdigest(), tail, lines)
+    return ULogRead(ulog, len(buf), digest.hexdigest(), tail, lines)
