@@ -651,3 +651,38 @@ def test_two_rigs_get_one_csv_and_topic_each(tmp_path: Path) -> None:
         topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
     assert {"/rig/scale/wrench", "/rig/stand/wrench"} <= topics
     assert "/rig/wrench" not in topics
+
+
+def _data_payload_sizes(raw: bytes) -> dict[str, set[int]]:
+    """Payload sizes of the 'D' messages of each topic, by a scan of the raw ULog bytes."""
+    import struct
+
+    names: dict[int, str] = {}
+    sizes: dict[str, set[int]] = {}
+    i = 16
+    while i + 3 <= len(raw):
+        size, kind = struct.unpack_from("<HB", raw, i)
+        body = raw[i + 3:i + 3 + size]
+        if kind == ord("A"):
+            names[struct.unpack_from("<H", body, 1)[0]] = body[3:].decode()
+        elif kind == ord("D"):
+            topic = names[struct.unpack_from("<H", body, 0)[0]]
+            sizes.setdefault(topic, set()).add(size - 2)
+        i += 3 + size
+    return sizes
+
+
+def test_ulog_layout_matches_a_real_px4_log(trial_dir: Path, shared_data: Path) -> None:
+    real_path = shared_data / "ulog" / "pyulog_sample_px4_events.ulg"
+    real = pyulog.ULog(str(real_path))
+    ours = pyulog.ULog(str(trial_dir / FILE_NAMES["ulog"]))
+    same = ["vehicle_local_position", "vehicle_attitude", "actuator_outputs", "esc_status",
+            "esc_report", "sensor_combined", "vehicle_angular_velocity", "trajectory_setpoint"]
+    for name in same:
+        assert ours.message_formats[name].fields == real.message_formats[name].fields, name
+    # PX4 leaves a topic's trailing padding out of its data messages; so do we
+    real_sizes = _data_payload_sizes(real_path.read_bytes())
+    our_sizes = _data_payload_sizes((trial_dir / FILE_NAMES["ulog"]).read_bytes())
+    for name in same:
+        if name != "esc_report":
+            assert our_sizes[name] == real_sizes[name], name
