@@ -449,3 +449,12 @@ def test_extra_cells_quaternion_groups_units_and_no_sub_frame_column(tmp_path: P
     mk = stream(parse(write(tmp_path, old, "o.csv")), StreamKind.MARKERS).data
     np.testing.assert_allclose(mk["t"], [0.0, 0.02])
     np.testing.assert_allclose(mk["z"], [0.003, 0.006])
+
+
+def test_missing_units_row_keeps_the_first_data_row(tmp_path: Path):
+    text = ("Objects\n100\n,,a:a,,,,,\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n"
+            "1,0,0,0,0,1,2,3\n2,0,0,0,0,4,5,6\n")
+    data = parse(write(tmp_path, text))
+    pos = stream(data, StreamKind.POSITION).data
+    np.testing.assert_allclose(pos["x"], [0.001, 0.004])   # mm assumed
+    assert any("no units row" in i.message for i in issues(data, IssueKind.UNITS))

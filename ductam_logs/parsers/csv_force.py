@@ -202,7 +202,7 @@ class ForceCsvParser:
         if options.clock_offset_s is not None:
             offset = options.clock_offset_s
         else:
-            offset = -float(t_src[0]) if t_src.size else 0.0
+            offset = 0.0 - float(t_src[0]) if t_src.size else 0.0
         clock = Clock(_CLOCK, offset)
         t = t_src + offset
         body = options.bodies.get("rig", lay.rig)

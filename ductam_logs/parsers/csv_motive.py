@@ -271,7 +271,7 @@ class MotiveCsvParser:
         if options.clock_offset_s is not None:
             offset = options.clock_offset_s
         else:
-            offset = -float(t_src[0]) if t_src.size else 0.0
+            offset = 0.0 - float(t_src[0]) if t_src.size else 0.0
         clock = Clock(_CLOCK, offset)
         conv = conversion_for(options.frame if options.frame is not None
                               else FrameConvention.Y_UP)

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Final
@@ -278,7 +278,11 @@ def _read_section(reader: _Reader, source: str, first: bool) -> _Section:
     if not labels or labels[0] != "Frame":
         raise ParseError(path, f"line {frame_line}: expected 'Frame{sep}Sub Frame{sep}...' in "
                                f"section {name!r}, found {sep.join(labels)[:60]!r}")
+    units_pos, units_line = reader.pos, reader.line
     units = line_cells(reader.header_line("units row"), sep)
+    no_units = bool(units) and _float_cell(units[0]) is not None
+    if no_units:  # the units row is missing: this line is the first data row
+        reader.pos, reader.line, units = units_pos, units_line, []
     width = len(labels)
     data_start, data_line = reader.pos, reader.line
     if _BLANK.match(reader.text, data_start):
@@ -296,7 +300,13 @@ def _read_section(reader: _Reader, source: str, first: bool) -> _Section:
             decimal = ","
     block = read_numeric_block(path, block_text, width, data_line, sep, decimal)
     groups = _groups(names, labels, units)
-    return _finish_section(source, name, start_line, rate, groups, labels, block)
+    section = _finish_section(source, name, start_line, rate, groups, labels, block)
+    if no_units:
+        missing = DataQualityIssue(IssueKind.UNITS, source,
+                                   f"{name}: line {units_line}: no units row; default units "
+                                   "assumed", stream=name)
+        section = replace(section, issues=(missing, *section.issues))
+    return section
 
 
 def _label(labels: list[str], column: int) -> str:
