@@ -29,13 +29,13 @@ def rotor_command(thrust_n: FloatArray, act: ActuatorParams) -> FloatArray:
     """Normalized rotor commands (n, 4) for desired thrusts (n, 4) N, saturated to
     [idle, max] speed."""
     rpm = np.sqrt(np.maximum(thrust_n, 0.0) / act.rotor_k_n_per_rpm2)
-    return np.clip(rpm, act.rotor_idle_rpm, act.rotor_max_rpm) / act.rotor_max_rpm
+    return np.minimum(np.maximum(rpm, act.rotor_idle_rpm), act.rotor_max_rpm) / act.rotor_max_rpm
 
 
 def duct_command(thrust_frac: FloatArray) -> FloatArray:
     """Normalized duct commands from normalized thrust commands (-1..1, fraction of full push
     for positive, of full pull for negative): ``u = sign * sqrt(|frac|)`` (thrust ~ rpm^2)."""
-    frac = np.clip(thrust_frac, -1.0, 1.0)
+    frac = np.minimum(np.maximum(thrust_frac, -1.0), 1.0)
     return np.sign(frac) * np.sqrt(np.abs(frac))
 
 
@@ -61,6 +61,11 @@ class Actuators:
     params: ActuatorParams
     dt: float
 
+    def __post_init__(self) -> None:
+        self._alpha = np.empty(6)
+        self._alpha[:4] = 1.0 - math.exp(-self.dt / self.params.rotor_tau_s)
+        self._alpha[4:] = 1.0 - math.exp(-self.dt / self.params.duct_tau_s)
+
     @classmethod
     def at_rest(cls, n: int, params: ActuatorParams, dt: float,
                 hover_thrust_n: float = 0.0) -> Actuators:
@@ -81,8 +86,5 @@ class Actuators:
         target[:, :4] = command[:, :4] * p.rotor_max_rpm
         duct = command[:, 4:]
         target[:, 4:] = np.where(np.abs(duct) < p.duct_deadband, 0.0, duct) * p.duct_max_rpm
-        alpha = np.empty(6)
-        alpha[:4] = 1.0 - math.exp(-self.dt / p.rotor_tau_s)
-        alpha[4:] = 1.0 - math.exp(-self.dt / p.duct_tau_s)
-        self.rpm = self.rpm + (target - self.rpm) * alpha
+        self.rpm = self.rpm + (target - self.rpm) * self._alpha
         return thrust_from_rpm(self.rpm, p) * (1.0 + noise_rel)

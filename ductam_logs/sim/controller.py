@@ -129,10 +129,16 @@ def attitude_from_acceleration(a_quad: FloatArray, yaw_r: FloatArray,
     a[:, 0] *= scale
     a[:, 1] *= scale
     z_r = so3.normalize(a)
-    x_c = np.stack([np.cos(yaw_r), np.sin(yaw_r), np.zeros_like(yaw_r)], axis=1)
+    x_c = np.zeros_like(z_r)
+    x_c[:, 0] = np.cos(yaw_r)
+    x_c[:, 1] = np.sin(yaw_r)
     y_r = so3.normalize(so3.cross(z_r, x_c))
     x_r = so3.cross(y_r, z_r)
-    return np.stack([x_r, y_r, z_r], axis=2)
+    out = np.empty((a.shape[0], 3, 3))
+    out[:, :, 0] = x_r
+    out[:, :, 1] = y_r
+    out[:, :, 2] = z_r
+    return out
 
 
 def collective_thrust(a_quad: FloatArray, rot: FloatArray, mass_kg: float) -> FloatArray:
@@ -148,9 +154,7 @@ def body_force_setpoint(a_c: FloatArray, rot: FloatArray, mass_kg: float) -> Flo
 def attitude_error(rot_r: FloatArray, rot: FloatArray) -> FloatArray:
     """Eq. 10: ``R_e = 1/2 (R_r^T R - R^T R_r)^vee`` (n, 3), rad (small-angle: the rotation
     vector from R_r to R)."""
-    m = so3.mul_rot_t(rot_r, rot)
-    return np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
-                     m[:, 1, 0] - m[:, 0, 1]], axis=1) * 0.5
+    return so3.vee(so3.mul_rot_t(rot_r, rot))
 
 
 def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> FloatArray:
@@ -171,8 +175,11 @@ def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> 
 def duct_mixer(a_duct: FloatArray, ctl: ControllerParams) -> FloatArray:
     """Eq. 16: normalized thrust commands (n, 2) = K_duct a_duct, k5 = k6, clipped to -1..1."""
     frac = np.where(a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull) * a_duct
-    frac = np.clip(frac, -1.0, 1.0)
-    return np.stack([frac, frac], axis=1)
+    frac = np.minimum(np.maximum(frac, -1.0), 1.0)
+    out = np.empty((frac.shape[0], 2))
+    out[:, 0] = frac
+    out[:, 1] = frac
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,21 +231,24 @@ class Controller:
         a_c[:, 2] += body.gravity_m_s2
         dec = decompose_acceleration(a_c, sp.yaw, duct)
         rot_r = attitude_from_acceleration(dec.a_quad, sp.yaw, ctl.max_tilt_rad)
-        thrust = np.clip(collective_thrust(dec.a_quad, rot, body.mass_kg), *self._t_lim)
+        thrust = np.minimum(np.maximum(collective_thrust(dec.a_quad, rot, body.mass_kg),
+                                       self._t_lim[0]), self._t_lim[1])
         # attitude (Eq. 10, 13) and rates (Eq. 14-15)
         e_r = attitude_error(rot_r, rot)
         w_d = -self._kr * e_r
         w_d[:, 2] += sp.yaw_rate
-        w_d = np.clip(w_d, -self._rate_lim, self._rate_lim)
+        w_d = np.minimum(np.maximum(w_d, -self._rate_lim), self._rate_lim)
         w_e = w_d - w
-        self.rate_int = np.clip(self.rate_int + w_e * self.dt, -ctl.rate_int_limit,
-                                ctl.rate_int_limit)
+        self.rate_int = np.minimum(np.maximum(self.rate_int + w_e * self.dt,
+                                              -ctl.rate_int_limit), ctl.rate_int_limit)
         d_raw = (w_e - self.prev_err) / self.dt
         self.prev_err = w_e
         self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha
         torque = self._j * (self._kp * w_e + self._ki * self.rate_int + self._kd * self.d_filt)
         rotor_thrust = quad_mixer(thrust, torque, body)
-        frac = duct_mixer(dec.a_duct, ctl)[:, 0]
+        frac = np.minimum(np.maximum(
+            np.where(dec.a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull) * dec.a_duct,
+            -1.0), 1.0)  # duct_mixer (Eq. 16), one column since k5 = k6
         frac = np.where(np.isfinite(sp.duct_override), sp.duct_override, frac)
         command = np.empty((p.shape[0], 6))
         command[:, :4] = rotor_command(rotor_thrust, self.act)

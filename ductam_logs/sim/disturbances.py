@@ -28,7 +28,8 @@ __all__ = ["GaussMarkov", "NoiseBank", "Purpose"]
 class Purpose:
     """Stream ids of the per-run generators (second word of the SeedSequence)."""
 
-    FAST = 1      # per physics step: disturbances, IMU noise
+    FAST = 1      # per physics step: IMU noise
+    DISTURBANCE = 7  # per disturbance step (100 Hz): thrust noise, gusts
     SLOW = 2      # per slow step: gyro bias, estimator attitude error
     MOCAP = 3     # per mocap frame: vehicle position noise seen by the estimator
     RECORD = 4    # after the run: recording-only noise (mocap attitude, objects, rig)
@@ -44,23 +45,25 @@ def run_rng(seed: int, purpose: int) -> np.random.Generator:
 class NoiseBank:
     """Standard normal numbers (n, width) per call, run i from its own generator.
 
-    Numbers are drawn ``block`` calls at a time (one generator call per run per block).
+    Numbers are drawn ``block`` calls at a time (one generator call per run per block), in
+    single precision (ample for noise; twice as fast to draw), returned as float64.
     """
 
     def __init__(self, seeds: Sequence[int], purpose: int, width: int, block: int = 256) -> None:
         self._rngs = [run_rng(s, purpose) for s in seeds]
         self._width = width
         self._block = block
-        self._buf = np.empty((block, len(self._rngs), width))
+        self._buf = np.empty((block, len(self._rngs), width), dtype=np.float32)
         self._next = block
 
     def draw(self) -> FloatArray:
         """The next (n, width) standard normals."""
         if self._next >= self._block:
             for i, rng in enumerate(self._rngs):
-                self._buf[:, i, :] = rng.standard_normal((self._block, self._width))
+                self._buf[:, i, :] = rng.standard_normal((self._block, self._width),
+                                                         dtype=np.float32)
             self._next = 0
-        out = self._buf[self._next]
+        out = self._buf[self._next].astype(np.float64)
         self._next += 1
         return out
 

@@ -10,7 +10,7 @@
 State arrays: ``p``, ``v`` (n, 3) world; ``rot`` (n, 3, 3) body to world; ``w`` (n, 3) body.
 Integration: semi-implicit Euler (velocity first, then position with the new velocity), the
 attitude by the exact exponential of the body rate over the step (Rodrigues), re-orthonormalized
-every step by one polar Newton step. At 500 Hz the error of this scheme is far below the
+every 20 steps by one polar Newton step. At 500 Hz the error of this scheme is far below the
 disturbances; it is the standard choice of fixed-step multirotor simulators.
 """
 
@@ -66,12 +66,13 @@ def specific_force_world(state: VehicleState, force_b: FloatArray, external_w: F
 
 
 def step_rigid_body(state: VehicleState, specific_w: FloatArray, torque_b: FloatArray,
-                    dt: float, body: BodyParams) -> None:
+                    dt: float, body: BodyParams, renormalize: bool = True) -> None:
     """Advance ``state`` in place by ``dt`` s (Eq. 5-6).
 
     Args:
         specific_w: from :func:`specific_force_world` (gravity is added here).
         torque_b: total body torque (propulsion + external), N m.
+        renormalize: apply the polar step to ``rot`` (the loop does it every 20 steps).
     """
     acc = specific_w.copy()
     acc[:, 2] -= body.gravity_m_s2
@@ -84,7 +85,8 @@ def step_rigid_body(state: VehicleState, specific_w: FloatArray, torque_b: Float
     wdot[:, 1] = (torque_b[:, 1] - (jx - jz) * w[:, 2] * w[:, 0]) / jy
     wdot[:, 2] = (torque_b[:, 2] - (jy - jx) * w[:, 0] * w[:, 1]) / jz
     w_mid = w + 0.5 * wdot * dt
-    state.rot = so3.orthonormalize(so3.mul_rot(state.rot, so3.expm_so3(w_mid * dt)))
+    rot = so3.mul_rot(state.rot, so3.expm_so3(w_mid * dt))
+    state.rot = so3.orthonormalize(rot) if renormalize else rot
     state.w = w + wdot * dt
 
 

@@ -58,6 +58,16 @@ class Estimator:
             self.v += self._kv * r
 
     @staticmethod
-    def attitude(rot: FloatArray, delta: FloatArray) -> FloatArray:
-        """``R (I + hat(delta))``: the estimate for a true attitude and the EKF error (n, 3)."""
-        return rot + so3.mul_rot(rot, so3.hat(delta))
+    def error_matrix(delta: FloatArray) -> FloatArray:
+        """``I + hat(delta)`` (n, 3, 3) for the EKF attitude error ``delta`` (n, 3), rad."""
+        e = so3.hat(delta)
+        e[:, 0, 0] = 1.0
+        e[:, 1, 1] = 1.0
+        e[:, 2, 2] = 1.0
+        return e
+
+    @staticmethod
+    def attitude(rot: FloatArray, error: FloatArray) -> FloatArray:
+        """``R (I + hat(delta))``: the estimate for the true attitude ``rot`` and the error
+        matrix of :meth:`error_matrix`."""
+        return so3.mul_rot(rot, error)

@@ -104,8 +104,8 @@ class ActuatorParams:
         duct_push_k_n_per_rpm2 / duct_pull_k_n_per_rpm2: VehicleParams, 3.311e-9 / 1.063e-9
             N/rpm^2 per fan (reversed fans are ~3x weaker: the blades are cambered for push).
         duct_max_rpm: VehicleParams, 45000 rpm (both directions).
-        duct_tau_s: 0.07 s: a 50 mm 12-blade EDF rotor with its larger inertia, and the
-            bidirectional ESC's slower ramp.
+        duct_tau_s: 0.05 s: a 50 mm 12-blade EDF rotor (larger inertia than a 4" prop) on a
+            65 A ESC; reversal goes through zero with the same lag.
         duct_deadband: |u| below which the bidirectional ESC does not spin, 0.02.
         thrust_noise_rel: relative std of the thrust of each actuator (blade/flow
             unsteadiness), 0.02, as a first-order Gauss-Markov process with
@@ -119,7 +119,7 @@ class ActuatorParams:
     duct_push_k_n_per_rpm2: float = VEHICLE.duct_push_n_per_rpm2
     duct_pull_k_n_per_rpm2: float = VEHICLE.duct_pull_n_per_rpm2
     duct_max_rpm: float = VEHICLE.max_duct_rpm
-    duct_tau_s: float = 0.07
+    duct_tau_s: float = 0.05
     duct_deadband: float = 0.02
     thrust_noise_rel: float = 0.02
     thrust_noise_tau_s: float = 0.05
@@ -208,7 +208,8 @@ class SensorParams:
         gyro_noise_rad_s: gyro white noise, 0.004 rad/s.
         gyro_bias_std_rad_s / gyro_bias_tau_s: slowly drifting gyro bias, 0.002 rad/s, 20 s.
         att_error_std_rad / att_error_tau_s: the EKF's attitude error (Gauss-Markov per axis):
-            0.004 rad (0.23 deg) with 1.5 s correlation -- an EKF fusing Vicon attitude.
+            0.007 rad (0.4 deg) with 3 s correlation -- an EKF fusing Vicon attitude, whose
+            residual error is dominated by the marker-frame-to-IMU alignment and vibration.
         est_pos_gain / est_vel_gain: complementary-filter gains K_p = 16 1/s, K_v = 100 1/s^2
             (error dynamics s^2 + 16 s + 100: wn = 10 rad/s, zeta = 0.8), applied at each
             Vicon frame as ``K dt_mocap`` times the residual.
@@ -223,8 +224,8 @@ class SensorParams:
     gyro_noise_rad_s: float = 0.004
     gyro_bias_std_rad_s: float = 0.002
     gyro_bias_tau_s: float = 20.0
-    att_error_std_rad: float = 0.004
-    att_error_tau_s: float = 1.5
+    att_error_std_rad: float = 0.007
+    att_error_tau_s: float = 3.0
     est_pos_gain: float = 16.0
     est_vel_gain: float = 100.0
 
@@ -239,16 +240,23 @@ class DisturbanceParams:
 
     Attributes:
         gust_force_std_n / gust_force_tau_s: world-frame gust force on the airframe (x, y;
-            z at half the std), N / s: 0.28 N (an indoor flight arena's recirculating downwash
-            on a 1 kg vehicle) with 1.2 s correlation.
-        gust_torque_std_n_m / gust_torque_tau_s: body torque from unsteady downwash and prop
-            interaction, N m / s: 2.5e-3 N m, 0.15 s.
+            z at half the std), N / s: 0.19 N (an indoor arena's recirculating downwash on a
+            1 kg vehicle, ~2 % of its weight) with 1.2 s correlation. This sets the xy RMSE:
+            ~2.5 cm without it (lag, latency, drag), ~6-7 cm with it.
+        gust_torque_std_n_m / gust_torque_tau_s: body torque from unsteady downwash, prop
+            and duct-inlet interaction, N m / s: 0.01 N m (~3 % of the roll/pitch authority),
+            0.3 s. With the EKF attitude error (SensorParams) it sets the duct-mode mean
+            |pitch| (~0.7 deg; ~0.2 deg without either).
+
+    Tuning record (6 seeds each, ``/tmp`` script in the sim engineer's report): with these
+    values the figure-8 gives xy RMSE ~6.5 / ~6.7 cm and mean |pitch| ~0.68 / ~1.9 deg in
+    duct / quad mode (paper: 6.2 / 7.5 cm, 0.69 / 1.86 deg).
     """
 
-    gust_force_std_n: float = 0.28
+    gust_force_std_n: float = 0.19
     gust_force_tau_s: float = 1.2
-    gust_torque_std_n_m: float = 2.5e-3
-    gust_torque_tau_s: float = 0.15
+    gust_torque_std_n_m: float = 0.01
+    gust_torque_tau_s: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -270,6 +278,8 @@ class LoggingRates:
         esc_status_hz: ``esc_status`` (RPM), 50 Hz.
         acceleration_hz: ``sensor_combined`` accelerometer in the ULog, 100 Hz.
         rig_hz: force rig (scale / thrust stand) logger, 50 Hz.
+        summary_hz: truth rate of summary-only batches (``simulate_batch(results=False)``),
+            50 Hz: bounds the memory of 1000-run batches.
     """
 
     truth_hz: float = 200.0
@@ -282,6 +292,7 @@ class LoggingRates:
     esc_status_hz: float = 50.0
     acceleration_hz: float = 100.0
     rig_hz: float = 50.0
+    summary_hz: float = 50.0
 
 
 @dataclass(frozen=True)

@@ -88,7 +88,7 @@ class Channel:
 
     def __post_init__(self) -> None:
         samples = self.steps // self.decim
-        self.data = np.full((self.n, samples, self.width), np.nan)
+        self.data = np.empty((self.n, samples, self.width))
         self.t = np.full(samples, np.nan)
 
     def due(self, k: int) -> bool:
@@ -183,16 +183,20 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     estimator = Estimator(state.p, state.v, body.gravity_m_s2, sens.est_pos_gain,
                           sens.est_vel_gain, mocap_dt)
 
-    # --- randomness (per run generators; see disturbances.py)
-    fast = NoiseBank(seeds_t, Purpose.FAST, 18)
+    # --- randomness (per run generators; see disturbances.py). IMU noise every step;
+    # disturbances updated at 100 Hz (held in between); gyro bias / EKF error at 50 Hz.
+    fast = NoiseBank(seeds_t, Purpose.FAST, 6)
+    dist_bank = NoiseBank(seeds_t, Purpose.DISTURBANCE, 12, block=128)
     slow = NoiseBank(seeds_t, Purpose.SLOW, 6, block=64)
     mocap_noise = NoiseBank(seeds_t, Purpose.MOCAP, 3, block=64)
     slow_decim = params.decimation(50.0)
-    init = fast.draw()
-    thrust_noise = GaussMarkov(act.thrust_noise_rel, act.thrust_noise_tau_s, dt, init[:, :6])
+    dist_decim = params.decimation(100.0)
+    ddt = dist_decim * dt
+    init = dist_bank.draw()
+    thrust_noise = GaussMarkov(act.thrust_noise_rel, act.thrust_noise_tau_s, ddt, init[:, :6])
     gust_f = GaussMarkov(np.array([1.0, 1.0, 0.5]) * dist.gust_force_std_n,
-                         dist.gust_force_tau_s, dt, init[:, 6:9])
-    gust_t = GaussMarkov(dist.gust_torque_std_n_m, dist.gust_torque_tau_s, dt, init[:, 9:12])
+                         dist.gust_force_tau_s, ddt, init[:, 6:9])
+    gust_t = GaussMarkov(dist.gust_torque_std_n_m, dist.gust_torque_tau_s, ddt, init[:, 9:12])
     init_slow = slow.draw()
     gyro_bias = GaussMarkov(sens.gyro_bias_std_rad_s, sens.gyro_bias_tau_s, slow_decim * dt,
                             init_slow[:, :3])
@@ -207,10 +211,11 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         d = int(rate_or_decim) if decim else params.decimation(float(rate_or_decim))
         ch[name] = Channel(decim=d, width=width, n=n, steps=steps)
 
-    add("truth", logr.truth_hz, 21)       # p3 v3 R9 w3 specific force (body) 3
-    add("truth_ref", logr.truth_hz, 12)   # p3 v3 a3 yaw yaw_rate duct-flag
-    for i, _ in enumerate(objects):
-        add(f"obj{i}", logr.truth_hz, 14)  # p3 q4 force_w3 torque_b3 contact1
+    truth_hz = logr.truth_hz if full else logr.summary_hz
+    add("truth", truth_hz, 21)       # p3 v3 R9 w3 specific force (body) 3
+    add("truth_ref", truth_hz, 12)   # p3 v3 a3 yaw yaw_rate duct-flag
+    for i in range(len(objects)):
+        add(f"obj{i}", truth_hz, 14)  # p3 q4 force_w3 torque_b3 contact1
     if full:
         add("est_att", logr.attitude_hz, 9)
         add("est_pos", logr.local_position_hz, 6)
@@ -237,23 +242,28 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     in_contact = np.zeros(n, dtype=bool)
     contact_force = np.zeros((n, 3))
     obj_rows: list[FloatArray] = [np.zeros((n, 14)) for _ in objects]
-    nan_n = np.full(n, np.nan)
     imu = imu_sample(state.rot, np.tile([0.0, 0.0, body.gravity_m_s2], (n, 1)), state.w,
                      gyro_bias.x, np.zeros((n, 6)), sens)
-    delta = att_err.x
+    err_m = Estimator.error_matrix(att_err.x)
+    sp = Setpoint(p=np.zeros((n, 3)), v=np.zeros((n, 3)), a=np.zeros((n, 3)), yaw=np.zeros(n),
+                  yaw_rate=np.zeros(n), duct_override=np.full(n, np.nan))
+    gust_force = gust_f.x
+    gust_torque = gust_t.x
+    thrust_rel = thrust_noise.x
     t_max_total = 4.0 * act.rotor_max_thrust_n
     duct_full = np.ones(n, dtype=bool)
     steps_run = steps
     for k in range(steps):
         t = k * dt
         duct = duct_full if duct_table[k] else ~duct_full
-        sp = Setpoint(p=np.broadcast_to(ref.p[k], (n, 3)).copy(),
-                      v=np.broadcast_to(ref.v[k], (n, 3)).copy(),
-                      a=np.broadcast_to(ref.a[k], (n, 3)).copy(),
-                      yaw=np.full(n, ref.yaw[k]), yaw_rate=np.full(n, ref.yaw_rate[k]),
-                      duct_override=nan_n.copy())
+        sp.p[:] = ref.p[k]
+        sp.v[:] = ref.v[k]
+        sp.a[:] = ref.a[k]
+        sp.yaw[:] = ref.yaw[k]
+        sp.yaw_rate[:] = ref.yaw_rate[k]
+        sp.duct_override[:] = np.nan
         estimator.deliver(k)
-        rot_hat = Estimator.attitude(state.rot, delta)
+        rot_hat = Estimator.attitude(state.rot, err_m)
         if guidance is not None:
             duct = duct.copy()
             g = GuidanceInput(t=t, step=k, setpoint=sp, duct=duct, p_est=estimator.p,
@@ -262,11 +272,15 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
             guidance.update(g)
             messages.extend(g.messages)
         out = controller.step(sp, estimator.p, estimator.v, rot_hat, imu.gyro_b, duct)
-        xi = fast.draw()
-        thrust = actuators.step(out.command, thrust_noise.step(xi[:, :6]))
+        if k % dist_decim == 0 and k > 0:
+            xd = dist_bank.draw()
+            thrust_rel = thrust_noise.step(xd[:, :6])
+            gust_force = gust_f.step(xd[:, 6:9])
+            gust_torque = gust_t.step(xd[:, 9:12])
+        thrust = actuators.step(out.command, thrust_rel)
         wrench = body_wrench(thrust, body)
-        f_ext = gust_f.step(xi[:, 6:9]).copy()
-        tau_ext = wrench.torque_b + gust_t.step(xi[:, 9:12])
+        f_ext = gust_force.copy()
+        tau_ext = wrench.torque_b + gust_torque
         if objects:
             in_contact = np.zeros(n, dtype=bool)
             for i, obj in enumerate(objects):
@@ -278,15 +292,15 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                 row[:, 7:10] = w_obj.force_w
                 row[:, 10:13] = w_obj.torque_b
                 row[:, 13] = w_obj.in_contact
-            contact_force = f_ext - gust_f.x
+            contact_force = f_ext - gust_force
         specific_w = specific_force_world(state, wrench.force_b, f_ext, body)
-        step_rigid_body(state, specific_w, tau_ext, dt, body)
+        step_rigid_body(state, specific_w, tau_ext, dt, body, renormalize=k % 20 == 19)
         # sensors and estimator
         if (k + 1) % slow_decim == 0:
             xs = slow.draw()
             gyro_bias.step(xs[:, :3])
-            delta = att_err.step(xs[:, 3:6])
-        imu = imu_sample(state.rot, specific_w, state.w, gyro_bias.x, xi[:, 12:18], sens)
+            err_m = Estimator.error_matrix(att_err.step(xs[:, 3:6]))
+        imu = imu_sample(state.rot, specific_w, state.w, gyro_bias.x, fast.draw(), sens)
         estimator.predict(imu.accel_b, rot_hat, dt)
         mocap_due = (k + 1) % mocap_decim == 0
         if mocap_due:

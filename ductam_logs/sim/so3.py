@@ -64,16 +64,14 @@ def mat_t_vec(rot: FloatArray, v: FloatArray) -> FloatArray:
 
 
 def mul_rot(a: FloatArray, b: FloatArray) -> FloatArray:
-    """``a @ b`` for stacks of 3x3 matrices, written out (deterministic per row)."""
-    return ((a[:, :, 0:1] * b[:, 0:1, :] + a[:, :, 1:2] * b[:, 1:2, :])
-            + a[:, :, 2:3] * b[:, 2:3, :])
+    """``a @ b`` for stacks of 3x3 matrices (numpy's stacked matmul: one 3x3 product per row,
+    the same arithmetic whatever the stack size)."""
+    return np.matmul(a, b)
 
 
 def mul_rot_t(a: FloatArray, b: FloatArray) -> FloatArray:
     """``a.T @ b`` for stacks of 3x3 matrices."""
-    at = a.transpose(0, 2, 1)
-    return ((at[:, :, 0:1] * b[:, 0:1, :] + at[:, :, 1:2] * b[:, 1:2, :])
-            + at[:, :, 2:3] * b[:, 2:3, :])
+    return np.matmul(a.transpose(0, 2, 1), b)
 
 
 def hat(v: FloatArray) -> FloatArray:
@@ -91,28 +89,42 @@ def hat(v: FloatArray) -> FloatArray:
 
 def vee(m: FloatArray) -> FloatArray:
     """Inverse of :func:`hat` applied to the skew part: (n, 3, 3) -> (n, 3)."""
-    return np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
-                     m[:, 1, 0] - m[:, 0, 1]], axis=1) * 0.5
+    out = np.empty((m.shape[0], 3))
+    out[:, 0] = m[:, 2, 1] - m[:, 1, 2]
+    out[:, 1] = m[:, 0, 2] - m[:, 2, 0]
+    out[:, 2] = m[:, 1, 0] - m[:, 0, 1]
+    return out * 0.5
 
 
 def expm_so3(phi: FloatArray) -> FloatArray:
-    """Rotation matrices ``exp(hat(phi))`` (Rodrigues) for rotation vectors (n, 3), rad."""
-    theta2 = dot(phi, phi)
-    theta = np.sqrt(theta2)
-    small = theta2 < 1e-12
-    safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    k = hat(phi)
-    # K^2 = phi phi^T - |phi|^2 I
-    k2 = phi[:, :, None] * phi[:, None, :]
-    k2[:, 0, 0] -= theta2
-    k2[:, 1, 1] -= theta2
-    k2[:, 2, 2] -= theta2
-    out = a[:, None, None] * k + b[:, None, None] * k2
-    out[:, 0, 0] += 1.0
-    out[:, 1, 1] += 1.0
-    out[:, 2, 2] += 1.0
+    """Rotation matrices ``exp(hat(phi))`` (Rodrigues) for rotation vectors (n, 3), rad.
+
+    ``R = I + a K + b K^2`` with ``a = sin(t)/t``, ``b = (1 - cos(t))/t^2``, written out per
+    element (K^2 = phi phi^T - t^2 I).
+    """
+    x, y, z = phi[:, 0], phi[:, 1], phi[:, 2]
+    theta2 = x * x + y * y + z * z
+    small = theta2 < 1e-8
+    if small.all():  # Taylor series, exact to double precision below 1e-4 rad
+        a = 1.0 - theta2 / 6.0
+        b = 0.5 - theta2 / 24.0
+    else:
+        theta = np.sqrt(theta2)
+        safe = np.where(small, 1.0, theta)
+        a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+        b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    out = np.empty((phi.shape[0], 3, 3))
+    bx, by = b * x, b * y
+    ax, ay, az = a * x, a * y, a * z
+    out[:, 0, 0] = 1.0 - b * (y * y + z * z)
+    out[:, 1, 1] = 1.0 - b * (x * x + z * z)
+    out[:, 2, 2] = 1.0 - b * (x * x + y * y)
+    out[:, 0, 1] = bx * y - az
+    out[:, 1, 0] = bx * y + az
+    out[:, 0, 2] = bx * z + ay
+    out[:, 2, 0] = bx * z - ay
+    out[:, 1, 2] = by * z - ax
+    out[:, 2, 1] = by * z + ax
     return out
 
 

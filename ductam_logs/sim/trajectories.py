@@ -72,8 +72,8 @@ class FigureEight:
 
     Attributes:
         size_m: full extent (2A, 2B) = *paper* 3.2 x 1.6 m.
-        lap_s: period of one lap at full speed, s. 12 s gives a peak speed of 1.2 m/s and
-            mean |a_x| 0.28 m/s^2 -- quad-mode pitch ~1.6 deg from the path alone.
+        lap_s: period of one lap at full speed, s (the figure8 scenario uses 12.5 s: peak
+            speed 1.1 m/s, mean |a_x| 0.26 m/s^2, quad-mode pitch ~1.6 deg from the path alone).
     """
 
     size_m: tuple[float, float] = (3.2, 1.6)
