@@ -583,6 +583,24 @@ def test_load_trial_directory(trial_dir: Path, result: SimResult) -> None:
     fcu_pos = trial.frame(StreamKind.POSITION, VEHICLE, "fcu")
     assert fcu_pos is not None and fcu_pos["t"].iloc[0] == pytest.approx(0.0, abs=1e-9)
     assert trial.stream(StreamKind.POSITION, OBJECT) is not None
+    # the ground truth's first-sample times map each source's "from 0" clock onto the sim clock
+    files = json.loads((trial_dir / "ground_truth.json").read_text())["files"]
+    recorded = {
+        "fcu": fcu(result, StreamKind.POSITION)["t"],
+        "mocap": find_stream(result.recording.mocap, StreamKind.POSITION, SUBJECT).data["t"],
+        "onboard": find_stream(result.recording.mocap, StreamKind.POSITION,
+                               SUBJECT).data.dropna(subset=["x"])["t"],
+    }
+    by_id = {f["source_id"]: f for f in files.values()}
+    for source, expected in recorded.items():
+        got = trial.frame(StreamKind.POSITION, VEHICLE, source)
+        assert got is not None
+        np.testing.assert_allclose(got["t"] + by_id[source]["first_sample_sim_s"], expected,
+                                   atol=1e-6, err_msg=source)
+    force = trial.frame(StreamKind.FORCE, None, "rig")
+    assert force is not None
+    np.testing.assert_allclose(force["t"] + by_id["rig"]["first_sample_sim_s"],
+                               result.recording.rig[0].data["t"], atol=1e-4)
 
 
 # ----------------------------------------------------------------------------- end to end

@@ -65,14 +65,15 @@ def _ulog(result: SimResult, directory: Path) -> WrittenFile:
     log = flight_ulog(result)
     write_ulog(directory / FILE_NAMES["ulog"], log)
     boot = result.clocks.ulog_boot_us_at_t0
-    stamps = [int(t.data["timestamp"].min()) for t in log.topics if t.data.size]
-    first = (min(stamps) - boot) / 1e6 if stamps else None
+    start = log.start_us if log.start_us is not None else boot
+    first = (start - boot) / 1e6 if log.topics or log.messages else None
     samples = {t.format_name: int(t.data.size) for t in log.topics}
     samples["logged_messages"] = len(log.messages)
     return WrittenFile(
         name=FILE_NAMES["ulog"], format="ulog", role="flight_log", source_id="fcu",
         frame="ned_flip", clock=FileClock("px4_boot_us", -boot / 1e6, first,
-                                          MappingProxyType({"boot_us_at_sim_t0": boot})),
+                                          MappingProxyType({"boot_us_at_sim_t0": boot,
+                                                            "header_start_us": start})),
         samples=MappingProxyType(samples),
     )
 
@@ -102,7 +103,11 @@ def _mcap(result: SimResult, directory: Path) -> WrittenFile:
         name=FILE_NAMES["mcap"], format="rosbag", role="onboard", source_id="onboard",
         clock=FileClock(
             "ros_header_stamp_ns", -wall / 1e9, first,
-            MappingProxyType({"wall_ns_at_sim_t0": wall, "transport_delay_ns": TRANSPORT_DELAY_NS}),
+            MappingProxyType({"wall_ns_at_sim_t0": wall, "transport_delay_ns": TRANSPORT_DELAY_NS,
+                              **({"first_stamp_ns": summary.first_stamp_ns}
+                                 if summary.first_stamp_ns is not None else {}),
+                              **({"first_log_time_ns": summary.first_log_ns}
+                                 if summary.first_log_ns is not None else {})}),
             MappingProxyType({"ros_log_time_ns": -(wall + TRANSPORT_DELAY_NS) / 1e9}),
         ),
         bodies=_bodies(result), samples=summary.counts,

@@ -18,8 +18,10 @@ class FileClock:
             ``ros_header_stamp_ns``, ``csv_seconds``), with ``t_source_s`` its value in s
             (us / 1e6; ``(Frame - 1) / rate``; ns / 1e9; the time column).
         offset_s: the offset above, s.
-        first_sample_sim_s: sim time of the file's first sample (what a reader that starts
-            each source at 0 maps to t = 0), s; None for an empty file.
+        first_sample_sim_s: sim time of the file's first time stamp (what a reader that starts
+            each source at 0 maps to t = 0: the ULog header's start time = its earliest
+            message; the MCAP's earliest header stamp; Vicon frame 1; the CSV's first row), s;
+            None for an empty file.
         exact: integer forms of the offset where float64 seconds lose precision
             (e.g. ``{"offset_ns": ...}``), and other exact values.
         extra_offsets_s: other time bases in the same file (e.g. the MCAP log time), by name.

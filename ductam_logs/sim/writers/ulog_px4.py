@@ -498,9 +498,13 @@ def flight_ulog(result: SimResult) -> ULogLog:
         "ver_sw_release": 0x010F0000, "sys_os_name": "ductam-sim", "sys_toolchain": "numpy",
         "ver_data_format": 1, "sys_mcu": "simulated",
     }
+    messages = _logged_messages(events, result)
+    stamps = [int(t.data["timestamp"].min()) for t in topics if t.data.size]
+    stamps += [m.timestamp_us for m in messages]
     return ULogLog(
         formats=PX4_FORMATS, topics=tuple(topics), info=MappingProxyType(info),
-        parameters=_parameters(vehicle), messages=_logged_messages(events, result),
+        parameters=_parameters(vehicle), messages=messages,
+        start_us=min(stamps) if stamps else clocks.ulog_boot_us_at_t0,
     )
 
 
