@@ -48,9 +48,11 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
 
 
 def figure8_position(t: np.ndarray, period_s: float = 12.0) -> np.ndarray:
-    """(N, 3) position: climb to 1 m in the first 3 s, then a 3.2 x 1.6 m figure-8."""
+    """(N, 3) position: climb to 1 m in the first 3 s, then a 3.2 x 1.6 m figure-8 (smooth)."""
     w = 2 * np.pi / period_s
-    tau = np.maximum(t - 3.0, 0.0)
+    # phase time: 0 until 3 s, then the speed ramps in smoothly over 2 s (C2: no kink)
+    u = np.clip((t - 3.0) / 2.0, 0.0, 1.0)
+    tau = np.where(t < 5.0, 2.0 * (2.5 * u**4 - 3 * u**5 + u**6), 1.0 + (t - 5.0))
     return np.stack([1.6 * np.sin(w * tau), 0.8 * np.sin(2 * w * tau),
                      _smoothstep(t / 3.0)], axis=1)
 

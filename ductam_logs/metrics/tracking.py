@@ -123,7 +123,8 @@ def active_reference_window(reference: pd.DataFrame, min_speed_m_s: float = 0.05
 
 def detect_laps(reference: pd.DataFrame, window: Window, min_lap_s: float = 2.0) -> tuple[
         tuple[float, ...], str | None]:
-    """Lap boundary times of a closed reference path: the times it returns to its start point.
+    """Lap boundary times of a closed reference path: the times it returns to its start point
+    moving in the starting direction.
 
     Returns the boundaries (first = window start; lap i runs from boundary i to i + 1; a tail
     after the last return is not a lap) and None, or () and the reason.
@@ -139,7 +140,15 @@ def detect_laps(reference: pd.DataFrame, window: Window, min_lap_s: float = 2.0)
     extent = float(np.max(dist))
     if extent < 0.1:
         return (), f"reference extent {extent:.3f} m: not a lap path"
-    near = dist < 0.05 * extent
+    # back at the start point *heading the same way* (a figure-8 crosses its centre twice a lap)
+    vel = np.gradient(xy, t, axis=0)
+    speed = np.linalg.norm(vel, axis=1)
+    k0 = int(np.argmax(speed > 1e-3)) if np.any(speed > 1e-3) else 0
+    head0 = vel[k0] / max(float(speed[k0]), 1e-12)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = (vel @ head0) / speed
+    near = (dist < 0.05 * extent) & (np.nan_to_num(cos, nan=0.0) > 0.7)
+    near[: k0 + 1] = True
     bounds = [float(t[0])]
     i = 0
     while True:
