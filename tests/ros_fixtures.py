@@ -218,3 +218,37 @@ def _as_dict(msg: Any) -> Any:
     if isinstance(msg, list):
         return [_as_dict(x) for x in msg]
     return msg
+
+
+_NP_TYPES = {"bool": np.bool_, "int8": np.int8, "uint8": np.uint8, "byte": np.uint8,
+             "char": np.uint8, "int16": np.int16, "uint16": np.uint16, "int32": np.int32,
+             "uint32": np.uint32, "int64": np.int64, "uint64": np.uint64,
+             "float32": np.float32, "float64": np.float64}
+
+
+def make(m: Msgs, typename: str, **fields: Any) -> Any:
+    """A message of ``typename`` with every field zero / empty, except ``fields``."""
+    values: dict[str, Any] = {}
+    for name, desc in m.ts.fielddefs[typename][1]:
+        if name in fields:
+            values[name] = fields[name]
+            continue
+        values[name] = _default(m, desc)
+    return m.T[typename](**values)
+
+
+def _default(m: Msgs, desc: Any) -> Any:
+    node, arg = desc
+    if node == 1:  # base
+        base = arg[0]
+        return "" if base == "string" else (False if base == "bool" else 0)
+    if node == 2:  # named
+        return make(m, arg)
+    sub, count = arg
+    if node == 3 and sub[0] == 1:  # fixed array of base type
+        return np.zeros(count, _NP_TYPES[sub[1][0]])
+    if node == 3:
+        return [make(m, sub[1]) for _ in range(count)]
+    if sub[0] == 1:
+        return np.zeros(0, _NP_TYPES[sub[1][0]])
+    return []

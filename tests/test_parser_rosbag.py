@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ros_fixtures import NS, Msgs, write_ros2_mcap, write_rosbag1, write_rosbag2
+from ros_fixtures import NS, Msgs, make, write_ros2_mcap, write_rosbag1, write_rosbag2
 from scipy.spatial.transform import Rotation
 
 from ductam_logs.errors import ParseError
@@ -299,6 +299,67 @@ def test_px4_msgs_ned_frd_are_converted_and_versioned_topics_read(tmp_path: Path
     enu = parse(write_rosbag2(tmp_path / "bag2", entries[:1]), frame=FrameConvention.NED_TO_ENU)
     p2 = one(enu, StreamKind.POSITION).data
     np.testing.assert_allclose(p2[["x", "y", "z"]].to_numpy()[0], (2.0, 1.0, 3.0), rtol=1e-6)
+
+
+def test_more_px4_and_mavros_types(tmp_path: Path) -> None:
+    f32 = np.float32
+    lp = [make(M2, "px4_msgs/msg/VehicleLocalPosition", x=1.0, y=2.0, z=-3.0, vx=0.5, vy=0.25,
+               vz=-1.0, xy_valid=True, z_valid=ok, v_xy_valid=True, v_z_valid=True)
+          for ok in (True, False)]
+    reports = [make(M2, "px4_msgs/msg/EscReport", esc_rpm=r) for r in
+               (3300, 3400, 3500, 3600, -2000, 2100, 99, 99, 99, 99, 99, 99)]
+    esc = make(M2, "px4_msgs/msg/EscStatus", esc_count=6, esc=reports)
+    out = np.full(16, 0.0, f32)
+    out[:6] = (1000, 1500, 2000, 1250, 1500, 1000)
+    outputs = make(M2, "px4_msgs/msg/ActuatorOutputs", noutputs=6, output=out)
+    q_ned = Rotation.from_euler("ZYX", [20, 30, 0], degrees=True).as_quat(scalar_first=True)
+    att_sp = make(M2, "px4_msgs/msg/VehicleAttitudeSetpoint", q_d=q_ned.astype(f32),
+                  thrust_body=np.array([0.3, 0.1, -0.6], f32))
+    target = make(M2, "mavros_msgs/msg/AttitudeTarget", header=M2.header(NS), type_mask=64,
+                  orientation=M2.quat(*Q), thrust=0.7)
+    telem = make(M2, "mavros_msgs/msg/ESCTelemetry", header=M2.header(NS), esc_telemetry=[
+        make(M2, "mavros_msgs/msg/ESCTelemetryItem", rpm=r) for r in (1, 2, 3, 4, -5, 6)])
+    entries = [("/fmu/out/vehicle_local_position", lp[0], NS),
+               ("/fmu/out/vehicle_local_position", lp[1], 2 * NS),
+               ("/fmu/out/esc_status", esc, NS), ("/fmu/out/actuator_outputs", outputs, NS),
+               ("/fmu/out/vehicle_attitude_setpoint", att_sp, NS),
+               ("/mavros/setpoint_raw/target_attitude", target, NS),
+               ("/mavros/esc_telemetry", telem, NS)]
+    data = parse(write_rosbag2(tmp_path / "bag", entries))
+    pos = one(data, StreamKind.POSITION).data
+    np.testing.assert_allclose(pos[["x", "y", "z", "vx", "vy", "vz"]].to_numpy(),
+                               [[1.0, -2.0, 3.0, 0.5, -0.25, 1.0],
+                                [1.0, -2.0, np.nan, 0.5, -0.25, 1.0]])
+    rpm = one(data, StreamKind.RPM, topic="/fmu/out/esc_status").data.iloc[0]
+    assert (rpm.rpm1, rpm.rpm4, rpm.rpm5, rpm.rpm6) == (3300, 3600, -2000, 2100)
+    tel = one(data, StreamKind.RPM, topic="/mavros/esc_telemetry").data.iloc[0]
+    assert (tel.rpm1, tel.rpm5) == (1, -5)
+    act = one(data, StreamKind.ACTUATORS).data.iloc[0]
+    np.testing.assert_allclose([act.u1, act.u2, act.u3, act.u4, act.u5, act.u6],
+                               [0.0, 0.5, 1.0, 0.25, 0.0, -1.0])
+    refs = {s.topic: s.data.iloc[0] for s in data.streams
+            if s.kind is StreamKind.ATTITUDE_REFERENCE}
+    sp = refs["/fmu/out/vehicle_attitude_setpoint"]
+    assert (sp.thrust_x, sp.thrust_y, sp.thrust_z) == pytest.approx((0.3, -0.1, 0.6), rel=1e-6)
+    assert np.degrees([sp.yaw, sp.pitch]) == pytest.approx([-20.0, -30.0], abs=1e-4)
+    tgt = refs["/mavros/setpoint_raw/target_attitude"]
+    assert np.isnan(tgt.thrust_z) and tgt.qw == pytest.approx(Q[0])  # IGNORE_THRUST
+
+
+def test_topics_option_and_time_going_backwards(tmp_path: Path) -> None:
+    entries = mocap_entries(M2, 10)
+    # one late stamp: header time goes backwards once on the DuctAM topic
+    entries.append((VRPN, M2.pose_stamped(5 * NS + 5 * NS // 1000, (0, 0, 0), (1, 0, 0, 0)),
+                    6 * NS))
+    bag = write_rosbag2(tmp_path / "bag", entries)
+    data = parse(bag, topics=(VRPN, "/not/there"))
+    assert {s.topic for s in data.streams} == {VRPN}
+    assert any("/not/there" in m for m in issues(data, IssueKind.MISSING))
+    t = one(data, StreamKind.POSITION).data["t"].to_numpy()
+    assert len(t) == 11 and np.all(np.diff(t) >= 0)
+    (back,) = [i for i in data.issues if i.kind is IssueKind.NON_MONOTONIC
+               and i.stream == "position"]
+    assert back.count == 1
 
 
 # ------------------------------------------------------------------------ ROS 1 and bare MCAP

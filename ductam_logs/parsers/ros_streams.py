@@ -31,7 +31,7 @@ Body names (``ParseOptions.bodies`` maps source names to trial bodies and always
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -173,6 +173,7 @@ class TopicCollector:
                     stream=entry.topic, count=entry.failures))
             for group, g in entry.groups.items():
                 pending.extend(self._build(entry, group, g, issues))
+        pending.sort(key=lambda p: _ROLE_RANK.get(p.role, 3))  # stable: poses first
         use_header, shift = self._log_to_header_shift(pending)
         notes, fallback = (_clock_notes(pending) if self._options.use_header_stamp
                            else ([], 0))
@@ -210,7 +211,7 @@ class TopicCollector:
             streams.append(Stream(p.kind, names[(p.role, p.name, p.topic)], data, self._source,
                                   topic=p.topic, clock=clock))
         read = {e.topic: e.messages for e in self._topics.values()}
-        return CollectedStreams(tuple(_ordered(streams)), tuple(issues), clock, read)
+        return CollectedStreams(tuple(streams), tuple(issues), clock, read)
 
     def _log_to_header_shift(self, pending: Sequence[_Pending]) -> tuple[bool, int]:
         """(header clock used?, median stamp - log time in ns over rows with a stamp)."""
@@ -293,17 +294,6 @@ def _clock_notes(pending: Sequence[_Pending]) -> tuple[list[str], int]:
     return notes, sum(a + b for a, b in seen.values())
 
 
-_ROLE_ORDER = {StreamKind.POSITION: 0, StreamKind.ATTITUDE: 1}
-
-
-def _ordered(streams: list[Stream]) -> list[Stream]:
-    """Pose streams from pose topics first (mocap before onboard estimates), else as built."""
-    def key(s: Stream) -> int:
-        return 0 if s.kind in _ROLE_ORDER and not s.topic.startswith(("/mavros", "/fmu")) else 1
-    return sorted(streams, key=key)
-
-
-def with_source(collected: CollectedStreams, source_id: str) -> CollectedStreams:
-    """The same streams attributed to another source id."""
-    return replace(collected, streams=tuple(replace(s, source=source_id)
-                                            for s in collected.streams))
+#: Stream order of a source: poses of named bodies (mocap) before onboard estimates, so the
+#: first attitude / position of the vehicle is the mocap's when a bag has both.
+_ROLE_RANK = {"pose": 0, "tf": 1, "force": 2, "vehicle": 3}
