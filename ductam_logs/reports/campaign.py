@@ -6,6 +6,7 @@ local process pool (``jobs``) or on a Dask cluster (``scheduler``), then writes
 
 * ``index.html``: a sortable table of all trials with key metrics, verdicts and links;
 * ``metrics.csv`` and ``metrics.parquet``: one row per trial, every scalar metric a column;
+* ``check.json``: every paper claim evaluated over all the trials (the paper check);
 * ``<trial>.html`` / ``<trial>.rrd`` per trial, and ``compare-*.html`` for each task flown in
   both modes (duct against quad);
 * ``.ductam-campaign.json``: the state that makes a second run redo only the trials whose inputs
@@ -115,6 +116,9 @@ class TrialOutcome:
     input_hash: str = ""
     cached: bool = False
     missing: tuple[str, ...] = ()
+    variant: str | None = None
+    seed: int | None = None
+    setup: tuple[tuple[str, float], ...] = ()
 
     @property
     def verdict(self) -> str:
@@ -159,6 +163,8 @@ class CampaignResult:
     redone: int
     reused: int
     seconds: float
+    check_passed: int = 0
+    check_failed: int = 0
 
     @property
     def errors(self) -> int:
@@ -166,7 +172,8 @@ class CampaignResult:
 
     @property
     def failed_claims(self) -> int:
-        return sum(o.failed for o in self.outcomes)
+        """Claims failed: per trial, and in the campaign-wide check (comparisons too)."""
+        return max(sum(o.failed for o in self.outcomes), self.check_failed)
 
 
 # --------------------------------------------------------------------------- discovery
@@ -290,6 +297,7 @@ def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
         import ductam_logs
         from ductam_logs.reports.content import assemble, missing_streams
         from ductam_logs.reports.html import write_trial_html
+        from ductam_logs.reports.metrics_bridge import labels_for
         from ductam_logs.reports.rerun_rec import write_recording
 
         loaded = ductam_logs.load(trial.path)
@@ -303,12 +311,14 @@ def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
         a, b = report.trial.time_span()
         passed, failed = report.verdicts
         metrics = report.metrics_json.get("metrics", report.metrics_json)
+        labels = labels_for(report.trial)
         return replace(
             base, ok=True, name=loaded.meta.name, task=loaded.meta.task.value,
             mode=loaded.meta.mode.value, duration_s=float(b - a) if math.isfinite(a) else None,
             passed=passed, failed=failed, metrics=_flat_metrics(metrics),
             outputs=tuple(outputs), seconds=time.perf_counter() - started,
-            missing=tuple(k.value for k in missing_streams(report.trial)))
+            missing=tuple(k.value for k in missing_streams(report.trial)),
+            variant=labels.variant, seed=labels.seed, setup=labels.setup)
     except Exception as err:
         from ductam_logs.errors import DuctamError
 
@@ -361,7 +371,7 @@ def _run_all(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: 
             raise ReportError("--scheduler", "dask.distributed is not installed; install "
                               "`pip install ductam-logs[dask]`") from err
         try:
-            client = Client(scheduler, timeout="10s", set_as_default=False)
+            client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as err:
             raise ReportError(scheduler, f"cannot reach the Dask scheduler: {err}") from err
         try:
@@ -405,8 +415,10 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
     out = {}
     for key, item in doc.get("trials", {}).items():
         try:
-            out[key] = TrialOutcome(**{**item, "outputs": tuple(item.get("outputs", ())),
-                                       "missing": tuple(item.get("missing", ()))})
+            out[key] = TrialOutcome(**{
+                **item, "outputs": tuple(item.get("outputs", ())),
+                "missing": tuple(item.get("missing", ())),
+                "setup": tuple((str(k), float(v)) for k, v in item.get("setup", ()))})
         except TypeError:
             continue
     return out
@@ -458,7 +470,7 @@ def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
 
 
 def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Sequence[Path],
-                title: str = "DuctAM campaign") -> Path:
+                title: str = "DuctAM campaign", check: Any | None = None) -> Path:
     """The index page: a sortable table of every trial with links and verdicts."""
     rows = []
     for o in sorted(outcomes, key=lambda x: x.key):
@@ -500,7 +512,8 @@ def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Se
                       esc(failed)]], numeric=(0, 1, 2, 3, 4), table_id="summary")
     body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(outcomes)} trials &middot; click a "
             "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a> "
-            f"and metrics.parquet</p>{summary}<h2>Trials</h2>{grid}{comp}")
+            f"and metrics.parquet</p>{summary}<h2>Trials</h2>{grid}{comp}"
+            f"{_check_section(check)}")
     return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
 
 
@@ -515,6 +528,36 @@ def _comparison_groups(outcomes: Sequence[TrialOutcome]) -> list[list[TrialOutco
             groups.append([sorted(duct, key=lambda o: o.key)[0],
                            sorted(quad, key=lambda o: o.key)[0]])
     return groups
+
+
+def campaign_check(outcomes: Sequence[TrialOutcome]) -> Any | None:
+    """Every paper claim evaluated over all reported trials (metrics layer's CheckReport)."""
+    try:
+        from ductam_logs.metrics.check import Observation, evaluate_claims
+    except ImportError:
+        return None
+    obs = [Observation(o.task, o.mode, dict(o.metrics), o.variant, o.seed, dict(o.setup), o.name)
+           for o in outcomes if o.ok]
+    return evaluate_claims(obs)
+
+
+def _check_section(check: Any | None) -> str:
+    if check is None:
+        return ""
+    from ductam_logs.reports.html import format_value
+    from ductam_logs.reports.metrics_bridge import claim_rows_from_results
+
+    body = []
+    for r, row in zip(check.results, claim_rows_from_results(check.results), strict=True):
+        verdict = {True: '<span class="pass">PASS</span>', False: '<span class="fail">FAIL</span>',
+                   None: '<span class="na">not evaluated</span>'}[r.passed]
+        body.append([esc(r.claim.id), esc(r.claim.section), esc(r.claim.quantity),
+                     esc(row.paper), format_value(row.value), esc(r.runs), verdict,
+                     f'<span class="na">{esc(row.note)}</span>'])
+    return (f"<h2>Paper check</h2><p>{check.passed} passed, {check.failed} failed, "
+            f"{check.not_evaluated} not evaluated (no matching trial).</p>"
+            + table(["claim", "section", "quantity", "paper", "measured", "runs", "verdict",
+                     "note"], body, numeric=(4, 5), table_id="check"))
 
 
 # --------------------------------------------------------------------------- the campaign
@@ -582,9 +625,14 @@ def run_campaign(root: Path, options: CampaignOptions,
 
     parquet_path = write_atomic(out / "metrics.parquet", parquet)
     existing = [p for p in comparisons if p.is_file()]
-    index = write_index(out, ordered, existing)
+    check = campaign_check(ordered)
+    if check is not None:
+        write_text_atomic(out / "check.json", json.dumps(check.to_json_dict(), indent=1))
+    index = write_index(out, ordered, existing, check=check)
     _save_state(out, ordered)
     bar.close()
     return CampaignResult(ordered, index, csv_path, parquet_path, tuple(existing),
                           redone=len(todo), reused=len(trials) - len(todo),
-                          seconds=time.perf_counter() - started)
+                          seconds=time.perf_counter() - started,
+                          check_passed=check.passed if check is not None else 0,
+                          check_failed=check.failed if check is not None else 0)

@@ -16,7 +16,15 @@ from ductam_logs.errors import DuctamError
 from ductam_logs.model.trial import Trial
 from ductam_logs.reports.content import MetricRow, TrialReport, contacts_from_metrics, unit_of
 
-__all__ = ["AlignmentRow", "alignment_rows", "metric_rows", "report_for"]
+__all__ = [
+    "AlignmentRow",
+    "TrialLabels",
+    "alignment_rows",
+    "claim_rows_from_results",
+    "labels_for",
+    "metric_rows",
+    "report_for",
+]
 
 #: JSON entries shown in their own tables (or not at all), not as metric rows.
 _NOT_ROWS = {"alignment", "null_reasons", "notes", "contacts", "contacts_force_sensor",
@@ -71,62 +79,82 @@ def metric_rows(doc: Mapping[str, Any]) -> list[MetricRow]:
     return rows
 
 
-def _claim_rows(trial: Trial, metrics: Any, rows: Sequence[MetricRow]) -> list[MetricRow]:
-    """Rows with the paper's value and verdict where a claim applies (claims module optional)."""
-    try:
-        from ductam_logs.metrics import claims as claims_mod  # type: ignore[attr-defined,unused-ignore]
-    except ImportError:
-        return list(rows)
-    evaluate = getattr(claims_mod, "evaluate_trial", None)
-    if evaluate is None:
-        return list(rows)
-    try:
-        results = evaluate(trial, metrics)
-    except DuctamError:
-        return list(rows)
-    by_metric: dict[str, list[Any]] = {}
-    extra: list[MetricRow] = []
-    for res in results:
-        name = str(getattr(res, "metric", "") or "")
-        by_metric.setdefault(name, []).append(res)
-    out = []
-    for row in rows:
-        found = by_metric.pop(row.name, [])
-        if not found:
-            out.append(row)
+@dataclass(frozen=True)
+class TrialLabels:
+    """What the paper check needs to know about a trial besides its metrics.
+
+    Attributes:
+        scenario: the task (``figure8``, ``force-rig``, ``cart``, ...).
+        mode: ``duct`` / ``quad`` / ``mixed`` / ``unknown``.
+        variant: the force rig (``scale`` / ``stand``) for rig trials, else None.
+        seed: the simulator seed (from a ``-sN`` name suffix), None for a real trial.
+        setup: set-up values from the manifest's extra fields (e.g. ``payload_kg``).
+    """
+
+    scenario: str
+    mode: str
+    variant: str | None = None
+    seed: int | None = None
+    setup: tuple[tuple[str, float], ...] = ()
+
+
+def labels_for(trial: Trial) -> TrialLabels:
+    """Scenario, mode, rig variant, seed and set-up values of a trial (for the paper check)."""
+    import re
+
+    extra = dict(trial.meta.extra)
+    variant = extra.get("variant") or extra.get("rig")
+    if variant is None and trial.meta.task.value == "force-rig":
+        text = " ".join([trial.meta.name, trial.meta.notes, *trial.meta.objects,
+                         *(s.topic for s in trial.streams), *(i.path for i in trial.sources)])
+        for name in ("scale", "stand"):
+            if name in text.lower():
+                variant = name
+                break
+    m = re.search(r"-s(\d+)$", trial.meta.name) or re.search(r"seed (\d+)", trial.meta.notes)
+    setup = []
+    for key, value in extra.items():
+        try:
+            setup.append((key, float(value)))
+        except ValueError:
             continue
-        for res in found:
-            out.append(replace(row, paper=_paper_text(res), verdict=_verdict(res),
-                               note=_claim_note(res)))
-    for leftover in by_metric.values():
-        for res in leftover:
-            measured = getattr(res, "measured", None)
-            extra.append(MetricRow(str(getattr(res, "id", "claim")),
-                                   float(measured) if isinstance(measured, int | float) else None,
-                                   str(getattr(res, "unit", "")), _paper_text(res),
-                                   _verdict(res), _claim_note(res)))
-    return out + extra
+    return TrialLabels(trial.meta.task.value, trial.meta.mode.value, variant,
+                       int(m.group(1)) if m else None, tuple(setup))
 
 
-def _paper_text(res: Any) -> str:
-    paper = getattr(res, "paper", None)
-    unit = str(getattr(res, "unit", "") or "")
-    if isinstance(paper, int | float):
-        return f"{paper:g} {unit}".strip()
-    return "" if paper is None else str(paper)
+def claim_rows_from_results(results: Sequence[Any]) -> list[MetricRow]:
+    """Rows of the paper-claims table from the metrics layer's ``ClaimResult`` objects."""
+    rows = []
+    for r in results:
+        c = r.claim
+        tolerance = "" if c.kind.value == "exact" else c.tolerance.describe(c.value)
+        note = f"claim {c.id}" + (f", tolerance {tolerance}" if tolerance else "")
+        if r.passed is not True and r.detail:
+            note += f"; {r.detail}"
+        measured = r.measured if r.measured is None or math.isfinite(r.measured) else None
+        rows.append(MetricRow(c.quantity, measured, c.unit, f"{c.value:g} {c.unit}".strip(),
+                              {True: "pass", False: "fail", None: ""}[r.passed], note))
+    return rows
 
 
-def _verdict(res: Any) -> str:
-    ok = getattr(res, "passed", getattr(res, "pass_", None))
-    if ok is None:
-        return ""
-    return "pass" if ok else "fail"
-
-
-def _claim_note(res: Any) -> str:
-    cid = str(getattr(res, "id", "") or "")
-    tol = str(getattr(res, "tolerance", "") or "")
-    return ", ".join(x for x in (f"claim {cid}" if cid else "", tol) if x)
+def _claim_rows(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[MetricRow], str]:
+    """The reproduced claims of this trial's scenario and mode, evaluated on it alone."""
+    try:
+        from ductam_logs.metrics.check import Observation, evaluate_claims
+        from ductam_logs.metrics.claims import ClaimKind, load_claims
+    except ImportError:
+        return [], "paper claims not available"
+    lab = labels_for(trial)
+    claims = [c for c in load_claims() if c.kind is ClaimKind.REPRODUCED
+              and c.scenario == lab.scenario and c.mode == lab.mode
+              and (c.variant is None or c.variant == lab.variant)
+              and not str(c.metric or "").startswith("derived:")]
+    if not claims:
+        return [], ""
+    obs = Observation(lab.scenario, lab.mode, doc, lab.variant, lab.seed, dict(lab.setup),
+                      trial.meta.name)
+    results = [r for r in evaluate_claims([obs], claims).results if r.runs or r.passed is not None]
+    return claim_rows_from_results(results), ""
 
 
 def report_for(trial: Trial) -> TrialReport:
@@ -143,8 +171,9 @@ def report_for(trial: Trial) -> TrialReport:
         doc: dict[str, Any] = metrics.to_json_dict()
     except DuctamError as err:
         return TrialReport(trial, notes=(f"metrics failed: {err}",))
-    rows = _claim_rows(aligned.trial, metrics, metric_rows(doc))
-    notes = tuple(str(n) for n in doc.get("notes") or ())
+    claim_rows, why = _claim_rows(aligned.trial, doc)
+    rows = claim_rows + metric_rows(doc)
+    notes = tuple(str(n) for n in doc.get("notes") or ()) + ((why,) if why else ())
     if aligned.report.reason:
         notes += (f"time alignment: {aligned.report.reason}",)
     return TrialReport(aligned.trial, rows=tuple(rows), contacts=contacts_from_metrics(doc),
