@@ -704,3 +704,38 @@ def test_ulog_layout_matches_a_real_px4_log(trial_dir: Path, shared_data: Path) 
     for name in same:
         if name != "esc_report":
             assert our_sizes[name] == real_sizes[name], name
+
+
+def test_mocap_off_the_frame_grid_is_refused(tmp_path: Path, result: SimResult) -> None:
+    from dataclasses import replace
+
+    from ductam_logs.model.trial import Stream
+
+    moved = tuple(
+        Stream(s.kind, s.body, s.data.assign(t=s.data["t"] + 0.004), s.source, s.topic)
+        for s in result.recording.mocap)
+    shifted = replace(result, recording=replace(result.recording, mocap=moved))
+    with pytest.raises(SimError, match="frame grid"):
+        write_trial(shifted, tmp_path / "x", formats=["csv"])
+    assert not (tmp_path / "x" / FILE_NAMES["mocap"]).exists()
+
+
+def test_a_run_with_only_an_attitude_stream(tmp_path: Path, result: SimResult) -> None:
+    from dataclasses import replace
+
+    att = find_stream(result.recording.fcu, StreamKind.ATTITUDE)
+    bare = replace(result, recording=replace(result.recording, fcu=(att,), mocap=(), imu=(),
+                                             rig=()))
+    out = write_trial(bare, tmp_path / "bare")
+    u = pyulog.ULog(str(out / FILE_NAMES["ulog"]))
+    # a mixed run without mode events: its mode is unknown, so no ductam_mode is written
+    assert {d.name for d in u.data_list} == {"vehicle_attitude"}
+    doc = tomllib.loads((out / "trial.toml").read_text())
+    assert [s["path"] for s in doc["sources"]] == ["flight.ulg", "onboard.mcap"]
+    # a duct run without mode events logs its one mode at 1 Hz over the log's span
+    from ductam_logs.model.trial import Mode
+
+    duct = write_trial(replace(bare, mode=Mode.DUCT), tmp_path / "duct", formats=["ulog"])
+    mode = pyulog.ULog(str(duct / FILE_NAMES["ulog"])).get_dataset("ductam_mode").data
+    np.testing.assert_array_equal(mode["mode"], [1] * 6)
+    np.testing.assert_array_equal(np.diff(mode["timestamp"].astype(np.int64)), 1_000_000)
