@@ -739,3 +739,22 @@ def test_a_run_with_only_an_attitude_stream(tmp_path: Path, result: SimResult) -
     mode = pyulog.ULog(str(duct / FILE_NAMES["ulog"])).get_dataset("ductam_mode").data
     np.testing.assert_array_equal(mode["mode"], [1] * 6)
     np.testing.assert_array_equal(np.diff(mode["timestamp"].astype(np.int64)), 1_000_000)
+
+
+def test_vehicle_settings_go_into_the_manifest(tmp_path: Path, result: SimResult) -> None:
+    from dataclasses import replace
+
+    from ductam_logs.parsers.manifest import read_manifest
+
+    vehicle = replace(result.truth.meta.vehicle, mass_kg=1.1, duct_channels=(7, 8),
+                      max_duct_rpm=41000.0)
+    run = replace(result, truth=replace(result.truth, meta=replace(result.truth.meta,
+                                                                   vehicle=vehicle)))
+    out = write_trial(run, tmp_path / "v", formats=["ulog"])
+    assert read_manifest(out / "trial.toml").vehicle == vehicle
+    u = pyulog.ULog(str(out / FILE_NAMES["ulog"]))
+    esc = u.get_dataset("esc_status").data
+    rpm = fcu(result, StreamKind.RPM)
+    np.testing.assert_array_equal(esc["esc[6].esc_rpm"], np.round(rpm["rpm5"]).astype(np.int32))
+    assert (esc["esc[4].esc_rpm"] == 0).all()
+    assert u.initial_parameters["PWM_MAIN_FUNC7"] == 105
