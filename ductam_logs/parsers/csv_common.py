@@ -199,8 +199,10 @@ def read_numeric_block(
     Rows with more cells than ``width`` (comma padding) are read in a second, slower pass;
     non-empty cells beyond ``width`` are counted in :attr:`NumericBlock.extra_cells`.
     """
-    text = text.rstrip()
-    if not text:
+    end = len(text)
+    while end and text[end - 1].isspace():  # trailing blank lines (no copy of the text)
+        end -= 1
+    if not end:
         return NumericBlock(np.zeros((0, width)), (), 0, False)
     raw = text.encode("utf-8")  # the C parser reads bytes faster than a StringIO
     # pandas turns extra leading cells of the first row into an index: size names by it
@@ -229,10 +231,10 @@ def read_numeric_block(
         for j in cols:
             values[:, j] = _column_values(frame.iloc[:, j], j, first_line, decimal, garbage)
     # blank lines inside the block are not samples
-    blank = np.all(np.isnan(values[:, cols]), axis=1)
+    blank = np.isnan(values if only is None else values[:, cols]).all(axis=1)
     if blank.any():
         values = values[~blank]
-    last = text.rsplit("\n", 1)[-1]
+    last = text[text.rfind("\n", 0, end) + 1:end]
     short = bool(last.strip()) and _line_width(last, sep) < width
     return NumericBlock(values, tuple(garbage), extra, short)
 
