@@ -102,15 +102,37 @@ class FrameConversion:
         """
         q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
         out = np.full_like(q, np.nan)
-        ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 1e-9)
+        norm = np.linalg.norm(q, axis=1)
+        ok = np.all(np.isfinite(q), axis=1) & (norm > 1e-9)
         if not ok.any():
             return out
-        rot = matrix_from_quat(q[ok])
-        converted = self.world_matrix @ rot @ self.body_matrix.T
-        q_new = quat_from_matrix(converted)
-        # keep the sign convention of the input where it is unambiguous (w >= 0 by default)
-        out[ok] = q_new
+        # R_W_B = C_world R C_body^T as quaternions: q_world * q * conj(q_body) (both C are
+        # proper rotations); ~10x faster than the round trip through matrices, same result.
+        q_world = quat_from_matrix(self.world_matrix)[0]
+        q_body_conj = quat_from_matrix(self.body_matrix)[0] * np.array([1.0, -1.0, -1.0, -1.0])
+        unit = q[ok] / norm[ok, None]
+        out[ok] = _canonical(_quat_product(_quat_product(q_world, unit), q_body_conj))
         return out
+
+
+def _quat_product(a: npt.ArrayLike, b: npt.ArrayLike) -> FloatArray:
+    """Hamilton products of (w, x, y, z) quaternions, (N, 4) or (4,), broadcast."""
+    a_arr, b_arr = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    w1, x1, y1, z1 = (a_arr[..., i] for i in range(4))
+    w2, x2, y2, z2 = (b_arr[..., i] for i in range(4))
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
+
+
+def _canonical(q: FloatArray) -> FloatArray:
+    """Unit quaternions with scipy's canonical sign: w > 0, or the first non-zero of x, y, z
+    positive when w == 0."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    lead = np.where(q[:, 0] != 0.0, q[:, 0],
+                    np.where(q[:, 1] != 0.0, q[:, 1], np.where(q[:, 2] != 0.0, q[:, 2], q[:, 3])))
+    return q * np.where(lead < 0.0, -1.0, 1.0)[:, None]
 
 
 def _apply_axes(matrix: Matrix3, xyz: npt.ArrayLike) -> FloatArray:
