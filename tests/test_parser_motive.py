@@ -230,3 +230,12 @@ def test_sniff_only_format_version(tmp_path: Path):
     assert not PARSERS["force-csv"].sniff(path)
     assert not PARSER.sniff(write(tmp_path, "Objects\n100\n", "v.csv"))
     assert not PARSER.sniff(write(tmp_path, "time_s,force_g\n", "f.csv"))
+
+
+def test_semicolon_motive_and_single_line_file(tmp_path: Path):
+    rows = [quat_row(0, 0.0, IDENTITY, ("1,5", 0, 0))]
+    text = motive_text(rows).replace(",", ";").replace(";5;", ",5;")
+    data = parse(write(tmp_path, text), frame=FrameConvention.ENU)
+    assert stream(data, StreamKind.POSITION).data["x"].iloc[0] == pytest.approx(1.5)
+    with pytest.raises(ParseError, match="no 'Frame,Time"):
+        parse(write(tmp_path, meta_line(), "one.csv"))

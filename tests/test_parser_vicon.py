@@ -458,3 +458,10 @@ def test_missing_units_row_keeps_the_first_data_row(tmp_path: Path):
     pos = stream(data, StreamKind.POSITION).data
     np.testing.assert_allclose(pos["x"], [0.001, 0.004])   # mm assumed
     assert any("no units row" in i.message for i in issues(data, IssueKind.UNITS))
+
+
+def test_local_tracker_pose_is_flagged(tmp_path: Path):
+    text = tracker_text([[1, 0, 0, 0, 0, 1, 2, 3]]).replace("Global Angle", "Local Angle")
+    data = parse(write(tmp_path, text))
+    assert stream(data, StreamKind.POSITION).body == "vehicle"
+    assert any("parent-relative" in i.message for i in issues(data, IssueKind.OTHER))

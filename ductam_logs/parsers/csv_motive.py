@@ -120,8 +120,8 @@ class _Build:
     issues: list[DataQualityIssue] = field(default_factory=list)
 
 
-def _metadata(line: str) -> dict[str, str]:
-    cells = line_cells(line)
+def _metadata(line: str, sep: str) -> dict[str, str]:
+    cells = line_cells(line, sep)
     return {cells[i]: cells[i + 1] for i in range(0, len(cells) - 1, 2) if cells[i]}
 
 
@@ -182,7 +182,8 @@ class MotiveCsvParser:
         if not first_line.lstrip('"').startswith("Format Version"):
             raise ParseError(path, "line 1 does not start with 'Format Version': not a Motive "
                                    "CSV export")
-        meta = _metadata(first_line)
+        sep = ";" if first_line.count(";") > first_line.count(",") else ","
+        meta = _metadata(first_line, sep)
         version = meta.get("Format Version", "")
         try:
             ver = tuple(int(p) for p in version.split(".")[:2])
@@ -192,11 +193,10 @@ class MotiveCsvParser:
             raise ParseError(path, f"Motive CSV format version {version} is not supported "
                                    "(1.2 and later)")
         # header rows up to 'Frame'
-        pos = lines_end + 1
+        pos = lines_end + 1 if lines_end >= 0 else len(text)
         line_no = 2
         rows: list[list[str]] = []
         labels: list[str] | None = None
-        sep = ","
         while pos < len(text) and len(rows) <= _MAX_HEADER_ROWS:
             end = text.find("\n", pos)
             end = len(text) if end < 0 else end
@@ -204,19 +204,14 @@ class MotiveCsvParser:
             pos, line_no = end + 1, line_no + 1
             if not raw.strip(" ,;\t"):
                 continue
-            if raw.startswith("Frame;"):
-                sep = ";"
             cells = line_cells(raw, sep)
             if cells[0] == "Frame":
                 labels = cells
                 break
-            rows.append(line_cells(raw))
+            rows.append(cells)
         if labels is None:
             raise ParseError(path, "no 'Frame,Time,...' row within the first "
                                    f"{_MAX_HEADER_ROWS} header rows")
-        if sep == ";":
-            rows = [line_cells(";".join(r).replace(",", ";"), ";") if len(r) == 1 else r
-                    for r in rows]
         header = _header_rows(path, rows)
         width = len(labels)
         data_text = text[pos:]

@@ -424,6 +424,11 @@ def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Namin
     """Position and attitude streams of one group; returns the labels it did not use."""
     used: set[str] = set()
     body = naming.pose(g.name)
+    if g.name.strip().lower().startswith("local"):
+        b.issues.append(DataQualityIssue(
+            IssueKind.OTHER, b.source,
+            f"{s.name} {g.name!r}: local (parent-relative) pose read as if in the world frame",
+            stream=f"position/{body}"))
     v = s.values
     missing = np.zeros(len(t), dtype=bool)
     tx = [g.column(a) for a in ("TX", "TY", "TZ")]
