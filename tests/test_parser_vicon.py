@@ -465,3 +465,10 @@ def test_local_tracker_pose_is_flagged(tmp_path: Path):
     data = parse(write(tmp_path, text))
     assert stream(data, StreamKind.POSITION).body == "vehicle"
     assert any("parent-relative" in i.message for i in issues(data, IssueKind.OTHER))
+
+
+def test_unclosed_quote_is_a_one_line_parse_error(tmp_path: Path):
+    text = tracker_text([[1, 0, 0, 0, 0, 1, 2, 3]]).rstrip("\n") + '\n2,0,"0,0,0,1,2,3\n3,0,1\n'
+    with pytest.raises(ParseError, match="line 6 unreadable") as err:
+        parse(write(tmp_path, text))
+    assert "\n" not in str(err.value) and "take.csv" in str(err.value)

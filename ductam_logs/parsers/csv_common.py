@@ -215,9 +215,11 @@ def read_numeric_block(
         try:
             frame = _read_csv(raw, n_wide, sep, decimal)
         except (pd.errors.ParserError, ValueError) as err:
-            raise ParseError(path, f"data rows from line {first_line} unreadable: {err}") from err
+            raise ParseError(path, f"data rows from line {first_line} unreadable: "
+                                   f"{_one_line(err)}") from err
     except ValueError as err:
-        raise ParseError(path, f"data rows from line {first_line} unreadable: {err}") from err
+        raise ParseError(path, f"data rows from line {first_line} unreadable: "
+                               f"{_one_line(err)}") from err
     extra = 0
     if n_wide > width:
         extra = int(frame.iloc[:, width:].notna().to_numpy().sum())
@@ -237,6 +239,11 @@ def read_numeric_block(
     last = text[text.rfind("\n", 0, end) + 1:end]
     short = bool(last.strip()) and _line_width(last, sep) < width
     return NumericBlock(values, tuple(garbage), extra, short)
+
+
+def _one_line(err: Exception) -> str:
+    text = " ".join(str(err).split())
+    return text[:200]
 
 
 def _read_csv(raw: bytes, n_cols: int, sep: str, decimal: str) -> pd.DataFrame:
