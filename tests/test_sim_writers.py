@@ -35,7 +35,13 @@ from ductam_logs.sim.writers.ulog import (
     ulog_bytes,
     write_ulog_topics,
 )
-from ductam_logs.sim.writers.ulog_px4 import ESC_SLOTS, flight_ulog, mode_message, pwm_us
+from ductam_logs.sim.writers.ulog_px4 import (
+    ESC_SLOTS,
+    esc_current_a,
+    flight_ulog,
+    mode_message,
+    pwm_us,
+)
 
 pyulog = pytest.importorskip("pyulog")
 FLIP = conversion_for(FrameConvention.NED_FLIP)
@@ -278,6 +284,9 @@ def test_flight_ulog_actuators_and_escs(ulog: object, result: SimResult) -> None
     assert (esc["esc[4].esc_rpm"] < 0).any()
     assert (esc["esc[6].esc_rpm"] == 0).all()
     assert (esc["esc_online_flags"] == 0b111111).all()
+    np.testing.assert_allclose(esc["esc[5].esc_current"],
+                               np.float32(esc_current_a(rpm[[f"rpm{i}" for i in range(1, 7)]]
+                                                        .to_numpy(), v)[:, 5]), rtol=1e-6)
 
 
 def test_flight_ulog_mode_topic_and_messages(ulog: object, result: SimResult) -> None:
@@ -378,6 +387,11 @@ def test_mcap_reads_back_with_mcap_ros2(trial_dir: Path, result: SimResult) -> N
     assert all(len(m.esc_status) == 6 for _, m in esc)
     np.testing.assert_array_equal([m.esc_status[4].rpm for _, m in esc],
                                   np.round(rpm["rpm5"]).astype(int))
+    amps = esc_current_a(rpm[[f"rpm{i}" for i in range(1, 7)]].to_numpy(),
+                         result.truth.meta.vehicle)
+    np.testing.assert_allclose([m.esc_status[5].current for _, m in esc], amps[:, 5],
+                               rtol=1e-6)
+    assert (amps > 0).all() and (amps <= 35.0).all()
     ref = fcu(result, StreamKind.REFERENCE)
     sp = by_topic["/mavros/setpoint_raw/local"]
     np.testing.assert_allclose([m.position.x for _, m in sp], ref["x"])

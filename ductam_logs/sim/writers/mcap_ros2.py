@@ -10,8 +10,10 @@ topic                              type                                  from
 /vrpn_client_node/<Subject>/pose   geometry_msgs/msg/PoseStamped         ``mocap`` (z-up world;
                                                                          occluded frames are
                                                                          not published)
-/mavros/esc_status/status          mavros_msgs/msg/ESCStatus             ``fcu`` rpm: 6 items
-                                                                         in ESC (channel) order
+/mavros/esc_status/status          mavros_msgs/msg/ESCStatus             ``fcu`` rpm: one item
+                                                                         per ESC in channel
+                                                                         order (6, or up to
+                                                                         the highest channel)
 /mavros/setpoint_raw/local         mavros_msgs/msg/PositionTarget        ``fcu`` reference (ENU
                                                                          as mavros takes it)
 /mavros/imu/data                   sensor_msgs/msg/Imu                   ``imu`` (FLU body) +
@@ -51,6 +53,7 @@ from ductam_logs.sim.writers._streams import (
     poses_of,
     wall_ns,
 )
+from ductam_logs.sim.writers.ulog_px4 import ESC_VOLTAGE_V, esc_current_a
 from ductam_logs.sim.writers.vicon_csv import mocap_subjects
 
 __all__ = [
@@ -81,7 +84,6 @@ _IGNORE_BITS: Final[Mapping[str, int]] = {
     "yaw": 1024, "yaw_rate": 2048,
 }
 _MAV_STATE_ACTIVE = 4
-_ESC_VOLTAGE_V = 23.6
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -139,15 +141,18 @@ def _esc(result: SimResult, order: int) -> Iterator[_Msg]:
     vehicle = result.truth.meta.vehicle
     channels = [c - 1 for c in (*vehicle.rotor_channels, *vehicle.duct_channels)]
     values = rpm.data[[f"rpm{i}" for i in range(1, 7)]].to_numpy(np.float64)
-    by_esc = np.zeros((values.shape[0], 6))
+    current = esc_current_a(values, vehicle)
+    n_esc = max(6, max(channels) + 1)
+    by_esc = np.zeros((values.shape[0], n_esc))
+    amps = np.zeros((values.shape[0], n_esc))
     for j, ch in enumerate(channels):
-        if ch < 6:
-            by_esc[:, ch] = np.where(np.isfinite(values[:, j]), values[:, j], 0.0)
+        by_esc[:, ch] = np.where(np.isfinite(values[:, j]), values[:, j], 0.0)
+        amps[:, ch] = current[:, j]
     stamps = wall_ns(result.clocks, _t(rpm))
     for i in range(values.shape[0]):
         head = _header(int(stamps[i]), "")
-        items = [{"header": head, "rpm": round(by_esc[i, e]), "voltage": _ESC_VOLTAGE_V,
-                  "current": 0.0} for e in range(6)]
+        items = [{"header": head, "rpm": round(by_esc[i, e]), "voltage": ESC_VOLTAGE_V,
+                  "current": float(amps[i, e])} for e in range(n_esc)]
         yield _Msg(int(stamps[i]) + TRANSPORT_DELAY_NS, order, ESC_TOPIC,
                    "mavros_msgs/msg/ESCStatus", {"header": head, "esc_status": items})
 

@@ -65,6 +65,7 @@ __all__ = [
     "ESC_SLOTS",
     "MODE_CODES",
     "PX4_FORMATS",
+    "esc_current_a",
     "flight_ulog",
     "mode_message",
     "pwm_us",
@@ -309,6 +310,16 @@ def pwm_us(u: FloatArray, vehicle: VehicleParams) -> FloatArray:
     return out
 
 
+def esc_current_a(rpm: FloatArray, vehicle: VehicleParams) -> FloatArray:
+    """Illustrative ESC currents (A) of rpm (n, 6: rotors 1-4, ducts 5-6): a rotor draws
+    ``ROTOR_FULL_CURRENT_A`` and a duct ``DUCT_FULL_CURRENT_A`` at full speed, ~ (rpm/max)^3
+    (propeller power law); NaN rpm gives 0 A."""
+    r = np.where(np.isfinite(rpm), np.abs(rpm), 0.0)
+    full_rpm = np.array([vehicle.max_rotor_rpm] * 4 + [vehicle.max_duct_rpm] * 2)
+    full_a = np.array([ROTOR_FULL_CURRENT_A] * 4 + [DUCT_FULL_CURRENT_A] * 2)
+    return np.asarray(full_a * np.clip(r / full_rpm, 0.0, 1.0) ** 3, dtype=np.float64)
+
+
 def _channels(vehicle: VehicleParams) -> tuple[int, ...]:
     """0-based output / ESC index of rotor 1-4 and duct 5-6."""
     ch = tuple(c - 1 for c in (*vehicle.rotor_channels, *vehicle.duct_channels))
@@ -341,14 +352,14 @@ def _esc_status(rpm: Stream, us: npt.NDArray[np.uint64], vehicle: VehicleParams,
     out["esc_connectiontype"] = _DSHOT
     online = np.zeros(rpm.samples, dtype=np.int64)
     esc = out["esc"]
+    current = esc_current_a(r, vehicle)
     for j, ch in enumerate(_channels(vehicle)):
         full_rpm = vehicle.max_rotor_rpm if j < 4 else vehicle.max_duct_rpm
-        full_a = ROTOR_FULL_CURRENT_A if j < 4 else DUCT_FULL_CURRENT_A
         frac = np.clip(np.abs(r0[:, j]) / full_rpm, 0.0, 1.0)
         esc["timestamp"][:, ch] = us
         esc["esc_rpm"][:, ch] = np.round(r0[:, j]).astype(np.int32)
         esc["esc_voltage"][:, ch] = np.where(finite[:, j], ESC_VOLTAGE_V, 0.0)
-        esc["esc_current"][:, ch] = full_a * frac**3
+        esc["esc_current"][:, ch] = current[:, j]
         esc["esc_temperature"][:, ch] = 35.0
         esc["esc_address"][:, ch] = ch
         esc["actuator_function"][:, ch] = _MOTOR1 + ch
