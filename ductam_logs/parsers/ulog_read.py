@@ -35,6 +35,8 @@ _HEADER = struct.Struct("<HB")
 #: Messages a tail anchor must be followed by (or the end) to count as a real message start.
 _ANCHOR_MESSAGES: Final = 8
 _ANCHOR_TRIES: Final = 40
+#: How far from the end anchors are looked for (bytes); beyond it the whole file is walked.
+_ANCHOR_WINDOW: Final = 1 << 18
 
 
 def has_ulog_magic(path: Path) -> bool:
@@ -126,11 +128,13 @@ def _appended_offset(buf: bytes) -> int:
 
 
 def _anchors(buf: bytes, pattern: bytes, offset: int) -> list[int]:
-    """Up to a few message starts near the end: occurrences of ``pattern`` minus ``offset``."""
+    """Up to a few message starts near the end: occurrences of ``pattern`` minus ``offset``
+    within the last :data:`_ANCHOR_WINDOW` bytes."""
     found: list[int] = []
     end = len(buf)
+    lowest = max(HEADER_BYTES, end - _ANCHOR_WINDOW)
     while len(found) < _ANCHOR_TRIES:
-        idx = buf.rfind(pattern, HEADER_BYTES, end)
+        idx = buf.rfind(pattern, lowest, end)
         if idx < 0:
             break
         if idx - offset >= HEADER_BYTES:
@@ -143,21 +147,23 @@ def find_tail(buf: bytes, data_msg_ids: Sequence[int]) -> TailCheck:
     """Where the last complete ULog message of ``buf`` ends.
 
     Walking every header from the start costs about a third of pyulog's own parse, so the walk
-    starts from an anchor near the end: the last sync message, or the last data message of one
-    of ``data_msg_ids`` (a candidate counts when at least 8 well-formed messages follow it).
+    starts from an anchor near the end: the last data message of one of ``data_msg_ids``, or
+    the last sync message (a candidate counts when at least 8 well-formed messages follow it).
     Without a usable anchor the file is walked from its start (or from the last appended-data
     offset). When the walk meets bytes that are not messages (corruption that pyulog
     resynchronised over) nothing is claimed.
     """
     n = len(buf)
     floor = _appended_offset(buf)
-    candidates = _anchors(buf, b"\x08\x00S" + _SYNC_MAGIC, 0)[:4]
-    for msg_id in data_msg_ids[:2]:
-        candidates += _anchors(buf, b"D" + struct.pack("<H", msg_id), 2)
-    for start in sorted({c for c in candidates if c >= floor}, reverse=True):
-        walked = _walk(buf, start)
-        if walked is not None and walked[1] >= _ANCHOR_MESSAGES:
-            return TailCheck(True, walked[0], n, walked[2])
+    patterns = [(b"D" + struct.pack("<H", msg_id), 2) for msg_id in data_msg_ids[:2]]
+    patterns.append((b"\x08\x00S" + _SYNC_MAGIC, 0))
+    for pattern, offset in patterns:
+        for start in _anchors(buf, pattern, offset):
+            if start < floor:
+                break
+            walked = _walk(buf, start)
+            if walked is not None and walked[1] >= _ANCHOR_MESSAGES:
+                return TailCheck(True, walked[0], n, walked[2])
     walked = _walk(buf, floor or HEADER_BYTES)
     if walked is None:
         return TailCheck(False, n, n)
