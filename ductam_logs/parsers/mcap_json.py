@@ -73,43 +73,47 @@ def wrap(value: Any) -> Any:
     return value
 
 
-def _ts(msg: Any) -> int:
-    from ductam_logs.parsers.ros_messages import stamp_ns
-
-    try:
-        return stamp_ns(msg.timestamp)
-    except AttributeError:
+def _ts(msg: dict[str, Any]) -> int:
+    """Foxglove ``timestamp`` (``sec``, ``nsec``) in ns; -1 when absent."""
+    stamp = msg.get("timestamp")
+    if not isinstance(stamp, dict):
         return -1
+    return int(stamp.get("sec", 0)) * 1_000_000_000 + int(stamp.get("nsec", 0))
 
 
-def _fx_pose(p: Any) -> tuple[float, ...]:
-    pos, q = p.position, p.orientation
-    return (float(pos.x), float(pos.y), float(pos.z),
-            float(q.w), float(q.x), float(q.y), float(q.z))
+def _num(v: Any) -> float:
+    return float("nan") if v is None else float(v)
 
 
-def _rows_pose_in_frame(msg: Any) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
-    yield "", _ts(msg), _fx_pose(msg.pose)
+def _fx_pose(p: dict[str, Any]) -> tuple[float, ...]:
+    pos, q = p["position"], p["orientation"]
+    return (_num(pos["x"]), _num(pos["y"]), _num(pos["z"]),
+            _num(q["w"]), _num(q["x"]), _num(q["y"]), _num(q["z"]))
 
 
-def _rows_poses_in_frame(msg: Any) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
-    poses = msg.poses
+def _rows_pose_in_frame(msg: dict[str, Any]) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
+    yield "", _ts(msg), _fx_pose(msg["pose"])
+
+
+def _rows_poses_in_frame(msg: dict[str, Any]) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
+    poses = msg["poses"]
     for i, p in enumerate(poses):
         yield (str(i) if len(poses) > 1 else ""), _ts(msg), _fx_pose(p)
 
 
-def _frame_transform(tf: Any) -> tuple[str, int, tuple[Any, ...]]:
-    t, q = tf.translation, tf.rotation
-    return (str(tf.child_frame_id), _ts(tf),
-            (float(t.x), float(t.y), float(t.z), float(q.w), float(q.x), float(q.y), float(q.z)))
+def _frame_transform(tf: dict[str, Any]) -> tuple[str, int, tuple[Any, ...]]:
+    t, q = tf["translation"], tf["rotation"]
+    return (str(tf["child_frame_id"]), _ts(tf),
+            (_num(t["x"]), _num(t["y"]), _num(t["z"]),
+             _num(q["w"]), _num(q["x"]), _num(q["y"]), _num(q["z"])))
 
 
-def _rows_frame_transform(msg: Any) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
+def _rows_frame_transform(msg: dict[str, Any]) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
     yield _frame_transform(msg)
 
 
-def _rows_frame_transforms(msg: Any) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
-    for tf in msg.transforms:
+def _rows_frame_transforms(msg: dict[str, Any]) -> Iterator[tuple[str, int, tuple[Any, ...]]]:
+    for tf in msg["transforms"]:
         yield _frame_transform(tf)
 
 
@@ -118,7 +122,7 @@ def _build_pose(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: s
 
 
 #: Foxglove schema name -> spec (role "pose": body from the topic, "tf": from child_frame_id;
-#: PosesInFrame with several poses: ``<topic body>_<i>``).
+#: PosesInFrame with several poses: ``<topic body>_<i>``). Their rows take the decoded dict.
 FOXGLOVE_SPECS: dict[str, MessageSpec] = {
     "foxglove.PoseInFrame": MessageSpec("foxglove.PoseInFrame", "pose", _rows_pose_in_frame,
                                         _build_pose),
@@ -190,7 +194,8 @@ class McapJsonParser:
                 continue
             topic, schema = topic_of[m.channel_id], schema_of[m.channel_id]
             try:
-                msg = wrap(json.loads(m.data))
+                obj = json.loads(m.data)
+                msg = obj if schema in FOXGLOVE_SPECS else wrap(obj)
             except (ValueError, UnicodeDecodeError) as err:
                 collector.fail(topic, schema, spec, err)
                 continue

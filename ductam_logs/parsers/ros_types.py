@@ -61,19 +61,27 @@ def typestore(ros_version: int = 2) -> Typestore:
     Raises:
         ParseError: ``ros_version`` is not 1 or 2, or a packaged definition does not parse.
     """
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from rosbags.typesys import Stores, get_typestore
 
     if ros_version not in (1, 2):
         raise ParseError("ros_version", f"must be 1 or 2, got {ros_version!r}")
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
+    store.register(dict(_custom_types()))  # type: ignore[arg-type]
+    return store
+
+
+@cache
+def _custom_types() -> tuple[tuple[str, object], ...]:
+    """The packaged definitions parsed once (rosbags Typesdict items)."""
+    from rosbags.typesys import get_types_from_msg
+
     types: dict[str, object] = {}
     for name, text in custom_msg_texts():
         try:
             types.update(get_types_from_msg(text, name))
         except Exception as err:  # rosbags raises its own parser errors
             raise ParseError(f"msg/{name}", f"definition does not parse: {err}") from err
-    store.register(types)  # type: ignore[arg-type]
-    return store
+    return tuple(types.items())
 
 
 def msgdef_text(typename: str, ros_version: int = 2, store: Typestore | None = None) -> str:
