@@ -391,7 +391,7 @@ def test_mcap_reads_back_with_mcap_ros2(trial_dir: Path, result: SimResult) -> N
                          result.truth.meta.vehicle)
     np.testing.assert_allclose([m.esc_status[5].current for _, m in esc], amps[:, 5],
                                rtol=1e-6)
-    assert (amps > 0).all() and (amps <= 35.0).all()
+    assert (amps >= 0).all() and (amps <= 35.0).all() and amps.max() > 1.0
     ref = fcu(result, StreamKind.REFERENCE)
     sp = by_topic["/mavros/setpoint_raw/local"]
     np.testing.assert_allclose([m.position.x for _, m in sp], ref["x"])
