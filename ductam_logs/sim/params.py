@@ -261,19 +261,20 @@ class DisturbanceParams:
 
 @dataclass(frozen=True)
 class LoggingRates:
-    """Rates of the recorded streams, Hz (each is the physics rate divided by an integer; the
-    nearest such rate is used when it does not divide).
+    """Rates of the recorded streams, Hz. Each stream records every ``round(physics / rate)``
+    steps, so a rate that does not divide the physics rate becomes the nearest one that does
+    (the defaults all divide 500 Hz).
 
     PX4 logs at its SDLOG_PROFILE default topic intervals; these follow the PX4 logger's
     defaults for a mocap-flown multirotor (and the issue's list):
 
     Attributes:
-        truth_hz: ground-truth state, 200 Hz.
+        truth_hz: ground-truth state, 250 Hz (every 2nd step at 500 Hz).
         attitude_hz: ``vehicle_attitude`` (estimator), 100 Hz.
         local_position_hz: ``vehicle_local_position`` (estimator), 50 Hz.
         trajectory_setpoint_hz: ``trajectory_setpoint``, 50 Hz.
         attitude_setpoint_hz: ``vehicle_attitude_setpoint``, 100 Hz.
-        angular_velocity_hz: ``vehicle_angular_velocity``, 200 Hz.
+        angular_velocity_hz: ``vehicle_angular_velocity``, 250 Hz.
         actuator_outputs_hz: ``actuator_outputs``, 100 Hz.
         esc_status_hz: ``esc_status`` (RPM), 50 Hz.
         acceleration_hz: ``sensor_combined`` accelerometer in the ULog, 100 Hz.
@@ -282,12 +283,12 @@ class LoggingRates:
             50 Hz: bounds the memory of 1000-run batches.
     """
 
-    truth_hz: float = 200.0
+    truth_hz: float = 250.0
     attitude_hz: float = 100.0
     local_position_hz: float = 50.0
     trajectory_setpoint_hz: float = 50.0
     attitude_setpoint_hz: float = 100.0
-    angular_velocity_hz: float = 200.0
+    angular_velocity_hz: float = 250.0
     actuator_outputs_hz: float = 100.0
     esc_status_hz: float = 50.0
     acceleration_hz: float = 100.0
