@@ -10,8 +10,7 @@ import pytest
 
 from ductam_logs.errors import SimError
 from ductam_logs.model.trial import Mode, Task, VehicleParams
-from ductam_logs.sim import SCENARIOS, simulate, simulate_batch
-from ductam_logs.sim import so3
+from ductam_logs.sim import SCENARIOS, simulate, simulate_batch, so3
 from ductam_logs.sim.actuators import thrust_from_rpm
 from ductam_logs.sim.controller import (
     attitude_error,
@@ -78,7 +77,7 @@ def test_thrust_model_matches_the_paper_and_the_metrics() -> None:
 
 
 def test_bad_parameters_scenarios_and_modes_are_sim_errors() -> None:
-    with pytest.raises(SimError, match="valid:.*gust_force_std_n"):
+    with pytest.raises(SimError, match=r"valid:.*gust_force_std_n"):
         with_overrides(DEFAULT_PARAMS, {"no_such_knob": 1.0})
     with pytest.raises(SimError, match="expected a finite number"):
         with_overrides(DEFAULT_PARAMS, {"gust_force_std_n": -1.0})
