@@ -123,3 +123,13 @@ def test_sniff_recognises_only_force_headers(tmp_path: Path):
     assert not PARSER.sniff(p)
     assert detect(write(tmp_path, "time_s,force_g\n0,1\n", "d.csv")).name == "force-csv"
     assert not PARSERS["vicon-csv"].sniff(write(tmp_path, "time_s,force_g\n0,1\n", "e.csv"))
+
+
+def test_utf16_and_cp1252_text_are_read(tmp_path: Path):
+    text = "Time (s),ESC signal (µs),Thrust (kgf)\r\n0,1000,0.5\r\n1,1100,1.0\r\n"
+    for enc in ("utf-16", "cp1252"):
+        p = tmp_path / f"{enc}.csv"
+        p.write_bytes(text.encode(enc))
+        assert PARSER.sniff(p), enc
+        s = parse(p).streams[0]
+        np.testing.assert_allclose(s.data["fx"], [0.5 * G0, G0])

@@ -82,6 +82,14 @@ def is_binary(head: bytes) -> bool:
     return bad > 0
 
 
+def _utf16(raw: bytes) -> str | None:
+    """The text of a UTF-16 file with a byte-order mark (Excel "Unicode text"), else None."""
+    if not raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return None
+    text = raw[: len(raw) // 2 * 2].decode("utf-16", errors="replace")
+    return None if "\x00" in text else text
+
+
 def _decode(raw: bytes) -> str:
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]
@@ -104,6 +112,9 @@ def head_text(path: Path, size: int = _SNIFF_BYTES) -> str | None:
             head = fh.read(size)
     except OSError:
         return None
+    wide = _utf16(head)
+    if wide is not None:
+        return wide
     if not head or is_binary(head):
         return None
     if head.startswith(b"\xef\xbb\xbf"):
@@ -138,6 +149,11 @@ def read_text(path: Path, what: str) -> TextFile:
         raise ParseError(path, f"cannot read file: {err.strerror or err}") from err
     if not raw.strip():
         raise ParseError(path, "file is empty")
+    wide = _utf16(raw)
+    if wide is not None:
+        if not wide.strip():
+            raise ParseError(path, "file is empty")
+        return TextFile(wide, len(raw), hashlib.sha256(raw).hexdigest())
     if is_binary(raw[:_SNIFF_BYTES]):
         raise ParseError(path, f"binary data, not a {what} text file")
     return TextFile(_decode(raw), len(raw), hashlib.sha256(raw).hexdigest())
