@@ -41,6 +41,7 @@ __all__ = [
     "order_issue",
     "read_numeric_block",
     "read_text",
+    "stable_order",
     "to_trial_quaternions",
 ]
 
