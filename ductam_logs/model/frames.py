@@ -17,6 +17,7 @@ manifest (``frame = "ned_flip"``) or the parser options choose them, never a gue
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -108,11 +109,30 @@ class FrameConversion:
             return out
         # R_W_B = C_world R C_body^T as quaternions: q_world * q * conj(q_body) (both C are
         # proper rotations); ~10x faster than the round trip through matrices, same result.
-        q_world = quat_from_matrix(self.world_matrix)[0]
-        q_body_conj = quat_from_matrix(self.body_matrix)[0] * np.array([1.0, -1.0, -1.0, -1.0])
+        q_world = _quat_of_axes(self.world)
+        q_body_conj = _quat_of_axes(self.body) * np.array([1.0, -1.0, -1.0, -1.0])
         unit = q[ok] / norm[ok, None]
         out[ok] = _canonical(_quat_product(_quat_product(q_world, unit), q_body_conj))
         return out
+
+
+def _quat_of_axes(m: Matrix3) -> FloatArray:
+    """(w, x, y, z) of one proper rotation matrix (Shepperd's method; sign arbitrary)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    trace = m00 + m11 + m22
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = (0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s)
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        q = ((m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s)
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        q = ((m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
+    return np.array(q, dtype=np.float64)
 
 
 def _quat_product(a: npt.ArrayLike, b: npt.ArrayLike) -> FloatArray:
