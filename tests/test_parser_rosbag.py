@@ -489,3 +489,38 @@ def test_empty_and_junk_files_raise_parse_error(tmp_path: Path) -> None:
     shutil.rmtree(tmp_path / "nothing", ignore_errors=True)
     with pytest.raises(ParseError):
         parse(tmp_path / "nothing")
+
+
+@pytest.mark.parametrize("md5", ["real", "*"])
+def test_ros1_bag_without_stored_definitions_uses_the_packaged_types(tmp_path: Path,
+                                                                     md5: str) -> None:
+    """rosbags 0.11.9 refuses empty definitions (hash mismatch); the record reader and the
+    packaged mavros_msgs types read the bag, and an OTHER issue says so."""
+    from rosbags.rosbag1 import Writer
+
+    m1 = Msgs(1)
+    digest = m1.ts.generate_msgdef("mavros_msgs/msg/State")[1] if md5 == "real" else md5
+    path = tmp_path / "nodef.bag"
+    with Writer(path) as w:
+        conn = w.add_connection("/mavros/state", "mavros_msgs/msg/State", msgdef="",
+                                md5sum=digest)
+        for k, mode in enumerate(("POSCTL", "OFFBOARD", "OFFBOARD")):
+            w.write(conn, (k + 1) * NS, m1.ser(m1.state((k + 1) * NS, mode, True)))
+    data = parse(path)
+    ev = one(data, StreamKind.EVENTS).data
+    assert list(ev["text"]) == ["POSCTL", "armed", "OFFBOARD"]
+    (refused,) = [i for i in data.issues if "rosbags could not open" in i.message]
+    assert refused.kind is IssueKind.OTHER and "3 messages" in refused.message
+    assert not any(i.kind in (IssueKind.CORRUPTION, IssueKind.TRUNCATED) for i in data.issues)
+
+
+def test_ros2_bag_version8_without_definitions_reads_mavros(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    with Writer(tmp_path / "bag", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        conn = w.add_connection("/mavros/esc_status/status", "mavros_msgs/msg/ESCStatus",
+                                typestore=M2.ts)
+        for k in range(1, 4):
+            w.write(conn, k * NS, M2.ser(M2.esc_status(k * NS, [1, 2, 3, 4, -5 * k, 6])))
+    rpm = one(parse(tmp_path / "bag"), StreamKind.RPM).data
+    np.testing.assert_allclose(rpm["rpm5"], [-5, -10, -15])

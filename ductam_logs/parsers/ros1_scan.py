@@ -215,12 +215,17 @@ def read_ros1_scan(path: Path, options: ParseOptions, collector: TopicCollector,
         state.start_ns = min(m[1] for m in scan.messages)
         state.end_ns = max(m[1] for m in scan.messages)
     size = path.stat().st_size
+    if scan.damaged_at is None:
+        state.issues.append(DataQualityIssue(
+            IssueKind.OTHER, source_id,
+            f"rosbags could not open {path.name} ({reason}); read it record by record: "
+            f"{len(scan.messages)} messages", count=0))
+        return conns
     kind = IssueKind.TRUNCATED if scan.truncated else IssueKind.CORRUPTION
-    where = scan.damaged_at if scan.damaged_at is not None else size
     state.issues.append(DataQualityIssue(
         kind, source_id,
-        f"{path.name} is {'truncated' if scan.truncated else 'damaged'} at byte {where} of "
-        f"{size} ({scan.reason or 'index unreadable'}; rosbags: {reason}); kept the "
+        f"{path.name} is {'truncated' if scan.truncated else 'damaged'} at byte "
+        f"{scan.damaged_at} of {size} ({scan.reason}; rosbags: {reason}); kept the "
         f"{len(scan.messages)} messages before the damage (the index is lost, so the number "
         "of messages after it is unknown)", count=0))
     return conns

@@ -409,6 +409,11 @@ def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: Top
                                                                            min(times))
             state.end_ns = max(times) if state.end_ns is None else max(state.end_ns, max(times))
         state.issues.extend(damage_issues(f, scan, source_id, f"rosbags: {reason}"))
+        if scan.damage is None:
+            state.issues.append(DataQualityIssue(
+                IssueKind.OTHER, source_id,
+                f"rosbags could not open {f.name} ({reason}); read it record by record: "
+                f"{len(scan.messages)} messages"))
         if not scan.messages and not scan.channels and scan.damage is not None:
             raise ParseError(f, f"no readable MCAP records ({scan.damage.reason})")
     if announced is not None and total_read < announced:
