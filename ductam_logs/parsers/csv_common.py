@@ -24,7 +24,6 @@ import numpy.typing as npt
 import pandas as pd
 
 from ductam_logs.errors import ParseError
-from ductam_logs.model.frames import FrameConversion, normalize_quat, quat_from_matrix
 from ductam_logs.model.trial import DataQualityIssue, IssueKind
 
 __all__ = [
@@ -42,7 +41,6 @@ __all__ = [
     "read_numeric_block",
     "read_text",
     "stable_order",
-    "to_trial_quaternions",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -350,29 +348,3 @@ def stable_order(keys: Sequence[FloatArray]) -> npt.NDArray[np.intp] | None:
         return None
     return order
 
-
-def _qmul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Hamilton products of (N, 4) (or broadcastable) w, x, y, z quaternions."""
-    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def to_trial_quaternions(conv: FrameConversion, q_wxyz: npt.ArrayLike) -> FloatArray:
-    """Source body-to-world quaternions to trial ones, as ``conv.quaternions`` does.
-
-    Computed as ``q_world * q * conj(q_body)`` with the two constant axis maps as quaternions
-    (all conventions are proper rotations), which is several times faster than going through
-    rotation matrices. Unit length, ``w >= 0``; rows with a NaN or zero norm are NaN.
-    """
-    q = normalize_quat(q_wxyz)
-    if conv.world == conv.body and np.array_equal(conv.world_matrix, np.eye(3)):
-        out = q
-    else:
-        qw = quat_from_matrix(conv.world_matrix)[0]
-        qb = quat_from_matrix(conv.body_matrix)[0] * np.array([1.0, -1.0, -1.0, -1.0])
-        out = _qmul(_qmul(qw[None, :], q), qb[None, :])
-    return np.asarray(np.where(out[:, :1] < 0, -out, out), dtype=np.float64)

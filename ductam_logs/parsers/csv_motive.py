@@ -82,7 +82,6 @@ from ductam_logs.parsers.csv_common import (
     read_numeric_block,
     read_text,
     stable_order,
-    to_trial_quaternions,
 )
 
 __all__ = ["MotiveCsvParser"]
@@ -410,7 +409,7 @@ def _pose_stream(b: _Build, raw: str, body: str, cols: list[_Column], scale: flo
     q = _quaternions(b, raw, cols, rot_type)
     if q is not None:
         missing |= ~np.all(np.isfinite(q), axis=1)
-        q = to_trial_quaternions(b.conv, q)
+        q = b.conv.quaternions(q)
         eul = euler_zyx_from_quat(q)
         b.streams.append(Stream(
             StreamKind.ATTITUDE, body,

@@ -98,7 +98,6 @@ from ductam_logs.parsers.csv_common import (
     read_numeric_block,
     read_text,
     stable_order,
-    to_trial_quaternions,
 )
 
 __all__ = ["SECTION_NAMES", "ViconCsvParser"]
@@ -453,7 +452,7 @@ def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Namin
     if q is not None:
         used |= {"RX", "RY", "RZ", "RW"}
         missing |= ~np.all(np.isfinite(q), axis=1)
-        q = to_trial_quaternions(b.conv, q)
+        q = b.conv.quaternions(q)
         eul = euler_zyx_from_quat(q)
         b.streams.append(Stream(
             StreamKind.ATTITUDE, body,
