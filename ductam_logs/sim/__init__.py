@@ -18,7 +18,7 @@ by ``section.field`` or unique field name (``ductam_logs.sim.params.override_nam
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -34,8 +34,8 @@ if TYPE_CHECKING:
     from ductam_logs.sim.runner import RawBatch
     from ductam_logs.sim.scenarios.base import RunRecord, ScenarioSpec
 
-__all__ = ["MODES", "SCENARIOS", "BatchResult", "iter_batch", "simulate", "simulate_batch",
-           "summary_row"]
+__all__ = ["MODES", "SCENARIOS", "BatchResult", "BatchRun", "iter_batch", "simulate",
+           "simulate_batch", "summary_row"]
 
 #: Valid modes of a simulated run.
 MODES = ("duct", "quad")
@@ -146,13 +146,23 @@ def _raw_batches(scenario: str, mode: str | Mode, seeds: Iterable[int], full: bo
         yield run_raw(spec, m, chunk, params, level=level, duration_s=duration)
 
 
+@dataclass(frozen=True, eq=False)
+class BatchRun:
+    """One run of a batch: its full result and its summary row (see :func:`summary_row`)."""
+
+    result: SimResult
+    summary: Mapping[str, Any]
+
+
 def iter_batch(scenario: str, mode: str | Mode, seeds: Iterable[int],
-               chunk_size: int = DEFAULT_CHUNK, **overrides: Any) -> Iterator[SimResult]:
-    """Full per-run results of a vectorized batch, chunk by chunk (bounded memory)."""
-    from ductam_logs.sim.build import iter_results
+               chunk_size: int = DEFAULT_CHUNK, **overrides: Any) -> Iterator[BatchRun]:
+    """Full per-run results of a vectorized batch, chunk by chunk (bounded memory), each
+    with its summary row."""
+    from ductam_logs.sim.build import iter_results, run_record
 
     for raw in _raw_batches(scenario, mode, seeds, True, chunk_size, dict(overrides)):
-        yield from iter_results(raw)
+        for i, result in enumerate(iter_results(raw)):
+            yield BatchRun(result=result, summary=summary_row(run_record(raw, i), raw.spec))
 
 
 def simulate_batch(scenario: str, mode: str | Mode, seeds: Iterable[int], *,
