@@ -210,6 +210,14 @@ def test_unknown_incompatible_flag_is_a_parse_error_from_pyulog(tmp_path: Path) 
     assert err.value.__cause__ is not None
 
 
+def test_a_format_that_contains_itself_is_a_parse_error(tmp_path: Path) -> None:
+    b = ULogBytes()
+    b.format("vehicle_attitude", "uint64_t timestamp;vehicle_attitude inner")
+    b.add("vehicle_attitude")
+    with pytest.raises(ParseError, match="contains itself"):
+        parse(b.write(tmp_path / "rec.ulg"))
+
+
 # --------------------------------------------------------------------------- clock and frames
 
 def test_default_clock_starts_at_log_start_and_keeps_every_sample(tmp_path: Path) -> None:

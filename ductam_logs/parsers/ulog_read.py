@@ -170,6 +170,10 @@ def find_tail(buf: bytes, data_msg_ids: Sequence[int]) -> TailCheck:
     return TailCheck(True, walked[0], n, walked[2])
 
 
+def _one_line(err: BaseException) -> str:
+    return " ".join(str(err).split())[:300]
+
+
 class _Capture(io.StringIO):
     """Collects pyulog's prints."""
 
@@ -203,10 +207,12 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
             ulog = ULog(io.BytesIO(buf), message_name_filter_list=list(topics),
                         disable_str_exceptions=True)
     except ULogException as err:
-        raise ParseError(path, f"pyulog cannot read it: {err}") from err
+        raise ParseError(path, f"pyulog cannot read it: {_one_line(err)}") from err
+    except RecursionError as err:
+        raise ParseError(path, "a message format contains itself (nested types recurse)") from err
     except (struct.error, ValueError, KeyError, IndexError, TypeError, OverflowError,
-            UnicodeDecodeError, EOFError) as err:
-        raise ParseError(path, f"pyulog failed ({type(err).__name__}: {err})") from err
+            AttributeError, UnicodeDecodeError, EOFError) as err:
+        raise ParseError(path, f"pyulog failed ({type(err).__name__}: {_one_line(err)})") from err
     finally:
         hasher.join()
     ids = sorted(((len(d.data["timestamp"]), d.msg_id) for d in ulog.data_list), reverse=True)
