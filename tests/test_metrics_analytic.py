@@ -228,3 +228,12 @@ def test_slerp_halfway_between_two_yaws() -> None:
 def test_window_rejects_reversed_bounds() -> None:
     with pytest.raises(MetricsError):
         Window(5.0, 1.0)
+
+
+def test_interp_gap_mask_keeps_samples_and_blanks_only_inside_gaps() -> None:
+    t = np.array([0.0, 0.1, 0.2, 1.2, 1.3])
+    v = t * 2
+    q = np.array([0.1, 0.15, 0.2, 0.5, 1.2, 1.25])
+    out = interp_linear(q, t, v, max_gap_s=0.5)
+    assert np.allclose(out[[0, 1, 2, 4, 5]], q[[0, 1, 2, 4, 5]] * 2)
+    assert np.isnan(out[3])

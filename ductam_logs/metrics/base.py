@@ -81,7 +81,9 @@ class Window:
         return m
 
     def clip(self, frame: pd.DataFrame) -> pd.DataFrame:
-        """The rows of a stream frame inside the window."""
+        """The rows of a stream frame inside the window (the frame itself when it is open)."""
+        if self.start_s is None and self.end_s is None:
+            return frame
         return frame.loc[self.mask(frame["t"].to_numpy())]
 
     def intersect(self, other: Window) -> Window:

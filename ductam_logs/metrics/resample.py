@@ -16,6 +16,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation, Slerp
 
 __all__ = [
+    "interp_column_list",
     "interp_columns",
     "interp_linear",
     "slerp_quat",
@@ -26,15 +27,53 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def _clean(t: FloatArray, values: FloatArray) -> tuple[FloatArray, FloatArray]:
-    ok = np.isfinite(t) & np.all(np.isfinite(values.reshape(values.shape[0], -1)), axis=1)
-    t, values = t[ok], values[ok]
-    if t.size > 1 and np.any(np.diff(t) <= 0):
+    ok = np.isfinite(t) & np.isfinite(values.reshape(values.shape[0], -1).sum(axis=1))
+    if not ok.all():
+        t, values = t[ok], values[ok]
+    if t.size > 1 and not bool((t[1:] > t[:-1]).all()):
         # equal stamps: keep the last sample of each time (stable sort keeps order)
         order = np.argsort(t, kind="stable")
         t, values = t[order], values[order]
         keep = np.append(np.diff(t) > 0, True)
         t, values = t[keep], values[keep]
     return t, values
+
+
+def _interp_cols(
+    tq: FloatArray, tt: FloatArray, cols: list[FloatArray], max_gap_s: float | None
+) -> list[FloatArray]:
+    """Core of :func:`interp_linear` on separate 1-D columns (no stacking copies)."""
+    ok = np.isfinite(tt)
+    for c in cols:
+        ok &= np.isfinite(c)
+    if not ok.all():
+        tt = tt[ok]
+        cols = [c[ok] for c in cols]
+    if tt.size > 1 and not bool((tt[1:] > tt[:-1]).all()):
+        order = np.argsort(tt, kind="stable")
+        tt = tt[order]
+        keep = np.append(tt[1:] > tt[:-1], True)
+        tt = tt[keep]
+        cols = [c[order][keep] for c in cols]
+    if tt.size == 0:
+        return [np.full(tq.size, np.nan) for _ in cols]
+    if tt.size == 1:
+        return [np.where(tq == tt[0], c[0], np.nan) for c in cols]
+    inside = (tq >= tt[0]) & (tq <= tt[-1])
+    if max_gap_s is not None:
+        gaps = np.flatnonzero(np.diff(tt) > max_gap_s)
+        if gaps.size:  # queries strictly inside a gap (sample times themselves are kept)
+            lo = np.searchsorted(tt[gaps], tq, side="left") - 1
+            g = gaps[np.clip(lo, 0, None)]
+            inside &= ~((lo >= 0) & (tq > tt[g]) & (tq < tt[g + 1]))
+    everywhere = bool(inside.all())
+    out = []
+    for c in cols:  # np.interp: compiled, exact at the sample times
+        v = np.interp(tq, tt, c)
+        if not everywhere:
+            v[~inside] = np.nan
+        out.append(v)
+    return out
 
 
 def interp_linear(
@@ -46,7 +85,8 @@ def interp_linear(
     """Linear interpolation of ``values`` (N,) or (N, k) sampled at ``t`` onto ``t_query`` (M,).
 
     Rows of ``values`` with a NaN are skipped. Queries outside ``[t[0], t[-1]]`` are NaN; so are
-    queries whose bracketing samples are more than ``max_gap_s`` apart (when given).
+    queries strictly inside a stretch where consecutive samples are more than ``max_gap_s``
+    apart (when given).
 
     Returns:
         (M,) or (M, k) float64 array, same units as ``values``.
@@ -54,27 +94,23 @@ def interp_linear(
     tq = np.asarray(t_query, dtype=np.float64).ravel()
     tt = np.asarray(t, dtype=np.float64).ravel()
     vv = np.asarray(values, dtype=np.float64)
-    one_d = vv.ndim == 1
+    if vv.ndim == 1:
+        return _interp_cols(tq, tt, [vv], max_gap_s)[0]
     v2 = vv.reshape(vv.shape[0], -1)
-    tt, v2 = _clean(tt, v2)
-    out = np.full((tq.size, v2.shape[1]), np.nan)
-    if tt.size == 0:
-        return out[:, 0] if one_d else out
-    if tt.size == 1:
-        hit = tq == tt[0]
-        out[hit] = v2[0]
-        return out[:, 0] if one_d else out
-    idx = np.searchsorted(tt, tq, side="right")
-    inside = (tq >= tt[0]) & (tq <= tt[-1])
-    i1 = np.clip(idx, 1, tt.size - 1)
-    i0 = i1 - 1
-    dt = tt[i1] - tt[i0]
-    w = (tq - tt[i0]) / dt
-    res = v2[i0] * (1.0 - w)[:, None] + v2[i1] * w[:, None]
-    if max_gap_s is not None:
-        inside &= dt <= max_gap_s
-    out[inside] = res[inside]
-    return out[:, 0] if one_d else out
+    cols = _interp_cols(tq, tt, [v2[:, j] for j in range(v2.shape[1])], max_gap_s)
+    return np.stack(cols, axis=1) if cols else np.zeros((tq.size, 0))
+
+
+def interp_column_list(
+    frame: pd.DataFrame,
+    t_query: npt.ArrayLike,
+    columns: Sequence[str],
+    max_gap_s: float | None = None,
+) -> list[FloatArray]:
+    """:func:`interp_linear` of some columns of a stream frame, one 1-D array per column."""
+    tq = np.asarray(t_query, dtype=np.float64).ravel()
+    return _interp_cols(tq, frame["t"].to_numpy(dtype=np.float64),
+                        [frame[c].to_numpy(dtype=np.float64) for c in columns], max_gap_s)
 
 
 def interp_columns(
@@ -84,10 +120,8 @@ def interp_columns(
     max_gap_s: float | None = None,
 ) -> FloatArray:
     """:func:`interp_linear` of some columns of a stream frame; (M, len(columns))."""
-    values = frame.loc[:, list(columns)].to_numpy(dtype=np.float64)
-    return np.asarray(
-        interp_linear(t_query, frame["t"].to_numpy(dtype=np.float64), values, max_gap_s)
-    ).reshape(-1, len(columns))
+    cols = interp_column_list(frame, t_query, columns, max_gap_s)
+    return np.stack(cols, axis=1)
 
 
 def slerp_quat(

@@ -19,7 +19,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from ductam_logs.metrics.base import MIN_SAMPLES, NotApplicable, Window
-from ductam_logs.metrics.resample import interp_columns
+from ductam_logs.metrics.resample import interp_column_list
 
 __all__ = [
     "ErrorStats",
@@ -42,8 +42,10 @@ class ErrorStats:
     max_m: float
 
     @staticmethod
-    def of(err: FloatArray) -> ErrorStats:
-        return ErrorStats(float(np.sqrt(np.mean(err**2))), float(np.mean(err)), float(np.max(err)))
+    def of(err: FloatArray, err_sq: FloatArray | None = None) -> ErrorStats:
+        """Statistics of distances ``err`` (m); ``err_sq`` = ``err**2`` when already known."""
+        sq = err * err if err_sq is None else err_sq
+        return ErrorStats(float(np.sqrt(np.mean(sq))), float(np.mean(err)), float(np.max(err)))
 
 
 @dataclass(frozen=True)
@@ -83,22 +85,37 @@ class TrackingResult:
     laps_reason: str | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class _Deltas:
+    """Measured minus reference, per axis (m), at the kept measured times."""
+
+    t: FloatArray
+    dx: FloatArray
+    dy: FloatArray
+    dz: FloatArray
+    excluded: int
+
+
 def _errors(
     position: pd.DataFrame, reference: pd.DataFrame, window: Window, max_gap_s: float | None
-) -> tuple[FloatArray, FloatArray, int] | NotApplicable:
+) -> _Deltas | NotApplicable:
     pos = window.clip(position)
     if len(pos) == 0:
         return NotApplicable(f"no position samples in window {window.describe()}")
     t = pos["t"].to_numpy(np.float64)
-    p = pos[["x", "y", "z"]].to_numpy(np.float64)
-    r = interp_columns(reference, t, ["x", "y", "z"], max_gap_s=max_gap_s)
-    d = p - r
-    ok = np.all(np.isfinite(d), axis=1)
-    if ok.sum() < MIN_SAMPLES:
+    rx, ry, rz = interp_column_list(reference, t, ["x", "y", "z"], max_gap_s=max_gap_s)
+    dx = pos["x"].to_numpy(np.float64) - rx
+    dy = pos["y"].to_numpy(np.float64) - ry
+    dz = pos["z"].to_numpy(np.float64) - rz
+    ok = np.isfinite(dx) & np.isfinite(dy) & np.isfinite(dz)
+    n_ok = int(np.count_nonzero(ok))
+    if n_ok < MIN_SAMPLES:
         return NotApplicable(
-            f"only {int(ok.sum())} of {len(pos)} position samples in {window.describe()} have a "
+            f"only {n_ok} of {len(pos)} position samples in {window.describe()} have a "
             f"reference to compare with (need {MIN_SAMPLES})")
-    return t[ok], d[ok], int((~ok).sum())
+    if n_ok < t.size:
+        t, dx, dy, dz = t[ok], dx[ok], dy[ok], dz[ok]
+    return _Deltas(t, dx, dy, dz, int(ok.size - n_ok))
 
 
 def active_reference_window(reference: pd.DataFrame, min_speed_m_s: float = 0.05) -> Window:
@@ -192,15 +209,17 @@ def tracking_error(
         laps: also compute per-lap figures (laps found by :func:`detect_laps`).
     """
     win = Window.of(window)
-    if len(reference) == 0 or not np.isfinite(reference[["x", "y"]].to_numpy(np.float64)).any():
+    if len(reference) == 0 or not (np.isfinite(reference["x"].to_numpy(np.float64)).any()
+                                   and np.isfinite(reference["y"].to_numpy(np.float64)).any()):
         return NotApplicable("the reference has no finite x, y samples")
     got = _errors(position, reference, win, max_gap_s)
     if isinstance(got, NotApplicable):
         return got
-    t, d, excluded = got
-    e_xy = np.hypot(d[:, 0], d[:, 1])
-    e_z = np.abs(d[:, 2])
-    e_3 = np.sqrt(e_xy**2 + e_z**2)
+    t, excluded = got.t, got.excluded
+    sq_xy = got.dx * got.dx + got.dy * got.dy
+    sq_3 = sq_xy + got.dz * got.dz
+    e_xy, e_3 = np.sqrt(sq_xy), np.sqrt(sq_3)
+    e_z = np.abs(got.dz)
     lap_rows: list[LapTracking] = []
     laps_reason: str | None = "not requested"
     if laps:
@@ -213,7 +232,7 @@ def tracking_error(
                 lap_rows.append(LapTracking(len(lap_rows) + 1, a, b, ErrorStats.of(e_xy[m]),
                                             ErrorStats.of(e_3[m]), int(m.sum())))
     return TrackingResult(
-        xy=ErrorStats.of(e_xy), z=ErrorStats.of(e_z), error_3d=ErrorStats.of(e_3),
+        xy=ErrorStats.of(e_xy, sq_xy), z=ErrorStats.of(e_z), error_3d=ErrorStats.of(e_3, sq_3),
         samples=int(t.size), samples_excluded=excluded, window=win,
         position_source=position_source, reference_source=reference_source,
         laps=tuple(lap_rows), laps_reason=laps_reason)
