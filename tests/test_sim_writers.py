@@ -772,3 +772,12 @@ def test_vehicle_settings_go_into_the_manifest(tmp_path: Path, result: SimResult
     np.testing.assert_array_equal(esc["esc[6].esc_rpm"], np.round(rpm["rpm5"]).astype(np.int32))
     assert (esc["esc[4].esc_rpm"] == 0).all()
     assert u.initial_parameters["PWM_MAIN_FUNC7"] == 105
+
+
+def test_same_result_gives_the_same_bytes(tmp_path: Path, result: SimResult,
+                                          trial_dir: Path) -> None:
+    again = write_trial(result, tmp_path / "again")
+    names = ["flight.ulg", "mocap.csv", "onboard.mcap", "rig_force.csv", "trial.toml",
+             "ground_truth.json"]
+    for name in names:
+        assert (again / name).read_bytes() == (trial_dir / name).read_bytes(), name
