@@ -44,10 +44,12 @@ __all__ = [
     "CampaignResult",
     "TrialInput",
     "TrialOutcome",
+    "campaign_check",
     "discover",
     "input_hash",
     "process_trial",
     "run_campaign",
+    "run_parallel",
     "write_index",
 ]
 
@@ -358,7 +360,7 @@ def _warm_imports() -> None:
     import ductam_logs.reports.html  # noqa: F401
 
 
-def _run_all(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: int,
+def run_parallel(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: int,
              scheduler: str | None) -> Iterator[tuple[int, Any]]:
     """Run ``fn(*args)`` for every call; yields (index, result or exception) as they finish."""
     if not calls:
@@ -466,7 +468,7 @@ def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
     if isinstance(value, str):
         return esc(value), esc(value)
     v = value * scale
-    return esc(f"{v:.3g}" if abs(v) < 1e4 else f"{v:.0f}"), esc(repr(v))
+    return esc(f"{v:.3g}" if abs(v) < 1e3 else f"{v:.0f}"), esc(repr(v))
 
 
 def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Sequence[Path],
@@ -594,7 +596,7 @@ def run_campaign(root: Path, options: CampaignOptions,
     for o in outcomes.values():
         bar.step(o.key, "unchanged")
     calls = [(process_trial, (t, str(out), options.formats, d)) for t, d in todo]
-    for i, result in _run_all(calls, options.jobs, options.scheduler):
+    for i, result in run_parallel(calls, options.jobs, options.scheduler):
         trial, digest = todo[i]
         if isinstance(result, BaseException):
             result = TrialOutcome(trial.key, str(trial.path), ok=False, input_hash=digest,
@@ -614,7 +616,7 @@ def run_campaign(root: Path, options: CampaignOptions,
             if not (out / name).is_file() or any(o.key in redone for o in g):
                 calls_c.append((_compare, (tuple(o.path for o in g), tuple(o.key for o in g),
                                            str(out))))
-        for _, result in _run_all(calls_c, options.jobs, options.scheduler):
+        for _, result in run_parallel(calls_c, options.jobs, options.scheduler):
             if isinstance(result, BaseException):
                 bar.message(f"comparison failed: {type(result).__name__}: {result}")
     frame = _metric_table(ordered)

@@ -47,7 +47,7 @@ def format_value(value: float | str | None, unit: str = "") -> str:
     if isinstance(value, float):
         if not math.isfinite(value):
             return '<span class="na">n/a</span>'
-        text = f"{value:.4g}" if abs(value) < 1e5 else f"{value:.0f}"
+        text = f"{value:.4g}" if abs(value) < 1e3 else f"{value:.0f}"
         return esc(text)
     return esc(value)
 

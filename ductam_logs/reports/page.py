@@ -73,6 +73,8 @@ ERROR_HOOK = """
   window.addEventListener("unhandledrejection", function (e) { note("rejection: " + e.reason); });
   document.addEventListener("securitypolicyviolation", function (e) {
     note("csp: " + e.violatedDirective + " " + e.blockedURI); });
+  document.addEventListener("DOMContentLoaded", function () {
+    document.documentElement.setAttribute("data-ready", "1"); });
 })();
 """
 
@@ -99,7 +101,7 @@ SORT_SCRIPT = """
       });
     });
   });
-  document.documentElement.setAttribute("data-ready", "1");
+  document.documentElement.setAttribute("data-sortable", "1");
 })();
 """
 
