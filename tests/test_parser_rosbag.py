@@ -524,3 +524,25 @@ def test_ros2_bag_version8_without_definitions_reads_mavros(tmp_path: Path) -> N
             w.write(conn, k * NS, M2.ser(M2.esc_status(k * NS, [1, 2, 3, 4, -5 * k, 6])))
     rpm = one(parse(tmp_path / "bag"), StreamKind.RPM).data
     np.testing.assert_allclose(rpm["rpm5"], [-5, -10, -15])
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_corrupted_storage_in_a_bag_directory_keeps_what_is_readable(tmp_path: Path,
+                                                                     storage: str) -> None:
+    bag = write_rosbag2(tmp_path / "bag", mocap_entries(M2, 300), storage)
+    f = next(p for p in bag.iterdir() if p.suffix in (".mcap", ".db3"))
+    raw = bytearray(f.read_bytes())
+    mid = len(raw) // 2
+    raw[mid: mid + 200] = b"\xff" * 200
+    f.write_bytes(bytes(raw))
+    data = parse(bag, clock_offset_s=0.0)
+    pos = one(data, StreamKind.POSITION, "vehicle").data
+    assert 50 < len(pos) < 300
+    # what is kept are exact rows as written: sample k has stamp 5 + k/100 s and x = 1 + k
+    k = np.round((pos["t"].to_numpy() - 5.0) * 100)
+    np.testing.assert_allclose(pos["x"], 1.0 + k)
+    np.testing.assert_allclose(pos["t"], 5.0 + k / 100, atol=1e-9)
+    assert any(i.kind is IssueKind.CORRUPTION for i in data.issues)
+    (lost,) = [i for i in data.issues if "metadata.yaml announces 600" in i.message]
+    kept = sum(s.samples for s in data.streams if s.kind is StreamKind.POSITION)
+    assert lost.kind is IssueKind.SAMPLES_LOST and lost.count == 600 - kept

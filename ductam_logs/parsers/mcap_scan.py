@@ -299,7 +299,7 @@ def damage_issues(path: Path, scan: McapScan, source_id: str,
     what = "truncated" if d.truncated else "corrupted"
     extra = []
     if d.salvaged:
-        extra.append(f"{d.salvaged} recovered from the cut chunk")
+        extra.append(f"{d.salvaged} recovered from the damaged chunk")
     if d.resumed:
         extra.append(f"{d.resumed} read after the damage through the chunk index")
     if lost > 0:

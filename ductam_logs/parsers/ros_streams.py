@@ -141,6 +141,10 @@ class TopicCollector:
             g.log_ns.append(log_ns)
             g.values.append(values)
 
+    def reset(self) -> None:
+        """Forget everything collected (the source is about to be read another way)."""
+        self._topics.clear()
+
     def drop_topic(self, topic: str) -> None:
         """Forget everything collected for ``topic`` (it is about to be read again)."""
         self._topics.pop(topic, None)

@@ -166,20 +166,40 @@ def _read_any(path: Path, options: ParseOptions, collector: TopicCollector,
     state.ros_version = 1 if head.startswith(ROS1_MAGIC) else 2
     try:
         return _read_with_rosbags([path], options, collector, state, source_id, is_dir)
-    except AnyReaderError as err:
-        reason = str(err) or type(err).__name__
-        if head.startswith(MCAP_MAGIC):
-            return _read_mcap_scan([path], options, collector, state, source_id, reason)
-        if head.startswith(ROS1_MAGIC):
-            from ductam_logs.parsers.ros1_scan import read_ros1_scan
+    except ParseError:
+        raise
+    except Exception as err:  # AnyReaderError, or rosbags failing mid-read on damaged bytes
+        reason = (str(err) or type(err).__name__) if isinstance(err, AnyReaderError) \
+            else f"{type(err).__name__}: {err}"
+        collector.reset()
+        state.read.clear()
+        state.issues.clear()
+        try:
+            return _read_fallback(path, head, options, collector, state, source_id, reason)
+        except ParseError as perr:
+            raise ParseError(path, f"cannot read bag: {reason} ({perr.reason})") from err
 
-            return read_ros1_scan(path, options, collector, state, source_id, reason)
-        if is_dir:
-            files = sorted(path.glob("*.mcap"))
-            if files and "metadata" not in reason.lower():
-                return _read_mcap_scan(files, options, collector, state, source_id, reason,
-                                       announced=_metadata_total(path))
-        raise ParseError(path, f"cannot read bag: {reason}") from err
+
+def _read_fallback(path: Path, head: bytes, options: ParseOptions, collector: TopicCollector,
+                   state: _ReadState, source_id: str, reason: str) -> list[_Conn]:
+    """Our record readers, for files rosbags refused or stopped in."""
+    if head.startswith(MCAP_MAGIC):
+        return _read_mcap_scan([path], options, collector, state, source_id, reason)
+    if head.startswith(ROS1_MAGIC):
+        from ductam_logs.parsers.ros1_scan import read_ros1_scan
+
+        return read_ros1_scan(path, options, collector, state, source_id, reason)
+    if head.startswith(SQLITE_MAGIC):
+        return _read_sqlite_scan([path], options, collector, state, source_id, reason)
+    if path.is_dir():
+        total = _metadata_total(path)
+        if files := sorted(path.glob("*.mcap")):
+            return _read_mcap_scan(files, options, collector, state, source_id, reason,
+                                   announced=total)
+        if files := sorted(path.glob("*.db3")):
+            return _read_sqlite_scan(files, options, collector, state, source_id, reason,
+                                     announced=total)
+    raise ParseError(path, "no storage file to read directly")
 
 
 def _read_with_rosbags(paths: Sequence[Path], options: ParseOptions, collector: TopicCollector,
@@ -421,6 +441,74 @@ def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: Top
             IssueKind.SAMPLES_LOST, source_id,
             f"metadata.yaml announces {announced} messages, {total_read} could be read",
             count=announced - total_read))
+    return _merge_conns(conns)
+
+
+def _read_sqlite_scan(files: Sequence[Path], options: ParseOptions,
+                      collector: TopicCollector, state: _ReadState, source_id: str, reason: str,
+                      announced: int | None = None) -> list[_Conn]:
+    """Read ROS 2 ``.db3`` files block by block (rosbags refused or stopped: damaged)."""
+    import sqlite3
+
+    from rosbags.typesys import get_types_from_msg
+
+    from ductam_logs.parsers.ros_types import typestore
+    from ductam_logs.parsers.sqlite_scan import scan_sqlite
+
+    conns: list[_Conn] = []
+    total = 0
+    for f in files:
+        try:
+            scan = scan_sqlite(f)
+        except sqlite3.DatabaseError as err:
+            raise ParseError(f, f"unreadable SQLite storage: {err}") from err
+        store = typestore(2)
+        for typ, text in scan.definitions.items():
+            try:
+                store.register(get_types_from_msg(text, typ))
+            except Exception:  # conflicts with the store's definitions: keep the store's
+                continue
+        state.storage = "ros2 sqlite3 (read block by block)"
+        counts = Counter(t for t, _, _ in scan.messages)
+        file_conns = _merge_conns(_Conn(name, typ, counts[tid])
+                                  for tid, (name, typ) in scan.topics.items())
+        conns.extend(file_conns)
+        _tf_restriction(options, file_conns, collector)
+        wanted = _wanted(file_conns, options, collector)
+        for tid, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):
+            name, typ = scan.topics.get(tid, ("", ""))
+            spec = spec_for(typ)
+            if name not in wanted or spec is None:
+                continue
+            state.read[name] += 1
+            try:
+                msg = store.deserialize_cdr(raw, typ)
+            except Exception as err:  # bad bytes in a message
+                collector.fail(name, typ, spec, err)
+                continue
+            collector.add(name, typ, spec, msg, t_ns)
+        total += len(scan.messages)
+        if scan.messages:
+            times = [m[1] for m in scan.messages]
+            state.start_ns = min(times) if state.start_ns is None else min(state.start_ns,
+                                                                           min(times))
+            state.end_ns = max(times) if state.end_ns is None else max(state.end_ns, max(times))
+        if scan.failed_blocks:
+            state.issues.append(DataQualityIssue(
+                IssueKind.CORRUPTION, source_id,
+                f"{f.name} is damaged ({scan.first_error}; rosbags: {reason}): "
+                f"{scan.failed_blocks} blocks of up to 256 messages unreadable; kept "
+                f"{len(scan.messages)} readable messages", count=0))
+        else:
+            state.issues.append(DataQualityIssue(
+                IssueKind.OTHER, source_id,
+                f"rosbags could not open {f.name} ({reason}); read it directly: "
+                f"{len(scan.messages)} messages"))
+    if announced is not None and total < announced:
+        state.issues.append(DataQualityIssue(
+            IssueKind.SAMPLES_LOST, source_id,
+            f"metadata.yaml announces {announced} messages, {total} could be read",
+            count=announced - total))
     return _merge_conns(conns)
 
 
