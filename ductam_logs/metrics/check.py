@@ -34,6 +34,8 @@ __all__ = [
     "Observation",
     "evaluate_claims",
     "exact_value",
+    "observations_from_metrics",
+    "rig_variant",
 ]
 
 
@@ -273,3 +275,47 @@ def evaluate_claims(
         else:
             out.append(_comparison(c, observations))
     return CheckReport(tuple(out))
+
+
+def rig_variant(source: str) -> str | None:
+    """``scale`` / ``stand`` when a rig source or topic name says so, else None."""
+    low = source.lower()
+    for name in ("scale", "stand"):
+        if name in low:
+            return name
+    return None
+
+
+def observations_from_metrics(
+    values: Mapping[str, Any],
+    scenario: str,
+    mode: str,
+    *,
+    seed: int | None = None,
+    setup: Mapping[str, float] | None = None,
+    trial: str = "",
+    variant: str | None = None,
+) -> tuple[Observation, ...]:
+    """Observations of one trial's metrics JSON.
+
+    A force-rig trial that logged several rigs gives one observation per rig (its
+    ``max_push_force_g`` etc. are that rig's), labelled by :func:`rig_variant` of the rig's
+    source; ``variant`` overrides the label of a single-rig trial.
+    """
+    base = dict(values)
+    rigs = base.get("rigs") or []
+    su = MappingProxyType(dict(setup or {}))
+    if len(rigs) <= 1:
+        label = variant or (rig_variant(rigs[0]["source"]) if rigs else None) or (
+            rig_variant(trial) if scenario == "force-rig" else None)
+        return (Observation(scenario, mode, MappingProxyType(base), label, seed, su, trial),)
+    out = []
+    for rig in rigs:
+        v = dict(base)
+        v["max_push_force_g"] = rig["max_push_force_g"]
+        v["max_pull_force_g"] = rig["max_pull_force_g"]
+        v["equivalent_pitch_push_deg"] = rig.get("equivalent_pitch_push_deg")
+        v["equivalent_pitch_pull_deg"] = rig.get("equivalent_pitch_pull_deg")
+        out.append(Observation(scenario, mode, MappingProxyType(v), rig_variant(rig["source"]),
+                               seed, su, f"{trial}[{rig['source']}]"))
+    return tuple(out)

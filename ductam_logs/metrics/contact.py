@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 from scipy.signal import butter, sosfiltfilt
+from scipy.spatial.transform import Rotation
 
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.base import NotApplicable, SourceRole, Window, select_stream
@@ -423,10 +424,13 @@ def contacts_from_object_motion(
                        att.data[["qw", "qx", "qy", "qz"]].to_numpy(np.float64), 0.2)
         qok = np.all(np.isfinite(q), axis=1)
         if qok.sum() > 20:
+            # rotation vector relative to the first orientation, filtered, then differentiated
+            # (a rate magnitude from noisy sample-to-sample angles would be biased upward)
             qf = np.where(qok[:, None], q, q[qok][0])
-            dots = np.abs(np.sum(qf[1:] * qf[:-1], axis=1)).clip(0, 1)
-            rate = np.concatenate([[0.0], 2 * np.arccos(dots) / dt_s])
-            rate = _lowpass(rate[:, None], dt_s, cutoff_hz)[:, 0]
+            r = Rotation.from_quat(qf, scalar_first=True)
+            rv = (r[0].inv() * r).as_rotvec()
+            rv = _lowpass(rv, dt_s, cutoff_hz)
+            rate = np.linalg.norm(np.gradient(rv, dt_s, axis=0), axis=1)
             moving |= rate > min_rate_rad_s
     p_v = interp_columns(veh.data, grid, ["x", "y", "z"], 0.2)
     near = np.linalg.norm(p_v - p_o, axis=1) <= max_distance_m

@@ -421,7 +421,10 @@ def _to_json(m: TrialMetrics) -> dict[str, Any]:
         f.put("equivalent_thrust_push_g", best.push_tilt.thrust_g)
         f.put("equivalent_thrust_pull_g", pull.pull_tilt.thrust_g)
         f.put("rigs", [{"source": r.source, "max_push_force_g": r.max_push_g,
-                        "max_pull_force_g": r.max_pull_g, "samples": r.samples}
+                        "max_pull_force_g": r.max_pull_g,
+                        "equivalent_pitch_push_deg": r.push_tilt.pitch_deg,
+                        "equivalent_pitch_pull_deg": r.pull_tilt.pitch_deg,
+                        "samples": r.samples}
                        for r in m.rigs])
     f.put("issues", m.issues)
     f.put("notes", list(m.notes))
