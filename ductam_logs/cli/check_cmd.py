@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     if args.runs < 1:
         raise UsageError("--runs", f"must be >= 1, got {args.runs}")
     jobs = args.jobs if args.jobs > 0 else (os.cpu_count() or 1)
-    obs = []
+    obs: list[Any] = []
     errors: list[str] = []
     if args.paths:
         for path in _trial_paths(args.paths):
