@@ -122,6 +122,8 @@ def test_frame_transforms_and_poses_in_frame_name_bodies(tmp_path: Path) -> None
     np.testing.assert_allclose(one(data, StreamKind.POSITION, "boxes_1").data["x"], 2.0)
     only = parse(tmp_path / "tf.mcap", topics=("door",))
     assert {s.body for s in only.streams} == {"door"}
+    boxes = parse(tmp_path / "tf.mcap", topics=("/markers/boxes",))
+    assert {s.body for s in boxes.streams} == {"boxes_0", "boxes_1"}
 
 
 def test_ros_types_as_json_use_the_bag_conversions(tmp_path: Path) -> None:

@@ -176,16 +176,17 @@ class McapJsonParser:
         topic_of = {cid: ch.topic for cid, ch in scan.channels.items()}
         schema_of = {cid: (scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas
                            else "") for cid, ch in scan.channels.items()}
-        specs: dict[int, MessageSpec] = {}
-        for cid, ch in scan.channels.items():
-            spec = json_spec(schema_of[cid])
-            if spec is not None and ch.message_encoding == "json" and (
-                    not options.topics or ch.topic in options.topics
-                    or spec.role == "tf"):
-                specs[cid] = spec
         frames = [t for t in options.topics if t not in set(topic_of.values())]
         if frames:
             collector.restrict_tf_frames(frames)
+        specs: dict[int, MessageSpec] = {}
+        for cid, ch in scan.channels.items():
+            spec = json_spec(schema_of[cid])
+            if spec is None or ch.message_encoding != "json":
+                continue
+            if (not options.topics or ch.topic in options.topics
+                    or (frames and spec.role == "tf")):
+                specs[cid] = spec
         counts: Counter[int] = Counter()
         for m in sorted(scan.messages, key=lambda m: m.log_time):
             counts[m.channel_id] += 1
