@@ -176,6 +176,11 @@ def test_tf_child_frames_become_bodies_and_bodies_option_restricts(tmp_path: Pat
     only = parse(bag, bodies={"DuctAM_link": "vehicle"})
     assert {s.body for s in only.streams} == {"vehicle"}
     assert len(one(only, StreamKind.POSITION, "vehicle").data) == 4
+    # bodies naming no child frame (e.g. a mocap subject) restrict nothing
+    other = parse(bag, bodies={"SomeSubject": "vehicle"})
+    assert {s.body for s in other.streams} == {"DuctAM_link", "cart", "camera"}
+    frames = parse(bag, topics=("cart", "/tf"))
+    assert {s.body for s in frames.streams} == {"cart"}
 
 
 # ------------------------------------------------------------------------ sensors

@@ -176,7 +176,8 @@ class McapJsonParser:
         topic_of = {cid: ch.topic for cid, ch in scan.channels.items()}
         schema_of = {cid: (scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas
                            else "") for cid, ch in scan.channels.items()}
-        frames = [t for t in options.topics if t not in set(topic_of.values())]
+        frames = [t for t in options.topics
+                  if t not in set(topic_of.values()) and not t.startswith("/")]
         if frames:
             collector.restrict_tf_frames(frames)
         specs: dict[int, MessageSpec] = {}

@@ -172,7 +172,7 @@ def read_ros1_scan(path: Path, options: ParseOptions, collector: TopicCollector,
     from rosbags.typesys import get_types_from_msg
 
     from ductam_logs.parsers.ros_types import typestore
-    from ductam_logs.parsers.rosbag import _Conn, _tf_restriction, _wanted
+    from ductam_logs.parsers.rosbag import _Conn, _wanted
 
     try:
         scan = scan_ros1(path)
@@ -195,7 +195,6 @@ def read_ros1_scan(path: Path, options: ParseOptions, collector: TopicCollector,
         n = counts[cid] + (have.announced if have else 0)
         by_topic[c.topic] = _Conn(c.topic, base_type(c.msgtype), n)
     conns = list(by_topic.values())
-    _tf_restriction(options, conns, collector)
     wanted = _wanted(conns, options, collector)
     for cid, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):
         mc = scan.connections.get(cid)

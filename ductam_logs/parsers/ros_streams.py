@@ -168,6 +168,7 @@ class TopicCollector:
         """Build all streams, name bodies, apply the clock; issues for everything left out."""
         issues: list[DataQualityIssue] = []
         pending: list[_Pending] = []
+        named_frames = self._named_tf_frames()
         for entry in self._topics.values():
             if entry.failures:
                 issues.append(DataQualityIssue(
@@ -176,6 +177,8 @@ class TopicCollector:
                     f"({entry.msgtype}) could not be decoded; first error: {entry.first_error}",
                     stream=entry.topic, count=entry.failures))
             for group, g in entry.groups.items():
+                if named_frames and entry.spec.role == "tf" and group not in named_frames:
+                    continue
                 pending.extend(self._build(entry, group, g, issues))
         pending.sort(key=lambda p: _ROLE_RANK.get(p.role, 3))  # stable: poses first
         use_header, shift = self._log_to_header_shift(pending)
@@ -216,6 +219,11 @@ class TopicCollector:
                                   topic=p.topic, clock=clock))
         read = {e.topic: e.messages for e in self._topics.values()}
         return CollectedStreams(tuple(streams), tuple(issues), clock, read)
+
+    def _named_tf_frames(self) -> frozenset[str]:
+        """TF child frames that ``bodies`` names (then the other frames are left out)."""
+        frames = {g for e in self._topics.values() if e.spec.role == "tf" for g in e.groups}
+        return frozenset(frames & set(self._options.bodies))
 
     def _log_to_header_shift(self, pending: Sequence[_Pending]) -> tuple[bool, int]:
         """(header clock used?, median stamp - log time in ns over rows with a stamp)."""

@@ -134,24 +134,12 @@ def _wanted(conns: Sequence[_Conn], options: ParseOptions,
         return known
     topics = {c.topic for c in conns}
     chosen = {t for t in options.topics if t in topics}
-    frames = [t for t in options.topics if t not in topics]
+    frames = [t for t in options.topics if t not in topics and not t.startswith("/")]
     tf_topics = {c.topic for c in conns if (s := spec_for(c.msgtype)) and s.role == "tf"}
     if frames:
         chosen |= tf_topics
         collector.restrict_tf_frames(frames)
     return chosen & known
-
-
-def _tf_restriction(options: ParseOptions, conns: Sequence[_Conn],
-                    collector: TopicCollector) -> None:
-    """``bodies`` naming TF child frames restricts TF to those frames."""
-    if options.topics or not options.bodies:
-        return
-    topics = {c.topic for c in conns}
-    frames = [k for k in options.bodies if k not in topics and not k.startswith("/")]
-    tf = any((s := spec_for(c.msgtype)) and s.role == "tf" for c in conns)
-    if frames and tf:
-        collector.restrict_tf_frames(frames)
 
 
 def _read_any(path: Path, options: ParseOptions, collector: TopicCollector,
@@ -215,7 +203,6 @@ def _read_with_rosbags(paths: Sequence[Path], options: ParseOptions, collector: 
             state.start_ns, state.end_ns = reader.start_time, reader.end_time
         conns = _merge_conns(_Conn(c.topic, c.msgtype, int(c.msgcount))
                              for c in reader.connections)
-        _tf_restriction(options, conns, collector)
         wanted = _wanted(conns, options, collector)
         selected = [c for c in reader.connections if c.topic in wanted]
         if selected:
@@ -406,7 +393,6 @@ def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: Top
                   else "", (scan.announced or {}).get(cid, counts[cid]))
             for cid, ch in scan.channels.items())
         conns.extend(file_conns)
-        _tf_restriction(options, file_conns, collector)
         wanted = _wanted(file_conns, options, collector)
         for m in sorted(scan.messages, key=lambda m: m.log_time):
             ch = scan.channels.get(m.channel_id)
@@ -473,7 +459,6 @@ def _read_sqlite_scan(files: Sequence[Path], options: ParseOptions,
         file_conns = _merge_conns(_Conn(name, typ, counts[tid])
                                   for tid, (name, typ) in scan.topics.items())
         conns.extend(file_conns)
-        _tf_restriction(options, file_conns, collector)
         wanted = _wanted(file_conns, options, collector)
         for tid, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):
             name, typ = scan.topics.get(tid, ("", ""))
