@@ -19,6 +19,7 @@ __all__ = ["SCENARIOS", "SCENARIO_MODULES", "get_scenario"]
 SCENARIO_MODULES: Final = MappingProxyType({
     "figure8": "figure8",
     "force-rig": "force_rig",
+    "force-rig-scale": "force_rig_scale",  # the digital-scale rig (force_rig.py)
     "cart": "cart",
     "door": "door",
     "drawer": "drawer",

@@ -1,0 +1,202 @@
+"""Pieces shared by the interaction scenarios (cart, door, drawer, crate, force rig).
+
+* :class:`PushPath`: the mission's reference for a push (or a pull): hover, a minimum-jerk
+  approach to a stand-off point, then the reference advances at a constant speed along the
+  push direction into (or away from) the object up to a goal, with an optional feed-forward
+  acceleration (the planned contact force / m) while it advances, then holds the goal.
+  The vehicle only gets as far as the forces let it: against an object that does not give way
+  the position error grows and, with it, the commanded force (ducts) or tilt (quad).
+* :func:`tilt_abort`: the abort rule of the interaction trials (the pilot's kill switch).
+* outcome helpers: pitch statistics, the first contact, yaw change.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.sim.result import ContactTruth
+from ductam_logs.sim.scenarios.base import AbortInput, AbortRule, GuidanceInput, RunRecord
+from ductam_logs.sim.trajectories import RefTable
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+__all__ = [
+    "PushGuidance",
+    "PushPath",
+    "contacts_of",
+    "max_abs_pitch",
+    "merged_contact",
+    "tilt_abort",
+    "window",
+    "yaw_change",
+]
+
+
+@dataclass(frozen=True)
+class PushPath:
+    """A straight push along the horizontal direction ``yaw_path_rad`` (world).
+
+    Attributes:
+        start_m: hover point (x, y, z), m; the vehicle starts there.
+        yaw_rad: yaw reference (the vehicle faces this way), rad.
+        yaw_path_rad: direction of the push in the world, rad (pull missions point it away
+            from the object).
+        approach_start_s / approach_s: the minimum-jerk approach starts then and lasts this
+            long, s.
+        approach_m: length of the approach along the path, m.
+        push_speed_m_s: speed at which the reference then advances, m/s.
+        push_m: how far the reference advances after the approach, m (then it holds).
+        feedforward_m_s2: reference acceleration along the path while it advances (a planned
+            contact force divided by the mass), m/s^2.
+    """
+
+    start_m: tuple[float, float, float]
+    yaw_rad: float
+    yaw_path_rad: float
+    approach_start_s: float
+    approach_s: float
+    approach_m: float
+    push_speed_m_s: float
+    push_m: float
+    feedforward_m_s2: float = 0.0
+
+    @property
+    def push_start_s(self) -> float:
+        return self.approach_start_s + self.approach_s
+
+    @property
+    def push_end_s(self) -> float:
+        return self.push_start_s + self.push_m / self.push_speed_m_s
+
+    def sample(self, t: FloatArray) -> RefTable:
+        t = np.asarray(t, dtype=np.float64)
+        s = np.clip((t - self.approach_start_s) / self.approach_s, 0.0, 1.0)
+        inside = (t > self.approach_start_s) & (t < self.push_start_s)
+        dist = self.approach_m * (10 * s**3 - 15 * s**4 + 6 * s**5)
+        speed = self.approach_m * (30 * s**2 - 60 * s**3 + 30 * s**4) / self.approach_s * inside
+        acc = self.approach_m * (60 * s - 180 * s**2 + 120 * s**3) / self.approach_s**2 * inside
+        pushing = (t >= self.push_start_s) & (t < self.push_end_s)
+        tp = np.clip(t - self.push_start_s, 0.0, self.push_m / self.push_speed_m_s)
+        dist = dist + self.push_speed_m_s * tp
+        speed = np.where(pushing, self.push_speed_m_s, speed)
+        acc = np.where(pushing, self.feedforward_m_s2, acc)
+        c, sn = math.cos(self.yaw_path_rad), math.sin(self.yaw_path_rad)
+        p = np.empty((t.size, 3))
+        p[:, 0] = self.start_m[0] + c * dist
+        p[:, 1] = self.start_m[1] + sn * dist
+        p[:, 2] = self.start_m[2]
+        v = np.zeros((t.size, 3))
+        v[:, 0], v[:, 1] = c * speed, sn * speed
+        a = np.zeros((t.size, 3))
+        a[:, 0], a[:, 1] = c * acc, sn * acc
+        return RefTable(t, p, v, a, np.full(t.size, self.yaw_rad), np.zeros(t.size))
+
+
+def tilt_abort(limit_deg: float = 60.0) -> AbortRule:
+    """The interaction trials' kill rule: CoM below 5 cm or tilt beyond ``limit_deg`` (the
+    vehicle is out of control: a pilot kills it well before it flips)."""
+    lim = math.radians(limit_deg)
+
+    def rule(a: AbortInput) -> tuple[BoolArray, str]:
+        tilt = np.arccos(np.clip(a.state.rot[:, 2, 2], -1.0, 1.0))
+        bad = (a.state.p[:, 2] < 0.05) | (tilt > lim)
+        return bad, f"unstable: tilt beyond {limit_deg:.0f} deg or CoM below 5 cm (kill switch)"
+
+    return rule
+
+
+
+def contacts_of(record: RunRecord, body: str) -> tuple[ContactTruth, ...]:
+    """The true contact intervals with ``body``."""
+    return tuple(c for c in record.contacts if c.body == body)
+
+
+def merged_contact(contacts: tuple[ContactTruth, ...], gap_s: float = 0.15
+                   ) -> ContactTruth | None:
+    """The longest contact after merging intervals separated by less than ``gap_s`` (a
+    bouncing pad), with duration-weighted mean and overall peak force."""
+    if not contacts:
+        return None
+    groups: list[list[ContactTruth]] = [[contacts[0]]]
+    for c in contacts[1:]:
+        if c.start_s - groups[-1][-1].end_s <= gap_s:
+            groups[-1].append(c)
+        else:
+            groups.append([c])
+    best = max(groups, key=lambda g: g[-1].end_s - g[0].start_s)
+    weights = np.array([max(c.duration_s, 1e-3) for c in best])
+    mean = float(np.sum(weights * [c.mean_force_n for c in best]) / weights.sum())
+    return ContactTruth(body=best[0].body, start_s=best[0].start_s, end_s=best[-1].end_s,
+                        mean_force_n=mean, peak_force_n=max(c.peak_force_n for c in best))
+
+
+def window(record: RunRecord, start_s: float, end_s: float) -> BoolArray:
+    """Mask of the truth samples in [start_s, end_s]."""
+    return (record.t >= start_s) & (record.t <= end_s)
+
+
+def max_abs_pitch(record: RunRecord) -> float:
+    """Largest |pitch| of the run, rad."""
+    return float(np.max(np.abs(record.euler[:, 1]))) if record.t.size else 0.0
+
+
+class PushGuidance:
+    """The interaction missions' guidance (runs every step before the controller).
+
+    * Duct mode only: while the reference advances and the head touches the object (the
+      contact flag of the last step; for a rope, from its first tension on:
+      ``feed_after_first_contact``), the planned contact force is fed forward as a reference
+      acceleration along the push (``feedforward_m_s2``). It lies along x_d, so
+      the decomposition of Eq. 11-13 hands it entirely to the ducts and the airframe stays
+      level. A quadrotor cannot feed a horizontal force forward without tilting into the
+      object before touching it, so the quad-mode benchmark flies the same position reference
+      without it: its push comes from the growing position error alone (Eq. 7 -> tilt).
+    * ``yaw_follows_contact``: after the first contact the yaw reference follows the estimated
+      yaw (a yaw-compliant contact mode), so what turns the vehicle is the contact torque on
+      its flat head, not the controller.
+    * Logs "contact with <object>" at each run's first contact and "contact lost" when it ends.
+    * ``duct_ramp``: optional (t -> normalized duct command) for rig trials, duct mode only.
+    """
+
+    def __init__(self, n: int, path: PushPath, object_name: str, feedforward_m_s2: float = 0.0,
+                 yaw_follows_contact: bool = False, feed_after_first_contact: bool = False,
+                 duct_ramp: Callable[[float], float] | None = None) -> None:
+        self.path = path
+        self.object_name = object_name
+        self.ff = feedforward_m_s2
+        self.yaw_follows = yaw_follows_contact
+        self.ff_tension = feed_after_first_contact
+        self.duct_ramp = duct_ramp
+        self.touched = np.zeros(n, dtype=bool)
+        self._dir = np.array([math.cos(path.yaw_path_rad), math.sin(path.yaw_path_rad), 0.0])
+
+    def update(self, g: GuidanceInput) -> None:
+        sp = g.setpoint
+        if self.ff and self.path.push_start_s <= g.t < self.path.push_end_s:
+            feed = g.duct & (g.in_contact | self.touched & self.ff_tension)
+            sp.a[feed] += self.ff * self._dir
+        new = g.in_contact & ~self.touched
+        if new.any():
+            g.log(new, f"contact with {self.object_name}")
+        self.touched |= g.in_contact
+        if self.yaw_follows and self.touched.any():
+            r = g.rot_est
+            yaw_est = np.arctan2(r[:, 1, 0], r[:, 0, 0])
+            sp.yaw = np.where(self.touched, yaw_est, sp.yaw)
+            sp.yaw_rate = np.where(self.touched, 0.0, sp.yaw_rate)
+        if self.duct_ramp is not None:
+            u = self.duct_ramp(g.t)
+            sp.duct_override = np.where(g.duct, u, sp.duct_override)
+
+
+def yaw_change(record: RunRecord, since_s: float) -> float:
+    """Vehicle yaw at the end minus at ``since_s`` (unwrapped), rad."""
+    yaw = np.unwrap(record.euler[:, 2])
+    i = min(int(np.searchsorted(record.t, since_s)), record.t.size - 1)
+    return float(yaw[-1] - yaw[i])
