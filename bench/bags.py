@@ -111,8 +111,7 @@ def main() -> int:
     for path in bags:
         if path.name.endswith(".md"):
             continue
-        parser = RosbagParser()
-        ours, ref = _interleaved(lambda p=path: parser.parse(p, ParseOptions()),
+        ours, ref = _interleaved(lambda p=path: RosbagParser().parse(p, ParseOptions()),
                                  _rosbags_reference(path), args.runs)
         print(f"{path.name:40s} {ours:8.3f} {ref:8.3f} {ours / ref:6.2f}  rosbags AnyReader "
               "+ deserialize")
