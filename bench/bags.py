@@ -21,6 +21,7 @@ import statistics
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parents[1]
@@ -111,7 +112,7 @@ def main() -> int:
     for path in bags:
         if path.name.endswith(".md"):
             continue
-        ours, ref = _interleaved(lambda p=path: RosbagParser().parse(p, ParseOptions()),
+        ours, ref = _interleaved(partial(RosbagParser().parse, path, ParseOptions()),
                                  _rosbags_reference(path), args.runs)
         print(f"{path.name:40s} {ours:8.3f} {ref:8.3f} {ours / ref:6.2f}  rosbags AnyReader "
               "+ deserialize")
