@@ -152,6 +152,8 @@ def test_pose_with_covariance_and_odometry_twist_rotated_into_world(tmp_path: Pa
     np.testing.assert_allclose(rates["wz"], 0.5)
     amcl = one(data, StreamKind.ATTITUDE, "amcl_pose").data
     assert amcl["yaw"].iloc[0] == pytest.approx(math.pi / 2)
+    by_child = parse(tmp_path / "bag", bodies={"base_link": "robot"})  # odometry child frame
+    assert {s.body for s in by_child.streams if s.topic == "/odom"} == {"robot"}
 
 
 def test_tf_child_frames_become_bodies_and_bodies_option_restricts(tmp_path: Path) -> None:

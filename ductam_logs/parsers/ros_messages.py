@@ -83,8 +83,9 @@ FloatArray = npt.NDArray[np.float64]
 Row = tuple[str, int, tuple[Any, ...]]
 NAN = float("nan")
 
-#: What a spec's body is: a pose of a named body, the vehicle (onboard data), or a force sensor.
-Role = Literal["pose", "tf", "vehicle", "force"]
+#: What a spec's body is: a pose of a named body, an odometry (named body whose rows' group is
+#: its child frame), a TF child frame, the vehicle (onboard data), or a force sensor.
+Role = Literal["pose", "odom", "tf", "vehicle", "force"]
 
 
 @dataclass(frozen=True)
@@ -266,7 +267,8 @@ def build_pose(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: st
 
 def _rows_odometry(msg: Any) -> Iterator[Row]:
     tw = msg.twist.twist
-    yield "", _hdr(msg), (*_pose_values(msg.pose.pose), *_xyz(tw.linear), *_xyz(tw.angular))
+    yield str(msg.child_frame_id), _hdr(msg), (*_pose_values(msg.pose.pose), *_xyz(tw.linear),
+                                                *_xyz(tw.angular))
 
 
 def _build_odometry(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
@@ -601,7 +603,7 @@ SPECS: dict[str, MessageSpec] = {s.typename: s for s in (
     _spec("geometry_msgs/msg/PoseWithCovarianceStamped", "pose", _rows_pose_cov, build_pose),
     _spec("geometry_msgs/msg/TransformStamped", "tf", _rows_transform, build_pose),
     _spec("tf2_msgs/msg/TFMessage", "tf", _rows_tf, build_pose),
-    _spec("nav_msgs/msg/Odometry", "pose", _rows_odometry, _build_odometry),
+    _spec("nav_msgs/msg/Odometry", "odom", _rows_odometry, _build_odometry),
     _spec("sensor_msgs/msg/Imu", "vehicle", _rows_imu, _build_imu),
     _spec("geometry_msgs/msg/TwistStamped", "vehicle", _rows_twist, _build_twist),
     _spec("geometry_msgs/msg/WrenchStamped", "force", _rows_wrench, _build_wrench),

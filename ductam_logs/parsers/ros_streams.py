@@ -17,8 +17,9 @@ Body names (``ParseOptions.bodies`` maps source names to trial bodies and always
 1. onboard data (mavros_msgs, px4_msgs, Imu, TwistStamped) belongs to the vehicle
    (``bodies[topic]`` may rename it);
 2. a pose topic (PoseStamped, PoseWithCovarianceStamped, Odometry) or a force topic
-   (WrenchStamped) is looked up in ``bodies`` by topic, then by its derived name, the last topic
-   segment that is not generic (:func:`~ductam_logs.parsers.ros_messages.topic_body_name`:
+   (WrenchStamped) is looked up in ``bodies`` by topic, (Odometry: then by child frame,) then by
+   its derived name, the last topic segment that is not generic
+   (:func:`~ductam_logs.parsers.ros_messages.topic_body_name`:
    ``/vrpn_client_node/<Subject>/pose`` -> ``<Subject>``, ``/rig/wrench`` -> ``rig``);
 3. a TF child frame (``/tf``, ``/tf_static``, TransformStamped) is looked up by frame name;
    every child frame becomes a body, unless ``bodies`` names some child frames (then only
@@ -94,6 +95,7 @@ class _Pending:
     kind: StreamKind
     role: str
     name: str          # source-side name (derived body, child frame)
+    frame: str         # TF / odometry child frame ("" otherwise)
     topic: str
     header: npt.NDArray[np.int64]  # header stamps, ns; -1 = no header, 0 = zero stamp
     log: npt.NDArray[np.int64]     # log (receive) times, ns
@@ -245,12 +247,12 @@ class TopicCollector:
         log = np.asarray(g.log_ns, dtype=np.int64)
         role = entry.spec.role
         name = group if role == "tf" else topic_body_name(entry.topic)
-        if role != "tf" and group:
+        if role == "pose" and group:
             name = f"{name}_{group}"  # several poses on one topic (foxglove.PosesInFrame)
         out: list[_Pending] = []
         for part in result.parts:
             idx = part.rows
-            out.append(_Pending(part.kind, role, name, entry.topic,
+            out.append(_Pending(part.kind, role, name, group, entry.topic,
                                 header if idx is None else header[idx],
                                 log if idx is None else log[idx], part.data))
         return out
@@ -264,7 +266,9 @@ class TopicCollector:
             if p.role == "vehicle":
                 names[key] = bodies.get(p.topic, VEHICLE)
                 continue
-            for source_name in (p.topic, p.name):
+            keys = (p.topic, p.frame, p.name) if p.frame and p.role in ("odom", "tf") \
+                else (p.topic, p.name)
+            for source_name in keys:
                 if source_name in bodies:
                     names[key] = bodies[source_name]
                     explicit.add(key)
@@ -272,13 +276,13 @@ class TopicCollector:
             else:
                 names[key] = p.name
         maps_vehicle = VEHICLE in set(bodies.values())
-        pose_keys = [k for k in names if k[0] in ("pose", "tf") and k not in explicit]
+        pose_keys = [k for k in names if k[0] in _POSE_ROLES and k not in explicit]
         for k in pose_keys:
             if names[k].lower() in VEHICLE_SUBJECTS:
                 names[k] = VEHICLE
                 maps_vehicle = True
         if not maps_vehicle and not self._options.topics and not bodies:
-            distinct = {names[k] for k in names if k[0] in ("pose", "tf")}
+            distinct = {names[k] for k in names if k[0] in _POSE_ROLES}
             if len(distinct) == 1:
                 only = distinct.pop()
                 for k in pose_keys:
@@ -308,4 +312,5 @@ def _clock_notes(pending: Sequence[_Pending]) -> tuple[list[str], int]:
 
 #: Stream order of a source: poses of named bodies (mocap) before onboard estimates, so the
 #: first attitude / position of the vehicle is the mocap's when a bag has both.
-_ROLE_RANK = {"pose": 0, "tf": 1, "force": 2, "vehicle": 3}
+_ROLE_RANK = {"pose": 0, "odom": 0, "tf": 1, "force": 2, "vehicle": 3}
+_POSE_ROLES = ("pose", "odom", "tf")
