@@ -81,13 +81,14 @@ def test_bad_parameters_scenarios_and_modes_are_sim_errors() -> None:
         with_overrides(DEFAULT_PARAMS, {"no_such_knob": 1.0})
     with pytest.raises(SimError, match="expected a finite number"):
         with_overrides(DEFAULT_PARAMS, {"gust_force_std_n": -1.0})
-    with pytest.raises(SimError, match="valid: figure8, force-rig, cart, door, drawer, crate"):
+    with pytest.raises(SimError, match="valid: figure8, force-rig") as err:
         simulate("tango", "duct")
+    assert all(name in str(err.value) for name in SCENARIOS)
     with pytest.raises(SimError, match="valid: duct, quad"):
         simulate("figure8", "hover")
     with pytest.raises(SimError, match="duration_s"):
         simulate("figure8", "duct", duration_s=-1)
-    assert SCENARIOS == ("figure8", "force-rig", "cart", "door", "drawer", "crate")
+    assert {"figure8", "force-rig", "cart", "door", "drawer", "crate"} <= set(SCENARIOS)
 
 
 # ---------------------------------------------------------------- model / controller equations

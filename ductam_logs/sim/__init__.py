@@ -165,26 +165,59 @@ def iter_batch(scenario: str, mode: str | Mode, seeds: Iterable[int],
             yield BatchRun(result=result, summary=summary_row(run_record(raw, i), raw.spec))
 
 
+def _summary_rows(scenario: str, mode: str, seeds: tuple[int, ...], chunk_size: int,
+                  overrides: dict[str, Any]) -> list[dict[str, Any]]:
+    """Summary rows of a truth-only batch (module level so worker processes can run it)."""
+    from ductam_logs.sim.build import run_record
+
+    rows: list[dict[str, Any]] = []
+    for raw in _raw_batches(scenario, mode, seeds, False, chunk_size, dict(overrides)):
+        rows.extend(summary_row(run_record(raw, i), raw.spec) for i in range(len(raw.seeds)))
+    return rows
+
+
 def simulate_batch(scenario: str, mode: str | Mode, seeds: Iterable[int], *,
-                   results: bool = True, chunk_size: int = DEFAULT_CHUNK,
+                   results: bool = True, chunk_size: int = DEFAULT_CHUNK, workers: int = 1,
                    **overrides: Any) -> BatchResult:
     """Simulate one run per seed, vectorized (``chunk_size`` runs per state array).
 
     Run ``i`` is bit-identical to ``simulate(scenario, mode, seeds[i])``. With
-    ``results=False`` only the truth is recorded and only the summary is returned (for
-    large Monte-Carlo batches).
+    ``results=False`` only the truth is recorded (at ``LoggingRates.summary_hz``) and only the
+    summary is returned (for large Monte-Carlo batches); then ``workers > 1`` splits the seeds
+    over that many processes (each one state array per chunk; same numbers as one process).
     """
     import pandas as pd
 
     from ductam_logs.sim.build import iter_results, run_record
 
+    m = _mode(mode)
     seeds_t = tuple(int(s) for s in seeds)
+    if workers < 1:
+        raise SimError("workers", f"must be >= 1, got {workers!r}")
+    if workers > 1 and results:
+        raise SimError("workers", "worker processes need results=False (summaries only)")
     kept: list[SimResult] = []
     rows: list[dict[str, Any]] = []
-    for raw in _raw_batches(scenario, mode, seeds_t, results, chunk_size, dict(overrides)):
-        for i in range(len(raw.seeds)):
-            rows.append(summary_row(run_record(raw, i), raw.spec))
-        if results:
+    if not results:
+        _prepare(scenario, dict(overrides))  # validate before forking
+        if workers == 1 or len(seeds_t) < 2:
+            rows = _summary_rows(scenario, m.value, seeds_t, chunk_size, dict(overrides))
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+
+            k = min(workers, len(seeds_t))
+            size = -(-len(seeds_t) // k)
+            parts = [seeds_t[i:i + size] for i in range(0, len(seeds_t), size)]
+            with ProcessPoolExecutor(max_workers=k) as pool:
+                futures = [pool.submit(_summary_rows, scenario, m.value, part,
+                                       min(chunk_size, len(part)), dict(overrides))
+                           for part in parts]
+                for fut in futures:
+                    rows.extend(fut.result())
+    else:
+        for raw in _raw_batches(scenario, m, seeds_t, True, chunk_size, dict(overrides)):
+            for i in range(len(raw.seeds)):
+                rows.append(summary_row(run_record(raw, i), raw.spec))
             kept.extend(iter_results(raw))
-    return BatchResult(scenario=scenario, mode=_mode(mode), seeds=seeds_t, results=tuple(kept),
+    return BatchResult(scenario=scenario, mode=m, seeds=seeds_t, results=tuple(kept),
                        summary=pd.DataFrame(rows))

@@ -1,6 +1,7 @@
 """The paper's controller (Sec. III), vectorized over runs, switchable quad/duct per run.
 
-Pipeline per step (all arrays (n, ...), world z up, body FLU):
+Pipeline per step (all arrays (n, ...), world z up, body FLU); steps 1-4 and 9 form the outer
+loop, run at ``position_rate_hz`` (100 Hz) and held in between, the rest at every physics step:
 
 1. Eq. 7, position PD cascade: ``a_d = a_r + K_v (v_r + K_p (p_r - p) - v)`` (the PD part is
    limited to ``max_accel_xy_m_s2`` horizontally).
@@ -221,16 +222,33 @@ class Controller:
         self._d_alpha = 1.0 - math.exp(-2.0 * math.pi * ctl.rate_d_lpf_hz * dt)
         t_max = 4.0 * act.rotor_max_thrust_n
         self._t_lim = (ctl.min_thrust_frac * t_max, ctl.max_thrust_frac * t_max)
+        self._outer_decim = max(1, round(1.0 / (ctl.position_rate_hz * dt)))
+        self._calls = 0
+        self._held: tuple[FloatArray, Decomposition, FloatArray, FloatArray] | None = None
 
     def step(self, sp: Setpoint, p: FloatArray, v: FloatArray, rot: FloatArray, w: FloatArray,
              duct: BoolArray) -> ControlOutput:
-        """One control step from the estimated state (p, v, rot, w) for modes ``duct`` (n,)."""
+        """One control step from the estimated state (p, v, rot, w) for modes ``duct`` (n,).
+
+        The outer loop (Eq. 7, 11-13, flatness, duct mixer) runs every ``outer_decim``-th call
+        (``ControllerParams.position_rate_hz``) and is held in between, as PX4's position
+        controller runs slower than its attitude and rate loops; the thrust (Eq. 8, with the
+        current z_B), attitude and rate loops run at every call.
+        """
         body, ctl = self.body, self.ctl
-        a_d = position_pd(sp, p, v, ctl)
-        a_c = a_d.copy()
-        a_c[:, 2] += body.gravity_m_s2
-        dec = decompose_acceleration(a_c, sp.yaw, duct)
-        rot_r = attitude_from_acceleration(dec.a_quad, sp.yaw, ctl.max_tilt_rad)
+        if self._calls % self._outer_decim == 0 or self._held is None:
+            a_d = position_pd(sp, p, v, ctl)
+            a_c = a_d.copy()
+            a_c[:, 2] += body.gravity_m_s2
+            dec = decompose_acceleration(a_c, sp.yaw, duct)
+            rot_r = attitude_from_acceleration(dec.a_quad, sp.yaw, ctl.max_tilt_rad)
+            frac = np.minimum(np.maximum(
+                np.where(dec.a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull)
+                * dec.a_duct, -1.0), 1.0)  # duct_mixer (Eq. 16), one column since k5 = k6
+            self._held = (a_d, dec, rot_r, frac)
+        else:
+            a_d, dec, rot_r, frac = self._held
+        self._calls += 1
         thrust = np.minimum(np.maximum(collective_thrust(dec.a_quad, rot, body.mass_kg),
                                        self._t_lim[0]), self._t_lim[1])
         # attitude (Eq. 10, 13) and rates (Eq. 14-15)
@@ -246,9 +264,6 @@ class Controller:
         self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha
         torque = self._j * (self._kp * w_e + self._ki * self.rate_int + self._kd * self.d_filt)
         rotor_thrust = quad_mixer(thrust, torque, body)
-        frac = np.minimum(np.maximum(
-            np.where(dec.a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull) * dec.a_duct,
-            -1.0), 1.0)  # duct_mixer (Eq. 16), one column since k5 = k6
         frac = np.where(np.isfinite(sp.duct_override), sp.duct_override, frac)
         command = np.empty((p.shape[0], 6))
         command[:, :4] = rotor_command(rotor_thrust, self.act)

@@ -168,6 +168,9 @@ class ControllerParams:
             duct thrust command per unit a_duct, m / F_max for each direction, so u = 1 is full
             push (13.41 N) and u = -1 full pull (4.31 N).
         duct_mode_switch_s: when a duct-mode run switches from quad (takeoff) to duct, s.
+        position_rate_hz: rate of the outer loop (Eq. 7, 11-13, flatness, duct mixer), 100 Hz:
+            PX4's position controller runs at the local-position rate, slower than the
+            attitude/rate loops, which run at every physics step.
     """
 
     kp_xy: float = 1.5
@@ -192,6 +195,7 @@ class ControllerParams:
     duct_gain_push: float = VEHICLE.mass_kg / ActuatorParams().duct_push_max_n
     duct_gain_pull: float = VEHICLE.mass_kg / ActuatorParams().duct_pull_max_n
     duct_mode_switch_s: float = 1.0
+    position_rate_hz: float = 100.0
 
 
 @dataclass(frozen=True)

@@ -185,10 +185,10 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
 
     # --- randomness (per run generators; see disturbances.py). IMU noise every step;
     # disturbances updated at 100 Hz (held in between); gyro bias / EKF error at 50 Hz.
-    fast = NoiseBank(seeds_t, Purpose.FAST, 6)
-    dist_bank = NoiseBank(seeds_t, Purpose.DISTURBANCE, 12, block=128)
-    slow = NoiseBank(seeds_t, Purpose.SLOW, 6, block=64)
-    mocap_noise = NoiseBank(seeds_t, Purpose.MOCAP, 3, block=64)
+    fast = NoiseBank(seeds_t, Purpose.FAST, 6, block=1024)
+    dist_bank = NoiseBank(seeds_t, Purpose.DISTURBANCE, 12, block=512)
+    slow = NoiseBank(seeds_t, Purpose.SLOW, 6, block=512)
+    mocap_noise = NoiseBank(seeds_t, Purpose.MOCAP, 3, block=512)
     slow_decim = params.decimation(50.0)
     dist_decim = params.decimation(100.0)
     ddt = dist_decim * dt
