@@ -374,7 +374,10 @@ def test_ros1_bag_and_bare_ros2_mcap_match_the_ros2_directory(tmp_path: Path) ->
     ref = parse(write_rosbag2(tmp_path / "bag", mocap_entries(M2)))
     ros1 = parse(write_rosbag1(tmp_path / "one.bag", mocap_entries(Msgs(1))))
     bare = parse(write_ros2_mcap(tmp_path / "bare.mcap", mocap_entries(M2)))
-    for other in (ros1, bare):
+    sql = write_rosbag2(tmp_path / "sql", mocap_entries(M2), "sqlite3")
+    db3 = parse(next(sql.glob("*.db3")))
+    assert db3.info.details["storage"] == "ros2 sqlite3"
+    for other in (ros1, bare, db3):
         for kind in (StreamKind.POSITION, StreamKind.ATTITUDE):
             a = one(ref, kind, "vehicle").data
             b = one(other, kind, "vehicle").data
