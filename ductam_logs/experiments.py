@@ -19,9 +19,8 @@ import shutil
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 from ductam_logs.errors import DuctamError
@@ -38,24 +37,33 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Experiment:
-    """One scenario in one mode (``variant``: a rig, passed to the simulator as an override
-    when the scenario has variants; ``overrides``: further simulator overrides)."""
+    """One scenario (the claims' name) in one mode. ``variant`` labels a rig (``scale`` /
+    ``stand``); ``sim_scenario`` is the simulator's scenario when it differs from
+    ``scenario``; ``overrides`` are simulator overrides as ``(name, value)`` pairs (a tuple so
+    that the experiment pickles and hashes)."""
 
     scenario: str
     mode: str
     variant: str | None = None
-    overrides: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    overrides: tuple[tuple[str, Any], ...] = ()
+    sim_scenario: str | None = None
 
     @property
     def name(self) -> str:
         return "-".join(p for p in (self.scenario, self.variant, self.mode) if p)
+
+    @property
+    def simulated(self) -> str:
+        """The simulator's scenario name (``sim_scenario``, else ``scenario``)."""
+        return self.sim_scenario or self.scenario
 
 
 #: Every experiment of the paper (Sec. IV) in both modes; the force rigs only in duct mode
 #: (the quad mode's equivalent is computed, Fig. 5(c)-(d)).
 PAPER_EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment("figure8", "duct"), Experiment("figure8", "quad"),
-    Experiment("force-rig", "duct"),
+    Experiment("force-rig", "duct", variant="stand", sim_scenario="force-rig"),
+    Experiment("force-rig", "duct", variant="scale", sim_scenario="force-rig-scale"),
     Experiment("cart", "duct"), Experiment("cart", "quad"),
     Experiment("door", "duct"), Experiment("door", "quad"),
     Experiment("drawer", "duct"), Experiment("drawer", "quad"),
@@ -66,7 +74,8 @@ PAPER_EXPERIMENTS: tuple[Experiment, ...] = (
 @dataclass(frozen=True)
 class ExperimentResult:
     """One run. ``metrics`` is ``TrialMetrics.to_json_dict()``; ``error`` is set (and metrics
-    empty) when the run could not be simulated, written or loaded."""
+    empty) when the run could not be simulated, written or loaded. The mappings are plain dicts
+    (they cross process boundaries); treat them as read-only."""
 
     experiment: Experiment
     seed: int
@@ -85,7 +94,8 @@ class ExperimentResult:
 
 
 def _setup_values(scenario: str) -> dict[str, float]:
-    """Set-up values of a scenario the claims refer to (``PAYLOAD_KG`` of its module)."""
+    """Set-up values of a scenario the claims refer to (``PAYLOAD_KG`` of its module, when the
+    simulator's scenario module defines it)."""
     from ductam_logs.sim.scenarios import SCENARIO_MODULES
 
     modname = SCENARIO_MODULES.get(scenario)
@@ -123,23 +133,18 @@ def run_experiment(experiment: Experiment, seed: int, directory: str | os.PathLi
 
     out = Path(directory) / f"{experiment.name}-s{seed}"
     overrides = dict(experiment.overrides)
-    if experiment.variant is not None:
-        overrides.setdefault("rig", experiment.variant)
     try:
-        result = simulate(experiment.scenario, experiment.mode, seed, **overrides)
+        result = simulate(experiment.simulated, experiment.mode, seed, **overrides)
         trial_dir = write_trial(result, out)
         trial = ductam_logs.load(trial_dir)
         metrics = compute_metrics(trial)
     except DuctamError as err:
         return ExperimentResult(experiment, seed, str(out), experiment.name, experiment.scenario,
-                                experiment.mode, MappingProxyType({}), MappingProxyType({}),
-                                MappingProxyType({}), f"{err}")
+                                experiment.mode, {}, {}, {}, f"{err}")
     mode = metrics.mode.value if metrics.mode.value in ("duct", "quad", "mixed") else None
     return ExperimentResult(
         experiment, seed, str(trial_dir), metrics.trial, metrics.task.value, mode,
-        MappingProxyType(metrics.to_json_dict()),
-        MappingProxyType(_outcome_dict(result.outcome)),
-        MappingProxyType(_setup_values(experiment.scenario)))
+        metrics.to_json_dict(), _outcome_dict(result.outcome), _setup_values(experiment.simulated))
 
 
 def _run(args: tuple[Experiment, int, str]) -> ExperimentResult:

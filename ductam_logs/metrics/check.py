@@ -174,13 +174,16 @@ def _matching(claim: Claim, obs: Iterable[Observation], mode: str | None) -> lis
             and (claim.variant is None or o.variant == claim.variant)]
 
 
+_UNKNOWN_SETUP = "\x00setup:"
+
+
 def _value(claim: Claim, o: Observation, everything: Sequence[Observation]) -> float | str:
     """A number, or the reason there is none."""
     metric = claim.metric or ""
     if metric.startswith("setup:"):
         key = metric.split(":", 1)[1]
         if key not in o.setup:
-            return f"{o.trial}: set-up value {key!r} unknown for this trial"
+            return _UNKNOWN_SETUP + f"{o.trial}: set-up value {key!r} unknown for this trial"
         return float(o.setup[key]) * claim.factor
     if metric == "derived:rig_difference_percent":
         return _rig_difference(o, everything)
@@ -223,8 +226,12 @@ def _reproduced(claim: Claim, obs: Sequence[Observation]) -> ClaimResult:
             problems.append(v)
         else:
             values.append(v)
+    if problems and all(p.startswith(_UNKNOWN_SETUP) for p in problems):
+        # a set-up value nobody recorded is not a failed reproduction
+        return ClaimResult(claim, None, None, problems[0][len(_UNKNOWN_SETUP):], len(pool))
     if problems:
-        return ClaimResult(claim, None, False, "; ".join(str(p) for p in problems[:3]),
+        return ClaimResult(claim, None, False,
+                           "; ".join(p.removeprefix(_UNKNOWN_SETUP) for p in problems[:3]),
                            len(pool))
     mean, ci = _stats(values)
     lo, hi = claim.tolerance.band(claim.value)
@@ -306,8 +313,10 @@ def observations_from_metrics(
     rigs = base.get("rigs") or []
     su = MappingProxyType(dict(setup or {}))
     if len(rigs) <= 1:
-        label = variant or (rig_variant(rigs[0]["source"]) if rigs else None) or (
-            rig_variant(trial) if scenario == "force-rig" else None)
+        label = variant or (rig_variant(rigs[0]["source"]) if rigs else None)
+        if label is None and scenario == "force-rig":
+            # the stand is the default rig: it measures both ways; a scale says so in its name
+            label = rig_variant(trial) or "stand"
         return (Observation(scenario, mode, MappingProxyType(base), label, seed, su, trial),)
     out = []
     for rig in rigs:

@@ -4,7 +4,11 @@
   first and last object samples in the window, m; ``object_rotation_deg``: net rotation angle
   (door, toppled crate), deg.
 * ``time_to_contact_s``: first contact start minus the trial origin (t = 0 of the flight log's
-  clock unless given), s (the paper's "contacted the door at t = 2.4 s").
+  clock unless given), s (the paper's "contacted the door at t = 2.4 s");
+  ``approach_time_s``: first contact start minus the time the reference started moving
+  (the paper's crate: "from t = 0 to 1 s, DuctAM approached the crate").
+* ``object.travel_time_s`` / ``object.turn_time_s``: from the first contact until the object's
+  displacement / rotation reaches 97 % of its final value (door shut, drawer open).
 * ``contact_duration_s``: the longest continuous contact, s (the paper's "maintained continuous
   contact for 6.2 s"); ``contact_total_s``: all contacts together.
 * ``pitch_during_contact``: Eq. (17) statistics from the first contact start to the last end.
@@ -18,7 +22,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -49,11 +53,28 @@ class ReleaseStability:
     settling_time_s: float | NotApplicable
 
 
+_NOT_COMPUTED = NotApplicable("not computed (no contact)")
+
+
 @dataclass(frozen=True)
 class ObjectMotion:
+    """Net motion of an object over the window, and how long after the first contact it got
+    there: ``travel_time_s`` / ``turn_time_s`` = first contact start to the first time the
+    displacement / rotation from the contact pose reaches ``GOAL_FRACTION`` of its final value
+    (the paper's "pushed for 3.1 s until it was fully closed", "opened after 2.5 s")."""
+
     body: str
     displacement_m: float
     rotation_deg: float | NotApplicable
+    travel_time_s: float | NotApplicable = _NOT_COMPUTED
+    turn_time_s: float | NotApplicable = _NOT_COMPUTED
+
+
+#: Fraction of the final displacement / rotation that counts as the object's goal reached.
+GOAL_FRACTION = 0.97
+#: Least final displacement (m) / rotation (deg) for a travel / turn time to be meaningful.
+MIN_TRAVEL_M = 0.02
+MIN_TURN_DEG = 3.0
 
 
 @dataclass(frozen=True)
@@ -62,6 +83,7 @@ class Outcomes:
 
     object: ObjectMotion | NotApplicable
     time_to_contact_s: float | NotApplicable
+    approach_time_s: float | NotApplicable
     contact_duration_s: float | NotApplicable
     contact_total_s: float | NotApplicable
     pitch_during_contact: AttitudeResult | NotApplicable
@@ -94,6 +116,54 @@ def object_motion(
         else:
             rot = NotApplicable(f"only {int(qok.sum())} finite orientations of {body!r}")
     return ObjectMotion(body, disp, rot)
+
+
+def _goal_time(t: np.ndarray, progress: np.ndarray, start_s: float, minimum: float,
+               what: str) -> float | NotApplicable:
+    after = t >= start_s
+    if after.sum() < 2:
+        return NotApplicable(f"no {what} samples after the first contact")
+    tt, pp = t[after], progress[after]
+    final = float(pp[-1])
+    if not final >= minimum:
+        return NotApplicable(f"the object's {what} after the first contact, {final:.3g}, is "
+                             f"below {minimum:g}")
+    reached = np.flatnonzero(pp >= GOAL_FRACTION * final)
+    return float(tt[reached[0]] - start_s)
+
+
+def goal_times(motion: ObjectMotion, position: pd.DataFrame, attitude: pd.DataFrame | None,
+               contact_start_s: float, window: Window) -> ObjectMotion:
+    """``motion`` with its travel and turn times after ``contact_start_s`` filled in."""
+    part = window.clip(position)
+    t = part["t"].to_numpy(np.float64)
+    xyz = part[["x", "y", "z"]].to_numpy(np.float64)
+    ok = np.all(np.isfinite(xyz), axis=1)
+    travel: float | NotApplicable = NotApplicable("no finite object positions")
+    if ok.sum() >= 2:
+        p0 = interp_columns(part.loc[ok], np.array([contact_start_s]), ["x", "y", "z"])[0]
+        if np.all(np.isfinite(p0)):
+            d = np.linalg.norm(xyz[ok] - p0, axis=1)
+            travel = _goal_time(t[ok], d, contact_start_s, MIN_TRAVEL_M, "displacement (m)")
+        else:
+            travel = NotApplicable("no object position at the first contact")
+    turn: float | NotApplicable = NotApplicable("no object attitude stream")
+    if attitude is not None:
+        a = window.clip(attitude)
+        ta = a["t"].to_numpy(np.float64)
+        q = a[["qw", "qx", "qy", "qz"]].to_numpy(np.float64)
+        qok = np.all(np.isfinite(q), axis=1)
+        before = np.flatnonzero(qok & (ta <= contact_start_s))
+        if qok.sum() >= 2 and before.size:
+            rot = matrix_from_quat(q[qok])
+            r0 = matrix_from_quat(q[before[-1]])[0]
+            rel = np.einsum("nij,kj->nik", rot, r0)   # R(t) R0^T
+            ang = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2,
+                                               -1.0, 1.0)))
+            turn = _goal_time(ta[qok], ang, contact_start_s, MIN_TURN_DEG, "rotation (deg)")
+        else:
+            turn = NotApplicable("no object orientation before the first contact")
+    return replace(motion, travel_time_s=travel, turn_time_s=turn)
 
 
 def release_stability(
@@ -146,6 +216,7 @@ def task_outcomes(
     object_body: str | None,
     window: Window | None = None,
     origin_s: float = 0.0,
+    approach_start_s: float | None = None,
 ) -> Outcomes:
     """All outcome figures (module docstring); never raises on missing data."""
     win = Window.of(window)
@@ -154,10 +225,10 @@ def task_outcomes(
         if object_body else NotApplicable("the trial names no object (manifest 'objects')"))
     if isinstance(contacts, NotApplicable):
         na = NotApplicable(f"no contact detection: {contacts.reason}")
-        return Outcomes(obj, na, na, na, na, na, na)
+        return Outcomes(obj, na, na, na, na, na, na, na)
     if not contacts:
         na = NotApplicable("no contact detected")
-        return Outcomes(obj, na, na, na, na, na, na)
+        return Outcomes(obj, na, na, na, na, na, na, na)
     first = min(c.start_s for c in contacts)
     last = max(c.end_s for c in contacts)
     longest = max(c.duration_s for c in contacts)
@@ -173,4 +244,10 @@ def task_outcomes(
         yaw = (float(np.degrees(np.unwrap(y)[-1] - y[0])) if y.size >= 2
                else NotApplicable("fewer than 2 yaw samples during contact"))
         release = release_stability(vehicle_attitude, vehicle_position, last)
-    return Outcomes(obj, first - origin_s, longest, total, pitch, yaw, release)
+    if isinstance(obj, ObjectMotion) and object_position is not None:
+        obj = goal_times(obj, object_position, object_attitude, first, win)
+    approach: float | NotApplicable = NotApplicable(
+        "no reference motion before the first contact (approach start unknown)")
+    if approach_start_s is not None and approach_start_s < first:
+        approach = first - approach_start_s
+    return Outcomes(obj, first - origin_s, approach, longest, total, pitch, yaw, release)

@@ -237,9 +237,20 @@ def compute_metrics(
         obj_pos = None if isinstance(ps, NotApplicable) else ps.data
         at = select_stream(tr, StreamKind.ATTITUDE, ("*",), body=obj_body)
         obj_att = None if isinstance(at, NotApplicable) else at.data
+    approach_start = None
+    if not isinstance(reference, NotApplicable) and not isinstance(contact_list, NotApplicable) \
+            and contact_list:
+        first = min(c.start_s for c in contact_list)
+        before = Window(None, first).clip(reference.data)
+        if len(before) >= 2:
+            moving = active_reference_window(before)
+            if moving.start_s is not None and moving.end_s is not None \
+                    and moving.end_s > moving.start_s:
+                approach_start = moving.start_s
     outcomes = task_outcomes(
         contact_list, None if isinstance(att_stream, NotApplicable) else att_stream.data,
-        veh_pos, obj_pos, obj_att, obj_body, win, _origin(tr, report.reference_source))
+        veh_pos, obj_pos, obj_att, obj_body, win, _origin(tr, report.reference_source),
+        approach_start)
     return TrialMetrics(
         trial=tr.meta.name, task=tr.meta.task, mode=trial_mode(tr, modes), window=win,
         alignment=report, tracking=tracking, attitude=attitude, modes=modes, contacts=contacts,
@@ -358,6 +369,7 @@ def _to_json(m: TrialMetrics) -> dict[str, Any]:
     f.put("contact_duration_s", oc.contact_duration_s)
     f.put("contact_total_s", oc.contact_total_s)
     f.put("time_to_contact_s", oc.time_to_contact_s)
+    f.put("approach_time_s", oc.approach_time_s)
     f.put("yaw_change_deg", oc.yaw_change_deg)
     if isinstance(oc.pitch_during_contact, NotApplicable):
         f.na(("contact_mean_abs_pitch_deg", "contact_max_abs_pitch_deg",
@@ -367,12 +379,15 @@ def _to_json(m: TrialMetrics) -> dict[str, Any]:
         f.put("contact_max_abs_pitch_deg", oc.pitch_during_contact.max_abs_pitch_deg)
         f.put("contact_mean_pitch_deg", oc.pitch_during_contact.mean_pitch_deg)
     if isinstance(oc.object, NotApplicable):
-        f.na(("object", "object_displacement_m", "object_rotation_deg"), oc.object.reason)
+        f.na(("object", "object_displacement_m", "object_rotation_deg",
+              "object_travel_time_s", "object_turn_time_s"), oc.object.reason)
     else:
         obj: ObjectMotion = oc.object
         f.put("object", obj.body)
         f.put("object_displacement_m", obj.displacement_m)
         f.put("object_rotation_deg", obj.rotation_deg)
+        f.put("object_travel_time_s", obj.travel_time_s)
+        f.put("object_turn_time_s", obj.turn_time_s)
     rel = oc.release
     if isinstance(rel, NotApplicable):
         f.na(("release_s", "release_peak_pitch_deg", "release_position_deviation_m",
