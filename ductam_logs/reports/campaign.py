@@ -509,12 +509,13 @@ def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Se
     if comparisons:
         comp = "<h2>Comparisons</h2><ul>" + "".join(
             f'<li><a href="{esc(p.name)}">{esc(p.stem)}</a></li>' for p in comparisons) + "</ul>"
-    summary = table(["trials", "reported", "errors", "claims passed", "claims failed"],
+    summary = table(["trials", "reported", "errors", "trial claims passed", "trial claims failed"],
                     [[esc(len(outcomes)), esc(ok), esc(len(outcomes) - ok), esc(passed),
                       esc(failed)]], numeric=(0, 1, 2, 3, 4), table_id="summary")
     body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(outcomes)} trials &middot; click a "
-            "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a> "
-            f"and metrics.parquet</p>{summary}<h2>Trials</h2>{grid}{comp}"
+            "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a>, "
+            "<a href=\"metrics.parquet\">metrics.parquet</a> and <a href=\"check.json\">"
+            f"check.json</a></p>{summary}<h2>Trials</h2>{grid}{comp}"
             f"{_check_section(check)}")
     return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
 

@@ -1,0 +1,127 @@
+"""Reports benchmark: end-to-end ``ductam-report report`` times and the campaign's speed-up.
+
+Three figures (goals on 2 cores in brackets):
+
+* ``report`` of the 4 MB pyulog sample (``../shared/data/ulog/pyulog_sample.ulg``), HTML and
+  Rerun, as a user runs it: a fresh ``ductam-report`` process each time, so interpreter start,
+  imports, parsing, alignment, metrics, figures and both outputs are all inside [< 3 s];
+* ``report`` of a 10-minute simulated figure-8 flight (ULog + Vicon CSV + ROS 2 MCAP, written
+  once by the simulator and cached in the work directory) [< 10 s];
+* ``campaign`` over 20 simulated trials (figure-8, duct and quad, 10 seeds each, written once),
+  ``--jobs 1`` against ``--jobs 2``, both with ``--force`` so every trial is redone; the ratio
+  of the medians is the speed-up [>= 1.7x].
+
+Runs alternate (jobs 1, jobs 2, jobs 1, ...); medians are printed with the machine's load
+average, since other processes on a shared machine take cores from the parallel run.
+
+Usage::
+
+    /work/venv/bin/python bench/report.py [--runs 3] [--work /tmp/ductam-bench-report]
+                                          [--skip-long] [--skip-campaign]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ULOG = ROOT.parent / "shared" / "data" / "ulog" / "pyulog_sample.ulg"
+CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
+
+
+def _timed(cmd: list[str]) -> float:
+    start = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    elapsed = time.perf_counter() - start
+    if done.returncode not in (0, 1):          # 1: a paper claim failed; the outputs are written
+        raise SystemExit(f"failed ({done.returncode}): {' '.join(cmd)}\n{done.stderr[-2000:]}")
+    return elapsed
+
+
+def _median(cmd: list[str], runs: int) -> tuple[float, list[float]]:
+    times = [_timed(cmd) for _ in range(runs)]
+    return statistics.median(times), times
+
+
+def _long_flight(work: Path) -> Path:
+    target = work / "figure8-duct-600s"
+    if (target / "trial.toml").is_file():
+        return target
+    from ductam_logs.sim import simulate
+    from ductam_logs.sim.writers import write_trial
+
+    print("simulating a 10-minute figure-8 flight (once; cached) ...", flush=True)
+    result = simulate("figure8", "duct", seed=0, duration_s=600.0)
+    return write_trial(result, target)
+
+
+def _campaign_trials(work: Path, count: int) -> Path:
+    root = work / "campaign-trials"
+    if root.is_dir() and len(list(root.glob("*/trial.toml"))) >= count:
+        return root
+    from ductam_logs.sim import simulate_batch
+    from ductam_logs.sim.writers import write_trial
+
+    print(f"simulating {count} trials (once; cached) ...", flush=True)
+    shutil.rmtree(root, ignore_errors=True)
+    half = count // 2
+    for mode in ("duct", "quad"):
+        batch = simulate_batch("figure8", mode, range(half))
+        for seed, result in zip(range(half), batch.results, strict=True):
+            write_trial(result, root / f"figure8-{mode}-s{seed}")
+    return root
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-report"))
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--skip-long", action="store_true")
+    parser.add_argument("--skip-campaign", action="store_true")
+    args = parser.parse_args()
+    work: Path = args.work
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}")
+
+    out = work / "out-ulog"
+    cmd = [*CLI, "report", str(ULOG), "--out", str(out), "--format", "html,rerun"]
+    _timed(cmd)                                                   # warm the page cache
+    med, times = _median(cmd, args.runs)
+    size = ULOG.stat().st_size / 1e6
+    print(f"report, pyulog sample ({size:.1f} MB ULog, html+rerun): median {med:.2f} s "
+          f"(runs {', '.join(f'{t:.2f}' for t in times)}) goal < 3 s")
+
+    if not args.skip_long:
+        trial = _long_flight(work)
+        cmd = [*CLI, "report", str(trial), "--out", str(work / "out-long"),
+               "--format", "html,rerun"]
+        med, times = _median(cmd, args.runs)
+        mb = sum(p.stat().st_size for p in trial.rglob("*") if p.is_file()) / 1e6
+        print(f"report, 10-minute simulated flight ({mb:.1f} MB of logs, html+rerun): "
+              f"median {med:.2f} s (runs {', '.join(f'{t:.2f}' for t in times)}) goal < 10 s")
+
+    if not args.skip_campaign:
+        root = _campaign_trials(work, args.trials)
+        base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
+        one, two = [], []
+        for _ in range(args.runs):
+            one.append(_timed([*base, "--out", str(work / "out-c1"), "--jobs", "1"]))
+            two.append(_timed([*base, "--out", str(work / "out-c2"), "--jobs", "2"]))
+        m1, m2 = statistics.median(one), statistics.median(two)
+        print(f"campaign, {args.trials} trials: --jobs 1 median {m1:.2f} s "
+              f"(runs {', '.join(f'{t:.2f}' for t in one)}); --jobs 2 median {m2:.2f} s "
+              f"(runs {', '.join(f'{t:.2f}' for t in two)}); speed-up {m1 / m2:.2f}x "
+              "goal >= 1.7x")
+    print(f"load average at end: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
