@@ -567,6 +567,26 @@ def test_topic_logged_without_messages_is_no_data(tmp_path: Path) -> None:
     assert len(no_data) == 1 and "no messages" in no_data[0].message
 
 
+def test_topic_without_timestamp_is_left_out_and_the_unread_rest_reported(
+        tmp_path: Path) -> None:
+    b = motion_log()
+    b.format("esc_status", "uint8_t esc_count;float x")
+    esc = b.add("esc_status")
+    b.data(esc, esc_count=3, x=1.0)
+    tail_start = len(b.build())
+    b.data(0, timestamp=9_000_000, x=9.0)  # pyulog gives up before this one
+    path = b.write(tmp_path / "nots.ulg")
+    data = parse(path)
+    assert len(ULog(str(path)).get_dataset("vehicle_local_position").data["timestamp"]) == 5
+    lost = [i for i in issues_of(data, IssueKind.SAMPLES_LOST) if i.stream == "esc_status"]
+    assert len(lost) == 1 and lost[0].count == 1
+    assert not [i for i in issues_of(data, IssueKind.NO_DATA) if i.stream == "esc_status"]
+    unread = path.stat().st_size - tail_start
+    assert [i for i in issues_of(data, IssueKind.CORRUPTION)
+            if f"last {unread} bytes are not read" in i.message]
+    assert only(data, StreamKind.POSITION).samples == 5
+
+
 def test_header_only_log_has_no_streams_and_says_so(tmp_path: Path) -> None:
     path = ULogBytes().write(tmp_path / "empty.ulg")
     data = parse(path)

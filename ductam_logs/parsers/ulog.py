@@ -38,7 +38,7 @@ from typing import Any, Final
 
 from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import StreamKind
-from ductam_logs.model.trial import IssueKind, SourceData, SourceInfo
+from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, source_id_for
 from ductam_logs.parsers.ulog_actuators import (
     build_actuator_motors,
@@ -100,17 +100,27 @@ _MAX_DETAIL_CHARS: Final = 500
 
 
 def _tables(read: ULogRead) -> Mapping[str, tuple[TopicTable, ...]]:
-    """The loaded topic instances by name, instance 0 first."""
+    """The loaded topic instances by name, instance 0 first (without a ``timestamp`` field a
+    topic cannot be placed in time and is left out; see :func:`_untimed`)."""
     ulog = read.ulog
     formats = ulog.message_formats
     by_name: dict[str, list[TopicTable]] = {}
     for d in ulog.data_list:
+        if "timestamp" not in d.data:
+            continue
         fmt = formats.get(d.name)
         counts = {f[2]: int(f[1]) for f in fmt.fields} if fmt is not None else {}
         by_name.setdefault(d.name, []).append(
             TopicTable(d.name, int(d.multi_id), MappingProxyType(d.data),
                        MappingProxyType(counts)))
     return {k: tuple(sorted(v, key=lambda t: t.multi_id)) for k, v in by_name.items()}
+
+
+def _untimed(ctx: ULogContext, read: ULogRead) -> list[DataQualityIssue]:
+    return [ctx.issue(IssueKind.SAMPLES_LOST, f"topic {d.name} has no timestamp field; its "
+                      f"{len(next(iter(d.data.values()), ()))} messages are left out", d.name,
+                      len(next(iter(d.data.values()), ())))
+            for d in read.ulog.data_list if "timestamp" not in d.data]
 
 
 def _build_all(ctx: ULogContext, tables: Mapping[str, tuple[TopicTable, ...]]) -> Built:
@@ -163,6 +173,7 @@ def _details(read: ULogRead, frame: FrameConvention, loaded: Sequence[str]) -> d
         "appended_data": "true" if ulog.has_data_appended else "false",
         "file_corruption": "true" if ulog.file_corruption else "false",
         "truncated_bytes": str(read.tail.bytes_lost),
+        "unread_bytes": str(read.unread_bytes),
         "dropouts": str(len(ulog.dropouts)),
         "dropout_total_ms": str(sum(int(d.duration) for d in ulog.dropouts)),
         "frame": frame.value,
@@ -201,7 +212,8 @@ class ULogParser:
         built = _build_all(ctx, tables)
         built = built + build_events(ctx, _logged_texts(ulog), _first(tables, "ductam_mode"),
                                      _first(tables, "vehicle_status"))
-        issues = list(built.issues) + file_issues(ctx, read, wanted, tables)
+        issues = (list(built.issues) + _untimed(ctx, read)
+                  + file_issues(ctx, read, wanted, {d.name for d in ulog.data_list}))
         kinds = {s.kind for s in built.streams}
         if StreamKind.POSITION not in kinds and StreamKind.ATTITUDE not in kinds:
             issues.append(ctx.issue(IssueKind.MISSING, "no vehicle position or attitude in "

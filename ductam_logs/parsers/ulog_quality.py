@@ -42,6 +42,10 @@ def file_issues(ctx: ULogContext, read: ULogRead, wanted: Sequence[str],
         issues.append(ctx.issue(
             IssueKind.CORRUPTION, "pyulog found corrupt bytes and skipped them"
             + (f" ({said})" if said else "") + "; the readable messages are kept"))
+    if read.unread_bytes:
+        issues.append(ctx.issue(
+            IssueKind.CORRUPTION, f"pyulog stopped reading at byte {read.stopped_at} of "
+            f"{read.size_bytes}: the last {read.unread_bytes} bytes are not read"))
     tail = read.tail
     if tail.truncated:
         what = f"a '{tail.last_type}' message" if tail.last_type not in ("", "?") else "a header"

@@ -82,6 +82,8 @@ class ULogRead:
         size_bytes / sha256: of the whole file.
         tail: where the last complete message ends.
         pyulog_output: what pyulog printed while parsing (corruption warnings), one line each.
+        stopped_at: byte offset where pyulog stopped reading (the file size unless it gave up
+            early, e.g. on a data message it cannot place in time).
     """
 
     ulog: Any
@@ -89,6 +91,12 @@ class ULogRead:
     sha256: str
     tail: TailCheck
     pyulog_output: tuple[str, ...]
+    stopped_at: int
+
+    @property
+    def unread_bytes(self) -> int:
+        """Bytes after the point where pyulog stopped (0 when it read to the end)."""
+        return max(0, self.size_bytes - self.stopped_at)
 
 
 def _walk(buf: bytes, start: int) -> tuple[int, int, str] | None:
@@ -178,6 +186,17 @@ class _Capture(io.StringIO):
     """Collects pyulog's prints."""
 
 
+class _TrackedBytes(io.BytesIO):
+    """The file's bytes for pyulog; remembers where pyulog stopped reading when it closes."""
+
+    stopped_at: int = -1
+
+    def close(self) -> None:
+        if not self.closed:
+            self.stopped_at = self.tell()
+        super().close()
+
+
 def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     """Parse ``path`` with pyulog, loading only ``topics``.
 
@@ -198,13 +217,14 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     if len(buf) < HEADER_BYTES:
         raise ParseError(path, f"ULog header cut short ({len(buf)} of {HEADER_BYTES} bytes)")
     out = _Capture()
+    handle = _TrackedBytes(buf)
     digest = hashlib.sha256()
     # hashlib releases the GIL on large buffers: hash while pyulog parses
     hasher = threading.Thread(target=digest.update, args=(buf,), name="ulog-sha256")
     hasher.start()
     try:
         with contextlib.redirect_stdout(out):
-            ulog = ULog(io.BytesIO(buf), message_name_filter_list=list(topics),
+            ulog = ULog(handle, message_name_filter_list=list(topics),
                         disable_str_exceptions=True)
     except ULogException as err:
         raise ParseError(path, f"pyulog cannot read it: {_one_line(err)}") from err
@@ -215,8 +235,10 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
         raise ParseError(path, f"pyulog failed ({type(err).__name__}: {_one_line(err)})") from err
     finally:
         hasher.join()
-    ids = sorted(((len(d.data["timestamp"]), d.msg_id) for d in ulog.data_list), reverse=True)
+    ids = sorted(((len(d.data["timestamp"]), d.msg_id) for d in ulog.data_list
+                  if "timestamp" in d.data), reverse=True)
     tail = find_tail(buf, [msg_id for _, msg_id in ids])
     lines = tuple(dict.fromkeys(line.strip() for line in out.getvalue().splitlines()
                                 if line.strip()))
-    return ULogRead(ulog, len(buf), digest.hexdigest(), tail, lines)
+    stopped = handle.stopped_at if handle.stopped_at >= 0 else len(buf)
+    return ULogRead(ulog, len(buf), digest.hexdigest(), tail, lines, stopped)
