@@ -215,3 +215,24 @@ def test_empty_and_junk_raise_parse_error(tmp_path: Path) -> None:
         with pytest.raises(ParseError) as info:
             parse(p)
         assert str(p) in str(info.value)
+
+
+def test_cdr_channels_in_a_non_ros2_profile_are_decoded(tmp_path: Path) -> None:
+    from ductam_logs.parsers.ros_types import msgdef_text
+
+    m = Msgs(2)
+    path = tmp_path / "cdr.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="", library="ductam-tests")
+        sid = w.register_schema(name="geometry_msgs/msg/WrenchStamped", encoding="ros2msg",
+                                data=msgdef_text("geometry_msgs/msg/WrenchStamped").encode())
+        cid = w.register_channel(topic="/rig/wrench", message_encoding="cdr", schema_id=sid)
+        for k in range(4):
+            raw = m.ser(m.wrench(NS + k * NS // 10, (1.0 * k, 0.0, -2.0), (0.0, 0.1, 0.0)))
+            w.add_message(cid, log_time=NS + k * NS // 10, data=raw, publish_time=NS)
+        w.finish()
+    assert PARSER.sniff(path)
+    force = one(parse(path), StreamKind.FORCE, "rig").data
+    np.testing.assert_allclose(force["fx"], [0.0, 1.0, 2.0, 3.0])
+    np.testing.assert_allclose(force["t"], [0.0, 0.1, 0.2, 0.3], atol=1e-12)

@@ -11,8 +11,8 @@ they are:
   ``foxglove.FrameTransform`` / ``foxglove.FrameTransforms`` -> one body per ``child_frame_id``
   (like ROS TF). Time: the message's ``timestamp`` (``sec`` / ``nsec``).
 * ROS type names (``geometry_msgs/msg/PoseStamped``, ``mavros_msgs/msg/ESCStatus``, ...) as JSON
-  (e.g. from a bridge): read with the same conversions as bags
-  (:mod:`ductam_logs.parsers.ros_messages`).
+  (e.g. from a bridge), or as ``cdr`` with ``ros2msg`` schemas in a file whose profile is not
+  ``ros2``: read with the same conversions as bags (:mod:`ductam_logs.parsers.ros_messages`).
 
 Other encodings (protobuf, flatbuffer, cdr) and unknown schemas are counted and listed (OTHER).
 Time and body naming follow :mod:`ductam_logs.parsers.ros_streams` (``timestamp`` plays the
@@ -36,6 +36,7 @@ from ductam_logs.parsers.ros_messages import (
     BuildResult,
     ConvertContext,
     MessageSpec,
+    base_type,
     build_pose,
     spec_for,
 )
@@ -183,11 +184,13 @@ class McapJsonParser:
         specs: dict[int, MessageSpec] = {}
         for cid, ch in scan.channels.items():
             spec = json_spec(schema_of[cid])
-            if spec is None or ch.message_encoding != "json":
+            if spec is None or ch.message_encoding not in ("json", "cdr"):
                 continue
             if (not options.topics or ch.topic in options.topics
                     or (frames and spec.role == "tf")):
                 specs[cid] = spec
+        cdr: Any = _cdr_store(scan) if any(scan.channels[c].message_encoding == "cdr"
+                                      for c in specs) else None
         counts: Counter[int] = Counter()
         for m in sorted(scan.messages, key=lambda m: m.log_time):
             counts[m.channel_id] += 1
@@ -196,9 +199,13 @@ class McapJsonParser:
                 continue
             topic, schema = topic_of[m.channel_id], schema_of[m.channel_id]
             try:
-                obj = json.loads(m.data)
-                msg = obj if schema in FOXGLOVE_SPECS else wrap(obj)
-            except (ValueError, UnicodeDecodeError) as err:
+                if scan.channels[m.channel_id].message_encoding == "cdr":
+                    msg = cdr.deserialize_cdr(m.data, base_type(schema))
+                else:
+                    obj = json.loads(m.data)
+                    msg = obj if schema in FOXGLOVE_SPECS else wrap(obj)
+            except Exception as err:  # bad JSON / CDR bytes
+
                 collector.fail(topic, schema, spec, err)
                 continue
             collector.add(topic, schema, spec, msg, m.log_time)
@@ -226,6 +233,16 @@ class McapJsonParser:
                           size_bytes=size, sha256=digest, clock=collected.clock,
                           details=MappingProxyType(details))
         return SourceData(info, collected.streams, tuple(issues))
+
+
+def _cdr_store(scan: Any) -> Any:
+    """A ROS 2 typestore with the file's ``ros2msg`` schemas (for cdr channels)."""
+    from ductam_logs.parsers.ros_types import register_msg_texts, typestore
+
+    store = typestore(2)
+    register_msg_texts(store, ((sc.name, sc.data.decode("utf-8", "replace"))
+                               for sc in scan.schemas.values() if sc.encoding == "ros2msg"))
+    return store
 
 
 def _count_issues(scan: Any, counts: Counter[int], specs: dict[int, MessageSpec],

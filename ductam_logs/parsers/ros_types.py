@@ -17,6 +17,7 @@ full definition text of a type (with its dependencies, ``MSG:`` sections) from :
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from functools import cache
 from importlib import resources
 from typing import TYPE_CHECKING
@@ -26,7 +27,14 @@ from ductam_logs.errors import ParseError
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
 
-__all__ = ["CUSTOM_PACKAGES", "custom_msg_texts", "custom_typenames", "msgdef_text", "typestore"]
+__all__ = [
+    "CUSTOM_PACKAGES",
+    "custom_msg_texts",
+    "custom_typenames",
+    "msgdef_text",
+    "register_msg_texts",
+    "typestore",
+]
 
 #: Message packages whose definitions the project carries (``parsers/msg/<package>``).
 CUSTOM_PACKAGES: tuple[str, ...] = ("px4_msgs", "mavros_msgs")
@@ -82,6 +90,24 @@ def _custom_types() -> tuple[tuple[str, object], ...]:
         except Exception as err:  # rosbags raises its own parser errors
             raise ParseError(f"msg/{name}", f"definition does not parse: {err}") from err
     return tuple(types.items())
+
+
+def register_msg_texts(store: Typestore, texts: Iterable[tuple[str, str]]) -> int:
+    """Register ``(typename, full .msg text)`` pairs (e.g. MCAP ``ros2msg`` schemas) in ``store``.
+
+    A definition that conflicts with one the store has already is skipped (the store's stays).
+    Returns how many were registered.
+    """
+    from rosbags.typesys import get_types_from_msg
+
+    done = 0
+    for name, text in texts:
+        try:
+            store.register(get_types_from_msg(text, name))
+        except Exception:  # conflicting or unparsable definition: keep the store's
+            continue
+        done += 1
+    return done
 
 
 def msgdef_text(typename: str, ros_version: int = 2, store: Typestore | None = None) -> str:

@@ -498,15 +498,10 @@ def _read_sqlite_scan(files: Sequence[Path], options: ParseOptions,
 
 
 def _register_schemas(store: Any, scan: McapScan) -> None:
-    from rosbags.typesys import get_types_from_msg
+    from ductam_logs.parsers.ros_types import register_msg_texts
 
-    for schema in scan.schemas.values():
-        if schema.encoding != "ros2msg":
-            continue
-        try:
-            store.register(get_types_from_msg(schema.data.decode("utf-8"), schema.name))
-        except Exception:  # conflicts with the store's own definitions: keep the store's
-            continue
+    register_msg_texts(store, ((sc.name, sc.data.decode("utf-8", "replace"))
+                               for sc in scan.schemas.values() if sc.encoding == "ros2msg"))
 
 
 # ---------------------------------------------------------------------------- reporting
