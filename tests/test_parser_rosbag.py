@@ -455,7 +455,7 @@ def test_truncated_bare_mcap_keeps_the_prefix(tmp_path: Path) -> None:
     assert 10 < len(pos) < 100
     np.testing.assert_allclose(pos.to_numpy(float), ref.iloc[: len(pos)].to_numpy(float))
     (trunc,) = [i for i in data.issues if i.kind is IssueKind.TRUNCATED]
-    assert "truncated at byte" in trunc.message and "readable messages" in trunc.message
+    assert "truncated: the record at byte" in trunc.message and "readable messages" in trunc.message
 
 
 def test_truncated_mcap_bag_directory_keeps_the_prefix(tmp_path: Path) -> None:

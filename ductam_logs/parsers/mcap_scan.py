@@ -296,7 +296,6 @@ def damage_issues(path: Path, scan: McapScan, source_id: str,
         return
     kept = len(scan.messages)
     lost = (scan.announced_total - kept) if scan.announced_total is not None else 0
-    what = "truncated" if d.truncated else "corrupted"
     extra = []
     if d.salvaged:
         extra.append(f"{d.salvaged} recovered from the damaged chunk")
@@ -306,7 +305,9 @@ def damage_issues(path: Path, scan: McapScan, source_id: str,
         extra.append(f"{lost} of {scan.announced_total} announced are lost")
     yield DataQualityIssue(
         IssueKind.TRUNCATED if d.truncated else IssueKind.CORRUPTION, source_id,
-        f"{path.name} is {what} at byte {d.offset} of {d.size} ({d.reason}"
+        (f"{path.name} is truncated: the record at byte {d.offset} runs past the end "
+         f"({d.size} bytes; {d.reason}" if d.truncated
+         else f"{path.name} is corrupted at byte {d.offset} of {d.size} ({d.reason}")
         + (f"; {context}" if context else "") + "); "
         f"kept {kept} readable messages" + (f" ({'; '.join(extra)})" if extra
                                                          else ""),
