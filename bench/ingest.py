@@ -7,7 +7,8 @@
   the same file from its first data row.
 
 Runs are interleaved (ours, reference, ours, ...) so that load from other processes on the
-machine affects both alike; one untimed warm-up run of each comes first.
+machine affects both alike; one untimed warm-up run of each comes first. The ULog table also
+gives the ratio of the fastest runs, which a busy shared machine disturbs least.
 
 Usage::
 
@@ -38,6 +39,7 @@ class Timing:
     median_s: float | None
     spread_s: float
     error: str = ""
+    min_s: float | None = None
 
 
 def _loader() -> Callable[[Path], Any]:
@@ -77,7 +79,7 @@ def _time_pair(ours: Callable[[], Any], theirs: Callable[[], Any],
         if errors[i] or not results[i]:
             return Timing(None, 0.0, errors[i])
         values = results[i]
-        return Timing(statistics.median(values), max(values) - min(values))
+        return Timing(statistics.median(values), max(values) - min(values), min_s=min(values))
 
     return timing(0), timing(1)
 
@@ -89,6 +91,11 @@ def _first_data_row(path: Path) -> int:
             if _FIRST_DATA_ROW.match(line) and line.count(",") + line.count(";") >= 2:
                 return i
     return 0
+
+
+def _ratio(ours: Timing, theirs: Timing, minima: bool = False) -> str:
+    a, b = (ours.min_s, theirs.min_s) if minima else (ours.median_s, theirs.median_s)
+    return "n/a" if a is None or b is None else f"{a / b:.2f}"
 
 
 def _rate(mb: float, t: Timing) -> str:
@@ -105,19 +112,19 @@ def bench_ulogs(data_dir: Path, runs: int) -> list[str]:
     from ductam_logs.parsers.ulog import ULOG_TOPICS
 
     load = _loader()
-    rows = ["| ULog | MB | ductam_logs.load ms | pyulog ms (same topics) | ratio |",
-            "|---|---:|---:|---:|---:|"]
+    rows = ["| ULog | MB | ductam_logs.load ms | pyulog ms (same topics) | ratio "
+            "| ratio of minima |",
+            "|---|---:|---:|---:|---:|---:|"]
     for path in sorted((data_dir / "ulog").glob("*.ulg")):
         ours, theirs = _time_pair(
             partial(load, path),
             partial(ULog, str(path), message_name_filter_list=list(ULOG_TOPICS),
                     disable_str_exceptions=True),
             runs)
-        ratio = ("n/a" if ours.median_s is None or theirs.median_s is None
-                 else f"{ours.median_s / theirs.median_s:.2f}")
         note = f" ({ours.error})" if ours.error else ""
         rows.append(f"| {path.name} | {path.stat().st_size / 1e6:.2f} | {_fmt_ms(ours)}{note} "
-                    f"| {_fmt_ms(theirs)} | {ratio} |")
+                    f"| {_fmt_ms(theirs)} | {_ratio(ours, theirs)} "
+                    f"| {_ratio(ours, theirs, minima=True)} |")
     return rows
 
 
@@ -133,11 +140,9 @@ def bench_csvs(data_dir: Path, runs: int) -> list[str]:
         ours, theirs = _time_pair(partial(load, path),
                                   partial(pd.read_csv, path, skiprows=skip, header=None), runs)
 
-        ratio = ("n/a" if ours.median_s is None or theirs.median_s is None
-                 else f"{ours.median_s / theirs.median_s:.2f}")
         note = f" ({ours.error})" if ours.error else ""
         rows.append(f"| {path.name} | {mb:.2f} | {_rate(mb, ours)}{note} | {_rate(mb, theirs)} "
-                    f"| {ratio} |")
+                    f"| {_ratio(ours, theirs)} |")
     return rows
 
 
