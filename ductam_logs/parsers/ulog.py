@@ -117,10 +117,14 @@ def _tables(read: ULogRead) -> Mapping[str, tuple[TopicTable, ...]]:
 
 
 def _untimed(ctx: ULogContext, read: ULogRead) -> list[DataQualityIssue]:
-    return [ctx.issue(IssueKind.SAMPLES_LOST, f"topic {d.name} has no timestamp field; its "
-                      f"{len(next(iter(d.data.values()), ()))} messages are left out", d.name,
-                      len(next(iter(d.data.values()), ())))
-            for d in read.ulog.data_list if "timestamp" not in d.data]
+    """One SAMPLES_LOST issue per loaded topic instance without a ``timestamp`` field."""
+    issues = []
+    for d in read.ulog.data_list:
+        if "timestamp" not in d.data:
+            n = len(next(iter(d.data.values()), ()))
+            issues.append(ctx.issue(IssueKind.SAMPLES_LOST, f"topic {d.name} has no timestamp "
+                                    f"field; its {n} messages are left out", d.name, n))
+    return issues
 
 
 def _build_all(ctx: ULogContext, tables: Mapping[str, tuple[TopicTable, ...]]) -> Built:
