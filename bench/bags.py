@@ -3,6 +3,8 @@
 * every shared bag: median time of ``RosbagParser().parse(path)`` against
   ``rosbags.highlevel.AnyReader`` reading and deserializing the same topics (the least any
   reader must do), and their ratio;
+* a ROS 2 mcap bag directory written here (30 000 PoseStamped + 15 000 mavros ESCStatus), the
+  same comparison;
 * a JSON MCAP written here (20 000 ``foxglove.PoseInFrame`` messages): ``McapJsonParser``
   against ``mcap.reader.make_reader(...).iter_messages()`` plus ``json.loads`` per message.
 
@@ -23,6 +25,7 @@ import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 _ROOT = Path(__file__).resolve().parents[1]
 _DEFAULT_DATA = _ROOT.parent / "shared" / "data"
@@ -82,6 +85,41 @@ def _json_mcap(path: Path, n: int) -> Path:
     return path
 
 
+def _synthetic_bag(path: Path, n: int) -> Path:
+    """A ROS 2 mcap bag directory: ``n`` vrpn poses at 100 Hz and ``n // 2`` ESC statuses."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from ductam_logs.parsers.ros_types import typestore
+
+    ts = typestore(2)
+    T = ts.types
+
+    def header(ns: int) -> Any:
+        return T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+            frame_id="world")
+
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        pose_c = w.add_connection("/vrpn_client_node/DuctAM/pose",
+                                  "geometry_msgs/msg/PoseStamped", typestore=ts)
+        esc_c = w.add_connection("/mavros/esc_status/status", "mavros_msgs/msg/ESCStatus",
+                                 typestore=ts)
+        for k in range(n):
+            ns = 10**9 + k * 10**7
+            pose = T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=k * 1e-3, y=1.0, z=2.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
+            msg = T["geometry_msgs/msg/PoseStamped"](header=header(ns), pose=pose)
+            w.write(pose_c, ns, ts.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped"))
+            if k % 2 == 0:
+                items = [T["mavros_msgs/msg/ESCStatusItem"](header=header(ns), rpm=9000 + i,
+                                                            voltage=16.0, current=1.0)
+                         for i in range(6)]
+                esc = T["mavros_msgs/msg/ESCStatus"](header=header(ns), esc_status=items)
+                w.write(esc_c, ns, ts.serialize_cdr(esc, "mavros_msgs/msg/ESCStatus"))
+    return path
+
+
 def _mcap_json_reference(path: Path) -> Callable[[], object]:
     from mcap.reader import make_reader
 
@@ -117,6 +155,11 @@ def main() -> int:
         print(f"{path.name:40s} {ours:8.3f} {ref:8.3f} {ours / ref:6.2f}  rosbags AnyReader "
               "+ deserialize")
     with tempfile.TemporaryDirectory() as tmp:
+        bag = _synthetic_bag(Path(tmp) / "synthetic_bag", 30_000)
+        ours, ref = _interleaved(partial(RosbagParser().parse, bag, ParseOptions()),
+                                 _rosbags_reference(bag), args.runs)
+        print(f"{'synthetic bag (30k poses + 15k ESC)':40s} {ours:8.3f} {ref:8.3f} "
+              f"{ours / ref:6.2f}  rosbags AnyReader + deserialize")
         path = _json_mcap(Path(tmp) / "poses.mcap", 20_000)
         parser_j = McapJsonParser()
         ours, ref = _interleaved(lambda: parser_j.parse(path, ParseOptions()),
