@@ -305,26 +305,31 @@ def observations_from_metrics(
 ) -> tuple[Observation, ...]:
     """Observations of one trial's metrics JSON.
 
-    A force-rig trial that logged several rigs gives one observation per rig (its
-    ``max_push_force_g`` etc. are that rig's), labelled by :func:`rig_variant` of the rig's
-    source; ``variant`` overrides the label of a single-rig trial.
+    Force-rig trials are labelled with their rig: ``variant`` when given, else the rig named by
+    a force source (:func:`rig_variant`), else by the trial's name, else ``stand`` (it measures
+    both ways; a scale says so in its name). A trial whose force sources name *different* rigs
+    gives one observation per rig, with that rig's maxima (the same rig logged twice, as a CSV
+    and a bag topic, stays one observation).
     """
     base = dict(values)
-    rigs = base.get("rigs") or []
     su = MappingProxyType(dict(setup or {}))
-    if len(rigs) <= 1:
-        label = variant or (rig_variant(rigs[0]["source"]) if rigs else None)
-        if label is None and scenario == "force-rig":
-            # the stand is the default rig: it measures both ways; a scale says so in its name
-            label = rig_variant(trial) or "stand"
+    rigs = list(base.get("rigs") or [])
+    default = variant or rig_variant(trial) or ("stand" if scenario == "force-rig" else None)
+    groups: dict[str | None, list[Mapping[str, Any]]] = {}
+    for rig in rigs:
+        groups.setdefault(variant or rig_variant(str(rig["source"])) or default, []).append(rig)
+    if len(groups) <= 1:
+        label = next(iter(groups)) if groups else default
         return (Observation(scenario, mode, MappingProxyType(base), label, seed, su, trial),)
     out = []
-    for rig in rigs:
+    for label, members in groups.items():
+        push = max(members, key=lambda r: float(r["max_push_force_g"]))
+        pull = max(members, key=lambda r: float(r["max_pull_force_g"]))
         v = dict(base)
-        v["max_push_force_g"] = rig["max_push_force_g"]
-        v["max_pull_force_g"] = rig["max_pull_force_g"]
-        v["equivalent_pitch_push_deg"] = rig.get("equivalent_pitch_push_deg")
-        v["equivalent_pitch_pull_deg"] = rig.get("equivalent_pitch_pull_deg")
-        out.append(Observation(scenario, mode, MappingProxyType(v), rig_variant(rig["source"]),
-                               seed, su, f"{trial}[{rig['source']}]"))
+        v["max_push_force_g"] = push["max_push_force_g"]
+        v["max_pull_force_g"] = pull["max_pull_force_g"]
+        v["equivalent_pitch_push_deg"] = push.get("equivalent_pitch_push_deg")
+        v["equivalent_pitch_pull_deg"] = pull.get("equivalent_pitch_pull_deg")
+        out.append(Observation(scenario, mode, MappingProxyType(v), label, seed, su,
+                               f"{trial}[{label}]"))
     return tuple(out)
