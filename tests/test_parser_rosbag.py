@@ -556,3 +556,26 @@ def test_corrupted_storage_in_a_bag_directory_keeps_what_is_readable(tmp_path: P
     (lost,) = [i for i in data.issues if "metadata.yaml announces 600" in i.message]
     kept = sum(s.samples for s in data.streams if s.kind is StreamKind.POSITION)
     assert lost.kind is IssueKind.SAMPLES_LOST and lost.count == 600 - kept
+
+
+def test_rows_of_unexpected_shape_are_reported_not_raised(tmp_path: Path) -> None:
+    """ActuatorOutputs whose output array changes length mid-topic (ragged rows)."""
+    f32 = np.float32
+    entries = [("/fmu/out/actuator_outputs",
+                make(M2, "px4_msgs/msg/ActuatorOutputs", noutputs=16,
+                     output=np.full(16, 1500.0, f32)), NS)]
+    data = parse(write_rosbag2(tmp_path / "bag", entries))
+    assert len(one(data, StreamKind.ACTUATORS).data) == 1
+    from ductam_logs.parsers.ros_messages import SPECS
+    from ductam_logs.parsers.ros_streams import TopicCollector, context_for
+
+    spec = SPECS["px4_msgs/msg/ActuatorOutputs"]
+    collector = TopicCollector("src", ParseOptions(), context_for(ParseOptions()))
+    for n in (16, 8):
+        msg = make(M2, "px4_msgs/msg/ActuatorOutputs", noutputs=n,
+                   output=np.full(n, 1500.0, f32))
+        collector.add("/fmu/out/actuator_outputs", spec.typename, spec, msg, NS)
+    done = collector.finish()
+    assert done.streams == ()
+    (lost,) = done.issues
+    assert lost.kind is IssueKind.SAMPLES_LOST and lost.count == 2

@@ -239,7 +239,15 @@ class TopicCollector:
 
     def _build(self, entry: _Topic, group: str, g: _Group,
                issues: list[DataQualityIssue]) -> list[_Pending]:
-        result = entry.spec.build(g.values, self._ctx, entry.topic)
+        try:
+            result = entry.spec.build(g.values, self._ctx, entry.topic)
+        except (ValueError, TypeError, IndexError) as err:  # rows of unexpected shape
+            label = entry.topic + (f" [{group}]" if group else "")
+            issues.append(DataQualityIssue(
+                IssueKind.SAMPLES_LOST, self._source,
+                f"{label}: {len(g.values)} messages of {entry.msgtype} could not be converted "
+                f"({type(err).__name__}: {err})", stream=entry.topic, count=len(g.values)))
+            return []
         for note in result.notes:
             issues.append(DataQualityIssue(IssueKind.OTHER, self._source, note,
                                            stream=entry.topic))
