@@ -178,7 +178,11 @@ def test_comparison_overlays_duct_and_quad() -> None:
 
 def test_report_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     a = rt.write_trial_dir(rt.figure8(name="f8"), tmp_path / "a")
-    b = rt.write_trial_dir(rt.figure8(Mode.QUAD, name="f8q"), tmp_path / "b")
+    # quad: 7.5 cm offset and a pitch sinusoid of mean |pitch| 1.86 deg (2A/pi): the paper's
+    b = rt.write_trial_dir(rt.figure8(Mode.QUAD, name="f8q", offset_m=0.075,
+                                      pitch_amp_rad=np.radians(1.86 * np.pi / 2)), tmp_path / "b")
+    bad = rt.write_trial_dir(rt.figure8(Mode.QUAD, name="f8bad", offset_m=0.3),
+                             tmp_path / "bad")
     out = tmp_path / "out"
     code = main(["report", str(a), str(b), "--out", str(out), "--format", "html", "--compare"])
     assert code == 0
@@ -186,6 +190,8 @@ def test_report_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert "compare-figure8-duct-s0-vs-figure8-quad-s0.html" in names
     assert {"figure8-duct-s0.html", "figure8-quad-s0.html"} <= set(names)
     assert not [n for n in names if n.endswith(".tmp")]
+    assert main(["report", str(bad), "--out", str(out), "--format", "html"]) == 1
+    assert "paper claim(s) failed" in capsys.readouterr().err
     assert main(["report", str(a), "--out", str(out), "--format", "pdf"]) == 2
     assert main(["report", str(tmp_path / "nope.ulg"), "--out", str(out)]) == 2
     assert main(["report", str(a), "--out", str(out), "--compare"]) == 2

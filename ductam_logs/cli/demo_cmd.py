@@ -49,58 +49,58 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def simulate_and_write(scenario: str, mode: str, seed: int, out_dir: str,
-                       variant: str | None = None) -> str:
-    """Simulate one run and write its trial directory; returns the directory (picklable)."""
+def simulate_and_write(scenario: str, mode: str, seed: int, out_dir: str, name: str,
+                       overrides: tuple[tuple[str, Any], ...] = ()) -> str:
+    """Simulate one run and write its trial directory ``out_dir/name``; returns it (picklable)."""
     from ductam_logs.sim import simulate
     from ductam_logs.sim.writers import write_trial
 
-    overrides: dict[str, Any] = {"variant": variant} if variant else {}
-    result = simulate(scenario, mode, seed, **overrides)
-    name = f"{scenario}-{variant + '-' if variant else ''}{mode}-s{seed}"
+    result = simulate(scenario, mode, seed, **dict(overrides))
     return str(write_trial(result, Path(out_dir) / name))
 
 
-def _runs(seed: int) -> list[tuple[str, str, int, str | None]]:
-    """(scenario, mode, seed, variant) of every experiment the simulator implements."""
-    from ductam_logs.errors import SimError
-    from ductam_logs.sim import MODES, SCENARIOS
-    from ductam_logs.sim.scenarios import get_scenario
-
-    runs = []
-    for scenario in SCENARIOS:
-        try:
-            spec = get_scenario(scenario)
-        except SimError:
-            continue
-        variants: Sequence[str | None] = tuple(getattr(spec, "variants", ()) or (None,))
-        for variant in variants:
-            for mode in MODES:
-                runs.append((scenario, mode, seed, variant))
-    return runs
-
-
-def _simulate_all(trials_dir: Path, jobs: int, seed: int, bar: Any) -> list[str]:
-    """Every experiment, via :mod:`ductam_logs.experiments` when present, else run here."""
+def _experiments() -> Sequence[Any]:
+    """The paper's experiments (``ductam_logs.experiments``), else every simulator scenario."""
     try:
-        from ductam_logs import experiments  # type: ignore[attr-defined,unused-ignore]
+        from ductam_logs.experiments import PAPER_EXPERIMENTS
     except ImportError:
-        experiments = None
-    writer = getattr(experiments, "write_all", None) if experiments is not None else None
-    if writer is not None:
-        dirs = writer(trials_dir, jobs=jobs, seed=seed)
-        for d in dirs:
-            bar.step(Path(d).name, "simulated")
-        return [str(d) for d in dirs]
+        from ductam_logs.sim import MODES, SCENARIOS
+
+        return [_Plain(s, m) for s in SCENARIOS for m in MODES]
+    return PAPER_EXPERIMENTS
+
+
+class _Plain:
+    """A scenario in one mode, shaped like ``experiments.Experiment``."""
+
+    def __init__(self, scenario: str, mode: str) -> None:
+        self.scenario, self.mode, self.simulated = scenario, mode, scenario
+        self.name, self.overrides = f"{scenario}-{mode}", ()
+
+
+def _setup_values(experiments: Sequence[Any]) -> dict[str, dict[str, float]]:
+    """Set-up values (payload masses) per task that the simulated manifests do not record."""
+    try:
+        from ductam_logs import experiments as exp
+    except ImportError:
+        return {}
+    values = getattr(exp, "setup_values", None) or getattr(exp, "_setup_values", None)
+    if values is None:
+        return {}
+    return {e.scenario: dict(values(e.simulated)) for e in experiments}
+
+
+def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[Any],
+                  bar: Any) -> list[str]:
     from ductam_logs.reports.campaign import run_parallel
 
-    runs = _runs(seed)
-    bar.total = len(runs)
+    bar.total = len(experiments)
+    calls = [(simulate_and_write, (e.simulated, e.mode, seed, str(trials_dir),
+                                   f"{e.name}-s{seed}", tuple(e.overrides)))
+             for e in experiments]
     out = []
-    calls = [(simulate_and_write, (s, m, sd, str(trials_dir), v)) for s, m, sd, v in runs]
     for i, result in run_parallel(calls, jobs, None):
-        scenario, mode, _, variant = runs[i]
-        label = f"{scenario}{'/' + variant if variant else ''} {mode}"
+        label = experiments[i].name
         if isinstance(result, BaseException):
             bar.step(label, f"simulation failed: {result}")
         else:
@@ -127,12 +127,15 @@ def run(args: argparse.Namespace) -> int:
     trials_dir.mkdir(parents=True)
     sim_bar = Progress(0, "simulate", quiet=quiet, verbose=verbose)
     sim_bar.message(f"simulating the paper's experiments into {trials_dir} ...")
-    dirs = _simulate_all(trials_dir, args.jobs, args.seed, sim_bar)
+    experiments = _experiments()
+    dirs = _simulate_all(trials_dir, args.jobs, args.seed, experiments, sim_bar)
     sim_bar.close()
     total = len(discover(trials_dir))
     bar = Progress(total, "report", quiet=quiet, verbose=verbose)
     bar.message(f"reporting {total} trials into {reports_dir} ...")
-    result = run_campaign(trials_dir, CampaignOptions(reports_dir, formats, jobs=args.jobs), bar)
+    options = CampaignOptions(reports_dir, formats, jobs=args.jobs,
+                              setup=_setup_values(experiments))
+    result = run_campaign(trials_dir, options, bar)
     seconds = time.perf_counter() - started
     print(f"demo: {len(dirs)} simulated trials, {len(result.outcomes) - result.errors} reported, "
           f"{result.errors} failed, in {seconds:.1f} s")

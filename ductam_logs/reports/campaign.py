@@ -121,6 +121,7 @@ class TrialOutcome:
     variant: str | None = None
     seed: int | None = None
     setup: tuple[tuple[str, float], ...] = ()
+    values: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def verdict(self) -> str:
@@ -143,6 +144,8 @@ class CampaignOptions:
         scheduler: Dask scheduler address (``tcp://host:8786``); overrides ``jobs``.
         compare: also write duct-vs-quad comparison pages per task.
         force: redo every trial even when its inputs did not change.
+        setup: set-up values of the experiments by task (``{"cart": {"payload_kg": 3.87}}``)
+            for the paper check, where the trials' manifests do not record them.
     """
 
     out_dir: Path
@@ -151,6 +154,7 @@ class CampaignOptions:
     scheduler: str | None = None
     compare: bool = True
     force: bool = False
+    setup: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -320,7 +324,8 @@ def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
             passed=passed, failed=failed, metrics=_flat_metrics(metrics),
             outputs=tuple(outputs), seconds=time.perf_counter() - started,
             missing=tuple(k.value for k in missing_streams(report.trial)),
-            variant=labels.variant, seed=labels.seed, setup=labels.setup)
+            variant=labels.variant, seed=labels.seed, setup=labels.setup,
+            values={k: v for k, v in metrics.items() if k not in _NOT_METRICS})
     except Exception as err:
         from ductam_logs.errors import DuctamError
 
@@ -428,8 +433,8 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
 
 def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
     doc = {"tool_version": __version__,
-           "trials": {o.key: {**asdict(o), "metrics": dict(o.metrics), "cached": False}
-                      for o in outcomes}}
+           "trials": {o.key: {**asdict(o), "metrics": dict(o.metrics), "values": dict(o.values),
+                              "cached": False} for o in outcomes}}
     write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
 
 
@@ -533,14 +538,20 @@ def _comparison_groups(outcomes: Sequence[TrialOutcome]) -> list[list[TrialOutco
     return groups
 
 
-def campaign_check(outcomes: Sequence[TrialOutcome]) -> Any | None:
+def campaign_check(outcomes: Sequence[TrialOutcome],
+                   setup: Mapping[str, Mapping[str, float]] | None = None) -> Any | None:
     """Every paper claim evaluated over all reported trials (metrics layer's CheckReport)."""
     try:
-        from ductam_logs.metrics.check import Observation, evaluate_claims
+        from ductam_logs.metrics.check import evaluate_claims
+        from ductam_logs.reports.metrics_bridge import TrialLabels, observations_for
     except ImportError:
         return None
-    obs = [Observation(o.task, o.mode, dict(o.metrics), o.variant, o.seed, dict(o.setup), o.name)
-           for o in outcomes if o.ok]
+    obs = []
+    for o in outcomes:
+        if o.ok:
+            labels = TrialLabels(o.task, o.mode, o.variant, o.seed, o.setup)
+            obs.extend(observations_for(o.values or o.metrics, labels, o.name,
+                                        (setup or {}).get(o.task)))
     return evaluate_claims(obs)
 
 
@@ -628,7 +639,7 @@ def run_campaign(root: Path, options: CampaignOptions,
 
     parquet_path = write_atomic(out / "metrics.parquet", parquet)
     existing = [p for p in comparisons if p.is_file()]
-    check = campaign_check(ordered)
+    check = campaign_check(ordered, options.setup)
     if check is not None:
         write_text_atomic(out / "check.json", json.dumps(check.to_json_dict(), indent=1))
     index = write_index(out, ordered, existing, check=check)

@@ -23,6 +23,7 @@ __all__ = [
     "claim_rows_from_results",
     "labels_for",
     "metric_rows",
+    "observations_for",
     "report_for",
 ]
 
@@ -99,18 +100,15 @@ class TrialLabels:
 
 
 def labels_for(trial: Trial) -> TrialLabels:
-    """Scenario, mode, rig variant, seed and set-up values of a trial (for the paper check)."""
+    """Scenario, mode, rig variant, seed and set-up values of a trial (for the paper check).
+
+    The variant and set-up values come from the manifest's extra fields (``variant``,
+    ``payload_kg``, ...) when given; otherwise the metrics layer labels rigs by their source.
+    """
     import re
 
     extra = dict(trial.meta.extra)
     variant = extra.get("variant") or extra.get("rig")
-    if variant is None and trial.meta.task.value == "force-rig":
-        text = " ".join([trial.meta.name, trial.meta.notes, *trial.meta.objects,
-                         *(s.topic for s in trial.streams), *(i.path for i in trial.sources)])
-        for name in ("scale", "stand"):
-            if name in text.lower():
-                variant = name
-                break
     m = re.search(r"-s(\d+)$", trial.meta.name) or re.search(r"seed (\d+)", trial.meta.notes)
     setup = []
     for key, value in extra.items():
@@ -120,6 +118,17 @@ def labels_for(trial: Trial) -> TrialLabels:
             continue
     return TrialLabels(trial.meta.task.value, trial.meta.mode.value, variant,
                        int(m.group(1)) if m else None, tuple(setup))
+
+
+def observations_for(values: Mapping[str, Any], labels: TrialLabels, trial_name: str,
+                     setup: Mapping[str, float] | None = None) -> list[Any]:
+    """The metrics layer's check observations of one trial (one per rig for rig trials)."""
+    from ductam_logs.metrics.check import observations_from_metrics
+
+    return list(observations_from_metrics(
+        values, labels.scenario, labels.mode, seed=labels.seed,
+        setup={**dict(labels.setup), **dict(setup or {})}, trial=trial_name,
+        variant=labels.variant))
 
 
 def claim_rows_from_results(results: Sequence[Any]) -> list[MetricRow]:
@@ -140,20 +149,20 @@ def claim_rows_from_results(results: Sequence[Any]) -> list[MetricRow]:
 def _claim_rows(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[MetricRow], str]:
     """The reproduced claims of this trial's scenario and mode, evaluated on it alone."""
     try:
-        from ductam_logs.metrics.check import Observation, evaluate_claims
+        from ductam_logs.metrics.check import evaluate_claims
         from ductam_logs.metrics.claims import ClaimKind, load_claims
     except ImportError:
         return [], "paper claims not available"
     lab = labels_for(trial)
+    obs = observations_for(doc, lab, trial.meta.name)
+    variants = {o.variant for o in obs}
     claims = [c for c in load_claims() if c.kind is ClaimKind.REPRODUCED
               and c.scenario == lab.scenario and c.mode == lab.mode
-              and (c.variant is None or c.variant == lab.variant)
+              and (c.variant is None or c.variant in variants)
               and not str(c.metric or "").startswith("derived:")]
     if not claims:
         return [], ""
-    obs = Observation(lab.scenario, lab.mode, doc, lab.variant, lab.seed, dict(lab.setup),
-                      trial.meta.name)
-    results = [r for r in evaluate_claims([obs], claims).results if r.runs or r.passed is not None]
+    results = [r for r in evaluate_claims(obs, claims).results if r.runs or r.passed is not None]
     return claim_rows_from_results(results), ""
 
 
