@@ -1,28 +1,33 @@
 """``door``: push an aviation-case door of 0.88 x 1.06 m shut (paper Sec. IV-C2).
 
-Setup (world z up, m, rad): the door hangs on a vertical hinge at (0.80, -0.45), 0.3-1.36 m
+Setup (world z up, m, rad): the door hangs on a vertical hinge at (0.80, -0.40), 0.3-1.36 m
 high; shut, it lies along +y (the plane x = 0.80); it starts open by 40 deg, its free edge
 swung toward the vehicle. The vehicle hovers at (0, 0, 0.8) with yaw 40 deg, its flat head
-parallel to the door. From 0.9 s the reference approaches along world +x to 0.05 m short of
-the door in 1.1 s, then advances at 0.14 m/s for 0.57 m (past the shut position) and holds.
-The head touches the door about 0.69 m from the hinge.
+parallel to the door. From 1.3 s the reference approaches 0.33 m in 1.7 s along a heading of
+20 deg (between world +x and the door's normal, so that the door's oblique reaction, which
+pushes the vehicle toward the hinge, does not slide the pad in to a short lever), then
+advances at 0.12 m/s for 0.62 m (past the shut position) and holds. The head first touches
+the door about 0.6 m from the hinge (its outer corner well inside the free edge, so a pad
+that drifts a few cm still presses on the door, not on its edge).
 
 Why the vehicle's yaw follows the door: the head is a flat pad 120 mm wide touching at its
-corners (:class:`~ductam_logs.sim.contact.FrontHead`). As the door swings shut its face
-turns; the pad, pressed against it, is pushed harder at the corner that leads, and that
-couple (push x 0.06 m, about 0.1 N m at 2 N) turns the vehicle with the door. The mission
-is yaw-compliant in contact (after the first touch the yaw reference follows the estimated
-yaw, :class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`), so the controller
-does not fight it: the yaw goes from 40 deg to about 0 as the door closes (*paper*: yaw change
-over 30 deg).
+corners (:class:`~ductam_logs.sim.contact.FrontHead`). As the door swings shut its face turns;
+the pad, pressed against it, is pushed harder at the corner that leads, and that couple
+(push x 0.06 m, about 0.1 N m at 2 N) turns the vehicle with the door. The mission is
+yaw-compliant in contact (after the first touch the yaw reference follows the estimated yaw,
+within +-60 deg of the approach heading as a safety window;
+:class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`), so the controller does
+not fight it: the yaw goes from 40 deg to about 0 as the door closes (*paper*: yaw change over
+30 deg).
 
 Door (why it closes in about 3 s): 4 kg (an aluminium-faced case lid), inertia about the hinge
-m w^2 / 3 = 1.03 kg m^2, hinge friction 0.6 N m and damping 2 N m s/rad: closing at ~0.25
-rad/s takes (0.6 + 0.5) N m / 0.69 m = 1.6 N at the pad, well inside both modes' reach (the
-duct-mode mission feeds 2 N forward; quad mode needs about 9 deg of pitch). The pad has to
-travel from x = 0.36 to 0.80 (0.44 m) at the reference's 0.14 m/s: about 3.1 s from contact
-(at about 2.4 s) to shut (*paper*: contact at 2.4 s, pushed about 3.1 s). A latch holds it
-shut.
+m w^2 / 3 = 1.03 kg m^2, hinge friction 0.6 N m and damping 2 N m s/rad: closing at ~0.25 rad/s
+takes (0.6 + 0.5) N m / 0.6 m = 1.8 N at the pad. The duct-mode mission feeds 2 N forward at
+contact; more would slam it (3 N closes it in under 2 s), less leaves it to the lagging PD. The
+pad travels about 0.4 m in x to the shut plane, the reference's 0.12 m/s plus its lag: about
+3-3.5 s from the first touch (at about 2.3-2.6 s) to shut (*paper*: contact at 2.4 s, pushed
+about 3.1 s). A latch holds it shut. In quad mode the same push needs ~10 deg of pitch; the
+mean push is weaker (about 1.2 N) and the door closes more slowly, mostly not within the run.
 """
 
 from __future__ import annotations
@@ -49,12 +54,12 @@ from ductam_logs.sim.scenarios.interaction_common import (
 __all__ = ["DOOR", "PATH", "PLANNED_FORCE_N", "SPEC"]
 
 OPEN_RAD = math.radians(40.0)
-DOOR = DoorParams(hinge_xy_m=(0.80, -0.45), open_rad=OPEN_RAD, bottom_z_m=0.3)
-PATH = PushPath(start_m=(0.0, 0.0, 0.8), yaw_rad=OPEN_RAD, yaw_path_rad=0.0,
-                approach_start_s=0.9, approach_s=1.1, approach_m=0.21, push_speed_m_s=0.16,
-                push_m=0.75)
+DOOR = DoorParams(hinge_xy_m=(0.80, -0.40), open_rad=OPEN_RAD, bottom_z_m=0.3)
+PATH = PushPath(start_m=(0.0, 0.0, 0.8), yaw_rad=OPEN_RAD, yaw_path_rad=math.radians(20.0),
+                approach_start_s=1.3, approach_s=1.7, approach_m=0.33, push_speed_m_s=0.12,
+                push_m=0.62)
 #: The contact force the duct-mode mission feeds forward, N.
-PLANNED_FORCE_N = 2.5
+PLANNED_FORCE_N = 2.0
 #: The door counts as shut below this angle, rad.
 SHUT_RAD = math.radians(1.0)
 
@@ -65,7 +70,8 @@ def _interactions(ctx: ScenarioContext) -> tuple[Interaction, ...]:
 
 def _guidance(ctx: ScenarioContext) -> PushGuidance:
     ff = PLANNED_FORCE_N / ctx.params.body.mass_kg
-    return PushGuidance(ctx.n, PATH, "door", feedforward_m_s2=ff, yaw_follows_contact=True)
+    return PushGuidance(ctx.n, PATH, "door", feedforward_m_s2=ff, yaw_follows_contact=True,
+                        yaw_window_rad=math.radians(60.0))
 
 
 def _outcome(record: RunRecord) -> Outcome:
@@ -78,11 +84,12 @@ def _outcome(record: RunRecord) -> Outcome:
     if main is None:
         return Outcome("door", record.mode, False, "never touched the door",
                        object_rotation_rad=rotation, max_abs_pitch_rad=pitch_max)
-    dyaw = yaw_change(record, main.start_s)
+    first = contacts[0].start_s
+    dyaw = yaw_change(record, first)
     shut = angle <= SHUT_RAD
     if shut.any():
         t_shut = float(record.t[int(shut.argmax())])
-        reason = (f"door shut: contact at {main.start_s:.2f} s, pushed {t_shut - main.start_s:.2f}"
+        reason = (f"door shut: contact at {first:.2f} s, pushed {t_shut - first:.2f}"
                   f" s (mean {main.mean_force_n:.1f} N); yaw changed "
                   f"{math.degrees(dyaw):.1f} deg with it")
     else:

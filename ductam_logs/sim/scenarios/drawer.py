@@ -4,23 +4,25 @@ Setup (world z up, m): the drawer opens toward +x; its handle is at (0, 0, 0.75)
 drawer shut. The vehicle hovers at (0.55, 0, 0.75) with yaw = pi, its head toward the handle,
 and a 0.45 m rope runs from the handle to the centre of its head (0.125 m ahead of the CoM):
 taut when the CoM is 0.575 m from the handle. The rope carries tension only (a slack rope
-pushes nothing). At 2.0 s the reference backs away from the drawer (+x) at 0.10 m/s for
-0.45 m and holds; in duct mode, once the rope has pulled, the planned 3.5 N pull is fed
+pushes nothing). At 2.0 s the reference backs away from the drawer (+x) at 0.075 m/s for
+0.66 m and holds; in duct mode, once the rope has pulled, the planned 3.0 N pull is fed
 forward to the reversed ducts (:class:`~ductam_logs.sim.scenarios.interaction_common.
 PushGuidance`).
 
 Drawer (why these numbers give the paper's outcomes):
 
 * mass 3.04 kg = 2.14 kg laptop (*paper*) + a 0.9 kg drawer; wooden runners: breakaway
-  3.2 N (mu_s = 0.107), sliding 2.4 N; open at 0.25 m (of its 0.40 m travel).
-* duct mode: the reversed fans pull up to 4.31 N (439 g-f), more than the 3.2 N breakaway,
-  with the airframe level; the drawer then slides out at the reference's 0.10 m/s: open
-  about 2.5-3 s after the rope goes taut (*paper*: after about 2.5 s of continuous pulling).
+  3.4 N (mu_s = 0.114), sliding 2.4 N; open at 0.25 m (of its 0.40 m travel).
+* duct mode: the reversed fans pull up to 4.31 N (439 g-f), more than the 3.4 N breakaway,
+  with the airframe level; the drawer breaks away within a fraction of a second and slides
+  out behind the vehicle, which catches up with its reference (0.075 m/s): open about 2 s
+  after the rope goes taut (*paper*: after about 2.5 s of continuous pulling).
 * quad mode pulls by pitching nose-up: horizontal force m g tan(theta). The reference ends
-  0.45 m behind the stalled vehicle, so the PD of Eq. 7 settles at K_v (K_p e) = 3.0 x 1.5 x
-  ~0.42 m = 1.9-2.2 m/s^2, a pitch of about -11 to -13 deg and a pull of 2.1-2.3 N, below the
-  3.2 N breakaway: the drawer stays shut (*paper*: fails at -12.4 deg). Pulling harder would
-  need atan(3.2 / (0.987 x 9.81)) = -18.3 deg.
+  about 0.48 m behind the stalled vehicle (start 0.50 + 0.66 = 1.16 m; taut at 0.575 + the
+  rope's stretch), so the PD of Eq. 7 settles near K_v K_p e = 3.0 x 1.5 x 0.48 = 2.2 m/s^2:
+  a pitch of about -12 deg and a pull of about 2.2 N, below the 3.4 N breakaway: the drawer
+  stays shut (*paper*: fails at -12.4 deg). Pulling it open would need
+  atan(3.4 / (0.987 x 9.81)) = -19.3 deg.
 """
 
 from __future__ import annotations
@@ -44,11 +46,11 @@ from ductam_logs.sim.scenarios.interaction_common import (
 
 __all__ = ["DRAWER", "PATH", "PLANNED_PULL_N", "SPEC"]
 
-DRAWER = DrawerParams(mass_kg=3.04, static_n=3.2, kinetic_n=2.4, handle_m=(0.0, 0.0, 0.75),
+DRAWER = DrawerParams(mass_kg=3.04, static_n=3.4, kinetic_n=2.4, handle_m=(0.0, 0.0, 0.75),
                       rope_length_m=0.45)
 PATH = PushPath(start_m=(0.50, 0.0, 0.75), yaw_rad=math.pi, yaw_path_rad=0.0,
-                approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.09,
-                push_m=0.60)
+                approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.075,
+                push_m=0.66)
 #: The pull the duct-mode mission feeds forward once the rope has pulled, N.
 PLANNED_PULL_N = 3.0
 

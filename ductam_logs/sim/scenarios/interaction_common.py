@@ -159,19 +159,22 @@ class PushGuidance:
       without it: its push comes from the growing position error alone (Eq. 7 -> tilt).
     * ``yaw_follows_contact``: after the first contact the yaw reference follows the estimated
       yaw (a yaw-compliant contact mode), so what turns the vehicle is the contact torque on
-      its flat head, not the controller.
+      its flat head, not the controller; the compliance is limited to ``yaw_window_rad`` of
+      the path's heading (beyond it the controller holds the edge of the window).
     * Logs "contact with <object>" at each run's first contact and "contact lost" when it ends.
     * ``duct_ramp``: optional (t -> normalized duct command) for rig trials, duct mode only.
     """
 
     def __init__(self, n: int, path: PushPath, object_name: str, feedforward_m_s2: float = 0.0,
                  yaw_follows_contact: bool = False, feed_after_first_contact: bool = False,
+                 yaw_window_rad: float = math.pi,
                  duct_ramp: Callable[[float], float] | None = None) -> None:
         self.path = path
         self.object_name = object_name
         self.ff = feedforward_m_s2
         self.yaw_follows = yaw_follows_contact
         self.ff_tension = feed_after_first_contact
+        self.yaw_window = yaw_window_rad
         self.duct_ramp = duct_ramp
         self.touched = np.zeros(n, dtype=bool)
         self._dir = np.array([math.cos(path.yaw_path_rad), math.sin(path.yaw_path_rad), 0.0])
@@ -188,7 +191,9 @@ class PushGuidance:
         if self.yaw_follows and self.touched.any():
             r = g.rot_est
             yaw_est = np.arctan2(r[:, 1, 0], r[:, 0, 0])
-            sp.yaw = np.where(self.touched, yaw_est, sp.yaw)
+            dev = np.angle(np.exp(1j * (yaw_est - self.path.yaw_rad)))
+            dev = np.clip(dev, -self.yaw_window, self.yaw_window)
+            sp.yaw = np.where(self.touched, self.path.yaw_rad + dev, sp.yaw)
             sp.yaw_rate = np.where(self.touched, 0.0, sp.yaw_rate)
         if self.duct_ramp is not None:
             u = self.duct_ramp(g.t)
