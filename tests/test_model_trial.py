@@ -106,7 +106,8 @@ def test_parquet_round_trip(tmp_path: Path) -> None:
 def test_parquet_rejects_other_schema_version(tmp_path: Path) -> None:
     tr = _trial()
     tr.to_parquet(str(tmp_path))
-    doc = (tmp_path / "trial.json").read_text().replace('"schema_version": 1', '"schema_version": 9')
+    text = (tmp_path / "trial.json").read_text()
+    doc = text.replace('"schema_version": 1', '"schema_version": 9')
     (tmp_path / "trial.json").write_text(doc)
     with pytest.raises(ModelError, match="schema_version"):
         Trial.from_parquet(str(tmp_path))
