@@ -103,7 +103,8 @@ def expm_so3(phi: FloatArray) -> FloatArray:
     element (K^2 = phi phi^T - t^2 I).
     """
     x, y, z = phi[:, 0], phi[:, 1], phi[:, 2]
-    theta2 = x * x + y * y + z * z
+    xx, yy, zz = x * x, y * y, z * z
+    theta2 = (xx + yy) + zz
     small = theta2 < 1e-8
     if small.all():  # Taylor series, exact to double precision below 1e-4 rad
         a = 1.0 - theta2 / 6.0
@@ -116,9 +117,9 @@ def expm_so3(phi: FloatArray) -> FloatArray:
     out = np.empty((phi.shape[0], 3, 3))
     bx, by = b * x, b * y
     ax, ay, az = a * x, a * y, a * z
-    out[:, 0, 0] = 1.0 - b * (y * y + z * z)
-    out[:, 1, 1] = 1.0 - b * (x * x + z * z)
-    out[:, 2, 2] = 1.0 - b * (x * x + y * y)
+    out[:, 0, 0] = 1.0 - b * (yy + zz)
+    out[:, 1, 1] = 1.0 - b * (xx + zz)
+    out[:, 2, 2] = 1.0 - b * (xx + yy)
     out[:, 0, 1] = bx * y - az
     out[:, 1, 0] = bx * y + az
     out[:, 0, 2] = bx * z + ay
