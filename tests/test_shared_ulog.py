@@ -181,3 +181,23 @@ def test_damaged_real_log_is_read_with_a_corruption_issue(shared_data: Path,
     assert [i for i in data.issues if i.kind is IssueKind.CORRUPTION]
     assert stream(data, StreamKind.ATTITUDE, "vehicle_attitude").samples > 100
     assert data.info.details["file_corruption"] == "true"
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_rates_positions_and_pwm_follow_pyulog_values(shared_data: Path, name: str) -> None:
+    data, ulog = parsed(shared_data, name), reference(shared_data, name)
+    lpos = ulog.get_dataset("vehicle_local_position").data
+    pos = stream(data, StreamKind.POSITION, "vehicle_local_position").data
+    np.testing.assert_allclose(pos[["x", "y", "z"]].to_numpy(),
+                               np.column_stack([lpos["x"], -lpos["y"], -lpos["z"]]))
+    out = ulog.get_dataset("actuator_outputs").data
+    act = stream(data, StreamKind.ACTUATORS, "actuator_outputs").data
+    n_out = out["noutputs"]  # channels beyond noutputs are not driven: NaN
+    np.testing.assert_allclose(act["u1"], np.where(n_out >= 1, (out["output[0]"] - 1000.0)
+                                                   / 1000.0, np.nan), rtol=1e-6)
+    np.testing.assert_allclose(act["u5"], np.where(n_out >= 5, (out["output[4]"] - 1500.0)
+                                                   / 500.0, np.nan), rtol=1e-6)
+    rates = next(s for s in data.streams if s.kind is StreamKind.ANGULAR_VELOCITY)
+    src = ulog.get_dataset(rates.topic).data
+    wy = src["xyz[1]"] if "xyz[1]" in src else src["pitchspeed"]
+    np.testing.assert_allclose(rates.data["wy"], -wy.astype(np.float64))
