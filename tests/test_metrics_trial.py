@@ -90,8 +90,9 @@ def test_alignment_of_unrelated_signals_fails_with_peak_figure() -> None:
 def test_sources_without_position_are_reported_not_aligned() -> None:
     trial = synthetic_trial(duration_s=20.0, pulse=Pulse(8, 10, 2.0), with_force_sensor=True)
     got = align_trial(trial).report.for_source("force")
-    assert got is not None and not got.applied and got.offset_s is None
-    assert "no vehicle position" in (got.reason or "")
+    # a force sensor is aligned on |F| against the external-force estimate: already in step
+    assert got is not None and got.applied and got.offset_s is not None
+    assert got.offset_s == pytest.approx(0.0, abs=0.01)
 
 
 @pytest.mark.parametrize("method", [SpatialMethod.SE3, SpatialMethod.TRANSLATION_YAW])

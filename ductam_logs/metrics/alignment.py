@@ -18,6 +18,12 @@ outside the main lobe divided by the peak (near 1 = another lag fits almost as w
 periodic trajectory and no takeoff in the log). An estimate with ``peak < min_peak`` or
 ``ambiguity > max_ambiguity`` is *not applied* and the report says why and by how much.
 
+A source without a vehicle position but with a force stream (a rig's log) is aligned by the
+same method on its force magnitude against the external-force estimate of
+:func:`~ductam_logs.metrics.contact.estimate_external_force` (flight-log clock). A sensor's own
+lag (a load cell's filter) is absorbed into that offset, so its contacts line up with the
+flight log.
+
 Spatial alignment (optional, default none: PX4's EKF fuses the Vicon pose, so both share the
 Vicon frame): ``translation_yaw`` (4 DOF) or ``se3`` (Umeyama, no scale) of the other source's
 poses onto the reference positions at matched times.
@@ -50,6 +56,7 @@ __all__ = [
     "SpatialTransform",
     "align_trial",
     "estimate_offset",
+    "estimate_series_offset",
     "estimate_spatial",
 ]
 
@@ -73,6 +80,8 @@ class AlignmentSettings:
         max_lag_s: largest offset searched, either way.
         cutoff_hz: low-pass cutoff applied to both signals before correlating.
         min_overlap_s: least overlap of the two signals at a candidate lag.
+        min_overlap_fraction: least overlap as a fraction of the shorter signal (both
+            sources recorded the same run: a lag overlapping a small part of it is implausible).
         min_peak: least NCC peak for the estimate to be applied.
         max_ambiguity: largest secondary/primary peak ratio for it to be applied.
         max_gap_s: samples further apart are a gap (masked, not interpolated).
@@ -84,6 +93,7 @@ class AlignmentSettings:
     max_lag_s: float = 20.0
     cutoff_hz: float = 2.0
     min_overlap_s: float = 5.0
+    min_overlap_fraction: float = 0.6
     min_peak: float = 0.7
     max_ambiguity: float = 0.98
     max_gap_s: float = 0.2
@@ -297,19 +307,30 @@ def estimate_offset(
     for name in used:
         lags, ncc, overlap = _masked_ncc(sa[name], sb[name], _MIN_STD[name])
         curves.append(ncc)
+    shorter = min(_valid_span(sa["height"], cfg), _valid_span(sb["height"], cfg))
+    return _peak(lags, np.stack(curves), overlap, sa["height"].t0 - sb["height"].t0, cfg, used,
+                 shorter)
+
+
+def _valid_span(sig: _GridSignal, cfg: AlignmentSettings) -> float:
+    return float(np.count_nonzero(sig.mask)) * cfg.dt_s
+
+
+def _peak(lags: FloatArray, stacked: FloatArray, overlap: FloatArray, base: float,
+          cfg: AlignmentSettings, used: tuple[str, ...],
+          shorter_s: float) -> OffsetEstimate | NotApplicable:
+    """The best lag of the mean NCC curve, refined by a parabola, with its quality."""
     # mean over the signals; one undefined at a lag (height where the overlap holds only level
     # flight) counts 0 there: a lag the distinctive feature cannot confirm scores lower
-    stacked = np.stack(curves)
     defined = np.isfinite(stacked)
     score = np.where(defined.any(axis=0), np.where(defined, stacked, 0.0).mean(axis=0), np.nan)
     dt = cfg.dt_s
-    base = sa["height"].t0 - sb["height"].t0
     delta = base + lags * dt
-    allowed = (np.abs(delta) <= cfg.max_lag_s) & (overlap * dt >= cfg.min_overlap_s)
+    need = max(cfg.min_overlap_s, cfg.min_overlap_fraction * shorter_s)
+    allowed = (np.abs(delta) <= cfg.max_lag_s) & (overlap * dt >= need)
     allowed &= np.isfinite(score)
     if not allowed.any():
-        return NotApplicable(f"no lag within +-{cfg.max_lag_s} s overlaps >= "
-                             f"{cfg.min_overlap_s} s")
+        return NotApplicable(f"no lag within +-{cfg.max_lag_s} s overlaps >= {need:.1f} s")
     s = np.where(allowed, score, -np.inf)
     k = int(np.argmax(s))
     peak = float(s[k])
@@ -336,6 +357,38 @@ def estimate_offset(
     return OffsetEstimate(
         offset_s=float(base + (lags[k] + frac) * dt), peak=peak, ambiguity=float(ambiguity),
         signals=used, overlap_s=float(overlap[k] * dt))
+
+
+def _series(t: FloatArray, x: FloatArray, cfg: AlignmentSettings) -> _GridSignal | None:
+    ok = np.isfinite(t) & np.isfinite(x)
+    if ok.sum() < 10:
+        return None
+    tt, xx = t[ok], x[ok]
+    grid = uniform_grid(float(tt[0]), float(tt[-1]), cfg.dt_s)
+    frame = pd.DataFrame({"t": tt, "v": xx})
+    v = interp_columns(frame, grid, ["v"], max_gap_s=cfg.max_gap_s)[:, 0]
+    mask = np.isfinite(v)
+    v = _lowpass(v, mask, cfg.dt_s, cfg.cutoff_hz)
+    return _GridSignal(float(grid[0]), v, _erode(mask, round(1.0 / (cfg.cutoff_hz * cfg.dt_s))))
+
+
+def estimate_series_offset(
+    t_ref: npt.ArrayLike, x_ref: npt.ArrayLike, t_other: npt.ArrayLike, x_other: npt.ArrayLike,
+    settings: AlignmentSettings | None = None, min_std: float = 0.1, name: str = "signal",
+) -> OffsetEstimate | NotApplicable:
+    """Clock offset of one scalar series against another (e.g. a rig's |F| against the
+    external-force estimate's), same method as :func:`estimate_offset`."""
+    cfg = settings or AlignmentSettings()
+    a = _series(np.asarray(t_ref, np.float64), np.asarray(x_ref, np.float64), cfg)
+    b = _series(np.asarray(t_other, np.float64), np.asarray(x_other, np.float64), cfg)
+    if a is None or b is None:
+        return NotApplicable(f"fewer than 10 finite samples of the {name}")
+    if np.std(a.values[a.mask]) < min_std or np.std(b.values[b.mask]) < min_std:
+        return NotApplicable(f"the {name} hardly varies (std < {min_std:g}): nothing to "
+                             "correlate")
+    lags, ncc, overlap = _masked_ncc(a, b, min_std)
+    shorter = min(_valid_span(a, cfg), _valid_span(b, cfg))
+    return _peak(lags, np.stack([ncc]), overlap, a.t0 - b.t0, cfg, (name,), shorter)
 
 
 # --------------------------------------------------------------------------- spatial
@@ -427,6 +480,7 @@ def align_trial(trial: Trial, settings: AlignmentSettings | None = None) -> Alig
         return AlignedTrial(trial, AlignmentReport(None, (), "no vehicle position stream"))
     ref_stream = next(s for s in trial.find(StreamKind.POSITION, body, ref_id) if s.samples)
     results: list[SourceAlignment] = []
+    deferred: list[tuple[str, str, Stream]] = []
     out = trial
     for info in trial.sources:
         if info.id == ref_id:
@@ -434,11 +488,18 @@ def align_trial(trial: Trial, settings: AlignmentSettings | None = None) -> Alig
         role = source_role(trial, info.id)
         mine = [s for s in trial.find(StreamKind.POSITION, body, info.id) if s.samples]
         if not mine:
-            results.append(SourceAlignment(info.id, role, None, None, None, (), False,
-                                           "no vehicle position stream to correlate"))
+            forces = [s for s in trial.find(StreamKind.FORCE, None, info.id) if s.samples]
+            if forces:
+                deferred.append((info.id, role, forces[0]))
+            else:
+                results.append(SourceAlignment(info.id, role, None, None, None, (), False,
+                                               "no vehicle position or force stream to "
+                                               "correlate"))
             continue
         est = estimate_offset(ref_stream.data, mine[0].data, cfg)
         if isinstance(est, NotApplicable):
+            # (a source with a pose is not aligned on a force it also logs: a load cell's lag
+            # would shift every other stream of it)
             results.append(SourceAlignment(info.id, role, None, None, None, (), False, est.reason))
             continue
         why: list[str] = []
@@ -466,4 +527,39 @@ def align_trial(trial: Trial, settings: AlignmentSettings | None = None) -> Alig
         results.append(SourceAlignment(
             info.id, role, est.offset_s, est.peak, est.ambiguity, est.signals, applied,
             "; ".join(why) or None, spatial))
+    # force sensors (a rig's log): correlate |F| with the external-force estimate, which is on
+    # the flight log's clock (RPMs, attitude, IMU)
+    for src, role, force in deferred:
+        state = _align_force(out, force, cfg)
+        if state.applied and state.offset_s is not None:
+            out = out.with_source_offset(src, state.offset_s)
+        results.append(replace(state, source=src, role=role))
+    order = {info.id: i for i, info in enumerate(trial.sources)}
+    results.sort(key=lambda r: order.get(r.source, 0))
     return AlignedTrial(out, AlignmentReport(ref_id, tuple(results)))
+
+
+def _align_force(trial: Trial, force: Stream, cfg: AlignmentSettings) -> SourceAlignment:
+    from ductam_logs.metrics.contact import ForceAxis, estimate_external_force
+
+    est = estimate_external_force(trial, axis=ForceAxis.HORIZONTAL)
+    if isinstance(est, NotApplicable):
+        return SourceAlignment(force.source, "", None, None, None, (), False,
+                               f"force stream: no external-force estimate to correlate with "
+                               f"({est.reason})")
+    f = force.data[["fx", "fy", "fz"]].to_numpy(np.float64)
+    mag = np.linalg.norm(np.nan_to_num(f, nan=0.0), axis=1)
+    mag[~np.isfinite(f).any(axis=1)] = np.nan
+    got = estimate_series_offset(est.data["t"].to_numpy(np.float64),
+                                 est.data["magnitude"].to_numpy(np.float64),
+                                 force.data["t"].to_numpy(np.float64), mag, cfg,
+                                 min_std=0.1, name="|force| (N)")
+    if isinstance(got, NotApplicable):
+        return SourceAlignment(force.source, "", None, None, None, (), False, got.reason)
+    why = []
+    if got.peak < cfg.min_peak:
+        why.append(f"peak correlation {got.peak:.3f} < {cfg.min_peak}")
+    if got.ambiguity > cfg.max_ambiguity:
+        why.append(f"ambiguity {got.ambiguity:.3f} > {cfg.max_ambiguity}")
+    return SourceAlignment(force.source, "", got.offset_s, got.peak, got.ambiguity,
+                           ("|F| vs F_ext estimate",), not why, "; ".join(why) or None)

@@ -184,7 +184,14 @@ def compute_metrics(
         attitude = attitude_stats(att_stream.data, win, att_stream.source)
     modes = mode_segments(tr, win)
     # ---- contacts
-    force_streams = [s for s in tr.find(StreamKind.FORCE) if s.samples]
+    # force sensors: those whose clock is known to match the flight log's first (aligned, or
+    # the flight log itself), then the rest in source order
+    def _aligned(stream_source: str) -> bool:
+        st = report.for_source(stream_source)
+        return stream_source == report.reference_source or (st is not None and st.applied)
+
+    force_streams = sorted((s for s in tr.find(StreamKind.FORCE) if s.samples),
+                           key=lambda s: not _aligned(s.source))
     sensor: ContactResult | NotApplicable = NotApplicable("no force sensor stream")
     for fs in force_streams:
         sensor = contacts_from_force(fs, opt.sensor_contact, win)
