@@ -167,12 +167,12 @@ def test_so3_helpers_agree_with_the_frame_module() -> None:
 def test_hover_equilibrium_total_thrust_is_mg_and_the_state_stays_put() -> None:
     params = quiet_params()
     raw = run_raw(spec_for(Hover((0.0, 0.0, 1.0)), 4.0), Mode.DUCT, [0], params)
-    t, d = raw.channels["truth"].trimmed()
-    p = d[0, :, 0:3]
+    t, d = raw.channels["truth"].run(0)
+    p = d[:, 0:3]
     assert np.max(np.abs(p - [0.0, 0.0, 1.0])) < 1e-3
-    assert np.max(np.abs(so3.euler_zyx(d[0, :, 6:15].reshape(-1, 3, 3))[:, :2])) < 1e-4
-    _, rpm = raw.channels["rpm"].trimmed()
-    thrust = thrust_from_rpm(rpm[0], params.actuators)
+    assert np.max(np.abs(so3.euler_zyx(d[:, 6:15].reshape(-1, 3, 3))[:, :2])) < 1e-4
+    _, rpm = raw.channels["rpm"].run(0)
+    thrust = thrust_from_rpm(rpm, params.actuators)
     total = thrust[t.size // 2:, :4].sum(axis=1)  # rpm is at esc_status rate; second half
     mg = params.body.mass_kg * params.body.gravity_m_s2
     np.testing.assert_allclose(total, mg, rtol=2e-3)
@@ -182,9 +182,9 @@ def test_hover_equilibrium_total_thrust_is_mg_and_the_state_stays_put() -> None:
 def _push(mode: Mode, accel: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, SimParams]:
     params = quiet_params(duct_mode_switch_s=0.0)
     raw = run_raw(spec_for(ConstantAccel(accel), 4.0), mode, [0], params)
-    t, d = raw.channels["truth"].trimmed()
-    _, rpm = raw.channels["rpm"].trimmed()
-    return t, d[0], rpm[0], params
+    t, d = raw.channels["truth"].run(0)
+    _, rpm = raw.channels["rpm"].run(0)
+    return t, d, rpm, params
 
 
 def test_duct_push_gives_pure_x_acceleration_with_level_pitch() -> None:

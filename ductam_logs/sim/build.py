@@ -111,17 +111,15 @@ def run_record(raw: RawBatch, i: int) -> RunRecord:
     """The physics of run ``i`` (truth rate), for outcomes and summaries."""
     ab = float(raw.aborted_at_s[i])
     t_end = ab + ABORT_TAIL_S if np.isfinite(ab) else np.inf
-    t, d = raw.channels["truth"].trimmed()
+    t, d = raw.channels["truth"].run(i)
     keep = _cut(t, t_end)
-    t, d = t[keep], d[i, keep]
-    _, r = raw.channels["truth_ref"].trimmed()
-    r = r[i, keep]
+    t, d = t[keep], d[keep]
+    r = raw.channels["truth_ref"].run(i)[1][keep]
     rot = d[:, 6:15].reshape(-1, 3, 3)
     objects = []
     contacts: list[ContactTruth] = []
     for j, name in enumerate(raw.object_names):
-        _, od = raw.channels[f"obj{j}"].trimmed()
-        od = od[i, keep]
+        od = raw.channels[f"obj{j}"].run(i)[1][keep]
         track = ObjectTrack(name=name, t=t, p=od[:, 0:3], q=od[:, 3:7], force_w=od[:, 7:10],
                             in_contact=od[:, 13] > 0.5)
         objects.append(track)
@@ -129,9 +127,9 @@ def run_record(raw: RawBatch, i: int) -> RunRecord:
     rig = None
     keys = [k for k in raw.channels if k.startswith("rig")]
     if keys:  # the first force sensor (full recordings only)
-        rt, rd = raw.channels[keys[0]].trimmed()
+        rt, rd = raw.channels[keys[0]].run(i)
         rkeep = _cut(rt, t_end)
-        rig = np.concatenate([rt[rkeep, None], rd[i, rkeep]], axis=1)
+        rig = np.concatenate([rt[rkeep, None], rd[rkeep]], axis=1)
     return RunRecord(
         scenario=raw.spec.name, mode=raw.mode, seed=raw.seeds[i], t=t, p=d[:, 0:3],
         v=d[:, 3:6], rot=rot, euler=so3.euler_zyx(rot), ref_p=r[:, 0:3], duct=r[:, 11] > 0.5,
@@ -171,9 +169,9 @@ def _result(raw: RawBatch, i: int) -> SimResult:
     ch = raw.channels
 
     # ------------------------------------------------------------------ truth
-    t, d = ch["truth"].trimmed()
+    t, d = ch["truth"].run(i)
     keep = _cut(t, t_end)
-    t, d = t[keep], d[i, keep]
+    t, d = t[keep], d[keep]
     truth_src = "truth"
     clock = Clock("truth_sim_s")
     streams = _pose_streams(truth_src, VEHICLE, t, d[:, 0:3], rec.rot, None, d[:, 3:6])
@@ -183,8 +181,7 @@ def _result(raw: RawBatch, i: int) -> SimResult:
     streams.append(Stream(StreamKind.ACCELERATION, VEHICLE, make_frame(
         StreamKind.ACCELERATION, t, {"ax": d[:, 18], "ay": d[:, 19], "az": d[:, 20]}),
         truth_src, "", clock))
-    _, r = ch["truth_ref"].trimmed()
-    r = r[i, keep]
+    r = ch["truth_ref"].run(i)[1][keep]
     streams.append(_reference_stream(truth_src, t, r, ""))
     for track in rec.objects:
         streams.extend(_pose_streams(truth_src, track.name, track.t, track.p, None,
@@ -233,9 +230,9 @@ def _recording(raw: RawBatch, i: int, rec: RunRecord, t_end: float,
     clock = Clock("fcu_sim_s")
 
     def get(name: str, t0: float = -np.inf) -> tuple[FloatArray, FloatArray]:
-        t, d = ch[name].trimmed()
+        t, d = ch[name].run(i)
         keep = _cut(t, t_end, t0)
-        return t[keep], d[i, keep]
+        return t[keep], d[keep]
 
     t, d = get("est_pos")
     fcu.append(_pose_streams(src, VEHICLE, t, d[:, 0:3], np.tile(np.eye(3), (t.size, 1, 1)),

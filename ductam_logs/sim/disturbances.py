@@ -53,15 +53,16 @@ class NoiseBank:
         self._rngs = [run_rng(s, purpose) for s in seeds]
         self._width = width
         self._block = block
+        self._gen = np.empty((len(self._rngs), block, width), dtype=np.float32)
         self._buf = np.empty((block, len(self._rngs), width), dtype=np.float32)
         self._next = block
 
     def draw(self) -> FloatArray:
         """The next (n, width) standard normals."""
         if self._next >= self._block:
-            for i, rng in enumerate(self._rngs):
-                self._buf[:, i, :] = rng.standard_normal((self._block, self._width),
-                                                         dtype=np.float32)
+            for i, rng in enumerate(self._rngs):  # contiguous per run, then one transpose
+                rng.standard_normal(out=self._gen[i], dtype=np.float32)
+            self._buf[...] = self._gen.transpose(1, 0, 2)
             self._next = 0
         out = self._buf[self._next].astype(np.float64)
         self._next += 1

@@ -75,7 +75,8 @@ class RecordLevel(StrEnum):
 class Channel:
     """One recorded stream of all runs: samples at steps with (k + 1) % decim == 0.
 
-    ``data`` is (n, samples, width); ``t`` (samples,) the sample times, s.
+    ``data`` is (samples, n, width) (one contiguous block per sample, so recording a sample
+    of 1000 runs is one contiguous write); ``t`` (samples,) the sample times, s.
     """
 
     decim: int
@@ -88,20 +89,20 @@ class Channel:
 
     def __post_init__(self) -> None:
         samples = self.steps // self.decim
-        self.data = np.empty((self.n, samples, self.width))
+        self.data = np.empty((samples, self.n, self.width))
         self.t = np.full(samples, np.nan)
 
     def due(self, k: int) -> bool:
         return (k + 1) % self.decim == 0
 
     def put(self, t: float, value: FloatArray) -> None:
-        self.data[:, self.count, :] = value.reshape(self.n, self.width)
+        self.data[self.count] = value.reshape(self.n, self.width)
         self.t[self.count] = t
         self.count += 1
 
-    def trimmed(self) -> tuple[FloatArray, FloatArray]:
-        """(t, data) of the samples actually recorded."""
-        return self.t[: self.count], self.data[:, : self.count, :]
+    def run(self, i: int) -> tuple[FloatArray, FloatArray]:
+        """(t (samples,), data (samples, width)) of run ``i``, the samples recorded so far."""
+        return self.t[: self.count], self.data[: self.count, i, :]
 
 
 @dataclass(eq=False)
