@@ -86,20 +86,22 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--skip-long", action="store_true")
     parser.add_argument("--skip-campaign", action="store_true")
+    parser.add_argument("--skip-report", action="store_true", help="only the campaign part")
     args = parser.parse_args()
     work: Path = args.work
     work.mkdir(parents=True, exist_ok=True)
     print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}")
 
-    out = work / "out-ulog"
-    cmd = [*CLI, "report", str(ULOG), "--out", str(out), "--format", "html,rerun"]
-    _timed(cmd)                                                   # warm the page cache
-    med, times = _median(cmd, args.runs)
-    size = ULOG.stat().st_size / 1e6
-    print(f"report, pyulog sample ({size:.1f} MB ULog, html+rerun): median {med:.2f} s "
-          f"(runs {', '.join(f'{t:.2f}' for t in times)}) goal < 3 s")
+    if not args.skip_report:
+        out = work / "out-ulog"
+        cmd = [*CLI, "report", str(ULOG), "--out", str(out), "--format", "html,rerun"]
+        _timed(cmd)                                               # warm the page cache
+        med, times = _median(cmd, args.runs)
+        size = ULOG.stat().st_size / 1e6
+        print(f"report, pyulog sample ({size:.1f} MB ULog, html+rerun): median {med:.2f} s "
+              f"(runs {', '.join(f'{t:.2f}' for t in times)}) goal < 3 s")
 
-    if not args.skip_long:
+    if not args.skip_long and not args.skip_report:
         trial = _long_flight(work)
         cmd = [*CLI, "report", str(trial), "--out", str(work / "out-long"),
                "--format", "html,rerun"]
@@ -119,7 +121,7 @@ def main() -> None:
         print(f"campaign, {args.trials} trials: --jobs 1 median {m1:.2f} s "
               f"(runs {', '.join(f'{t:.2f}' for t in one)}); --jobs 2 median {m2:.2f} s "
               f"(runs {', '.join(f'{t:.2f}' for t in two)}); speed-up {m1 / m2:.2f}x "
-              "goal >= 1.7x")
+              f"(best-of-runs ratio {min(one) / min(two):.2f}x) goal >= 1.7x")
     print(f"load average at end: {os.getloadavg()}")
 
 

@@ -45,6 +45,7 @@ __all__ = [
     "TrialInput",
     "TrialOutcome",
     "campaign_check",
+    "comparison_groups",
     "discover",
     "input_hash",
     "process_trial",
@@ -525,16 +526,33 @@ def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Se
     return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
 
 
-def _comparison_groups(outcomes: Sequence[TrialOutcome]) -> list[list[TrialOutcome]]:
-    """Per task, one duct and one quad trial (the first of each), when both exist."""
+def _peek(trial: TrialInput) -> tuple[str, str]:
+    """(task, mode) from a trial's manifest without loading it; ("", "") when unknown."""
+    manifest = trial.path / MANIFEST if trial.path.is_dir() else trial.path
+    if manifest.name != MANIFEST or not manifest.is_file():
+        return "", ""
+    from ductam_logs.errors import ParseError
+    from ductam_logs.parsers.manifest import read_manifest
+
+    try:
+        m = read_manifest(manifest)
+    except ParseError:
+        return "", ""
+    return m.task.value, (m.mode.value if m.mode is not None else "")
+
+
+def comparison_groups(trials: Sequence[TrialInput]) -> list[tuple[TrialInput, TrialInput]]:
+    """Per task, the first duct and the first quad trial (by key), when both exist.
+
+    Read from the manifests, so the comparisons can run in the same pool as the trials.
+    """
+    labels = {t.key: _peek(t) for t in trials}
     groups = []
-    tasks = sorted({o.task for o in outcomes if o.ok and o.task and o.task != "unknown"})
-    for task in tasks:
-        duct = [o for o in outcomes if o.ok and o.task == task and o.mode == "duct"]
-        quad = [o for o in outcomes if o.ok and o.task == task and o.mode == "quad"]
+    for task in sorted({task for task, _ in labels.values() if task and task != "unknown"}):
+        duct = [t for t in trials if labels[t.key] == (task, "duct")]
+        quad = [t for t in trials if labels[t.key] == (task, "quad")]
         if duct and quad:
-            groups.append([sorted(duct, key=lambda o: o.key)[0],
-                           sorted(quad, key=lambda o: o.key)[0]])
+            groups.append((duct[0], quad[0]))
     return groups
 
 
@@ -607,8 +625,22 @@ def run_campaign(root: Path, options: CampaignOptions,
     bar = progress or Progress(len(trials), "campaign", quiet=True)
     for o in outcomes.values():
         bar.step(o.key, "unchanged")
-    calls = [(process_trial, (t, str(out), options.formats, d)) for t, d in todo]
+    calls: list[tuple[Callable[..., Any], tuple[Any, ...]]] = [
+        (process_trial, (t, str(out), options.formats, d)) for t, d in todo]
+    comparisons: list[Path] = []
+    if comparisons_wanted:                     # queued after the trials, in the same pool
+        redone = {t.key for t, _ in todo}
+        for pair in comparison_groups(trials):
+            keys = tuple(t.key for t in pair)
+            name = safe_name("compare-" + "-vs-".join(keys)) + ".html"
+            comparisons.append(out / name)
+            if not (out / name).is_file() or any(k in redone for k in keys):
+                calls.append((_compare, (tuple(str(t.path) for t in pair), keys, str(out))))
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
+        if i >= len(todo):
+            if isinstance(result, BaseException):
+                bar.message(f"comparison failed: {type(result).__name__}: {result}")
+            continue
         trial, digest = todo[i]
         if isinstance(result, BaseException):
             result = TrialOutcome(trial.key, str(trial.path), ok=False, input_hash=digest,
@@ -617,20 +649,6 @@ def run_campaign(root: Path, options: CampaignOptions,
         status = "ok" if result.ok else f"error: {result.error}"
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
     ordered = tuple(outcomes[t.key] for t in trials)
-    comparisons: list[Path] = []
-    if comparisons_wanted:
-        groups = _comparison_groups(ordered)
-        redone = {t.key for t, _ in todo}
-        calls_c = []
-        for g in groups:
-            name = safe_name("compare-" + "-vs-".join(o.key for o in g)) + ".html"
-            comparisons.append(out / name)
-            if not (out / name).is_file() or any(o.key in redone for o in g):
-                calls_c.append((_compare, (tuple(o.path for o in g), tuple(o.key for o in g),
-                                           str(out))))
-        for _, result in run_parallel(calls_c, options.jobs, options.scheduler):
-            if isinstance(result, BaseException):
-                bar.message(f"comparison failed: {type(result).__name__}: {result}")
     frame = _metric_table(ordered)
     csv_path = write_text_atomic(out / "metrics.csv", frame.to_csv(index=False))
 

@@ -117,7 +117,8 @@ def _streams(trial: Trial) -> str:
         t = s.data["t"].to_numpy()
         span = f"{t[0]:.2f} .. {t[-1]:.2f}" if s.samples else "-"
         rows.append([esc(s.kind.value), esc(s.body), esc(s.source), esc(s.topic),
-                     esc(s.samples), esc(_rate(s.samples, t)), esc(span)])
+                     esc(s.samples),
+                     "" if s.kind is StreamKind.EVENTS else esc(_rate(s.samples, t)), esc(span)])
     return table(["stream", "body", "source", "topic", "samples", "rate (Hz)", "t (s)"], rows,
                  numeric=(4, 5))
 
