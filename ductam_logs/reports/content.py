@@ -7,7 +7,6 @@ writers all read. When the metrics layer fails on a trial the report still rende
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,8 +20,8 @@ __all__ = [
     "MetricRow",
     "TrialReport",
     "assemble",
+    "contacts_from_metrics",
     "missing_streams",
-    "rows_from_metrics",
     "unit_of",
 ]
 
@@ -107,43 +106,6 @@ def missing_streams(trial: Trial) -> tuple[StreamKind, ...]:
         if frame is None or frame.empty or not frame.drop(columns="t").notna().to_numpy().any():
             out.append(kind)
     return tuple(out)
-
-
-def _is_number(v: object) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def rows_from_metrics(metrics: Mapping[str, Any], reasons: Mapping[str, str] | None = None,
-                      prefix: str = "") -> list[MetricRow]:
-    """Flatten a metrics JSON dict into rows: numbers, strings, booleans, nested dicts.
-
-    ``{"value": x, "reason": r}`` leaves become one row; lists of contacts become a count row;
-    ``None`` values take their reason from ``reasons`` (by name) when given.
-    """
-    reasons = reasons or {}
-    rows: list[MetricRow] = []
-    for key, value in metrics.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            if "value" in value and set(value) <= {"value", "reason", "unit"}:
-                inner = value.get("value")
-                rows.append(MetricRow(name, inner if _is_number(inner) or inner is None
-                                      else str(inner), str(value.get("unit") or unit_of(name)),
-                                      note=str(value.get("reason") or "")))
-            else:
-                rows.extend(rows_from_metrics(value, reasons, f"{name}."))
-        elif isinstance(value, list | tuple):
-            rows.append(MetricRow(name, f"{len(value)} item(s)"))
-        elif value is None:
-            rows.append(MetricRow(name, None, unit_of(name), note=str(reasons.get(key, ""))))
-        elif isinstance(value, bool):
-            rows.append(MetricRow(name, "yes" if value else "no"))
-        elif _is_number(value):
-            v = float(value)
-            rows.append(MetricRow(name, v if math.isfinite(v) else None, unit_of(name)))
-        else:
-            rows.append(MetricRow(name, str(value)))
-    return rows
 
 
 def contacts_from_metrics(metrics: Mapping[str, Any]) -> tuple[Interval, ...]:
