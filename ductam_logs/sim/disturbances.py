@@ -28,7 +28,7 @@ __all__ = ["GaussMarkov", "NoiseBank", "Purpose"]
 class Purpose:
     """Stream ids of the per-run generators (second word of the SeedSequence)."""
 
-    FAST = 1      # per physics step: IMU noise
+    FAST = 1      # per IMU sample: accelerometer and gyro noise
     DISTURBANCE = 7  # per disturbance step (100 Hz): thrust noise, gusts
     SLOW = 2      # per slow step: gyro bias, estimator attitude error
     MOCAP = 3     # per mocap frame: vehicle position noise seen by the estimator
@@ -54,17 +54,15 @@ class NoiseBank:
         self._width = width
         self._block = block
         self._gen = np.empty((len(self._rngs), block, width), dtype=np.float32)
-        self._buf = np.empty((block, len(self._rngs), width), dtype=np.float32)
         self._next = block
 
     def draw(self) -> FloatArray:
         """The next (n, width) standard normals."""
         if self._next >= self._block:
-            for i, rng in enumerate(self._rngs):  # contiguous per run, then one transpose
+            for i, rng in enumerate(self._rngs):  # one contiguous block per run
                 rng.standard_normal(out=self._gen[i], dtype=np.float32)
-            self._buf[...] = self._gen.transpose(1, 0, 2)
             self._next = 0
-        out = self._buf[self._next].astype(np.float64)
+        out = self._gen[:, self._next, :].astype(np.float64)
         self._next += 1
         return out
 

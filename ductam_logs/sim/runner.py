@@ -184,9 +184,11 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     estimator = Estimator(state.p, state.v, body.gravity_m_s2, sens.est_pos_gain,
                           sens.est_vel_gain, mocap_dt)
 
-    # --- randomness (per run generators; see disturbances.py). IMU noise every step;
+    # --- randomness (per run generators; see disturbances.py). IMU noise at the IMU rate;
     # disturbances updated at 100 Hz (held in between); gyro bias / EKF error at 50 Hz.
     fast = NoiseBank(seeds_t, Purpose.FAST, 6, block=1024)
+    imu_decim = params.decimation(sens.imu_rate_hz)
+    imu_xi = np.zeros((n, 6))
     dist_bank = NoiseBank(seeds_t, Purpose.DISTURBANCE, 12, block=512)
     slow = NoiseBank(seeds_t, Purpose.SLOW, 6, block=512)
     mocap_noise = NoiseBank(seeds_t, Purpose.MOCAP, 3, block=512)
@@ -301,7 +303,9 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
             xs = slow.draw()
             gyro_bias.step(xs[:, :3])
             err_m = Estimator.error_matrix(att_err.step(xs[:, 3:6]))
-        imu = imu_sample(state.rot, specific_w, state.w, gyro_bias.x, fast.draw(), sens)
+        if k % imu_decim == 0:  # IMU noise drawn at the IMU rate, held in between
+            imu_xi = fast.draw()
+        imu = imu_sample(state.rot, specific_w, state.w, gyro_bias.x, imu_xi, sens)
         estimator.predict(imu.accel_b, rot_hat, dt)
         mocap_due = (k + 1) % mocap_decim == 0
         if mocap_due:

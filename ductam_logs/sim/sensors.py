@@ -1,7 +1,9 @@
 """Instrument models: IMU (every physics step) and motion capture (100 Hz, noisy, delayed).
 
 * IMU: specific force in body FLU ``f_b = R^T (a - g) + n_a`` and rate ``w + b_g + n_g`` with a
-  drifting gyro bias ``b_g`` (Gauss-Markov). Noise values in SensorParams.
+  drifting gyro bias ``b_g`` (Gauss-Markov), sampled every physics step; the white noise
+  ``n_a``, ``n_g`` is drawn at ``imu_rate_hz`` (250 Hz) and held between draws. Noise values in
+  SensorParams.
 * Mocap: the true CoM position plus white noise at each Vicon frame (``mocap_rate_hz``); the
   estimator receives it ``mocap_latency_s`` later (the fusion of a delayed measurement is in
   :mod:`ductam_logs.sim.estimator`). The recorded mocap stream holds the capture time (the Vicon
