@@ -402,3 +402,16 @@ def test_objects_are_tracked_by_the_mocap() -> None:
     pitch = att.data["pitch"].to_numpy()
     assert math.degrees(float(np.nanmax(pitch))) > 80.0  # seen lying on its front face
     assert Mode(res.outcome.mode) is Mode.DUCT
+
+
+@pytest.mark.slow
+def test_batch_rows_equal_single_runs_with_contact() -> None:
+    from ductam_logs.sim import simulate_batch
+
+    batch = simulate_batch("crate", "duct", [0, 5, 7])
+    alone = _run("crate", "duct", 5)
+    a = alone.truth.frame("position", body="crate")
+    b = batch.results[1].truth.frame("position", body="crate")
+    assert a is not None and b is not None
+    assert np.array_equal(a[["x", "z"]].to_numpy(), b[["x", "z"]].to_numpy())
+    assert batch.results[1].outcome == alone.outcome

@@ -76,12 +76,29 @@ class PointForces:
     v: FloatArray
 
 
+def _dot3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Dot products over the last axis (length 3), written out (faster than einsum here)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _cross3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Cross products over the last axis (broadcasting), written out."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 def point_kinematics(vehicle: VehicleState, points_b: FloatArray) -> PointForces:
     """World positions and velocities of body points ``points_b`` (P, 3) for every run."""
-    r_w = np.einsum("nij,pj->npi", vehicle.rot, points_b)
+    rot = vehicle.rot  # written out (no BLAS): a run's rows are the same alone or in a batch
+    r_w = ((rot[:, None, :, 0] * points_b[None, :, 0, None]
+            + rot[:, None, :, 1] * points_b[None, :, 1, None])
+           + rot[:, None, :, 2] * points_b[None, :, 2, None])  # (n, P, 3)
     w_w = so3.matvec(vehicle.rot, vehicle.w)
     x = vehicle.p[:, None, :] + r_w
-    v = vehicle.v[:, None, :] + np.cross(w_w[:, None, :], r_w)
+    v = vehicle.v[:, None, :] + _cross3(w_w[:, None, :], r_w)
     return PointForces(x=x, v=v)
 
 
@@ -90,7 +107,7 @@ def wrench_on_vehicle(vehicle: VehicleState, x: FloatArray, f: FloatArray,
     """Total wrench on the vehicle from point forces ``f`` (n, P, 3) N at world points ``x``:
     force (world) and torque about the CoM in body axes."""
     r = x - vehicle.p[:, None, :]
-    tau_w = np.cross(r, f).sum(axis=1)
+    tau_w = _cross3(r, f).sum(axis=1)
     return Wrench(force_w=f.sum(axis=1), torque_b=so3.mat_t_vec(vehicle.rot, tau_w),
                   in_contact=in_contact)
 
@@ -120,18 +137,21 @@ def face_contact(x: FloatArray, v: FloatArray, origin: FloatArray, normal: Float
         surface_v: (n, P, 3) velocity of the face material at the points (moving objects).
     """
     rel = x - origin[:, None, :]
-    depth = -np.einsum("npi,ni->np", rel, normal)
-    inside = ((np.abs(np.einsum("npi,ni->np", rel, u_axis)) <= half_u)
-              & (np.abs(np.einsum("npi,ni->np", rel, v_axis)) <= half_v)
+    nrm = normal[:, None, :]
+    depth = -_dot3(rel, nrm)
+    inside = ((np.abs(_dot3(rel, u_axis[:, None, :])) <= half_u)
+              & (np.abs(_dot3(rel, v_axis[:, None, :])) <= half_v)
               & (depth > 0.0) & (depth < params.max_depth_m))
+    if not inside.any():
+        return np.zeros_like(x)
     dv = v - surface_v
-    depth_rate = -np.einsum("npi,ni->np", dv, normal)
+    depth_rate = -_dot3(dv, nrm)
     fn = np.where(inside, np.maximum(params.k_n_per_m * depth
                                      + params.c_n_s_per_m * depth_rate, 0.0), 0.0)
-    vt = dv + depth_rate[:, :, None] * normal[:, None, :]
-    speed = np.sqrt(np.sum(vt * vt, axis=2))
+    vt = dv + depth_rate[:, :, None] * nrm
+    speed = np.sqrt(_dot3(vt, vt))
     ft_scale = params.mu * fn / np.maximum(speed, params.slip_m_s)
-    return fn[:, :, None] * normal[:, None, :] - ft_scale[:, :, None] * vt
+    return fn[:, :, None] * nrm - ft_scale[:, :, None] * vt
 
 
 def coulomb_step(v: FloatArray, force: FloatArray, mass: FloatArray | float,

@@ -76,6 +76,26 @@ def _tile(v: FloatArray, n: int) -> FloatArray:
     return np.tile(np.asarray(v, dtype=np.float64), (n, 1))
 
 
+#: A vehicle whose CoM is farther than this from an object's face cannot touch it (the pad's
+#: corners are within 0.14 m of the CoM), m: the contact computation is skipped.
+REACH_M = 0.3
+
+
+def _no_contact(n: int) -> Wrench:
+    return Wrench(force_w=np.zeros((n, 3)), torque_b=np.zeros((n, 3)),
+                  in_contact=np.zeros(n, dtype=bool))
+
+
+class _Axes:
+    """World unit axes tiled for ``n`` runs (built once per object)."""
+
+    def __init__(self, n: int) -> None:
+        self.x = _tile(X_AXIS, n)
+        self.y = _tile(Y_AXIS, n)
+        self.z = _tile(Z_AXIS, n)
+        self.minus_x = -self.x
+
+
 # --------------------------------------------------------------------------------------- cart
 @dataclass(frozen=True)
 class CartParams:
@@ -112,6 +132,7 @@ class Cart:
         self.params = params
         self.head = head or FrontHead()
         self._pts = self.head.points_b()
+        self._ax = _Axes(n)
         self.x = np.zeros(n)      # displacement from rest, m
         self.v = np.zeros(n)      # m/s
 
@@ -121,14 +142,17 @@ class Cart:
     def step(self, t: float, dt: float, vehicle: VehicleState) -> Wrench:
         p = self.params
         n = self.x.shape[0]
+        if np.all(self.face_x() - vehicle.p[:, 0] > REACH_M):
+            self.v = coulomb_step(self.v, np.zeros(n), p.mass_kg, p.breakaway_n, p.rolling_n, dt)
+            self.x = self.x + self.v * dt
+            return _no_contact(n)
         pk = point_kinematics(vehicle, self._pts)
         z0, z1 = p.face_z_m
         origin = np.stack([self.face_x(), np.full(n, p.y_m), np.full(n, 0.5 * (z0 + z1))], 1)
-        normal = _tile(-X_AXIS, n)
         surf = np.zeros_like(pk.v)
         surf[:, :, 0] = self.v[:, None]
-        f = face_contact(pk.x, pk.v, origin, normal, _tile(Y_AXIS, n), p.face_half_width_m,
-                         _tile(Z_AXIS, n), 0.5 * (z1 - z0), surf, p.contact)
+        f = face_contact(pk.x, pk.v, origin, self._ax.minus_x, self._ax.y, p.face_half_width_m,
+                         self._ax.z, 0.5 * (z1 - z0), surf, p.contact)
         wrench = wrench_on_vehicle(vehicle, pk.x, f, np.any(np.abs(f).sum(axis=2) > 0, 1))
         push = -wrench.force_w[:, 0]  # the vehicle pushes the cart with minus its reaction
         self.v = coulomb_step(self.v, push, p.mass_kg, p.breakaway_n, p.rolling_n, dt)
@@ -184,6 +208,7 @@ class Door:
         self.params = params
         self.head = head or FrontHead()
         self._pts = self.head.points_b()
+        self._ax = _Axes(n)
         self.angle = np.full(n, params.open_rad)
         self.rate = np.zeros(n)
         self.shut = np.zeros(n, dtype=bool)
@@ -198,17 +223,19 @@ class Door:
 
     def step(self, t: float, dt: float, vehicle: VehicleState) -> Wrench:
         p = self.params
-        n = self.angle.shape[0]
         along, normal = self._axes()
         hinge = np.array([p.hinge_xy_m[0], p.hinge_xy_m[1], 0.0])
         origin = hinge + 0.5 * p.width_m * along
         origin[:, 2] = p.bottom_z_m + 0.5 * p.height_m
+        if np.all(np.sum((vehicle.p - origin) * normal, axis=1) > REACH_M) \
+                and not np.any(self.rate):
+            return _no_contact(self.angle.shape[0])
         pk = point_kinematics(vehicle, self._pts)
         r = pk.x - hinge
         surf = np.zeros_like(pk.v)  # face velocity: rate x r (about z)
         surf[:, :, 0] = -self.rate[:, None] * r[:, :, 1]
         surf[:, :, 1] = self.rate[:, None] * r[:, :, 0]
-        f = face_contact(pk.x, pk.v, origin, normal, along, 0.5 * p.width_m, _tile(Z_AXIS, n),
+        f = face_contact(pk.x, pk.v, origin, normal, along, 0.5 * p.width_m, self._ax.z,
                          0.5 * p.height_m, surf, p.contact)
         wrench = wrench_on_vehicle(vehicle, pk.x, f, np.any(np.abs(f).sum(axis=2) > 0, 1))
         f_door = -f
@@ -358,6 +385,7 @@ class Crate:
         self.params = params
         self.head = head or FrontHead()
         self._pts = self.head.points_b()
+        self._ax = _Axes(n)
         self.tilt = np.zeros(n)
         self.rate = np.zeros(n)
 
@@ -374,13 +402,16 @@ class Crate:
         origin = np.stack([p.front_x_m + ox, np.full(n, p.y_m), oz], axis=1)
         normal = np.stack([-c, np.zeros(n), s], axis=1)
         up = np.stack([s, np.zeros(n), c], axis=1)
+        if np.all(np.sum((vehicle.p - origin) * normal, axis=1) > REACH_M) \
+                and not np.any(self.tilt) and not np.any(self.rate):
+            return _no_contact(n)
         pk = point_kinematics(vehicle, self._pts)
         rx = pk.x[:, :, 0] - p.front_x_m
         rz = pk.x[:, :, 2]
         surf = np.zeros_like(pk.v)  # rotation about the pivot: dx = rz w, dz = -rx w
         surf[:, :, 0] = self.rate[:, None] * rz
         surf[:, :, 2] = -self.rate[:, None] * rx
-        f = face_contact(pk.x, pk.v, origin, normal, _tile(Y_AXIS, n), 0.5 * p.depth_m, up,
+        f = face_contact(pk.x, pk.v, origin, normal, self._ax.y, 0.5 * p.depth_m, up,
                          0.5 * p.height_m, surf, p.contact)
         wrench = wrench_on_vehicle(vehicle, pk.x, f, np.any(np.abs(f).sum(axis=2) > 0, 1))
         fc = -f

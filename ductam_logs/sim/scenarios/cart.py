@@ -45,6 +45,7 @@ from ductam_logs.sim.scenarios.interaction_common import (
     contacts_of,
     max_abs_pitch,
     merged_contact,
+    sustained_force,
     tilt_abort,
     window,
     yaw_change,
@@ -89,8 +90,9 @@ def _outcome(record: RunRecord) -> Outcome:
     else:
         why = (f"aborted at {record.aborted_at_s:.2f} s ({record.abort_reason})"
                if record.aborted_at_s is not None else "run ended")
-        reason = (f"cart moved only {disp:.3f} m: peak push {main.peak_force_n:.1f} N vs "
-                  f"breakaway {CART.breakaway_n:.1f} N; pitch reached "
+        held = sustained_force(track, main.start_s, main.end_s)
+        reason = (f"cart moved only {disp:.3f} m: the push held at most {held:.1f} N (0.25 s "
+                  f"mean) vs breakaway {CART.breakaway_n:.1f} N; pitch reached "
                   f"{math.degrees(pitch_max):.1f} deg; {why}")
     return Outcome("cart", record.mode, ok, reason, contacts=contacts,
                    object_displacement_m=disp, object_rotation_rad=0.0,

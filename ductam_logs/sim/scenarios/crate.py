@@ -42,6 +42,7 @@ from ductam_logs.sim.scenarios.interaction_common import (
     contacts_of,
     max_abs_pitch,
     merged_contact,
+    sustained_force,
     tilt_abort,
     window,
     yaw_change,
@@ -92,9 +93,11 @@ def _outcome(record: RunRecord) -> Outcome:
         if record.aborted_at_s is not None:
             reason += f"; but aborted at {record.aborted_at_s:.2f} s ({record.abort_reason})"
     else:
-        reason = (f"crate stands (tilt {math.degrees(float(tilt.max())):.1f} deg): peak push "
-                  f"{main.peak_force_n:.1f} N < {topple_force_n(PATH.start_m[2] + 0.01):.1f} N "
-                  f"topple force; pitch reached {math.degrees(pitch_max):.1f} deg")
+        held = sustained_force(track, main.start_s, main.end_s)
+        reason = (f"crate stands (tilt {math.degrees(float(tilt.max())):.1f} deg): the push "
+                  f"held at most {held:.1f} N (0.25 s mean) < "
+                  f"{topple_force_n(PATH.start_m[2] + 0.01):.1f} N topple force; pitch reached "
+                  f"{math.degrees(pitch_max):.1f} deg")
     ok = bool(toppled.any()) and record.aborted_at_s is None
     return Outcome("crate", record.mode, ok, reason, contacts=contacts,
                    object_displacement_m=disp, object_rotation_rad=float(tilt[-1]),

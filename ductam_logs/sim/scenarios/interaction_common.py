@@ -20,7 +20,13 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.sim.result import ContactTruth
-from ductam_logs.sim.scenarios.base import AbortInput, AbortRule, GuidanceInput, RunRecord
+from ductam_logs.sim.scenarios.base import (
+    AbortInput,
+    AbortRule,
+    GuidanceInput,
+    ObjectTrack,
+    RunRecord,
+)
 from ductam_logs.sim.trajectories import RefTable
 
 FloatArray = npt.NDArray[np.float64]
@@ -32,6 +38,7 @@ __all__ = [
     "contacts_of",
     "max_abs_pitch",
     "merged_contact",
+    "sustained_force",
     "tilt_abort",
     "window",
     "yaw_change",
@@ -161,7 +168,6 @@ class PushGuidance:
       yaw (a yaw-compliant contact mode), so what turns the vehicle is the contact torque on
       its flat head, not the controller; the compliance is limited to ``yaw_window_rad`` of
       the path's heading (beyond it the controller holds the edge of the window).
-    * Logs "contact with <object>" at each run's first contact and "contact lost" when it ends.
     * ``duct_ramp``: optional (t -> normalized duct command) for rig trials, duct mode only.
     """
 
@@ -184,9 +190,6 @@ class PushGuidance:
         if self.ff and self.path.push_start_s <= g.t < self.path.push_end_s:
             feed = g.duct & (g.in_contact | self.touched & self.ff_tension)
             sp.a[feed] += self.ff * self._dir
-        new = g.in_contact & ~self.touched
-        if new.any():
-            g.log(new, f"contact with {self.object_name}")
         self.touched |= g.in_contact
         if self.yaw_follows and self.touched.any():
             r = g.rot_est
@@ -205,3 +208,16 @@ def yaw_change(record: RunRecord, since_s: float) -> float:
     yaw = np.unwrap(record.euler[:, 2])
     i = min(int(np.searchsorted(record.t, since_s)), record.t.size - 1)
     return float(yaw[-1] - yaw[i])
+
+
+def sustained_force(track: ObjectTrack, start_s: float, end_s: float,
+                    window_s: float = 0.25) -> float:
+    """Largest ``window_s`` moving average of the contact force magnitude in [start, end], N
+    (what the object felt for long enough to matter, without the impact spikes)."""
+    sel = (track.t >= start_s) & (track.t <= end_s)
+    mag = np.sqrt(np.sum(track.force_w[sel] ** 2, axis=1))
+    if mag.size == 0:
+        return 0.0
+    dt = float(np.median(np.diff(track.t))) if track.t.size > 1 else 1.0
+    k = max(1, min(mag.size, round(window_s / dt)))
+    return float(np.max(np.convolve(mag, np.ones(k) / k, mode="valid")))
