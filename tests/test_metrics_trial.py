@@ -268,3 +268,20 @@ def test_quaternion_only_attitude_metrics() -> None:
                     for s in trial.streams)
     d = compute_metrics(trial.with_streams(streams), window=(0.0, 14.99)).to_json_dict()
     assert d["mean_abs_pitch_deg"] == pytest.approx(4 / math.pi, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["pyulog_sample.ulg", "pyulog_sample_px4_events.ulg",
+                                  "pyulog_sample_appended_multiple.ulg", "yuneec_position.ulg"])
+def test_metrics_on_every_shared_ulog_give_values_or_reasons(shared_data, capsys, name) -> None:
+    from ductam_logs.cli.main import main
+
+    assert main(["metrics", str(shared_data / "ulog" / name), "--json"]) == 0
+    (entry,) = json.loads(capsys.readouterr().out)["trials"]
+    met = entry["metrics"]
+    for key in ("tracking_rmse_xy_m", "mean_abs_pitch_deg", "contacts", "contact_duration_s",
+                "duct_rpm_mean", "duct_rpm_peak", "max_push_force_g", "max_pull_force_g",
+                "equivalent_pitch_push_deg", "equivalent_pitch_pull_deg"):
+        assert key in met
+        assert met[key] is not None or met["null_reasons"].get(key), (name, key)
+    # a plain PX4 quadrotor has no rig: the rig metrics are null with the reason
+    assert met["max_push_force_g"] is None
