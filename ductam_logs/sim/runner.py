@@ -39,7 +39,7 @@ from ductam_logs.errors import SimError
 from ductam_logs.model.trial import Mode
 from ductam_logs.sim import so3
 from ductam_logs.sim.actuators import Actuators
-from ductam_logs.sim.controller import Controller, Setpoint
+from ductam_logs.sim.controller import Controller, ControlOutput, Setpoint
 from ductam_logs.sim.disturbances import GaussMarkov, NoiseBank, Purpose
 from ductam_logs.sim.dynamics import (
     body_wrench,
@@ -57,7 +57,7 @@ from ductam_logs.sim.scenarios.base import (
     ScenarioContext,
     ScenarioSpec,
 )
-from ductam_logs.sim.sensors import imu_sample, mocap_position
+from ductam_logs.sim.sensors import ImuSample, imu_sample, mocap_position
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -360,12 +360,8 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
 
 
 def _record_fcu(ch: dict[str, Channel], k: int, tk: float, n: int, est: Estimator,
-                rot_hat: FloatArray, sp: Setpoint, out: object, imu: object,
+                rot_hat: FloatArray, sp: Setpoint, out: ControlOutput, imu: ImuSample,
                 actuators: Actuators, t_max_total: float) -> None:
-    from ductam_logs.sim.controller import ControlOutput
-    from ductam_logs.sim.sensors import ImuSample
-
-    assert isinstance(out, ControlOutput) and isinstance(imu, ImuSample)
     c = ch["est_att"]
     if c.due(k):
         c.put(tk, rot_hat)
