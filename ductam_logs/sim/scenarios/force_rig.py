@@ -86,15 +86,21 @@ def duct_ramp(ramps: tuple[tuple[float, float, float, float, float], ...]
 def _rig_outcome(record: RunRecord, params: RailRigParams) -> Outcome:
     name = params.kind
     rig = record.rig
-    if rig is None or rig.shape[0] == 0:
-        return Outcome(record.scenario, record.mode, False, "the rig recorded nothing",
-                       max_abs_pitch_rad=max_abs_pitch(record))
-    fx = rig[:, 1]
+    source = "reading"
+    if rig is not None and rig.shape[0] > 0:
+        fx = rig[:, 1]
+    else:  # truth-only batch: no instrument log; the true force along the rail instead
+        track = next((o for o in record.objects if o.name == name), None)
+        if track is None or track.t.size == 0:
+            return Outcome(record.scenario, record.mode, False, "the rig recorded nothing",
+                           max_abs_pitch_rad=max_abs_pitch(record))
+        fx = -params.calibration * track.force_w[:, 0]
+        source = "true force"
     push = float(np.nanmax(fx)) if np.isfinite(fx).any() else 0.0
     pull = float(-np.nanmin(fx)) if params.kind == RigKind.STAND else None
     weight = 0.987 * 9.81
     push_g = push / G0 * 1e3
-    text = f"{name}: max push {push_g:.0f} g-f (pitch equivalent " \
+    text = f"{name} {source}: max push {push_g:.0f} g-f (pitch equivalent " \
            f"{math.degrees(math.atan2(push, weight)):.1f} deg)"
     if pull is not None:
         text += f", max pull {pull / G0 * 1e3:.0f} g-f " \
