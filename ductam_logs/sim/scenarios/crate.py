@@ -2,8 +2,9 @@
 
 Setup (world z up, m): the vehicle hovers at (0, 0, 0.40) facing +x; the crate (0.30 m along
 the push, 0.35 m deep, 0.45 m high) stands with its back face at x = 0.50 and its front
-bottom edge at x = 0.80. At 2.0 s the reference approaches to 0.05 m short of the crate in
-1.0 s, then advances at 0.40 m/s for 1.2 m and holds. The head pushes at h = 0.41 m.
+bottom edge at x = 0.80. At 2.0 s the reference approaches 0.30 m in 1.5 s (to 0.075 m short
+of the crate), then advances at 0.40 m/s for 1.0 m and holds. The head pushes at h = 0.41 m
+(a little lower when the altitude sags under the push: ~8.9 N at 0.395 m).
 
 Crate (why these numbers give the paper's outcomes):
 
@@ -12,17 +13,19 @@ Crate (why these numbers give the paper's outcomes):
   gravity moment, F h > m g w / 2, i.e. F > 2.4 x 9.81 x 0.15 / 0.41 = 8.6 N. Past the
   balance tilt atan(w / H) = 33.7 deg it falls onto its front face and the contact is lost at
   once.
-* duct mode: the planned 6 N is fed forward to the ducts at contact and the stalled position
-  error adds the rest within about a second: 8.6 N of the ducts' 13.4 N, airframe level; the
+* duct mode: the planned 6.8 N is fed forward to the ducts at contact and the stalled
+  position error adds the rest within about a second: 8.6 N of the ducts' 13.4 N, level; the
   crate tips and falls, and the vehicle, pushing ~9 N a moment before, is left with nothing
   to push: the position loop catches it, its pitch stays small (the ducts, not the tilt, did
   the pushing) (*paper*: pushed for about 1.5 s until it toppled; stable after the release).
 * quad mode: 8.6 N would take atan(8.6 / (0.987 x 9.81)) = 41.6 deg of pitch. The stalled
-  error grows with the reference to 1.15 m; Eq. 7's PD then asks for 4.5 x 1.15 = 5.2 m/s^2
-  (28 deg), and the contact at the head, which drops below the CoM as the vehicle pitches,
-  adds a nose-down moment that the attitude loop only partly rejects: the pitch settles in
-  the mid-thirties with about 6-7 N of push, short of 8.6 N: the crate stands
-  (*paper*: failed even at 34.9 deg).
+  error grows with the reference to about 0.93 m (1.30 - 0.375); Eq. 7's PD then asks for
+  K_v K_p e = 4.5 x 0.93 = 4.2 m/s^2 (23 deg; more while the reference still moves), and the
+  contact at the head, which drops below the CoM as the vehicle pitches, adds a nose-down
+  moment that the attitude loop only partly rejects (its rate integral is clamped at 0.3 rad,
+  0.03 N m): the pitch peaks at 32-37 deg with about 6 N of sustained push, short of 8.6 N:
+  the crate stands (*paper*: failed even at 34.9 deg). A longer push goal would run the pitch
+  away as in the cart trial (1.2 m: 43 deg).
 """
 
 from __future__ import annotations

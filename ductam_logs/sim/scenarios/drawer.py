@@ -1,13 +1,13 @@
 """``drawer``: pull open a drawer holding a 2.14 kg laptop through a rope (paper Sec. IV-C3).
 
 Setup (world z up, m): the drawer opens toward +x; its handle is at (0, 0, 0.75) with the
-drawer shut. The vehicle hovers at (0.55, 0, 0.75) with yaw = pi, its head toward the handle,
+drawer shut. The vehicle hovers at (0.50, 0, 0.75) with yaw = pi, its head toward the handle,
 and a 0.45 m rope runs from the handle to the centre of its head (0.125 m ahead of the CoM):
-taut when the CoM is 0.575 m from the handle. The rope carries tension only (a slack rope
-pushes nothing). At 2.0 s the reference backs away from the drawer (+x) at 0.075 m/s for
-0.66 m and holds; in duct mode, once the rope has pulled, the planned 3.0 N pull is fed
-forward to the reversed ducts (:class:`~ductam_logs.sim.scenarios.interaction_common.
-PushGuidance`).
+taut when the CoM is 0.575 m from the handle (slack by 7.5 cm at the start). The rope
+carries tension only (a slack rope pushes nothing). At 2.0 s the reference backs away from
+the drawer (+x) at 0.075 m/s for 0.66 m and holds; in duct mode, once the rope has pulled,
+the planned 3.0 N pull is fed forward to the reversed ducts
+(:class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`).
 
 Drawer (why these numbers give the paper's outcomes):
 
@@ -18,11 +18,14 @@ Drawer (why these numbers give the paper's outcomes):
   out behind the vehicle, which catches up with its reference (0.075 m/s): open about 2 s
   after the rope goes taut (*paper*: after about 2.5 s of continuous pulling).
 * quad mode pulls by pitching nose-up: horizontal force m g tan(theta). The reference ends
-  about 0.48 m behind the stalled vehicle (start 0.50 + 0.66 = 1.16 m; taut at 0.575 + the
-  rope's stretch), so the PD of Eq. 7 settles near K_v K_p e = 3.0 x 1.5 x 0.48 = 2.2 m/s^2:
-  a pitch of about -12 deg and a pull of about 2.2 N, below the 3.4 N breakaway: the drawer
-  stays shut (*paper*: fails at -12.4 deg). Pulling it open would need
-  atan(3.4 / (0.987 x 9.81)) = -19.3 deg.
+  at 0.50 + 0.66 = 1.16 m, about 0.58 m beyond the stalled vehicle (taut at 0.575 m + the
+  rope's few mm of stretch), so the PD of Eq. 7 asks for K_v (v_r + K_p e) = 3.0 x (0.075 +
+  1.5 x 0.56) = 2.7 m/s^2 at the end of the pull, a 15.7 deg nose-up tilt. The rope, tied to
+  the head 0.125 m ahead of the CoM, pulls the nose back down, and the attitude loop (rate
+  integral clamped at 0.3 rad, 0.03 N m) gives up about 4 deg to that moment: the pitch
+  reaches about -12 deg and the pull about 2 N, below the 3.4 N breakaway: the drawer stays
+  shut (*paper*: fails at -12.4 deg). Pulling it open would need atan(3.4 / (0.987 x 9.81))
+  = -19.0 deg with a level rope.
 """
 
 from __future__ import annotations
