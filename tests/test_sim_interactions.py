@@ -318,10 +318,16 @@ def test_cart_duct_pushes_it_about_two_metres_level() -> None:
 
 @pytest.mark.slow
 def test_cart_quad_does_not_move_it_and_goes_unstable() -> None:
-    out = _run("cart", "quad").outcome
+    res = _run("cart", "quad")
+    out = res.outcome
     assert not out.success
     assert out.object_displacement_m is not None and abs(out.object_displacement_m) < 0.05
     assert math.degrees(out.max_abs_pitch_rad) > 20.0
+    assert "unstable" in out.reason  # the pitch ran away and the kill rule stopped it
+    t, pitch = _pitch(res)
+    start, _ = _main_contact(res)
+    passed = t[(np.abs(pitch) > math.radians(21.2)) & (t > start)]
+    assert passed.size and passed[0] > start  # it pushed past 21.2 deg against the cart
 
 
 @pytest.mark.slow

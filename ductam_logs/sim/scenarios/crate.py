@@ -89,10 +89,10 @@ def _outcome(record: RunRecord) -> Outcome:
     if toppled.any():
         after_pitch = float(np.degrees(np.max(np.abs(record.euler[after, 1])))) \
             if after.any() else float("nan")
-        reason = (f"crate toppled after {main.duration_s:.2f} s of pushing (peak "
-                  f"{main.peak_force_n:.1f} N > {topple_force_n(PATH.start_m[2] + 0.01):.1f} N "
-                  f"topple force); peak |pitch| {after_pitch:.1f} deg in the second after "
-                  "the release")
+        held = sustained_force(track, main.start_s, main.end_s)
+        reason = (f"crate toppled after {main.duration_s:.2f} s of pushing (the push held "
+                  f"{held:.1f} N > {topple_force_n(PATH.start_m[2] + 0.01):.1f} N topple "
+                  f"force); peak |pitch| {after_pitch:.1f} deg in the second after the release")
         if record.aborted_at_s is not None:
             reason += f"; but aborted at {record.aborted_at_s:.2f} s ({record.abort_reason})"
     else:

@@ -103,6 +103,7 @@ def _rig_outcome(record: RunRecord, params: RailRigParams) -> Outcome:
     text = f"{name} {source}: max push {push_g:.0f} g-f (pitch equivalent " \
            f"{math.degrees(math.atan2(push, weight)):.1f} deg)"
     if pull is not None:
+        pull = pull if pull > 0.0 else 0.0
         text += f", max pull {pull / G0 * 1e3:.0f} g-f " \
                 f"({math.degrees(math.atan2(-pull, weight)):.1f} deg)"
     ok = push_g > 1000.0
@@ -110,7 +111,7 @@ def _rig_outcome(record: RunRecord, params: RailRigParams) -> Outcome:
         text += "; the rail holds the airframe level, so the rotors cannot push"
     return Outcome(record.scenario, record.mode, ok, text, contacts=contacts_of(record, name),
                    max_abs_pitch_rad=max_abs_pitch(record), max_push_force_n=max(push, 0.0),
-                   max_pull_force_n=None if pull is None else max(pull, 0.0))
+                   max_pull_force_n=pull)
 
 
 def _stand_objects(ctx: ScenarioContext) -> tuple[Interaction, ...]:
