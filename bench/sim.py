@@ -7,7 +7,8 @@
    Medians of ``--repeats`` runs; the ratio of real-time factors.
 2. A Monte-Carlo batch of ``--batch`` runs (default 1000) of the figure-8, summary only
    (``simulate_batch(results=False)``), in one process and over 2 worker processes; the
-   aggregate real-time factor = runs x simulated seconds / wall seconds.
+   aggregate real-time factor = runs x simulated seconds / wall seconds, and the same per
+   CPU-second used (what one uncontended core gives; the machine may be shared).
 
 Usage: ``/work/venv/bin/python bench/sim.py [--repeats 5] [--batch 1000]``
 (RotorPy is a benchmark-only dependency: ``pip install rotorpy``.) Prints a markdown table.
@@ -16,18 +17,28 @@ Usage: ``/work/venv/bin/python bench/sim.py [--repeats 5] [--batch 1000]``
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from collections.abc import Callable
 
 
-def _median_time(fn: Callable[[], object], repeats: int) -> float:
-    times = []
+def _timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """(wall s, CPU s of this process) of one call."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def _interleaved(fns: list[Callable[[], object]], repeats: int) -> list[tuple[float, float]]:
+    """Median (wall, CPU) of each function, the functions run in turn in every repeat so
+    they see the same machine load."""
+    samples: list[list[tuple[float, float]]] = [[] for _ in fns]
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        for i, fn in enumerate(fns):
+            samples[i].append(_timed(fn))
+    return [(statistics.median(w for w, _ in s), statistics.median(c for _, c in s))
+            for s in samples]
 
 
 def rotorpy_run(duration_s: float, rate_hz: float) -> Callable[[], object]:
@@ -63,39 +74,49 @@ def main() -> None:
     from ductam_logs.sim.scenarios import get_scenario
 
     duration = get_scenario("figure8").duration_s
-    rows: list[tuple[str, str, float, float]] = []
-    rotor_rtf = float("nan")
+    names = ["ductam sim figure8 (duct), full recording"] * 2
+    rates = ["100", "500"]
+    fns: list[Callable[[], object]] = [
+        lambda: simulate("figure8", "duct", seed=0, physics_hz=100.0),
+        lambda: simulate("figure8", "duct", seed=0, physics_hz=500.0),
+    ]
     if not args.skip_rotorpy:
-        t = _median_time(rotorpy_run(duration, 100.0), args.repeats)
-        rotor_rtf = duration / t
-        rows.append(("RotorPy 3.0 SE3Control + TwoDLissajous", "100", t, rotor_rtf))
-    for hz in (100.0, 500.0):
-        t = _median_time(lambda hz=hz: simulate("figure8", "duct", seed=0, physics_hz=hz),
-                         args.repeats)
-        rows.append(("ductam sim figure8 (duct), full recording", f"{hz:.0f}", t, duration / t))
-    ours_100 = rows[-2][3]
+        names.insert(0, "RotorPy 3.0 SE3Control + TwoDLissajous")
+        rates.insert(0, "100")
+        fns.insert(0, rotorpy_run(duration, 100.0))
+    timings = _interleaved(fns, args.repeats)
+    rows = [(name, hz, wall, cpu) for name, hz, (wall, cpu) in zip(names, rates, timings,
+                                                                    strict=True)]
 
-    batch_rows: list[tuple[str, float, float]] = []
+    batch_rows: list[tuple[str, float, float, float]] = []
     for workers in (1, 2):
+        before = os.times()
         t0 = time.perf_counter()
         res = simulate_batch("figure8", "duct", range(args.batch), results=False,
                              workers=workers)
         t = time.perf_counter() - t0
+        after = os.times()
+        cpu = sum(getattr(after, f) - getattr(before, f)
+                  for f in ("user", "system", "children_user", "children_system"))
         assert len(res.summary) == args.batch
         batch_rows.append((f"{args.batch} runs, summary only, {workers} process(es)", t,
-                           args.batch * duration / t))
+                           args.batch * duration / t, args.batch * duration / cpu))
 
-    print(f"figure-8, {duration:.1f} s simulated; medians of {args.repeats} runs\n")
-    print("| simulator | physics Hz | wall s | real-time factor |")
+    print(f"figure-8, {duration:.1f} s simulated; medians of {args.repeats} interleaved runs\n")
+    print("| simulator | physics Hz | wall s | real-time factor | RTF by CPU time |")
+    print("|---|---|---|---|---|")
+    for name, hz, wall, cpu in rows:
+        print(f"| {name} | {hz} | {wall:.3f} | {duration / wall:.1f}x | {duration / cpu:.1f}x |")
+    if not args.skip_rotorpy:
+        ratio = rows[0][2] / rows[1][2]
+        print(f"\nratio at 100 Hz (ductam RTF / RotorPy RTF): {ratio:.1f}x")
+    print("\n| batch (500 Hz physics) | wall s | aggregate real-time factor | "
+          "per CPU-second (one free core) |")
     print("|---|---|---|---|")
-    for name, hz, t, rtf in rows:
-        print(f"| {name} | {hz} | {t:.3f} | {rtf:.1f}x |")
-    if rotor_rtf == rotor_rtf:
-        print(f"\nratio at 100 Hz (ductam / RotorPy): {ours_100 / rotor_rtf:.1f}x")
-    print("\n| batch (500 Hz physics) | wall s | aggregate real-time factor |")
-    print("|---|---|---|")
-    for name, t, rtf in batch_rows:
-        print(f"| {name} | {t:.2f} | {rtf:.0f}x |")
+    for name, t, rtf, per_cpu in batch_rows:
+        print(f"| {name} | {t:.2f} | {rtf:.0f}x | {per_cpu:.0f}x |")
+    print(f"\n{os.cpu_count()} CPUs; load average (1, 5, 15 min) at the end: "
+          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

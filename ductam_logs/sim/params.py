@@ -252,9 +252,11 @@ class DisturbanceParams:
             0.3 s. With the EKF attitude error (SensorParams) it sets the duct-mode mean
             |pitch| (~0.7 deg; ~0.2 deg without either).
 
-    Tuning record (6 seeds each, ``/tmp`` script in the sim engineer's report): with these
-    values the figure-8 gives xy RMSE ~6.5 / ~6.7 cm and mean |pitch| ~0.68 / ~1.9 deg in
-    duct / quad mode (paper: 6.2 / 7.5 cm, 0.69 / 1.86 deg).
+    Tuning record (seeds 0-7, ``simulate_batch("figure8", mode, range(8), results=False)
+    .summary``): with these values the figure-8 gives xy RMSE 6.6 +- 1.1 / 6.7 +- 1.2 cm and
+    mean |pitch| 0.69 +- 0.04 / 1.95 +- 0.19 deg in duct / quad mode (paper: 6.2 / 7.5 cm,
+    0.69 / 1.86 deg). The same figures at 100 Hz and 1 kHz physics agree within 0.3 cm and
+    0.02 deg (the integration is converged at 500 Hz).
     """
 
     gust_force_std_n: float = 0.19

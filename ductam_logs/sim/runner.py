@@ -235,7 +235,6 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                 add(f"obj{i}_mocap", mocap_decim, 7, decim=True)
         for i in rigs:
             add(f"rig{i}", logr.rig_hz, 6)
-    channels = tuple(ch.values())
 
     # --- loop
     aborted = np.full(n, np.nan)
@@ -351,7 +350,6 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                 if not alive.any():
                     steps_run = k + 1
                     break
-    del channels
     return RawBatch(spec=spec, mode=mode, seeds=seeds_t, params=params, channels=ch,
                     object_names=tuple(o.name for o in objects), tracked=tracked,
                     rig_names=tuple(objects[i].name for i in rigs), schedule=schedule,
