@@ -44,11 +44,11 @@ def _interleaved(fns: list[Callable[[], object]], repeats: int) -> list[tuple[fl
 def rotorpy_run(duration_s: float, rate_hz: float) -> Callable[[], object]:
     import numpy as np
     from rotorpy.controllers.quadrotor_control import SE3Control
-    from rotorpy.environments import Environment
-    from rotorpy.trajectories.lissajous_traj import TwoDLissajous
-    from rotorpy.vehicles.crazyflie_params import quad_params
-    from rotorpy.vehicles.multirotor import Multirotor
-    from rotorpy.wind.default_winds import NoWind
+    from rotorpy.environments import Environment  # type: ignore[import-untyped]
+    from rotorpy.trajectories.lissajous_traj import TwoDLissajous  # type: ignore[import-untyped]
+    from rotorpy.vehicles.crazyflie_params import quad_params  # type: ignore[import-untyped]
+    from rotorpy.vehicles.multirotor import Multirotor  # type: ignore[import-untyped]
+    from rotorpy.wind.default_winds import NoWind  # type: ignore[import-untyped]
 
     def go() -> object:
         x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]),
