@@ -43,7 +43,9 @@ def _interleaved(fns: list[Callable[[], object]], repeats: int) -> list[tuple[fl
 
 def rotorpy_run(duration_s: float, rate_hz: float) -> Callable[[], object]:
     import numpy as np
-    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.controllers.quadrotor_control import (  # type: ignore[import-untyped]
+        SE3Control,
+    )
     from rotorpy.environments import Environment  # type: ignore[import-untyped]
     from rotorpy.trajectories.lissajous_traj import TwoDLissajous  # type: ignore[import-untyped]
     from rotorpy.vehicles.crazyflie_params import quad_params  # type: ignore[import-untyped]
