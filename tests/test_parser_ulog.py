@@ -612,6 +612,14 @@ def test_source_info_defaults_options_and_digest(tmp_path: Path) -> None:
     assert {s.source for s in named.streams} == {"fcu"}
 
 
+def test_bodies_option_maps_topics_to_bodies(tmp_path: Path) -> None:
+    data = parse(motion_log().write(tmp_path / "m.ulg"),
+                 bodies={"vehicle_attitude": "imu_frame"})
+    assert {s.kind: s.body for s in data.streams} == {
+        StreamKind.POSITION: "vehicle", StreamKind.ATTITUDE: "imu_frame",
+        StreamKind.ANGULAR_VELOCITY: "vehicle", StreamKind.ACCELERATION: "vehicle"}
+
+
 def test_topics_option_limits_what_is_read(tmp_path: Path) -> None:
     data = parse(motion_log().write(tmp_path / "m.ulg"), topics=("vehicle_attitude",))
     assert {s.kind for s in data.streams} == {StreamKind.ATTITUDE}

@@ -22,7 +22,8 @@ logged messages, ductam_mode, events (body "")     one stream, sorted by time
 vehicle_status
 ============================  ===================  ==========================================
 
-Clock: ``px4_boot_us``; ``t_trial = timestamp_us * 1e-6 + offset`` with ``offset = -(start
+Bodies: :attr:`ParseOptions.bodies` maps a topic (``name`` or ``name[i]``) to another body,
+e.g. ``{"vehicle_mocap_odometry": "mocap"}``. Clock: ``px4_boot_us``; ``t_trial = timestamp_us * 1e-6 + offset`` with ``offset = -(start
 timestamp of the log)`` unless :attr:`ParseOptions.clock_offset_s` is given. Frames: PX4
 NED/FRD to z-up/FLU with ``ned_flip`` by default (:attr:`ParseOptions.frame` overrides).
 Sample times are never changed. Dropouts, corruption, a cut-off end and empty topics become
@@ -211,7 +212,8 @@ class ULogParser:
         offset = (options.clock_offset_s if options.clock_offset_s is not None
                   else -start_us * 1e-6)
         source = source_id_for(path, options)
-        ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle)
+        ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle,
+                          options.bodies)
         tables = _tables(read)
         built = _build_all(ctx, tables)
         built = built + build_events(ctx, _logged_texts(ulog), _first(tables, "ductam_mode"),

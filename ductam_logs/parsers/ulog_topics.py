@@ -8,7 +8,8 @@ base name, and the sample times on the trial clock. Builders never touch pyulog 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any, Final
 
 import numpy as np
@@ -17,7 +18,14 @@ import pandas as pd
 
 from ductam_logs.model.frames import FrameConversion
 from ductam_logs.model.schema import StreamKind, make_frame
-from ductam_logs.model.trial import Clock, DataQualityIssue, IssueKind, Stream, VehicleParams
+from ductam_logs.model.trial import (
+    VEHICLE,
+    Clock,
+    DataQualityIssue,
+    IssueKind,
+    Stream,
+    VehicleParams,
+)
 
 __all__ = ["PX4_BOOT_CLOCK", "Built", "TopicTable", "ULogContext"]
 
@@ -107,6 +115,8 @@ class ULogContext:
         start_us: the log's start timestamp (us since boot).
         offset_s: ``t_trial = t_boot_s + offset_s``.
         vehicle: channel mapping and PWM settings.
+        bodies: topic (``name`` or ``name[i]``) to body name; unlisted topics are the
+            vehicle's (e.g. ``{"vehicle_mocap_odometry": "mocap"}``).
     """
 
     source: str
@@ -114,6 +124,14 @@ class ULogContext:
     start_us: int
     offset_s: float
     vehicle: VehicleParams
+    bodies: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+
+    def body_for(self, topic: str) -> str:
+        """The body of a stream from ``topic``: the ``bodies`` entry of the topic (with or
+        without its ``[instance]``), else :data:`VEHICLE`."""
+        if topic in self.bodies:
+            return self.bodies[topic]
+        return self.bodies.get(topic.partition("[")[0], VEHICLE)
 
     @property
     def clock(self) -> Clock:
@@ -132,8 +150,9 @@ class ULogContext:
                                 duration_s)
 
     def stream(self, kind: StreamKind, topic: str, t_us: FloatArray,
-               columns: Mapping[str, npt.ArrayLike], body: str = "vehicle") -> Built:
-        """A stream on the trial clock; rows are sorted by time when the log's were not."""
+               columns: Mapping[str, npt.ArrayLike], body: str | None = None) -> Built:
+        """A stream on the trial clock (body: ``body``, else :meth:`body_for` the topic); rows
+        are sorted by time when the log's were not."""
         t = self.trial_time(t_us)
         issues: tuple[DataQualityIssue, ...] = ()
         if t.size > 1:
@@ -146,7 +165,8 @@ class ULogContext:
                                      f"{topic}: timestamp goes backwards {backwards} times; "
                                      "rows sorted by time", kind.value, backwards),)
         frame: pd.DataFrame = make_frame(kind, t, columns)
-        return Built((Stream(kind, body, frame, self.source, topic, self.clock),), issues)
+        owner = self.body_for(topic) if body is None else body
+        return Built((Stream(kind, owner, frame, self.source, topic, self.clock),), issues)
 
 
 @dataclass(frozen=True, eq=False)
