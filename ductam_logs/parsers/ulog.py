@@ -23,10 +23,11 @@ vehicle_status
 ============================  ===================  ==========================================
 
 Bodies: :attr:`ParseOptions.bodies` maps a topic (``name`` or ``name[i]``) to another body,
-e.g. ``{"vehicle_mocap_odometry": "mocap"}``. Clock: ``px4_boot_us``; ``t_trial = timestamp_us * 1e-6 + offset`` with ``offset = -(start
-timestamp of the log)`` unless :attr:`ParseOptions.clock_offset_s` is given. Frames: PX4
-NED/FRD to z-up/FLU with ``ned_flip`` by default (:attr:`ParseOptions.frame` overrides).
-Sample times are never changed. Dropouts, corruption, a cut-off end and empty topics become
+e.g. ``{"vehicle_mocap_odometry": "mocap"}``. Clock: ``px4_boot_us``;
+``t_trial = timestamp_us * 1e-6 + offset`` with ``offset = -(start timestamp of the log)``
+unless :attr:`ParseOptions.clock_offset_s` is given. Frames: PX4 NED/FRD to z-up/FLU with
+``ned_flip`` by default (:attr:`ParseOptions.frame` overrides). Sample times are never
+changed. Dropouts, corruption, a cut-off end and empty topics become
 data-quality issues; a file pyulog cannot read at all raises :class:`ParseError`.
 """
 
