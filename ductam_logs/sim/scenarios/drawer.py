@@ -5,7 +5,7 @@ drawer shut. The vehicle hovers at (0.50, 0, 0.75) with yaw = pi, its head towar
 and a 0.45 m rope runs from the handle to the centre of its head (0.125 m ahead of the CoM):
 taut when the CoM is 0.575 m from the handle (slack by 7.5 cm at the start). The rope
 carries tension only (a slack rope pushes nothing). At 2.0 s the reference backs away from
-the drawer (+x) at 0.075 m/s for 0.66 m and holds; in duct mode, once the rope has pulled,
+the drawer (+x) at 0.065 m/s for 0.66 m and holds; in duct mode, once the rope has pulled,
 the planned 3.0 N pull is fed forward to the reversed ducts
 (:class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`).
 
@@ -15,12 +15,12 @@ Drawer (why these numbers give the paper's outcomes):
   3.4 N (mu_s = 0.114), sliding 2.4 N; open at 0.25 m (of its 0.40 m travel).
 * duct mode: the reversed fans pull up to 4.31 N (439 g-f), more than the 3.4 N breakaway,
   with the airframe level; the drawer breaks away within a fraction of a second and slides
-  out behind the vehicle, which catches up with its reference (0.075 m/s): open about 2 s
+  out behind the vehicle, which catches up with its reference (0.065 m/s): open about 2-2.5 s
   after the rope goes taut (*paper*: after about 2.5 s of continuous pulling).
 * quad mode pulls by pitching nose-up: horizontal force m g tan(theta). The reference ends
   at 0.50 + 0.66 = 1.16 m, about 0.58 m beyond the stalled vehicle (taut at 0.575 m + the
-  rope's few mm of stretch), so the PD of Eq. 7 asks for K_v (v_r + K_p e) = 3.0 x (0.075 +
-  1.5 x 0.56) = 2.7 m/s^2 at the end of the pull, a 15.7 deg nose-up tilt. The rope, tied to
+  rope's few mm of stretch), so the PD of Eq. 7 asks for K_v (v_r + K_p e) = 3.0 x (0.065 +
+  1.5 x 0.56) = 2.7 m/s^2 at the end of the pull, a 15.5 deg nose-up tilt. The rope, tied to
   the head 0.125 m ahead of the CoM, pulls the nose back down, and the attitude loop (rate
   integral clamped at 0.3 rad, 0.03 N m) gives up about 4 deg to that moment: the pitch
   reaches about -12 deg and the pull about 2 N, below the 3.4 N breakaway: the drawer stays
@@ -52,7 +52,7 @@ __all__ = ["DRAWER", "PATH", "PLANNED_PULL_N", "SPEC"]
 DRAWER = DrawerParams(mass_kg=3.04, static_n=3.4, kinetic_n=2.4, handle_m=(0.0, 0.0, 0.75),
                       rope_length_m=0.45)
 PATH = PushPath(start_m=(0.50, 0.0, 0.75), yaw_rad=math.pi, yaw_path_rad=0.0,
-                approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.075,
+                approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.065,
                 push_m=0.66)
 #: The pull the duct-mode mission feeds forward once the rope has pulled, N.
 PLANNED_PULL_N = 3.0

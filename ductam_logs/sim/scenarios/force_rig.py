@@ -105,7 +105,7 @@ def _rig_outcome(record: RunRecord, params: RailRigParams) -> Outcome:
     if pull is not None:
         pull = pull if pull > 0.0 else 0.0
         text += f", max pull {pull / G0 * 1e3:.0f} g-f " \
-                f"({math.degrees(math.atan2(-pull, weight)):.1f} deg)"
+                f"({math.degrees(math.atan2(-pull, weight)) + 0.0:.1f} deg)"
     ok = push_g > 1000.0
     if not ok:
         text += "; the rail holds the airframe level, so the rotors cannot push"
