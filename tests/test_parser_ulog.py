@@ -14,16 +14,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import pytest
 from pyulog import ULog
 
 from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import FrameConvention
-from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.schema import StreamKind, column_names, make_frame
 from ductam_logs.model.trial import IssueKind, SourceData, Stream, VehicleParams
 from ductam_logs.parsers import PARSERS, detect
 from ductam_logs.parsers.base import ParseOptions, file_digest
 from ductam_logs.parsers.ulog import ULogParser
+from ductam_logs.parsers.ulog_topics import _frame
 
 # --------------------------------------------------------------------------- the ULog builder
 
@@ -653,3 +655,12 @@ def test_reads_what_the_project_ulog_writer_writes(tmp_path: Path) -> None:
     assert list(events.loc[events["kind"] == "log", "level"]) == ["warning"]
     assert only(data, StreamKind.ATTITUDE).data["pitch"].iloc[0] == pytest.approx(-0.1, abs=1e-6)
     assert [i.duration_s for i in issues_of(data, IssueKind.DROPOUT)] == [0.04]
+
+
+@pytest.mark.parametrize("kind", [k for k in StreamKind if k is not StreamKind.EVENTS
+                                  and k is not StreamKind.MARKERS])
+def test_float_frames_equal_make_frame(kind: StreamKind) -> None:
+    names = column_names(kind)[1:]
+    t = np.linspace(0.0, 1.0, 7)
+    cols = {n: np.arange(7, dtype=np.float32) * (i + 1) for i, n in enumerate(names) if i % 2}
+    pd.testing.assert_frame_equal(_frame(kind, t, cols), make_frame(kind, t, cols))
