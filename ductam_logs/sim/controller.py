@@ -96,9 +96,9 @@ class Decomposition:
 
 def position_pd(sp: Setpoint, p: FloatArray, v: FloatArray, ctl: ControllerParams) -> FloatArray:
     """Eq. 7: desired world acceleration a_d (n, 3), m/s^2."""
-    kp = np.array([ctl.kp_xy, ctl.kp_xy, ctl.kp_z])
-    kv = np.array([ctl.kv_xy, ctl.kv_xy, ctl.kv_z])
-    fb = kv * (sp.v + kp * (sp.p - p) - v)
+    kp = (ctl.kp_xy, ctl.kp_xy, ctl.kp_z)
+    kv = (ctl.kv_xy, ctl.kv_xy, ctl.kv_z)
+    fb = np.multiply(kv, sp.v + np.multiply(kp, sp.p - p) - v)
     lim = ctl.max_accel_xy_m_s2
     h = np.sqrt(fb[:, 0] ** 2 + fb[:, 1] ** 2)
     scale = np.minimum(1.0, lim / np.maximum(h, 1e-9))
@@ -130,10 +130,12 @@ def attitude_from_acceleration(a_quad: FloatArray, yaw_r: FloatArray,
     a[:, 0] *= scale
     a[:, 1] *= scale
     z_r = so3.normalize(a)
-    x_c = np.zeros_like(z_r)
-    x_c[:, 0] = np.cos(yaw_r)
-    x_c[:, 1] = np.sin(yaw_r)
-    y_r = so3.normalize(so3.cross(z_r, x_c))
+    c, s = np.cos(yaw_r), np.sin(yaw_r)
+    y_r = np.empty_like(z_r)  # z_r x x_c with x_c = [c, s, 0]
+    y_r[:, 0] = -z_r[:, 2] * s
+    y_r[:, 1] = z_r[:, 2] * c
+    y_r[:, 2] = z_r[:, 0] * s - z_r[:, 1] * c
+    y_r = so3.normalize(y_r)
     x_r = so3.cross(y_r, z_r)
     out = np.empty((a.shape[0], 3, 3))
     out[:, :, 0] = x_r
