@@ -16,7 +16,8 @@ examples:
   ductam-report simulate door --mode duct --runs 20 --out mc/door-duct   # Monte-Carlo batch
   ductam-report simulate figure8 --mode quad --set gust_force_std_n=0.3 --set physics_hz=1000
 
-scenarios: figure8, force-rig, cart, door, drawer, crate (paper Sec. IV).
+scenarios: figure8, force-rig (thrust stand), force-rig-scale (digital scale), cart, door,
+drawer, crate (paper Sec. IV).
 --out DIR is the trial directory itself (trial.toml and the logs directly inside). With
 --runs N the seeds SEED .. SEED+N-1 are simulated together (one state array) and DIR gets one
 trial directory per run (SCENARIO-MODE-sSEED) plus summary.csv (one row per run).
@@ -35,7 +36,7 @@ def add_parser(sub: Any) -> None:
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", metavar="SCENARIO",
-                   help="figure8 | force-rig | cart | door | drawer | crate")
+                   help="figure8 | force-rig | force-rig-scale | cart | door | drawer | crate")
     p.add_argument("--mode", required=True, metavar="MODE", help="duct | quad")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0); the same "
                    "seed gives the same files' contents")
