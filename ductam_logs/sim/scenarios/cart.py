@@ -68,7 +68,7 @@ def _interactions(ctx: ScenarioContext) -> tuple[Interaction, ...]:
 
 def _guidance(ctx: ScenarioContext) -> PushGuidance:
     ff = PLANNED_FORCE_N / ctx.params.body.mass_kg
-    return PushGuidance(ctx.n, PATH, "cart", feedforward_m_s2=ff)
+    return PushGuidance(ctx.n, PATH, feedforward_m_s2=ff)
 
 
 def _outcome(record: RunRecord) -> Outcome:

@@ -70,7 +70,7 @@ def _interactions(ctx: ScenarioContext) -> tuple[Interaction, ...]:
 
 def _guidance(ctx: ScenarioContext) -> PushGuidance:
     ff = PLANNED_FORCE_N / ctx.params.body.mass_kg
-    return PushGuidance(ctx.n, PATH, "door", feedforward_m_s2=ff, yaw_follows_contact=True,
+    return PushGuidance(ctx.n, PATH, feedforward_m_s2=ff, yaw_follows_contact=True,
                         yaw_window_rad=math.radians(60.0))
 
 

@@ -64,7 +64,7 @@ def _interactions(ctx: ScenarioContext) -> tuple[Interaction, ...]:
 
 def _guidance(ctx: ScenarioContext) -> PushGuidance:
     ff = PLANNED_PULL_N / ctx.params.body.mass_kg
-    return PushGuidance(ctx.n, PATH, "drawer (rope taut)", feedforward_m_s2=ff,
+    return PushGuidance(ctx.n, PATH, feedforward_m_s2=ff,
                         feed_after_first_contact=True)
 
 

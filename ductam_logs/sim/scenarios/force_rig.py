@@ -123,11 +123,11 @@ def _scale_objects(ctx: ScenarioContext) -> tuple[Interaction, ...]:
 
 
 def _stand_guidance(ctx: ScenarioContext) -> PushGuidance:
-    return PushGuidance(ctx.n, PATH, RigKind.STAND, duct_ramp=duct_ramp((PUSH_RAMP, PULL_RAMP)))
+    return PushGuidance(ctx.n, PATH, duct_ramp=duct_ramp((PUSH_RAMP, PULL_RAMP)))
 
 
 def _scale_guidance(ctx: ScenarioContext) -> PushGuidance:
-    return PushGuidance(ctx.n, PATH, RigKind.SCALE, duct_ramp=duct_ramp((PUSH_RAMP,)))
+    return PushGuidance(ctx.n, PATH, duct_ramp=duct_ramp((PUSH_RAMP,)))
 
 
 def _stand_outcome(record: RunRecord) -> Outcome:

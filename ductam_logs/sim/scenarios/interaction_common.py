@@ -2,12 +2,13 @@
 
 * :class:`PushPath`: the mission's reference for a push (or a pull): hover, a minimum-jerk
   approach to a stand-off point, then the reference advances at a constant speed along the
-  push direction into (or away from) the object up to a goal, with an optional feed-forward
-  acceleration (the planned contact force / m) while it advances, then holds the goal.
-  The vehicle only gets as far as the forces let it: against an object that does not give way
+  push direction into (or away from) the object up to a goal, then holds the goal. The
+  vehicle only gets as far as the forces let it: against an object that does not give way
   the position error grows and, with it, the commanded force (ducts) or tilt (quad).
+* :class:`PushGuidance`: the per-step mission logic (duct-mode contact-force feed-forward,
+  yaw compliance in contact, rig duct ramps).
 * :func:`tilt_abort`: the abort rule of the interaction trials (the pilot's kill switch).
-* outcome helpers: pitch statistics, the first contact, yaw change.
+* outcome helpers: merged contact intervals, sustained force, pitch, yaw change.
 """
 
 from __future__ import annotations
@@ -59,8 +60,6 @@ class PushPath:
         approach_m: length of the approach along the path, m.
         push_speed_m_s: speed at which the reference then advances, m/s.
         push_m: how far the reference advances after the approach, m (then it holds).
-        feedforward_m_s2: reference acceleration along the path while it advances (a planned
-            contact force divided by the mass), m/s^2.
     """
 
     start_m: tuple[float, float, float]
@@ -71,7 +70,6 @@ class PushPath:
     approach_m: float
     push_speed_m_s: float
     push_m: float
-    feedforward_m_s2: float = 0.0
 
     @property
     def push_start_s(self) -> float:
@@ -92,7 +90,7 @@ class PushPath:
         tp = np.clip(t - self.push_start_s, 0.0, self.push_m / self.push_speed_m_s)
         dist = dist + self.push_speed_m_s * tp
         speed = np.where(pushing, self.push_speed_m_s, speed)
-        acc = np.where(pushing, self.feedforward_m_s2, acc)
+        acc = np.where(pushing, 0.0, acc)
         c, sn = math.cos(self.yaw_path_rad), math.sin(self.yaw_path_rad)
         p = np.empty((t.size, 3))
         p[:, 0] = self.start_m[0] + c * dist
@@ -171,12 +169,11 @@ class PushGuidance:
     * ``duct_ramp``: optional (t -> normalized duct command) for rig trials, duct mode only.
     """
 
-    def __init__(self, n: int, path: PushPath, object_name: str, feedforward_m_s2: float = 0.0,
+    def __init__(self, n: int, path: PushPath, feedforward_m_s2: float = 0.0,
                  yaw_follows_contact: bool = False, feed_after_first_contact: bool = False,
                  yaw_window_rad: float = math.pi,
                  duct_ramp: Callable[[float], float] | None = None) -> None:
         self.path = path
-        self.object_name = object_name
         self.ff = feedforward_m_s2
         self.yaw_follows = yaw_follows_contact
         self.ff_tension = feed_after_first_contact
