@@ -269,7 +269,9 @@ class ScenarioSpec:
         interactions: ctx -> objects; guidance: ctx -> Guidance, or None.
         abort: per-run stop rule; outcome: RunRecord -> Outcome.
         param_overrides: scenario defaults of SimParams (``with_overrides`` names); the
-            caller's overrides win.
+            caller's overrides win. Logging is configured here too: the stream rates are
+            ``logging.*`` (e.g. ``{"logging.rig_hz": 80.0}``), the recorded streams follow
+            from the objects (tracked bodies, force sensors; see ``ductam_logs.sim.build``).
         tracking_window_s: (start, end) of the part of the run the tracking metrics use, s.
         description: one sentence for ``--help`` and the README.
     """
