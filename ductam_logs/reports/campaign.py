@@ -474,7 +474,10 @@ def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
     if isinstance(value, str):
         return esc(value), esc(value)
     v = value * scale
-    return esc(f"{v:.3g}" if abs(v) < 1e3 else f"{v:.0f}"), esc(repr(v))
+    text = f"{v:.3g}" if abs(v) < 1e3 else f"{v:.0f}"
+    if text.startswith("-") and float(text) == 0:
+        text = text[1:]                          # no "-0"
+    return esc(text), esc(repr(v))
 
 
 def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Sequence[Path],

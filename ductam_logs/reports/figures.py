@@ -135,6 +135,16 @@ def _frame(trial: Trial, kind: StreamKind, cols: list[str]) -> pd.DataFrame | No
     return decimate_frame(frame, present, MAX_PLOT_POINTS)
 
 
+def _force_frame(trial: Trial) -> pd.DataFrame | None:
+    """The rig's force stream (a source with role ``rig`` first), decimated on ``fx``."""
+    streams = [x for x in trial.find(StreamKind.FORCE) if x.samples and x.data["fx"].notna().any()]
+    if not streams:
+        return None
+    roles = {i.id: i.role for i in trial.sources}
+    streams.sort(key=lambda x: roles.get(x.source) != "rig")
+    return decimate_frame(streams[0].data, ["fx"], MAX_PLOT_POINTS)
+
+
 def _shade(ax: Any, contacts: Sequence[Interval], label: bool = True) -> None:
     for i, c in enumerate(contacts):
         ax.axvspan(c.start_s, c.end_s, color=CONTACT_SHADE, alpha=0.3, lw=0,
@@ -267,7 +277,7 @@ def _position_attitude(trial: Trial, key: str = "fig4c") -> RenderedFigure | Non
 
 # --------------------------------------------------------------------------- Fig. 5
 def _rig_force(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure | None:
-    force = _frame(trial, StreamKind.FORCE, ["fx"])
+    force = _force_frame(trial)
     if force is None:
         return None
     veh = trial.meta.vehicle
@@ -404,7 +414,7 @@ def overlay_figures(
             out.append(_render(fig, "cmp-path", "Paths overlaid", "x-y paths of every trial."))
         atts = [_frame(t, StreamKind.ATTITUDE, ["pitch"]) for t in trials]
         ducts = [_duct_rpm(t) for t in trials]
-        forces = [_frame(t, StreamKind.FORCE, ["fx"]) for t in trials]
+        forces = [_force_frame(t) for t in trials]
         panels: list[tuple[str, list[Any]]] = [
             ("pitch (deg)", atts), ("duct speed (rpm)", ducts), ("force (g-f)", forces)]
         panels = [p for p in panels if any(x is not None for x in p[1])]

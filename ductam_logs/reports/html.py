@@ -48,6 +48,8 @@ def format_value(value: float | str | None, unit: str = "") -> str:
         if not math.isfinite(value):
             return '<span class="na">n/a</span>'
         text = f"{value:.4g}" if abs(value) < 1e3 else f"{value:.0f}"
+        if text in ("-0", "-0.0"):
+            text = "0"
         return esc(text)
     return esc(value)
 

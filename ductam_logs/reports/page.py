@@ -53,6 +53,7 @@ figcaption { color: var(--mute); font-size: 12.5px; margin-top: 3px; }
 .badge.duct { background: #e4edfb; border-color: #9db8e6; }
 .badge.quad { background: #fbe6e3; border-color: #e6a69d; }
 table.sortable th { cursor: pointer; user-select: none; }
+table.sortable td:first-child { white-space: nowrap; }
 table.sortable th[aria-sort=ascending]::after { content: " \\25B2"; font-size: 10px; }
 table.sortable th[aria-sort=descending]::after { content: " \\25BC"; font-size: 10px; }
 #js-errors:empty { display: none; }

@@ -199,7 +199,9 @@ def _plots(rec: Any, rr: Any, trial: Trial) -> None:
             name = f"rotor{i}" if i <= 4 else f"duct{i}"
             _scalars(rec, rr, f"plots/rpm/{name}", t, rpm[f"rpm{i}"].to_numpy(np.float64),
                      f"{name} (rpm)")
-    forces = trial.find(StreamKind.FORCE)
+    roles = {i.id: i.role for i in trial.sources}
+    forces = sorted((x for x in trial.find(StreamKind.FORCE) if x.samples),
+                    key=lambda x: roles.get(x.source) != "rig")      # the rig's reading first
     if forces:
         f = forces[0].data
         t = f["t"].to_numpy(np.float64)
