@@ -355,7 +355,7 @@ def _task_profiles(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure
             _shade(ax, contacts)
             ax.set_xlabel("time (s)")
             if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="upper right")
+                ax.legend(loc="best")          # few decimated points: "best" is cheap here
         return _render(fig, "fig6", "Position, pitch and ducted-fan profiles",
                        "Estimated position, pitch profile and ducted-fan RPM; contact intervals "
                        "shaded (cf. Fig. 6).")
