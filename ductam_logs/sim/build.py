@@ -7,7 +7,8 @@ What goes where (sim clock, s; trial-model streams, see ``model/schema.py``):
   body FLU), the ``reference`` actually flown (after guidance), ``events`` (mode, contact, log,
   abort), and per object its ``position`` / ``attitude`` and ``force`` = the force the VEHICLE
   exerts on the object (world axes, N; torque columns NaN). ``meta.extra`` records the mocap
-  latency, the physics rate, the seed and the clocks.
+  latency, the physics rate, the seed, the clocks and the scenario's tracking window
+  (``tracking_start_s`` / ``tracking_end_s``, when it has one).
 * ``recording.fcu`` (source ``fcu``, topic = the PX4 topic name): estimator ``position``
   (vehicle_local_position), ``attitude`` (vehicle_attitude), gyro ``angular_velocity``
   (vehicle_angular_velocity), ``reference`` (trajectory_setpoint), ``attitude_reference``
@@ -191,7 +192,10 @@ def _result(raw: RawBatch, i: int) -> SimResult:
             "fz": -track.force_w[:, 2]}), truth_src, "contact", clock))
     ev = _events_frame(_event_rows(raw, i, rec, t_end, for_fcu=False))
     streams.append(Stream(ev.kind, ev.body, ev.data, truth_src, "", clock))
+    window = raw.spec.tracking_window_s
     extra = MappingProxyType({
+        **({"tracking_start_s": repr(window[0]), "tracking_end_s": repr(window[1])}
+           if window is not None else {}),
         "seed": str(seed), "physics_hz": repr(params.physics_hz),
         "mocap_latency_s": repr(params.sensors.mocap_latency_s),
         "ulog_boot_us_at_t0": str(clocks.ulog_boot_us_at_t0),
