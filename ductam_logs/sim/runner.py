@@ -253,11 +253,12 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     gust_torque = gust_t.x
     thrust_rel = thrust_noise.x
     t_max_total = 4.0 * act.rotor_max_thrust_n
-    duct_full = np.ones(n, dtype=bool)
+    duct_all = np.ones(n, dtype=bool)
+    duct_none = np.zeros(n, dtype=bool)
     steps_run = steps
     for k in range(steps):
         t = k * dt
-        duct = duct_full if duct_table[k] else ~duct_full
+        duct = duct_all if duct_table[k] else duct_none
         sp.p[:] = ref.p[k]
         sp.v[:] = ref.v[k]
         sp.a[:] = ref.a[k]
