@@ -13,7 +13,6 @@ import contextlib
 import hashlib
 import io
 import struct
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -218,10 +217,6 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
         raise ParseError(path, f"ULog header cut short ({len(buf)} of {HEADER_BYTES} bytes)")
     out = _Capture()
     handle = _TrackedBytes(buf)
-    digest = hashlib.sha256()
-    # hashlib releases the GIL on large buffers: hash while pyulog parses
-    hasher = threading.Thread(target=digest.update, args=(buf,), name="ulog-sha256")
-    hasher.start()
     try:
         with contextlib.redirect_stdout(out):
             ulog = ULog(handle, message_name_filter_list=list(topics),
@@ -233,12 +228,11 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     except (struct.error, ValueError, KeyError, IndexError, TypeError, OverflowError,
             AttributeError, UnicodeDecodeError, EOFError) as err:
         raise ParseError(path, f"pyulog failed ({type(err).__name__}: {_one_line(err)})") from err
-    finally:
-        hasher.join()
     ids = sorted(((len(d.data["timestamp"]), d.msg_id) for d in ulog.data_list
                   if "timestamp" in d.data), reverse=True)
     tail = find_tail(buf, [msg_id for _, msg_id in ids])
     lines = tuple(dict.fromkeys(line.strip() for line in out.getvalue().splitlines()
                                 if line.strip()))
     stopped = handle.stopped_at if handle.stopped_at >= 0 else len(buf)
-    return ULogRead(ulog, len(buf), digest.hexdigest(), tail, lines, stopped)
+    return ULogRead(ulog, len(buf), hashlib.sha256(buf).hexdigest(), tail, lines,
+                    stopped)
