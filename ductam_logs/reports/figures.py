@@ -101,10 +101,16 @@ def equivalent_pitch_deg(force_n: npt.ArrayLike, mass_kg: float, gravity_m_s2: f
 
 
 # --------------------------------------------------------------------------- rendering helpers
-def _new_figure(width_in: float, height_in: float) -> Any:
+def _new_figure(width_in: float, height_in: float, wspace: float = 0.2,
+                hspace: float = 0.12) -> Any:
+    """A figure with fixed subplot spacing; the margins are fitted when saved (tight bbox),
+    which is about twice as fast as matplotlib's constrained layout."""
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width_in, height_in), dpi=100, layout="constrained")
+    fig = Figure(figsize=(width_in, height_in), dpi=100)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.12, top=0.97, wspace=wspace,
+                        hspace=hspace)
+    return fig
 
 
 def _render(fig: Any, key: str, title: str, caption: str) -> RenderedFigure:
@@ -112,7 +118,8 @@ def _render(fig: Any, key: str, title: str, caption: str) -> RenderedFigure:
 
     buf = io.BytesIO()
     with matplotlib.rc_context({"svg.fonttype": "path", "svg.hashsalt": "ductam"}):
-        fig.savefig(buf, format="svg", metadata={"Date": None})
+        fig.savefig(buf, format="svg", metadata={"Date": None}, bbox_inches="tight",
+                    pad_inches=0.04)
     width = float(fig.get_size_inches()[0])
     return RenderedFigure(key, title, caption, "image/svg+xml", buf.getvalue(), width)
 
@@ -327,7 +334,7 @@ def _task_profiles(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure
     if pos is None and att is None and ducts is None:
         return None
     with _style():
-        fig = _new_figure(7.2, 2.4)
+        fig = _new_figure(7.6, 2.4, wspace=0.55)
         axes = fig.subplots(1, 3)
         if pos is not None:
             for axis, c in zip(("x", "y", "z"), AXIS_COLOURS, strict=True):
