@@ -657,10 +657,12 @@ def test_reads_what_the_project_ulog_writer_writes(tmp_path: Path) -> None:
     assert [i.duration_s for i in issues_of(data, IssueKind.DROPOUT)] == [0.04]
 
 
-@pytest.mark.parametrize("kind", [k for k in StreamKind if k is not StreamKind.EVENTS
-                                  and k is not StreamKind.MARKERS])
-def test_float_frames_equal_make_frame(kind: StreamKind) -> None:
+@pytest.mark.parametrize("kind", list(StreamKind))
+def test_frames_equal_make_frame(kind: StreamKind) -> None:
     names = column_names(kind)[1:]
     t = np.linspace(0.0, 1.0, 7)
-    cols = {n: np.arange(7, dtype=np.float32) * (i + 1) for i, n in enumerate(names) if i % 2}
+    text = np.array(["a", "<b>", "", "d", "e", "f", "g"], dtype=object)
+    cols = {n: (text if kind in (StreamKind.EVENTS, StreamKind.MARKERS) and n in (
+        "kind", "level", "text", "marker") else np.arange(7, dtype=np.float32) * (i + 1))
+        for i, n in enumerate(names) if i % 2 == 0}
     pd.testing.assert_frame_equal(_frame(kind, t, cols), make_frame(kind, t, cols))
