@@ -2,9 +2,10 @@
 
 Setup (world z up, m): the vehicle hovers at (0, 0, 0.40) facing +x; the crate (0.30 m along
 the push, 0.35 m deep, 0.45 m high) stands with its back face at x = 0.50 and its front
-bottom edge at x = 0.80. At 2.0 s the reference approaches 0.30 m in 1.5 s (to 0.075 m short
-of the crate), then advances at 0.40 m/s for 1.0 m and holds. The head pushes at h = 0.41 m
-(a little lower when the altitude sags under the push: ~8.9 N at 0.395 m).
+bottom edge at x = 0.80. At 1.4 s the reference starts moving at a steady 0.40 m/s for 1.30 m
+and holds: the head, 0.375 m from the crate, touches it about 1 s later (*paper*: approach
+from 0 to 1 s), the reference then runs on 0.93 m into it. The head pushes at h = 0.41 m (a
+little lower when the altitude sags under the push: ~8.9 N at 0.395 m).
 
 Crate (why these numbers give the paper's outcomes):
 
@@ -54,8 +55,8 @@ from ductam_logs.sim.scenarios.interaction_common import (
 __all__ = ["CRATE", "PATH", "PLANNED_FORCE_N", "SPEC", "topple_force_n"]
 
 CRATE = CrateParams(mass_kg=2.4, width_m=0.30, height_m=0.45, front_x_m=0.80, depth_m=0.35)
-PATH = PushPath(start_m=(0.0, 0.0, 0.40), yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=2.0,
-                approach_s=1.5, approach_m=0.30, push_speed_m_s=0.40, push_m=1.0)
+PATH = PushPath(start_m=(0.0, 0.0, 0.40), yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=1.4,
+                approach_s=0.1, approach_m=0.0, push_speed_m_s=0.40, push_m=1.30)
 #: The contact force the duct-mode mission feeds forward, N.
 PLANNED_FORCE_N = 6.8
 

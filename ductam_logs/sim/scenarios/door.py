@@ -3,12 +3,14 @@
 Setup (world z up, m, rad): the door hangs on a vertical hinge at (0.80, -0.40), 0.3-1.36 m
 high; shut, it lies along +y (the plane x = 0.80); it starts open by 40 deg, its free edge
 swung toward the vehicle. The vehicle hovers at (0, 0, 0.8) with yaw 40 deg, its flat head
-parallel to the door. From 1.3 s the reference approaches 0.33 m in 1.7 s along a heading of
-20 deg (between world +x and the door's normal, so that the door's oblique reaction, which
-pushes the vehicle toward the hinge, does not slide the pad in to a short lever), then
-advances at 0.12 m/s for 0.62 m (past the shut position) and holds. The head first touches
-the door about 0.6 m from the hinge (its outer corner well inside the free edge, so a pad
-that drifts a few cm still presses on the door, not on its edge).
+parallel to the door. From 0.35 s the reference moves at a steady 0.125 m/s along a heading
+of 20 deg (between world +x and the door's normal, so that the door's oblique reaction, which
+pushes the vehicle toward the hinge, does not slide the pad in to a short lever) for 0.85 m
+(past the shut position) and holds. The pad reaches the door, about 0.6 m from the hinge, after
+about 0.29 m of travel: first contact at about 2.3 s (seed to seed +-0.3 s, from the hover
+drift of the first second divided by the approach speed), and the push goes on from there
+without a bounce because the approach arrives at the push speed. The outer corner of the pad
+stays well inside the free edge, so a pad that drifts a few cm still presses on the door.
 
 Why the vehicle's yaw follows the door: the head is a flat pad 120 mm wide touching at its
 corners (:class:`~ductam_logs.sim.contact.FrontHead`). As the door swings shut its face turns;
@@ -24,8 +26,8 @@ Door (why it closes in about 3 s): 4 kg (an aluminium-faced case lid), inertia a
 m w^2 / 3 = 1.03 kg m^2, hinge friction 0.6 N m and damping 2 N m s/rad: closing at ~0.25 rad/s
 takes (0.6 + 0.5) N m / 0.6 m = 1.8 N at the pad. The duct-mode mission feeds 2 N forward at
 contact; more would slam it (3 N closes it in under 2 s), less leaves it to the lagging PD. The
-pad travels about 0.4 m in x to the shut plane, the reference's 0.12 m/s plus its lag: about
-3-3.5 s from the first touch (at about 2.3-2.6 s) to shut (*paper*: contact at 2.4 s, pushed
+pad travels about 0.4 m in x to the shut plane at the reference's 0.125 m/s plus its lag:
+about 3-3.4 s from the first touch to shut (*paper*: contact at 2.4 s, pushed
 about 3.1 s). A latch holds it shut. In quad mode the same push needs ~10 deg of pitch; the
 mean push is weaker (about 1.2 N) and the door closes more slowly, mostly not within the run.
 """
@@ -56,8 +58,8 @@ __all__ = ["DOOR", "PATH", "PLANNED_FORCE_N", "SPEC"]
 OPEN_RAD = math.radians(40.0)
 DOOR = DoorParams(hinge_xy_m=(0.80, -0.40), open_rad=OPEN_RAD, bottom_z_m=0.3)
 PATH = PushPath(start_m=(0.0, 0.0, 0.8), yaw_rad=OPEN_RAD, yaw_path_rad=math.radians(20.0),
-                approach_start_s=1.3, approach_s=1.7, approach_m=0.33, push_speed_m_s=0.12,
-                push_m=0.62)
+                approach_start_s=0.35, approach_s=0.1, approach_m=0.0, push_speed_m_s=0.125,
+                push_m=0.85)
 #: The contact force the duct-mode mission feeds forward, N.
 PLANNED_FORCE_N = 2.0
 #: The door counts as shut below this angle, rad.
