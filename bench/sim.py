@@ -70,6 +70,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--batch", type=int, default=1000)
     ap.add_argument("--skip-rotorpy", action="store_true")
+    ap.add_argument("--rotorpy-500", action="store_true",
+                    help="also time RotorPy at 500 Hz (our default rate; ~40 s per run)")
     args = ap.parse_args()
 
     from ductam_logs.sim import simulate, simulate_batch
@@ -89,6 +91,9 @@ def main() -> None:
     timings = _interleaved(fns, args.repeats)
     rows = [(name, hz, wall, cpu) for name, hz, (wall, cpu) in zip(names, rates, timings,
                                                                     strict=True)]
+    if args.rotorpy_500:
+        wall, cpu = _interleaved([rotorpy_run(duration, 500.0)], 1)[0]
+        rows.append(("RotorPy 3.0 SE3Control + TwoDLissajous (1 run)", "500", wall, cpu))
 
     batch_rows: list[tuple[str, float, float, float]] = []
     for workers in (1, 2):
