@@ -157,3 +157,20 @@ def test_trial_without_streams_still_records(tmp_path: Path) -> None:
     fx = np.asarray(_column(chunks["/plots/force/fx"], "Scalars:scalars")).ravel()
     assert fx.max() == pytest.approx(1367 * 9.80665 / 1000)
     assert "/world/vehicle" not in chunks
+
+
+def test_blueprint_lays_out_the_3d_view_and_plots(fig8_rrd: tuple[Path, Any]) -> None:
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(fig8_rrd[0])
+    views: dict[str, str] = {}
+    for chunk in reader.stream(store=reader.blueprints()[0]):
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:class_identifier" in batch.schema.names:
+            kind = batch.column("ViewBlueprint:class_identifier").to_pylist()[0]
+            origin = batch.column("ViewBlueprint:space_origin").to_pylist()[0]
+            views[str(np.asarray(origin).ravel()[0])] = str(np.asarray(kind).ravel()[0])
+    assert views.get("/world") == "3D"
+    assert views.get("/plots/attitude") == "TimeSeries"
+    assert views.get("/plots/tracking") == "TimeSeries"
+    assert views.get("/events") == "TextLog"
