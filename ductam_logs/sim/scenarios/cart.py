@@ -2,8 +2,8 @@
 
 Setup (world z up, m): the vehicle hovers at (0, 0, 0.6) facing +x; the cart's rear push face
 is at x = 0.50 (the head, 0.125 m ahead of the CoM, is 0.375 m from it), 0.2-1.0 m high. At
-2.0 s the reference approaches to 0.05 m short of contact in 1.5 s, then advances at 0.27 m/s
-for 1.7 m (6.3 s) and holds.
+2.0 s the reference starts moving at a steady 0.24 m/s for 1.85 m (7.7 s) and holds: the head
+reaches the cart at the push speed (no bounce) after about 1.5 s.
 
 Cart (why these numbers give the paper's outcomes):
 
@@ -21,7 +21,7 @@ Cart (why these numbers give the paper's outcomes):
 * duct mode feeds the planned 6 N contact force forward to the ducts (see
   :class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`); the stalled error adds
   Eq. 7's PD part until the push passes 9.0 N (about 0.5 m of error, 1-2 s), the cart breaks
-  away and then rolls at the reference's 0.27 m/s against 4.5 N: duct push ~4.5 N out of 13.4 N,
+  away and then rolls at the reference's 0.24 m/s against 4.5 N: duct push ~4.5 N out of 13.4 N,
   the airframe level (the head's reaction acts on the ducts' thrust line). When the reference
   stops, the ducts' feed-forward ends and rolling friction stops the cart (4.5 N / 5.5 kg =
   0.8 m/s^2): contact for about 6 s, displacement about 2 m (*paper*: 6.2 s, about 2 m, pitch
@@ -55,7 +55,7 @@ __all__ = ["CART", "PATH", "PLANNED_FORCE_N", "SPEC"]
 
 CART = CartParams(mass_kg=5.5, breakaway_n=9.0, rolling_n=4.5, rear_x_m=0.50)
 PATH = PushPath(start_m=(0.0, 0.0, 0.6), yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=2.0,
-                approach_s=1.5, approach_m=0.325, push_speed_m_s=0.27, push_m=1.70)
+                approach_s=0.1, approach_m=0.0, push_speed_m_s=0.24, push_m=1.85)
 #: The contact force the duct-mode mission feeds forward, N.
 PLANNED_FORCE_N = 6.0
 #: The cart counts as pushed when it moved at least this far, m.
