@@ -1,8 +1,10 @@
 """Ingest benchmark: ``ductam_logs.load`` against the reference readers, side by side.
 
-* every shared ULog: median time of ``ductam_logs.load(path)`` against pyulog's own parse of
-  the same topics (``ULog(path, message_name_filter_list=ULOG_TOPICS)``), and their ratio
-  (the goal of issue 2 is a ratio of at most 1.5);
+* every shared ULog, and a synthetic flight-size one (``--synthetic`` minutes at PX4-like
+  rates, written with the project's ULog writer): median time of ``ductam_logs.load(path)``
+  against pyulog's own parse of the same topics
+  (``ULog(path, message_name_filter_list=ULOG_TOPICS)``), and their ratio (the goal of issue 2
+  is a ratio of at most 1.5);
 * every shared CSV: MB/s of ``ductam_logs.load(path)`` against plain ``pandas.read_csv`` of
   the same file from its first data row.
 
@@ -12,16 +14,18 @@ gives the ratio of the fastest runs, which a busy shared machine disturbs least.
 
 Usage::
 
-    /work/venv/bin/python bench/ingest.py [--runs 7] [--data ../shared/data]
+    /work/venv/bin/python bench/ingest.py [--runs 7] [--data ../shared/data] [--synthetic 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import statistics
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -106,7 +110,7 @@ def _fmt_ms(t: Timing) -> str:
     return "n/a" if t.median_s is None else f"{t.median_s * 1e3:.1f}"
 
 
-def bench_ulogs(data_dir: Path, runs: int) -> list[str]:
+def bench_ulogs(data_dir: Path, runs: int, extra: Sequence[Path] = ()) -> list[str]:
     from pyulog import ULog
 
     from ductam_logs.parsers.ulog import ULOG_TOPICS
@@ -115,7 +119,7 @@ def bench_ulogs(data_dir: Path, runs: int) -> list[str]:
     rows = ["| ULog | MB | ductam_logs.load ms | pyulog ms (same topics) | ratio "
             "| ratio of minima |",
             "|---|---:|---:|---:|---:|---:|"]
-    for path in sorted((data_dir / "ulog").glob("*.ulg")):
+    for path in [*sorted((data_dir / "ulog").glob("*.ulg")), *extra]:
         ours, theirs = _time_pair(
             partial(load, path),
             partial(ULog, str(path), message_name_filter_list=list(ULOG_TOPICS),
@@ -126,6 +130,63 @@ def bench_ulogs(data_dir: Path, runs: int) -> list[str]:
                     f"| {_fmt_ms(theirs)} | {_ratio(ours, theirs)} "
                     f"| {_ratio(ours, theirs, minima=True)} |")
     return rows
+
+
+#: (topic, rate Hz, extra fields) of the synthetic flight log; ``timestamp`` comes first.
+_SYNTHETIC: tuple[tuple[str, float, list[tuple[str, str, tuple[int, ...]]]], ...] = (
+    ("sensor_combined", 200.0, [("gyro_rad", "<f4", (3,)), ("gyro_integral_dt", "<u4", ()),
+                                ("accelerometer_timestamp_relative", "<i4", ()),
+                                ("accelerometer_m_s2", "<f4", (3,)),
+                                ("accelerometer_integral_dt", "<u4", ())]),
+    ("vehicle_angular_velocity", 200.0, [("timestamp_sample", "<u8", ()),
+                                         ("xyz", "<f4", (3,)), ("xyz_derivative", "<f4", (3,))]),
+    ("vehicle_attitude", 100.0, [("timestamp_sample", "<u8", ()), ("q", "<f4", (4,)),
+                                 ("delta_q_reset", "<f4", (4,)), ("quat_reset_counter", "u1", ())]),
+    ("vehicle_local_position", 50.0, [(n, "<f4", ()) for n in ("x", "y", "z", "vx", "vy", "vz",
+                                                                "ax", "ay", "az", "heading")]),
+    ("vehicle_attitude_setpoint", 100.0, [("q_d", "<f4", (4,)), ("thrust_body", "<f4", (3,))]),
+    ("trajectory_setpoint", 50.0, [("position", "<f4", (3,)), ("velocity", "<f4", (3,)),
+                                   ("acceleration", "<f4", (3,)), ("jerk", "<f4", (3,)),
+                                   ("yaw", "<f4", ()), ("yawspeed", "<f4", ())]),
+    ("actuator_motors", 100.0, [("timestamp_sample", "<u8", ()), ("control", "<f4", (12,))]),
+    ("actuator_outputs", 50.0, [("noutputs", "<u4", ()), ("output", "<f4", (16,))]),
+    # topics a real log has and the parser does not read (pyulog still walks over them)
+    ("vehicle_imu", 200.0, [("delta_angle", "<f4", (3,)), ("delta_velocity", "<f4", (3,))]),
+    ("estimator_states", 100.0, [("states", "<f4", (24,)), ("covariances", "<f4", (24,))]),
+    ("sensor_baro", 50.0, [("pressure", "<f4", ()), ("temperature", "<f4", ())]),
+)
+
+
+def _synthetic_ulog(path: Path, minutes: float) -> Path:
+    """A flight-size ULog at PX4-like rates, written with the project's ULog writer."""
+    import numpy as np
+
+    from ductam_logs.sim.writers.ulog import write_ulog_topics
+
+    rng = np.random.default_rng(0)
+    t0_us, duration_us = 10_000_000, int(minutes * 60e6)
+    topics: list[tuple[str, Any]] = []
+    for name, rate, fields in _SYNTHETIC:
+        n = int(duration_us * 1e-6 * rate)
+        arr = np.zeros(n, dtype=[("timestamp", "<u8"), *fields])
+        arr["timestamp"] = t0_us + (np.arange(n) * (1e6 / rate)).astype(np.uint64)
+        for fname, _, _shape in fields:
+            if arr[fname].dtype.kind == "f":
+                arr[fname] = rng.normal(size=arr[fname].shape)
+        if name == "vehicle_attitude":
+            arr["q"] /= np.linalg.norm(arr["q"], axis=1, keepdims=True)
+        if name == "actuator_outputs":
+            arr["noutputs"], arr["output"] = 8, 1500.0
+        topics.append((name, arr))
+    esc_t = np.dtype([("timestamp", "<u8"), ("esc_rpm", "<i4"), ("esc_voltage", "<f4"),
+                      ("esc_current", "<f4")])
+    n = int(duration_us * 1e-6 * 20)
+    esc = np.zeros(n, dtype=[("timestamp", "<u8"), ("esc_count", "u1"), ("esc", esc_t, (8,))])
+    esc["timestamp"] = t0_us + np.arange(n, dtype=np.uint64) * 50_000
+    esc["esc_count"] = 6
+    esc["esc"]["esc_rpm"][:, :6] = rng.integers(-30000, 30000, (n, 6))
+    topics.append(("esc_status", esc))
+    return write_ulog_topics(path, topics, nested_names={"esc": "esc_report"}, start_us=t0_us)
 
 
 def bench_csvs(data_dir: Path, runs: int) -> list[str]:
@@ -150,13 +211,19 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=7, help="timed runs per file (median; >= 5)")
     ap.add_argument("--data", type=Path, default=_DEFAULT_DATA, help="the shared data dir")
+    ap.add_argument("--synthetic", type=float, default=5.0, metavar="MINUTES",
+                    help="also time a synthetic flight log of this length (0 = none)")
     args = ap.parse_args()
     runs = max(5, args.runs)
     if not (args.data / "ulog").is_dir():
         print(f"no shared data at {args.data}")
         return 2
-    print(f"runs per file: {runs} (median), interleaved with the reference\n")
-    print("\n".join(bench_ulogs(args.data, runs)))
+    print(f"runs per file: {runs} (median), interleaved with the reference; "
+          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        extra = ([_synthetic_ulog(Path(tmp) / f"synthetic_{args.synthetic:g}min.ulg",
+                                  args.synthetic)] if args.synthetic > 0 else [])
+        print("\n".join(bench_ulogs(args.data, runs, extra)))
     print()
     print("\n".join(bench_csvs(args.data, runs)))
     return 0
