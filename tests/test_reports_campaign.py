@@ -156,3 +156,26 @@ def test_campaign_command_exit_codes(campaign_root: Path, tmp_path: Path,
     assert main(["--quiet", "campaign", str(campaign_root), "--out", str(out),
                  "--format", "html", "--no-compare"]) == 2
     assert "[" not in capsys.readouterr().err.split("error:")[0]
+
+
+@pytest.mark.slow
+def test_demo_on_the_figure8_pair(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The demo end to end on two simulated experiments (slow: runs the simulator)."""
+    code = main(["demo", "--out", str(tmp_path / "demo"), "--scenarios", "figure8",
+                 "--format", "html,rerun", "--jobs", "2"])
+    out = capsys.readouterr().out
+    assert code in (0, 1)                                # 1: a claim did not reproduce
+    reports = tmp_path / "demo" / "reports"
+    assert (reports / "index.html").is_file() and "open: " in out and "paper check:" in out
+    assert {p.name for p in reports.glob("*.rrd")} == {"figure8-duct-s0.rrd",
+                                                        "figure8-quad-s0.rrd"}
+    check = json.loads((reports / "check.json").read_text(encoding="utf-8"))
+    ids = {c["id"]: c for c in check["claims"]}
+    assert ids["figure8.mean_abs_pitch.duct"]["measured"] is not None
+    assert (code == 0) == (check["failed"] == 0)
+    assert main(["demo", "--out", str(tmp_path / "x"), "--scenarios", "nope"]) == 2
+    foreign = tmp_path / "mine" / "trials"
+    foreign.mkdir(parents=True)
+    (foreign / "keep.txt").write_text("user data", encoding="utf-8")
+    assert main(["demo", "--out", str(tmp_path / "mine"), "--scenarios", "figure8"]) == 2
+    assert (foreign / "keep.txt").is_file()              # never deletes what it did not write

@@ -16,11 +16,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+#: File that marks DIR/trials as the demo's own (so a rerun may replace it).
+MARKER = ".ductam-demo"
+
 EXAMPLES = """\
 examples:
   ductam-report demo                      # into ./ductam-demo
   ductam-report demo --out /tmp/demo --jobs 2
   ductam-report demo --format html        # skip the Rerun recordings
+  ductam-report demo --scenarios figure8   # just the figure-8 pair (quick)
 
 Then open DIR/reports/index.html in a browser (works offline), and a recording with
 'rerun DIR/reports/<trial>.rrd'. The simulated trials are in DIR/trials (real-format files:
@@ -46,6 +50,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--format", dest="formats", default="html,rerun", metavar="LIST",
                    help="report outputs: html, rerun (default: html,rerun)")
     p.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    p.add_argument("--scenarios", default="", metavar="LIST",
+                   help="only these experiments, comma separated (e.g. figure8,cart); "
+                        "default: all")
     p.set_defaults(func=run)
 
 
@@ -119,15 +126,27 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UsageError("--jobs", f"must be at least 1, got {args.jobs}")
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
+    experiments = list(_experiments())
+    if args.scenarios:
+        wanted = {x.strip() for x in args.scenarios.split(",") if x.strip()}
+        known = sorted({e.scenario for e in experiments})
+        if not wanted <= set(known):
+            raise UsageError("--scenarios", f"unknown {sorted(wanted - set(known))}; valid: "
+                             f"{', '.join(known)}")
+        experiments = [e for e in experiments if e.scenario in wanted]
     started = time.perf_counter()
     out: Path = args.out
     trials_dir, reports_dir = out / "trials", out / "reports"
     if trials_dir.exists():
+        if not (trials_dir / MARKER).is_file():
+            raise UsageError(trials_dir, "exists and was not written by the demo; choose another "
+                             "--out (the demo replaces DIR/trials)")
         shutil.rmtree(trials_dir)        # a fresh simulation each time (seeded: same files)
     trials_dir.mkdir(parents=True)
+    (trials_dir / MARKER).write_text("written by ductam-report demo; replaced on each run\n",
+                                     encoding="utf-8")
     sim_bar = Progress(0, "simulate", quiet=quiet, verbose=verbose)
     sim_bar.message(f"simulating the paper's experiments into {trials_dir} ...")
-    experiments = _experiments()
     dirs = _simulate_all(trials_dir, args.jobs, args.seed, experiments, sim_bar)
     sim_bar.close()
     total = len(discover(trials_dir))
