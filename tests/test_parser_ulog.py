@@ -560,6 +560,24 @@ def test_junk_inside_the_data_is_corruption_and_the_rest_is_read(
     assert capsys.readouterr().out == ""  # pyulog's prints do not reach stdout
 
 
+def test_parses_in_threads_leave_stdout_alone(tmp_path: Path) -> None:
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    b = ULogBytes()
+    b.format("sensor_combined", FMT["sensor_combined"])
+    imu = b.add("sensor_combined")
+    for k in range(20_000):  # long enough (~30 ms) for the parses to overlap in time
+        b.data(imu, timestamp=1_000_000 + k)
+    b.raw(b"\x00\x00\x00\xff\xff" * 3)  # makes pyulog print
+    path = b.write(tmp_path / "junk.ulg")
+    stdout = sys.stdout
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda _: parse(path), range(8)))
+    assert sys.stdout is stdout
+    assert all(issues_of(r, IssueKind.CORRUPTION) for r in results)
+
+
 def test_topic_logged_without_messages_is_no_data(tmp_path: Path) -> None:
     b = motion_log()
     b.format("esc_status", "uint64_t timestamp;uint8_t esc_count")

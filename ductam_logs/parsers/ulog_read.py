@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import io
 import struct
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +28,9 @@ ULOG_MAGIC: Final = b"ULog\x01\x12\x35"
 #: Header length: magic, version byte, uint64 start timestamp (us).
 HEADER_BYTES: Final = 16
 
+#: pyulog prints to stdout; its output is captured by swapping ``sys.stdout``, which is
+#: process-wide, so parses in several threads take turns (pyulog holds the GIL anyway).
+_PYULOG_LOCK: Final = threading.Lock()
 #: ULog message types of the specification (B, F, I, M, P, Q, A, R, D, L, C, S, O).
 _KNOWN_TYPES: Final = frozenset(b"BFIMPQARDLCSO")
 _SYNC_MAGIC: Final = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
@@ -218,7 +222,7 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     out = _Capture()
     handle = _TrackedBytes(buf)
     try:
-        with contextlib.redirect_stdout(out):
+        with _PYULOG_LOCK, contextlib.redirect_stdout(out):
             ulog = ULog(handle, message_name_filter_list=list(topics),
                         disable_str_exceptions=True)
     except ULogException as err:
