@@ -329,3 +329,24 @@ def test_recording_rates_clocks_and_events() -> None:
     tx = np.interp(est["t"], truth["t"], truth["x"])
     err = np.abs(est["x"].to_numpy() - tx)
     assert 0.0 < err.max() < 0.02
+
+
+def test_aborted_runs_in_a_batch_equal_lone_runs() -> None:
+    from ductam_logs.sim.build import iter_results
+
+    spec = ScenarioSpec(
+        name="test", task=Task.UNKNOWN, duration_s=4.0, initial_position_m=(0.0, 0.0, 1.0),
+        trajectory=Hover((0.0, 0.0, 1.0)),
+        abort=lambda a: (np.abs(a.state.p[:, 0]) > 0.004, "drifted 4 mm"))
+    seeds = [21, 22, 23]
+    batch = list(iter_results(run_raw(spec, Mode.QUAD, seeds, DEFAULT_PARAMS)))
+    stops = []
+    for seed, res in zip(seeds, batch, strict=True):
+        alone = next(iter_results(run_raw(spec, Mode.QUAD, [seed], DEFAULT_PARAMS)))
+        for x, y in zip(_frames(res), _frames(alone), strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert not res.outcome.success and "drifted 4 mm" in res.outcome.reason
+        pos = res.truth.frame("position")
+        assert pos is not None
+        stops.append(float(pos["t"].iloc[-1]))
+    assert len(set(stops)) > 1  # the runs stopped at different times

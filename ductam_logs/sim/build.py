@@ -45,7 +45,7 @@ from ductam_logs.model.trial import (
 from ductam_logs.sim import so3
 from ductam_logs.sim.disturbances import Purpose, run_rng
 from ductam_logs.sim.result import ContactTruth, SimClocks, SimRecording, SimResult
-from ductam_logs.sim.runner import RawBatch
+from ductam_logs.sim.runner import ABORT_TAIL_S, RawBatch
 from ductam_logs.sim.scenarios.base import ObjectTrack, RunRecord, contact_intervals
 
 FloatArray = npt.NDArray[np.float64]
@@ -54,8 +54,6 @@ __all__ = ["VEHICLE_SUBJECT", "iter_results", "make_clocks", "run_record"]
 
 #: Mocap subject name of the vehicle.
 VEHICLE_SUBJECT = "DuctAM"
-#: Recordings of an aborted run go on this long after the abort (the pilot's reaction), s.
-ABORT_TAIL_S = 0.5
 
 _EPOCH_2026_NS = 1_767_225_600 * 10**9  # 2026-01-01T00:00:00Z
 

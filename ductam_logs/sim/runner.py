@@ -14,7 +14,9 @@ a step. Per physics step (dt = 1 / ``physics_hz``):
    wrench; gusts are added; the rigid body is advanced (Eq. 5-6);
 5. the IMU samples the new state, the estimator predicts; at Vicon frames the mocap samples;
 6. the instruments' streams are recorded at their own rates (``LoggingRates``); the abort rule
-   is checked every 10 steps.
+   is checked every 10 steps. An aborted run goes on being integrated (its recordings end
+   ``ABORT_TAIL_S`` after the abort); the loop stops early once every run has stopped and
+   that tail is recorded.
 
 The raw buffers (:class:`RawBatch`) are turned into per-run :class:`~ductam_logs.sim.result.
 SimResult` objects by :mod:`ductam_logs.sim.build`. Each recorded sample of a stream is taken
@@ -61,7 +63,10 @@ from ductam_logs.sim.sensors import ImuSample, imu_sample, mocap_position
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["Channel", "RawBatch", "RecordLevel", "run_raw"]
+__all__ = ["ABORT_TAIL_S", "Channel", "RawBatch", "RecordLevel", "run_raw"]
+
+#: Recordings of an aborted run go on this long after the abort (the pilot's reaction), s.
+ABORT_TAIL_S = 0.5
 
 
 class RecordLevel(StrEnum):
@@ -342,15 +347,19 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                     assert isinstance(sensor, ForceSensor)
                     rc.put(tk, sensor.force_reading())
         if (k + 1) % 10 == 0:
-            bad, why = spec.abort(AbortInput(t=tk, state=state, euler=so3.euler_zyx(state.rot)))
-            new = bad & alive
-            if new.any():
-                aborted[new] = tk
-                alive &= ~new
-                abort_reason = why
-                if not alive.any():
-                    steps_run = k + 1
-                    break
+            if alive.any():
+                bad, why = spec.abort(AbortInput(t=tk, state=state,
+                                                 euler=so3.euler_zyx(state.rot)))
+                new = bad & alive
+                if new.any():
+                    aborted[new] = tk
+                    alive &= ~new
+                    abort_reason = why
+            # every run stopped and its recording tail is complete: a lone run and the same
+            # seed inside a batch then record the same samples
+            elif tk >= float(np.max(aborted)) + ABORT_TAIL_S:
+                steps_run = k + 1
+                break
     return RawBatch(spec=spec, mode=mode, seeds=seeds_t, params=params, channels=ch,
                     object_names=tuple(o.name for o in objects), tracked=tracked,
                     rig_names=tuple(objects[i].name for i in rigs), schedule=schedule,
