@@ -167,8 +167,11 @@ def test_comparison_overlays_duct_and_quad() -> None:
     doc = _parse(html)
     assert {"cmp-path", "cmp-profiles", "metrics", "trials"} <= doc.ids
     assert "fig8-duct.html" in doc.urls and "fig8-quad.html" in doc.urls
-    rmse = re.search(r"tracking_rmse_xy_m</td><td>m</td><td></td>"
-                     r"<td class=\"num\">([0-9.]+)</td><td class=\"num\">([0-9.]+)</td>", html)
+    row = re.search(r"<tr><td>tracking_rmse_xy_m</td>(.*?)</tr>", html)
+    assert row is not None
+    assert "0.062 m / 0.075 m" in row.group(1)           # the paper's value of each mode
+    rmse = re.search(r'<td class="num">([0-9.]+)[^<]*(?:<span[^>]*>[A-Z]+</span>)?</td>'
+                     r'<td class="num">([0-9.]+)', row.group(1))
     assert rmse is not None
     assert float(rmse.group(1)) == pytest.approx(0.05, rel=1e-3)
     assert float(rmse.group(2)) == pytest.approx(0.075, rel=1e-3)

@@ -76,7 +76,8 @@ def render_comparison_html(reports: Sequence[TrialReport],
     for name in names:
         first = next((d[name] for d in by_trial if name in d), None)
         unit = first.unit if first else ""
-        paper = next((d[name].paper for d in by_trial if name in d and d[name].paper), "")
+        paper = " / ".join(dict.fromkeys(d[name].paper for d in by_trial
+                                         if name in d and d[name].paper))
         metric_rows.append([esc(name), esc(unit), esc(paper),
                             *[_cell(d.get(name)) for d in by_trial]])
     metrics = (table(["metric", "unit", "paper", *[t.meta.name for t in trials]], metric_rows,

@@ -63,6 +63,8 @@ class MetricRow:
         paper: the paper's value with unit where a claim applies (``"0.69 deg"``), else ``""``.
         verdict: ``"pass"`` / ``"fail"`` for a checked claim, ``""`` otherwise.
         note: why the value is missing, or the claim and its tolerance.
+        is_claim: a row of the paper-claims table (else a metric, which may still show the
+            paper's value and the verdict of the claim on it).
     """
 
     name: str
@@ -71,6 +73,7 @@ class MetricRow:
     paper: str = ""
     verdict: str = ""
     note: str = ""
+    is_claim: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,8 +97,9 @@ class TrialReport:
     @property
     def verdicts(self) -> tuple[int, int]:
         """(passed, failed) counts of the claims checked on this trial."""
-        return (sum(r.verdict == "pass" for r in self.rows),
-                sum(r.verdict == "fail" for r in self.rows))
+        claims = [r for r in self.rows if r.is_claim]
+        return (sum(r.verdict == "pass" for r in claims),
+                sum(r.verdict == "fail" for r in claims))
 
 
 def missing_streams(trial: Trial) -> tuple[StreamKind, ...]:

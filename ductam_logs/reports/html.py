@@ -166,9 +166,9 @@ def metrics_section(rows: Sequence[MetricRow]) -> str:
     metrics that do not apply to this trial folded away with their reasons."""
     if not rows:
         return '<p class="na">No metrics computed.</p>'
-    claims = [r for r in rows if r.verdict or r.paper]
-    values = [r for r in rows if r not in claims and r.value is not None]
-    absent = [r for r in rows if r not in claims and r.value is None]
+    claims = [r for r in rows if r.is_claim]
+    values = [r for r in rows if not r.is_claim and r.value is not None]
+    absent = [r for r in rows if not r.is_claim and r.value is None]
     parts = []
     if claims:
         parts.append("<h3>Paper claims</h3>" + _metric_table(claims, "claims"))

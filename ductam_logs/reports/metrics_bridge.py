@@ -20,6 +20,7 @@ __all__ = [
     "AlignmentRow",
     "TrialLabels",
     "alignment_rows",
+    "annotate_metric_rows",
     "claim_rows_from_results",
     "labels_for",
     "metric_rows",
@@ -142,11 +143,33 @@ def claim_rows_from_results(results: Sequence[Any]) -> list[MetricRow]:
             note += f"; {r.detail}"
         measured = r.measured if r.measured is None or math.isfinite(r.measured) else None
         rows.append(MetricRow(c.quantity, measured, c.unit, f"{c.value:g} {c.unit}".strip(),
-                              {True: "pass", False: "fail", None: ""}[r.passed], note))
+                              {True: "pass", False: "fail", None: ""}[r.passed], note,
+                              is_claim=True))
     return rows
 
 
-def _claim_rows(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[MetricRow], str]:
+def annotate_metric_rows(rows: Sequence[MetricRow], results: Sequence[Any]) -> list[MetricRow]:
+    """Metric rows with the paper's value (in the metric's own unit) and the claim's verdict
+    beside each metric a reproduced claim is measured on."""
+    by_metric: dict[str, Any] = {}
+    for r in results:
+        metric = str(r.claim.metric or "")
+        if metric and ":" not in metric and r.claim.factor and metric not in by_metric:
+            by_metric[metric] = r
+    out = []
+    for row in rows:
+        r = by_metric.get(row.name)
+        if r is None:
+            out.append(row)
+            continue
+        paper = r.claim.value / r.claim.factor
+        out.append(replace(row, paper=f"{paper:g} {row.unit}".strip(),
+                           verdict={True: "pass", False: "fail", None: ""}[r.passed],
+                           note=row.note or f"claim {r.claim.id}"))
+    return out
+
+
+def _claim_results(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[Any], str]:
     """The reproduced claims of this trial's scenario and mode, evaluated on it alone."""
     try:
         from ductam_logs.metrics.check import evaluate_claims
@@ -162,8 +185,7 @@ def _claim_rows(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[MetricRow], 
               and not str(c.metric or "").startswith("derived:")]
     if not claims:
         return [], ""
-    results = [r for r in evaluate_claims(obs, claims).results if r.runs or r.passed is not None]
-    return claim_rows_from_results(results), ""
+    return [r for r in evaluate_claims(obs, claims).results if r.runs or r.passed is not None], ""
 
 
 def report_for(trial: Trial) -> TrialReport:
@@ -180,8 +202,8 @@ def report_for(trial: Trial) -> TrialReport:
         doc: dict[str, Any] = metrics.to_json_dict()
     except DuctamError as err:
         return TrialReport(trial, notes=(f"metrics failed: {err}",))
-    claim_rows, why = _claim_rows(aligned.trial, doc)
-    rows = claim_rows + metric_rows(doc)
+    results, why = _claim_results(aligned.trial, doc)
+    rows = claim_rows_from_results(results) + annotate_metric_rows(metric_rows(doc), results)
     notes = tuple(str(n) for n in doc.get("notes") or ()) + ((why,) if why else ())
     if aligned.report.reason:
         notes += (f"time alignment: {aligned.report.reason}",)
