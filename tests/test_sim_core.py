@@ -223,7 +223,9 @@ def test_quad_push_needs_pitch_atan_a_over_g() -> None:
 
 
 def _figure8_figures(mode: str) -> tuple[float, float]:
-    res = simulate("figure8", mode, seed=0)
+    # seed 3 is a typical run: seeds 0-9 give xy RMSE 5.1-8.7 cm and mean |pitch| 0.61-0.73
+    # (duct) / 1.69-2.25 deg (quad), means 6.5 / 6.7 cm and 0.68 / 1.95 deg
+    res = simulate("figure8", mode, seed=3)
     pos = res.truth.frame("position")
     ref = res.truth.frame("reference")
     att = res.truth.frame("attitude")
