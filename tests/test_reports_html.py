@@ -165,7 +165,10 @@ def test_comparison_overlays_duct_and_quad() -> None:
                                pitch_amp_rad=0.05))
     html = render_comparison_html([duct, quad], ["fig8-duct.html", "fig8-quad.html"])
     doc = _parse(html)
-    assert {"cmp-path", "cmp-profiles", "metrics", "trials"} <= doc.ids
+    assert {"cmp-path", "cmp-profiles", "metrics", "trials", "comparisons"} <= doc.ids
+    ratio = re.search(r"mean \|pitch\| duct / quad.*?<td class=\"num\">([0-9.]+)</td>", html)
+    assert ratio is not None          # 0.02 rad / 0.05 rad sinusoids (windows differ a little)
+    assert float(ratio.group(1)) == pytest.approx(0.4, rel=0.05)
     assert "fig8-duct.html" in doc.urls and "fig8-quad.html" in doc.urls
     row = re.search(r"<tr><td>tracking_rmse_xy_m</td>(.*?)</tr>", html)
     assert row is not None

@@ -37,6 +37,34 @@ def _cell(row: MetricRow | None) -> str:
     return text
 
 
+def _paper_comparisons(reports: Sequence[TrialReport]) -> str:
+    """The paper's mode-against-mode claims (e.g. mean |pitch| duct / quad) on these trials."""
+    try:
+        from ductam_logs.metrics.check import evaluate_claims
+        from ductam_logs.metrics.claims import ClaimKind, load_claims
+        from ductam_logs.reports.metrics_bridge import (
+            claim_rows_from_results,
+            labels_for,
+            observations_for,
+        )
+    except ImportError:
+        return ""
+    obs = [o for r in reports if r.metrics_json
+           for o in observations_for(r.metrics_json, labels_for(r.trial), r.trial.meta.name)]
+    tasks = {r.trial.meta.task.value for r in reports}
+    claims = [c for c in load_claims() if c.kind is ClaimKind.COMPARISON and c.scenario in tasks]
+    results = [r for r in evaluate_claims(obs, claims).results if r.passed is not None]
+    if not results:
+        return ""
+    rows = [[esc(row.name), esc(row.paper), format_value(row.value),
+             f'<span class="{esc(row.verdict)}">{esc(row.verdict.upper())}</span>',
+             f'<span class="na">{esc(row.note)}</span>']
+            for row in claim_rows_from_results(results)]
+    return ("<h3>The paper's comparisons</h3>"
+            + table(["claim", "paper", "measured", "verdict", "note"], rows, numeric=(2,),
+                    table_id="comparisons"))
+
+
 def render_comparison_html(reports: Sequence[TrialReport],
                            links: Sequence[str | None] = ()) -> str:
     """The comparison page; ``links`` are optional relative links to each trial's own report.
@@ -72,17 +100,37 @@ def render_comparison_html(reports: Sequence[TrialReport],
         rows = {m.name: m for m in r.rows}
         by_trial.append(rows)
         names.extend(n for n in rows if n not in names)
-    metric_rows = []
-    for name in names:
+    def line(name: str) -> list[str]:
         first = next((d[name] for d in by_trial if name in d), None)
         unit = first.unit if first else ""
         paper = " / ".join(dict.fromkeys(d[name].paper for d in by_trial
                                          if name in d and d[name].paper))
-        metric_rows.append([esc(name), esc(unit), esc(paper),
-                            *[_cell(d.get(name)) for d in by_trial]])
-    metrics = (table(["metric", "unit", "paper", *[t.meta.name for t in trials]], metric_rows,
-                     numeric=tuple(range(3, 3 + len(trials))), table_id="metrics")
-               if metric_rows else '<p class="na">No metrics computed.</p>')
+        return [esc(name), esc(unit), esc(paper), *[_cell(d.get(name)) for d in by_trial]]
+
+    def is_claim(name: str) -> bool:
+        return any(d[name].is_claim for d in by_trial if name in d)
+
+    def all_absent(name: str) -> bool:
+        return all(d[name].value is None for d in by_trial if name in d)
+
+    header = ["metric", "unit", "paper", *[t.meta.name for t in trials]]
+    numeric = tuple(range(3, 3 + len(trials)))
+    claim_names = [n for n in names if is_claim(n)]
+    shown = [n for n in names if not is_claim(n) and not all_absent(n)]
+    absent = [n for n in names if not is_claim(n) and all_absent(n)]
+    parts = [_paper_comparisons(reports)]
+    if claim_names:
+        parts.append("<h3>Paper claims, per trial</h3>"
+                     + table(header, [line(n) for n in claim_names], numeric=numeric,
+                             table_id="claims"))
+    if shown:
+        parts.append("<h3>Metrics</h3>" + table(header, [line(n) for n in shown],
+                                                 numeric=numeric, table_id="metrics"))
+    if absent:
+        parts.append(f"<details><summary>{len(absent)} metrics apply to none of these trials"
+                     "</summary>" + table(header, [line(n) for n in absent], numeric=numeric)
+                     + "</details>")
+    metrics = "".join(parts) if names else '<p class="na">No metrics computed.</p>'
     figs = overlay_figures(trials, [r.contacts for r in reports])
     title = " vs ".join(t.meta.name for t in trials)
     body = (f"<h1>Comparison: {esc(title)}</h1>"
