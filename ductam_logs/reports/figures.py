@@ -158,6 +158,14 @@ def _shade(ax: Any, contacts: Sequence[Interval], label: bool = True) -> None:
                    label="contact" if (label and i == 0) else None)
 
 
+def _unwrap(angle_rad: FloatArray) -> FloatArray:
+    """``np.unwrap`` over the finite samples; NaN gaps stay NaN."""
+    out = np.array(angle_rad, dtype=np.float64)
+    ok = np.isfinite(out)
+    out[ok] = np.unwrap(out[ok])
+    return out
+
+
 def _mode_colour(trial: Trial) -> str:
     return MODE_COLOURS.get(trial.meta.mode.value, MODE_COLOURS["unknown"])
 
@@ -208,8 +216,11 @@ def _fig8_path(trial: Trial, snapshots: int = 14) -> RenderedFigure | None:
             ax.plot(ref["x"], ref["y"], "k--", lw=0.8, label="reference")
         ax.plot(pos["x"], pos["y"], color=colour, label=f"flown ({trial.meta.mode.value})")
         extent = float(np.nanmax(np.ptp(pos[["x", "y"]].to_numpy(np.float64), axis=0)))
-        big_enough = extent > 6 * max(trial.meta.vehicle.size_m)
-        if att is not None and len(att) and att["qw"].notna().any() and big_enough:
+        size = max(trial.meta.vehicle.size_m)
+        big_enough = 6 * size < extent < 60 * size     # glyphs visible, not a blot
+        drawn = bool(att is not None and len(att) and att["qw"].notna().any() and big_enough)
+        if drawn:
+            assert att is not None
             full = trial.frame(StreamKind.POSITION)
             assert full is not None
             t_snap = np.linspace(full["t"].iloc[0], full["t"].iloc[-1], snapshots)
@@ -227,9 +238,12 @@ def _fig8_path(trial: Trial, snapshots: int = 14) -> RenderedFigure | None:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.legend(loc="upper right")
-        return _render(fig, "fig4a", "Trajectory with attitude snapshots",
-                       "x-y path over the reference; vehicle glyphs (230 x 220 mm, top view) at "
-                       "evenly spaced times with the thrust-axis tilt magnified 10x (cf. Fig. 4a).")
+        what = "x-y path over the reference" if ref is not None else \
+            "x-y path (no reference logged)"
+        glyphs = ("; vehicle glyphs (230 x 220 mm, top view) at evenly spaced times with the "
+                  "thrust-axis tilt magnified 10x") if drawn else ""
+        return _render(fig, "fig4a", "Trajectory with attitude snapshots" if drawn
+                       else "Trajectory", f"{what}{glyphs} (cf. Fig. 4a).")
 
 
 def _fig8_tracking(trial: Trial) -> RenderedFigure | None:
@@ -272,7 +286,10 @@ def _position_attitude(trial: Trial, key: str = "fig4c") -> RenderedFigure | Non
         if att is not None:
             for name, c in zip(("roll", "pitch", "yaw"), AXIS_COLOURS, strict=True):
                 if name in att.columns:
-                    axes[1].plot(att["t"], np.degrees(att[name]), color=c, label=name)
+                    values = att[name].to_numpy(np.float64)
+                    if name == "yaw":
+                        values = _unwrap(values)          # no +-180 deg jumps
+                    axes[1].plot(att["t"], np.degrees(values), color=c, label=name)
             axes[1].legend(loc="upper right", ncols=3)
         else:
             axes[1].text(0.5, 0.5, "no attitude stream", ha="center", transform=axes[1].transAxes)
@@ -377,8 +394,10 @@ def figures_for(trial: Trial, contacts: Sequence[Interval] = ()) -> list[Rendere
     elif task is Task.FORCE_RIG:
         builders = [_rig_force(trial, contacts), _task_profiles(trial, contacts)]
     elif task is Task.UNKNOWN:
-        has_ref = trial.frame(StreamKind.REFERENCE) is not None
-        builders = [_fig8_path(trial) if has_ref else None, _fig8_tracking(trial),
+        pos = trial.frame(StreamKind.POSITION)
+        moves = pos is not None and len(pos) > 1 and float(np.nanmax(
+            np.ptp(pos[["x", "y"]].to_numpy(np.float64), axis=0), initial=0.0)) > 0.5
+        builders = [_fig8_path(trial) if moves else None, _fig8_tracking(trial),
                     _position_attitude(trial), _rig_force(trial, contacts),
                     _task_profiles(trial, contacts)]
     else:
