@@ -112,7 +112,7 @@ def _outcome(record: RunRecord) -> Outcome:
 SPEC = ScenarioSpec(
     name="crate",
     task=Task.CRATE,
-    duration_s=PATH.push_end_s + 1.5,
+    duration_s=PATH.push_end_s + 3.0,  # >= 7 s: the hold after the topple shows the settling
     initial_position_m=PATH.start_m,
     initial_yaw_rad=PATH.yaw_rad,
     trajectory=PATH,

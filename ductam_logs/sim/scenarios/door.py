@@ -6,11 +6,12 @@ swung toward the vehicle. The vehicle hovers at (0, 0, 0.8) with yaw 40 deg, its
 parallel to the door. From 0.35 s the reference moves at a steady 0.125 m/s along a heading
 of 20 deg (between world +x and the door's normal, so that the door's oblique reaction, which
 pushes the vehicle toward the hinge, does not slide the pad in to a short lever) for 0.85 m
-(past the shut position) and holds. The pad reaches the door, about 0.6 m from the hinge, after
-about 0.29 m of travel: first contact at about 2.3 s (seed to seed +-0.3 s, from the hover
-drift of the first second divided by the approach speed), and the push goes on from there
-without a bounce because the approach arrives at the push speed. The outer corner of the pad
-stays well inside the free edge, so a pad that drifts a few cm still presses on the door.
+(past the shut position), then backs off 0.3 m in 1 s (the task is done). The pad reaches
+the door, about 0.6 m from the hinge, after about 0.29 m of travel: first contact at about
+2.3 s (seed to seed +-0.3 s: the hover drift of the first second over the approach speed),
+and the push goes on from there without a bounce because the approach arrives at the push
+speed. The outer corner of the pad stays well inside the free edge, so a pad that drifts a
+few cm still presses on the door.
 
 Why the vehicle's yaw follows the door: the head is a flat pad 120 mm wide touching at its
 corners (:class:`~ductam_logs.sim.contact.FrontHead`). As the door swings shut its face turns;
@@ -59,7 +60,7 @@ OPEN_RAD = math.radians(40.0)
 DOOR = DoorParams(hinge_xy_m=(0.80, -0.40), open_rad=OPEN_RAD, bottom_z_m=0.3)
 PATH = PushPath(start_m=(0.0, 0.0, 0.8), yaw_rad=OPEN_RAD, yaw_path_rad=math.radians(20.0),
                 approach_start_s=0.35, approach_s=0.1, approach_m=0.0, push_speed_m_s=0.125,
-                push_m=0.85)
+                push_m=0.85, retreat_m=0.3, retreat_s=1.0)
 #: The contact force the duct-mode mission feeds forward, N.
 PLANNED_FORCE_N = 2.0
 #: The door counts as shut below this angle, rad.
@@ -87,7 +88,7 @@ def _outcome(record: RunRecord) -> Outcome:
         return Outcome("door", record.mode, False, "never touched the door",
                        object_rotation_rad=rotation, max_abs_pitch_rad=pitch_max)
     first = contacts[0].start_s
-    dyaw = yaw_change(record, first)
+    dyaw = yaw_change(record, first, contacts[-1].end_s)  # over the interaction
     shut = angle <= SHUT_RAD
     if shut.any():
         t_shut = float(record.t[int(shut.argmax())])
@@ -105,7 +106,7 @@ def _outcome(record: RunRecord) -> Outcome:
 SPEC = ScenarioSpec(
     name="door",
     task=Task.DOOR,
-    duration_s=PATH.push_end_s + 1.5,
+    duration_s=PATH.push_end_s + PATH.retreat_s + 1.0,
     initial_position_m=PATH.start_m,
     initial_yaw_rad=PATH.yaw_rad,
     trajectory=PATH,

@@ -2,7 +2,8 @@
 
 * :class:`PushPath`: the mission's reference for a push (or a pull): hover, a minimum-jerk
   approach to a stand-off point, then the reference advances at a constant speed along the
-  push direction into (or away from) the object up to a goal, then holds the goal. The
+  push direction into (or away from) the object up to a goal, then holds the goal (or backs
+  off). The
   vehicle only gets as far as the forces let it: against an object that does not give way
   the position error grows and, with it, the commanded force (ducts) or tilt (quad).
 * :class:`PushGuidance`: the per-step mission logic (duct-mode contact-force feed-forward,
@@ -60,6 +61,8 @@ class PushPath:
         approach_m: length of the approach along the path, m.
         push_speed_m_s: speed at which the reference then advances, m/s.
         push_m: how far the reference advances after the approach, m (then it holds).
+        retreat_m / retreat_s: after the push, the reference backs off this far along the path
+            with minimum-jerk timing (the mission leaves the object), m / s; 0 = hold.
     """
 
     start_m: tuple[float, float, float]
@@ -70,6 +73,8 @@ class PushPath:
     approach_m: float
     push_speed_m_s: float
     push_m: float
+    retreat_m: float = 0.0
+    retreat_s: float = 1.0
 
     @property
     def push_start_s(self) -> float:
@@ -91,6 +96,14 @@ class PushPath:
         dist = dist + self.push_speed_m_s * tp
         speed = np.where(pushing, self.push_speed_m_s, speed)
         acc = np.where(pushing, 0.0, acc)
+        if self.retreat_m:
+            u = np.clip((t - self.push_end_s) / self.retreat_s, 0.0, 1.0)
+            back = (u > 0.0) & (u < 1.0)
+            dist = dist - self.retreat_m * (10 * u**3 - 15 * u**4 + 6 * u**5)
+            speed = np.where(back, -self.retreat_m * (30 * u**2 - 60 * u**3 + 30 * u**4)
+                             / self.retreat_s, speed)
+            acc = np.where(back, -self.retreat_m * (60 * u - 180 * u**2 + 120 * u**3)
+                           / self.retreat_s**2, acc)
         c, sn = math.cos(self.yaw_path_rad), math.sin(self.yaw_path_rad)
         p = np.empty((t.size, 3))
         p[:, 0] = self.start_m[0] + c * dist
@@ -163,9 +176,10 @@ class PushGuidance:
       object before touching it, so the quad-mode benchmark flies the same position reference
       without it: its push comes from the growing position error alone (Eq. 7 -> tilt).
     * ``yaw_follows_contact``: after the first contact the yaw reference follows the estimated
-      yaw (a yaw-compliant contact mode), so what turns the vehicle is the contact torque on
-      its flat head, not the controller; the compliance is limited to ``yaw_window_rad`` of
-      the path's heading (beyond it the controller holds the edge of the window).
+      yaw while in contact (a yaw-compliant contact mode), so what turns the vehicle is the
+      contact torque on its flat head, not the controller; between and after contacts it holds
+      the last yaw of the contact. The compliance is limited to ``yaw_window_rad`` of the
+      path's heading (beyond it the controller holds the edge of the window).
     * ``duct_ramp``: optional (t -> normalized duct command) for rig trials, duct mode only.
     """
 
@@ -180,6 +194,7 @@ class PushGuidance:
         self.yaw_window = yaw_window_rad
         self.duct_ramp = duct_ramp
         self.touched = np.zeros(n, dtype=bool)
+        self.yaw_hold = np.full(n, path.yaw_rad)
         self._dir = np.array([math.cos(path.yaw_path_rad), math.sin(path.yaw_path_rad), 0.0])
 
     def update(self, g: GuidanceInput) -> None:
@@ -193,18 +208,22 @@ class PushGuidance:
             yaw_est = np.arctan2(r[:, 1, 0], r[:, 0, 0])
             dev = np.angle(np.exp(1j * (yaw_est - self.path.yaw_rad)))
             dev = np.clip(dev, -self.yaw_window, self.yaw_window)
-            sp.yaw = np.where(self.touched, self.path.yaw_rad + dev, sp.yaw)
+            self.yaw_hold = np.where(g.in_contact, self.path.yaw_rad + dev, self.yaw_hold)
+            sp.yaw = np.where(self.touched, self.yaw_hold, sp.yaw)
             sp.yaw_rate = np.where(self.touched, 0.0, sp.yaw_rate)
         if self.duct_ramp is not None:
             u = self.duct_ramp(g.t)
             sp.duct_override = np.where(g.duct, u, sp.duct_override)
 
 
-def yaw_change(record: RunRecord, since_s: float) -> float:
-    """Vehicle yaw at the end minus at ``since_s`` (unwrapped), rad."""
+def yaw_change(record: RunRecord, since_s: float, until_s: float | None = None) -> float:
+    """Vehicle yaw at ``until_s`` (default: the end of the run) minus at ``since_s``
+    (unwrapped), rad."""
     yaw = np.unwrap(record.euler[:, 2])
     i = min(int(np.searchsorted(record.t, since_s)), record.t.size - 1)
-    return float(yaw[-1] - yaw[i])
+    j = record.t.size - 1 if until_s is None else \
+        min(int(np.searchsorted(record.t, until_s)), record.t.size - 1)
+    return float(yaw[j] - yaw[i])
 
 
 def sustained_force(track: ObjectTrack, start_s: float, end_s: float,
