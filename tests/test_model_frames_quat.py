@@ -1,14 +1,17 @@
-"""FrameConversion.quaternions (quaternion products) against the matrix route it replaces."""
+"""Fast rotation helpers (quaternion products, closed-form Euler) against the scipy routes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from ductam_logs.model.frames import (
     FrameConvention,
     conversion_for,
+    euler_zyx_from_quat,
     matrix_from_quat,
+    quat_from_euler_zyx,
     quat_from_matrix,
 )
 
@@ -30,3 +33,19 @@ def test_quaternions_keep_nan_and_zero_rows_nan() -> None:
     out = c.quaternions(q)
     np.testing.assert_allclose(out[0], [h, 0, 0, -h], atol=1e-15)  # flip: yaw -90 deg, unit
     assert np.isnan(out[1:]).all()
+
+
+@pytest.mark.filterwarnings("ignore:Gimbal lock detected")
+def test_euler_zyx_equals_scipy_including_near_gimbal_lock() -> None:
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(2000, 4)) * 3.0
+    pitch = np.array([np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-3, np.pi / 2 - 0.02, 1.5707])
+    q[: pitch.size] = quat_from_euler_zyx(0.3, pitch, -1.2)
+    expected = Rotation.from_quat(q, scalar_first=True).as_euler("ZYX")[:, ::-1]
+    ours = euler_zyx_from_quat(q)
+    # compare the rotations the angles describe (roll/yaw split is arbitrary at the lock)
+    np.testing.assert_allclose(matrix_from_quat(quat_from_euler_zyx(*ours.T)),
+                               matrix_from_quat(quat_from_euler_zyx(*expected.T)), atol=1e-9)
+    regular = np.abs(expected[:, 1]) < np.deg2rad(89)
+    np.testing.assert_allclose(ours[regular], expected[regular], atol=1e-12)
+    assert np.isnan(euler_zyx_from_quat(np.array([[np.nan, 0, 0, 1.0], [0, 0, 0, 0]]))).all()

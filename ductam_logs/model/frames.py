@@ -210,9 +210,23 @@ def euler_zyx_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
     q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
     out = np.full((q.shape[0], 3), np.nan)
     ok = _valid(q)
-    if ok.any():
-        ypr = Rotation.from_quat(q[ok], scalar_first=True).as_euler("ZYX")
-        out[ok] = ypr[:, ::-1]
+    if not ok.any():
+        return out
+    # closed form (~10x faster than scipy's as_euler); rows within ~0.8 deg of the gimbal
+    # lock (|sin pitch| > 0.9999), where asin loses digits, are left to scipy
+    u = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+    w, x, y, z = u[:, 0], u[:, 1], u[:, 2], u[:, 3]
+    sin_pitch = 2.0 * (w * y - z * x)
+    rpy = np.column_stack([
+        np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
+        np.arcsin(np.clip(sin_pitch, -1.0, 1.0)),
+        np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
+    ])
+    near_lock = np.abs(sin_pitch) > 0.9999
+    if near_lock.any():
+        ypr = Rotation.from_quat(u[near_lock], scalar_first=True).as_euler("ZYX")
+        rpy[near_lock] = ypr[:, ::-1]
+    out[ok] = rpy
     return out
 
 
