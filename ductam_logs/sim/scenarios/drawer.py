@@ -12,7 +12,7 @@ the planned 3.0 N pull is fed forward to the reversed ducts
 Drawer (why these numbers give the paper's outcomes):
 
 * mass 3.04 kg = 2.14 kg laptop (*paper*) + a 0.9 kg drawer; wooden runners: breakaway
-  3.4 N (mu_s = 0.114), sliding 2.4 N; open at 0.25 m (of its 0.40 m travel).
+  3.4 N (mu_s = 0.114), sliding 2.4 N; open at 0.25 m of its 0.30 m travel.
 * duct mode: the reversed fans pull up to 4.31 N (439 g-f), more than the 3.4 N breakaway,
   with the airframe level; the drawer breaks away within a fraction of a second and slides
   out behind the vehicle, which catches up with its reference (0.065 m/s): open about 2-2.5 s
@@ -50,7 +50,7 @@ from ductam_logs.sim.scenarios.interaction_common import (
 __all__ = ["DRAWER", "PATH", "PLANNED_PULL_N", "SPEC"]
 
 DRAWER = DrawerParams(mass_kg=3.04, static_n=3.4, kinetic_n=2.4, handle_m=(0.0, 0.0, 0.75),
-                      rope_length_m=0.45)
+                      rope_length_m=0.45, travel_m=0.30, open_m=0.25)
 PATH = PushPath(start_m=(0.50, 0.0, 0.75), yaw_rad=math.pi, yaw_path_rad=0.0,
                 approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.065,
                 push_m=0.66)
