@@ -160,8 +160,11 @@ def window(record: RunRecord, start_s: float, end_s: float) -> BoolArray:
 
 
 def max_abs_pitch(record: RunRecord) -> float:
-    """Largest |pitch| of the run, rad."""
-    return float(np.max(np.abs(record.euler[:, 1]))) if record.t.size else 0.0
+    """Largest |pitch| of the run up to its abort (the recordings' tail after the kill is the
+    pilot's reaction time, not flight), rad."""
+    keep = record.t <= record.aborted_at_s + 1e-9 if record.aborted_at_s is not None \
+        else np.ones(record.t.size, dtype=bool)
+    return float(np.max(np.abs(record.euler[keep, 1]))) if keep.any() else 0.0
 
 
 class PushGuidance:
