@@ -269,6 +269,20 @@ def test_ned_to_enu_swaps_axes_and_gives_yaw_pi_half_minus_ned_yaw(tmp_path: Pat
     np.testing.assert_allclose(w[["wx", "wy", "wz"]].iloc[0], [0.1, -0.2, -0.3], atol=1e-7)
 
 
+def test_position_samples_flagged_invalid_are_kept_and_counted(tmp_path: Path) -> None:
+    b = ULogBytes()
+    b.format("vehicle_local_position", "uint64_t timestamp;float x;float y;float z;"
+             "bool xy_valid;bool z_valid")
+    pos = b.add("vehicle_local_position")
+    for k, (xy, z) in enumerate([(0, 0), (1, 0), (1, 1), (1, 1)]):
+        b.data(pos, timestamp=1_000_000 + k, x=float(k), xy_valid=xy, z_valid=z)
+    data = parse(b.write(tmp_path / "v.ulg"))
+    assert only(data, StreamKind.POSITION).samples == 4
+    flagged = issues_of(data, IssueKind.OTHER)
+    assert len(flagged) == 1 and flagged[0].count == 2
+    assert "xy_valid false in 1, z_valid false in 2 of 4" in flagged[0].message
+
+
 def test_attitude_quaternions_are_unit_and_nan_ones_are_counted(tmp_path: Path) -> None:
     b = ULogBytes()
     b.format("vehicle_attitude", FMT["vehicle_attitude"])

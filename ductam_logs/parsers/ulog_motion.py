@@ -67,14 +67,24 @@ def _xyz(columns: dict[str, FloatArray], names: tuple[str, str, str], vec: Float
 def build_position(ctx: ULogContext, table: TopicTable) -> Built:
     """``vehicle_local_position``: x, y, z (m) and vx, vy, vz (m/s), NED to trial world.
 
-    Old logs name the heading ``yaw``, newer ones ``heading``; neither is used here.
+    Old logs name the heading ``yaw``, newer ones ``heading``; neither is used here. Samples
+    the estimator flags invalid (``xy_valid`` / ``z_valid`` false) are kept and counted.
     """
     cols: dict[str, FloatArray] = {}
     _xyz(cols, ("x", "y", "z"), ctx.conversion.positions(
         np.stack([table.col("x"), table.col("y"), table.col("z")], axis=1)))
     _xyz(cols, ("vx", "vy", "vz"), ctx.conversion.positions(
         np.stack([table.col("vx"), table.col("vy"), table.col("vz")], axis=1)))
-    return ctx.stream(StreamKind.POSITION, table.topic, table.timestamps_us(), cols)
+    built = ctx.stream(StreamKind.POSITION, table.topic, table.timestamps_us(), cols)
+    invalid = {f: table.raw(f) == 0 for f in ("xy_valid", "z_valid") if table.has(f)}
+    any_invalid = np.logical_or.reduce(list(invalid.values())) if invalid else None
+    if any_invalid is not None and any_invalid.any():
+        counts = ", ".join(f"{f} false in {int(v.sum())}" for f, v in invalid.items())
+        built = built + Built.of_issue(ctx.issue(
+            IssueKind.OTHER, f"{table.topic}: estimator validity flags: {counts} of "
+            f"{len(table)} samples (values kept as logged)", StreamKind.POSITION.value,
+            int(any_invalid.sum())))
+    return built
 
 
 def build_attitude(ctx: ULogContext, table: TopicTable) -> Built:
