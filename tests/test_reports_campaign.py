@@ -78,6 +78,7 @@ def test_parallel_campaign_isolates_failures_and_writes_all_outputs(
     assert 'href="day1-f8-duct.html"' in index and 'href="day1-f8-duct.rrd"' in index
     assert "missing.ulg" in index and 'class="sortable"' in index and "Paper check" in index
     assert not re.search(r'(src|href)="(https?:)?//', index)
+    assert 'href="index.html"' in (out / "day2-rig.html").read_text(encoding="utf-8")
     # CSV and Parquet agree with each other and with the metrics computed independently
     csv = pd.read_csv(result.csv)
     parquet = pd.read_parquet(result.parquet)

@@ -312,7 +312,8 @@ def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
         out = Path(out_dir)
         outputs = []
         if "html" in formats:
-            outputs.append(write_trial_html(report, out, f"{trial.key}.html").name)
+            outputs.append(write_trial_html(report, out, f"{trial.key}.html",
+                                            back_link="index.html").name)
         if "rerun" in formats:
             outputs.append(write_recording(report, out, f"{trial.key}.rrd").name)
         a, b = report.trial.time_span()
@@ -344,7 +345,8 @@ def _compare(paths: tuple[str, ...], keys: tuple[str, ...], out_dir: str) -> str
     reports = [assemble(ductam_logs.load(Path(p))) for p in paths]
     name = safe_name("compare-" + "-vs-".join(keys)) + ".html"
     write_text_atomic(Path(out_dir) / name,
-                      render_comparison_html(reports, [f"{k}.html" for k in keys]))
+                      render_comparison_html(reports, [f"{k}.html" for k in keys],
+                                             back_link="index.html"))
     return name
 
 

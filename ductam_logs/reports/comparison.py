@@ -66,7 +66,7 @@ def _paper_comparisons(reports: Sequence[TrialReport]) -> str:
 
 
 def render_comparison_html(reports: Sequence[TrialReport],
-                           links: Sequence[str | None] = ()) -> str:
+                           links: Sequence[str | None] = (), back_link: str | None = None) -> str:
     """The comparison page; ``links`` are optional relative links to each trial's own report.
 
     Raises:
@@ -133,7 +133,9 @@ def render_comparison_html(reports: Sequence[TrialReport],
     metrics = "".join(parts) if names else '<p class="na">No metrics computed.</p>'
     figs = overlay_figures(trials, [r.contacts for r in reports])
     title = " vs ".join(t.meta.name for t in trials)
-    body = (f"<h1>Comparison: {esc(title)}</h1>"
+    back = (f'<p class="sub"><a href="{esc(back_link)}">&larr; campaign index</a></p>'
+            if back_link else "")
+    body = (f"{back}<h1>Comparison: {esc(title)}</h1>"
             f'<p class="sub">{len(trials)} trials, task {esc(", ".join(tasks))}</p>{note}'
             f"<h2>Trials</h2>{summary}<h2>Metrics</h2>{metrics}"
             f"<h2>Overlays</h2>{''.join(figure_html(f) for f in figs)}")

@@ -218,8 +218,12 @@ def _not_drawn(trial: Trial, figures: Sequence[RenderedFigure]) -> list[str]:
     return [text for key, text in wanted if key not in keys]
 
 
-def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | None = None) -> str:
-    """The complete HTML page of one trial (figures drawn here unless given)."""
+def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | None = None,
+                      back_link: str | None = None) -> str:
+    """The complete HTML page of one trial (figures drawn here unless given).
+
+    ``back_link``: a relative link shown at the top (the campaign's ``index.html``).
+    """
     trial = report.trial
     figs = list(figures) if figures is not None else figures_for(trial, report.contacts)
     passed, failed = report.verdicts
@@ -234,8 +238,10 @@ def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | N
             [esc(c.label or str(i + 1)), esc(f"{c.start_s:.3f}"), esc(f"{c.end_s:.3f}"),
              esc(f"{c.end_s - c.start_s:.3f}")] for i, c in enumerate(report.contacts)],
             numeric=(1, 2, 3), table_id="contacts")
+    back = (f'<p class="sub"><a href="{esc(back_link)}">&larr; campaign index</a></p>'
+            if back_link else "")
     body = (
-        f"<h1>{esc(trial.meta.name)}</h1>"
+        f"{back}<h1>{esc(trial.meta.name)}</h1>"
         f'<p class="sub">DuctAM trial report &middot; task {esc(trial.meta.task.value)} '
         f"&middot; mode {esc(trial.meta.mode.value)}</p>{verdict}"
         f"<h2>Summary</h2>{_summary(trial)}"
@@ -249,7 +255,8 @@ def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | N
     return page(f"{trial.meta.name} - DuctAM report", body)
 
 
-def write_trial_html(report: TrialReport, out_dir: Path, file_name: str | None = None) -> Path:
+def write_trial_html(report: TrialReport, out_dir: Path, file_name: str | None = None,
+                     back_link: str | None = None) -> Path:
     """Write the report of one trial into ``out_dir`` (atomically); returns its path."""
     path = inside(out_dir, file_name or html_file_name(report.trial.meta.name))
-    return write_text_atomic(path, render_trial_html(report))
+    return write_text_atomic(path, render_trial_html(report, back_link=back_link))
