@@ -283,6 +283,20 @@ def test_position_samples_flagged_invalid_are_kept_and_counted(tmp_path: Path) -
     assert "xy_valid false in 1, z_valid false in 2 of 4" in flagged[0].message
 
 
+def test_backwards_timestamps_are_sorted_and_reported(tmp_path: Path) -> None:
+    b = ULogBytes()
+    b.format("vehicle_attitude", FMT["vehicle_attitude"])
+    att = b.add("vehicle_attitude")
+    for k, t in enumerate([1_000_000, 1_000_300, 1_000_100, 1_000_200]):
+        b.data(att, timestamp=t, q=quat_ned(0.0, 0.0, 0.1 * k))
+    data = parse(b.write(tmp_path / "back.ulg"))
+    frame = only(data, StreamKind.ATTITUDE).data
+    np.testing.assert_allclose(frame["t"], [0.0, 1e-4, 2e-4, 3e-4], atol=1e-12)
+    np.testing.assert_allclose(frame["yaw"], [0.0, -0.2, -0.3, -0.1], atol=1e-6)
+    back = issues_of(data, IssueKind.NON_MONOTONIC)
+    assert len(back) == 1 and back[0].count == 1
+
+
 def test_attitude_quaternions_are_unit_and_nan_ones_are_counted(tmp_path: Path) -> None:
     b = ULogBytes()
     b.format("vehicle_attitude", FMT["vehicle_attitude"])
