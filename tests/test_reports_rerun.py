@@ -174,3 +174,21 @@ def test_blueprint_lays_out_the_3d_view_and_plots(fig8_rrd: tuple[Path, Any]) ->
     assert views.get("/plots/attitude") == "TimeSeries"
     assert views.get("/plots/tracking") == "TimeSeries"
     assert views.get("/events") == "TextLog"
+
+
+def test_markers_are_point_clouds_per_frame(tmp_path: Path) -> None:
+    from ductam_logs.model.schema import make_frame
+    from ductam_logs.model.trial import Stream
+
+    t = np.repeat(np.arange(50) * 0.01, 3)                # 50 frames of 3 markers
+    names = np.tile(["head", "left", "right"], 50)
+    xyz = np.c_[np.arange(150) * 0.001, np.zeros(150), np.ones(150)]
+    markers = Stream(StreamKind.MARKERS, "DuctAM", make_frame(StreamKind.MARKERS, t, {
+        "marker": names, "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}), "vicon.csv", "markers")
+    trial = rt.figure8()
+    path = write_recording(TrialReport(trial.with_streams((*trial.streams, markers))), tmp_path)
+    chunks = _chunks(path)["/world/markers/DuctAM"]
+    rows = _column(chunks, "Points3D:positions")
+    rows = [r for r in rows if r is not None]
+    assert len(rows) == 50 and all(len(r) == 3 for r in rows)
+    assert np.allclose(np.asarray(rows[10]), xyz[30:33])

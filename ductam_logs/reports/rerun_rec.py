@@ -8,6 +8,7 @@ trial clock):
   ``/world/vehicle/body`` a 230 x 220 x 130 mm box and ``/world/vehicle/ducts`` the two ducted
   fans' thrust arrows along body x (length 0.1 m per newton; + = push, - = reversed pull).
 * ``/world/reference`` (reference path) and ``/world/trail`` (flown path) as line strips.
+* ``/world/markers/<body>``: labelled mocap markers, one point cloud per frame.
 * ``/world/objects/<body>``: every other tracked body (pose + 0.3 m box), and its path as
   ``/world/trails/<body>``.
 * ``/events/contacts`` (contact start / end) and ``/events/log`` (the logs' messages): text logs.
@@ -138,6 +139,26 @@ def _ducts(rec: Any, rr: Any, trial: Trial) -> None:
                                     origins=origins).partition(np.full(n, 2)))
 
 
+def _markers(rec: Any, rr: Any, trial: Trial) -> None:
+    """Labelled mocap markers as one point cloud per frame (``/world/markers/<body>``)."""
+    used: set[str] = set()
+    for stream in trial.find(StreamKind.MARKERS):
+        data = _finite(stream.data, ["t", "x", "y", "z"]).sort_values("t", kind="stable")
+        if data.empty:
+            continue
+        t = data["t"].to_numpy(np.float64)
+        times, counts = np.unique(t, return_counts=True)
+        base = f"world/markers/{_entity(rr, stream.body or stream.source)}"
+        path, n = base, 2
+        while path in used:
+            path, n = f"{base}_{n}", n + 1
+        used.add(path)
+        rec.log(path, rr.Points3D.from_fields(radii=[0.007], colors=[(230, 120, 20)]),
+                static=True)
+        rec.send_columns(path, indexes=_times(rr, times), columns=rr.Points3D.columns(
+            positions=data[["x", "y", "z"]].to_numpy(np.float64)).partition(counts))
+
+
 def _events(rec: Any, rr: Any, trial: Trial, contacts: Sequence[Interval]) -> bool:
     any_event = False
     for i, c in enumerate(contacts):
@@ -257,6 +278,7 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
         if obj_xyz is not None:
             rec.log(f"world/trails/{_entity(rr, body)}",
                     rr.LineStrips3D([_strip(obj_xyz)], colors=[(120, 120, 120)]), static=True)
+    _markers(rec, rr, trial)
     _events(rec, rr, trial, report.contacts)
     _plots(rec, rr, trial)
     rec.flush(timeout_sec=60.0)
