@@ -669,8 +669,11 @@ def test_bodies_option_maps_topics_to_bodies(tmp_path: Path) -> None:
 
 
 def test_topics_option_limits_what_is_read(tmp_path: Path) -> None:
-    data = parse(motion_log().write(tmp_path / "m.ulg"), topics=("vehicle_attitude",))
+    data = parse(motion_log().write(tmp_path / "m.ulg"),
+                 topics=("vehicle_attitude", "vehicle_attitude_groundtruth"))
     assert {s.kind for s in data.streams} == {StreamKind.ATTITUDE}
+    assert [i for i in issues_of(data, IssueKind.OTHER)
+            if "vehicle_attitude_groundtruth" in i.message]
 
 
 # --------------------------------------------------------------------------- the project's writer

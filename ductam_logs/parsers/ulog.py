@@ -221,6 +221,10 @@ class ULogParser:
                                      _first(tables, "vehicle_status"))
         issues = (list(built.issues) + _untimed(ctx, read)
                   + file_issues(ctx, read, wanted, {d.name for d in ulog.data_list}))
+        unknown = [t for t in options.topics if t not in ULOG_TOPICS]
+        if unknown:
+            issues.append(ctx.issue(IssueKind.OTHER, f"topics {unknown} are not read by the "
+                                    f"ULog parser (it reads {', '.join(ULOG_TOPICS)})"))
         kinds = {s.kind for s in built.streams}
         if StreamKind.POSITION not in kinds and StreamKind.ATTITUDE not in kinds:
             issues.append(ctx.issue(IssueKind.MISSING, "no vehicle position or attitude in "
