@@ -93,7 +93,7 @@ class ExperimentResult:
         return self.error is None
 
 
-def _setup_values(scenario: str) -> dict[str, float]:
+def setup_values(scenario: str) -> dict[str, float]:
     """Set-up values of a scenario the claims refer to (``PAYLOAD_KG`` of its module, when the
     simulator's scenario module defines it)."""
     from ductam_logs.sim.scenarios import SCENARIO_MODULES
@@ -144,7 +144,7 @@ def run_experiment(experiment: Experiment, seed: int, directory: str | os.PathLi
     mode = metrics.mode.value if metrics.mode.value in ("duct", "quad", "mixed") else None
     return ExperimentResult(
         experiment, seed, str(trial_dir), metrics.trial, metrics.task.value, mode,
-        metrics.to_json_dict(), _outcome_dict(result.outcome), _setup_values(experiment.simulated))
+        metrics.to_json_dict(), _outcome_dict(result.outcome), setup_values(experiment.simulated))
 
 
 def _run(args: tuple[Experiment, int, str]) -> ExperimentResult:

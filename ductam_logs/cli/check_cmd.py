@@ -34,8 +34,10 @@ def add_parser(sub: Any) -> None:
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("paths", nargs="*", metavar="TRIAL_OR_DIR",
                    help="trial directories / trial.toml / log files, or directories holding them")
-    p.add_argument("--runs", type=int, default=1, metavar="N",
-                   help="simulated seeds per experiment (default 1); mean and 95 %% interval")
+    p.add_argument("--runs", type=int, default=3, metavar="N",
+                   help="simulated seeds per experiment (default 3: a single figure-8 run's "
+                        "xy RMSE varies by about 1 cm between seeds, so claims are checked on "
+                        "the mean); mean and 95 %% interval")
     p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     p.add_argument("--jobs", type=int, default=0, metavar="N",
                    help="worker processes (default: number of CPUs)")

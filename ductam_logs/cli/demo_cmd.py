@@ -87,14 +87,9 @@ class _Plain:
 
 def _setup_values(experiments: Sequence[Any]) -> dict[str, dict[str, float]]:
     """Set-up values (payload masses) per task that the simulated manifests do not record."""
-    try:
-        from ductam_logs import experiments as exp
-    except ImportError:
-        return {}
-    values = getattr(exp, "setup_values", None) or getattr(exp, "_setup_values", None)
-    if values is None:
-        return {}
-    return {e.scenario: dict(values(e.simulated)) for e in experiments}
+    from ductam_logs.experiments import setup_values
+
+    return {e.scenario: dict(setup_values(e.simulated)) for e in experiments}
 
 
 def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[Any],

@@ -51,9 +51,13 @@ from ductam_logs.sim.scenarios.interaction_common import (
     yaw_change,
 )
 
-__all__ = ["CART", "PATH", "PLANNED_FORCE_N", "SPEC"]
+__all__ = ["CART", "CART_BODY_KG", "PATH", "PAYLOAD_KG", "PLANNED_FORCE_N", "SPEC"]
 
-CART = CartParams(mass_kg=5.5, breakaway_n=9.0, rolling_n=4.5, rear_x_m=0.50)
+#: The payload on the cart (*paper*: a wheel and a plastic crate), kg.
+PAYLOAD_KG = 3.87
+#: The empty cart, kg (chosen).
+CART_BODY_KG = 1.63
+CART = CartParams(mass_kg=PAYLOAD_KG + CART_BODY_KG, breakaway_n=9.0, rolling_n=4.5, rear_x_m=0.50)
 PATH = PushPath(start_m=(0.0, 0.0, 0.6), yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=2.0,
                 approach_s=0.1, approach_m=0.0, push_speed_m_s=0.24, push_m=1.85)
 #: The contact force the duct-mode mission feeds forward, N.

@@ -47,10 +47,14 @@ from ductam_logs.sim.scenarios.interaction_common import (
     yaw_change,
 )
 
-__all__ = ["DRAWER", "PATH", "PLANNED_PULL_N", "SPEC"]
+__all__ = ["DRAWER", "DRAWER_BODY_KG", "PATH", "PAYLOAD_KG", "PLANNED_PULL_N", "SPEC"]
 
-DRAWER = DrawerParams(mass_kg=3.04, static_n=3.4, kinetic_n=2.4, handle_m=(0.0, 0.0, 0.75),
-                      rope_length_m=0.45, travel_m=0.30, open_m=0.25)
+#: The laptop in the drawer (*paper*), kg.
+PAYLOAD_KG = 2.14
+#: The empty drawer, kg (chosen).
+DRAWER_BODY_KG = 0.9
+DRAWER = DrawerParams(mass_kg=PAYLOAD_KG + DRAWER_BODY_KG, static_n=3.4, kinetic_n=2.4,
+                      handle_m=(0.0, 0.0, 0.75), rope_length_m=0.45, travel_m=0.30, open_m=0.25)
 PATH = PushPath(start_m=(0.50, 0.0, 0.75), yaw_rad=math.pi, yaw_path_rad=0.0,
                 approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.065,
                 push_m=0.66)
