@@ -354,6 +354,14 @@ def test_trajectory_setpoint_old_and_new_fields_give_the_same_reference(
     np.testing.assert_allclose(frame["yaw_rate"], -0.1, atol=1e-7)
 
 
+def test_reference_yaw_with_ned_to_enu_is_pi_half_minus_ned_yaw(tmp_path: Path) -> None:
+    path = _setpoint_log("new").write(tmp_path / "enu.ulg")
+    frame = only(parse(path, frame=FrameConvention.NED_TO_ENU), StreamKind.REFERENCE).data
+    np.testing.assert_allclose(frame["yaw"], math.pi / 2 - 0.5, atol=1e-7)
+    np.testing.assert_allclose(frame["yaw_rate"], -0.1, atol=1e-7)
+    np.testing.assert_allclose(frame[["x", "y", "z"]].iloc[0], [2.0, 1.0, 3.0], atol=1e-7)
+
+
 def test_local_position_setpoint_is_the_reference_without_trajectory_setpoint(
         tmp_path: Path) -> None:
     b = _setpoint_log("old", topic="vehicle_local_position_setpoint")

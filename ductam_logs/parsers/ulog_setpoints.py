@@ -46,9 +46,10 @@ def trial_yaw(ctx: ULogContext, yaw_src: FloatArray) -> FloatArray:
     out = np.full(yaw_src.shape, np.nan)
     ok = np.isfinite(yaw_src)
     if ok.any():
-        zeros = np.zeros(int(ok.sum()))
-        q = ctx.conversion.quaternions(quat_from_euler_zyx(zeros, zeros, yaw_src[ok]))
-        out[ok] = euler_zyx_from_quat(q)[:, 2]
+        half = 0.5 * yaw_src[ok]
+        heading = np.zeros((half.size, 4))  # rotation about the source's z axis by yaw
+        heading[:, 0], heading[:, 3] = np.cos(half), np.sin(half)
+        out[ok] = euler_zyx_from_quat(ctx.conversion.quaternions(heading))[:, 2]
     return out
 
 
