@@ -11,7 +11,7 @@ EXAMPLES = """\
 examples:
   ductam-report campaign lab/2026-12-14/ --out reports/
   ductam-report campaign lab/ --out reports/ --jobs 2 --format html
-  ductam-report campaign lab/ --out reports/ --scheduler tcp://10.0.0.5:8786
+  ductam-report campaign lab/ --out reports/ --scheduler tcp://127.0.0.1:8786
   ductam-report campaign lab/ --out reports/ --force       # redo every trial
 
 Finds every trial under DIR (directories with trial.toml, bare logs, ROS 2 bag directories),
@@ -48,8 +48,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ductam_logs.campaign import CampaignOptions, discover, run_campaign
     from ductam_logs.cli.report_cmd import parse_formats
-    from ductam_logs.reports.campaign import CampaignOptions, discover, run_campaign
     from ductam_logs.reports.progress import Progress
 
     formats = parse_formats(args.formats)
