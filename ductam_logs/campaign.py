@@ -1,14 +1,20 @@
 """Campaigns: every trial under a directory, processed in parallel, with one index page.
 
+Orchestration above the layers (like :mod:`ductam_logs.experiments`, next to :mod:`.cli`):
 :func:`discover` finds the trials (directories with a ``trial.toml``, bare logs any parser
-recognises, ROS 2 bag directories); :func:`run_campaign` loads, measures and reports each one on a
-local process pool (``jobs``) or on a Dask cluster (``scheduler``), then writes
+recognises, ROS 2 bag directories); :func:`run_campaign` loads each one (parsers), measures it
+(metrics) and hands the :class:`~ductam_logs.model.trial.Trial` to the reports layer, on a local
+process pool (``jobs``) or on a Dask cluster (``scheduler``), then has
+:mod:`ductam_logs.reports.index` write
 
 * ``index.html``: a sortable table of all trials with key metrics, verdicts and links;
 * ``metrics.csv`` and ``metrics.parquet``: one row per trial, every scalar metric a column;
 * ``check.json``: every paper claim evaluated over all the trials (the paper check);
+
+and writes itself
+
 * ``<trial>.html`` / ``<trial>.rrd`` per trial, and ``compare-*.html`` for each task flown in
-  both modes (duct against quad);
+  both modes (duct against quad), rendered by the reports layer from loaded trials;
 * ``.ductam-campaign.json``: the state that makes a second run redo only the trials whose inputs
   changed (SHA-256 of every input file's bytes, the tool version and the formats).
 
@@ -28,17 +34,19 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ductam_logs import __version__
 from ductam_logs.errors import ReportError, UsageError
-from ductam_logs.reports.atomic import write_atomic, write_text_atomic
-from ductam_logs.reports.escape import esc, safe_name
-from ductam_logs.reports.page import SORT_SCRIPT, page, table
+from ductam_logs.reports.atomic import write_text_atomic
+from ductam_logs.reports.escape import safe_name
+from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
 from ductam_logs.reports.progress import Progress
 
+if TYPE_CHECKING:
+    from ductam_logs.metrics.check import CheckReport
+
 __all__ = [
-    "INDEX_METRICS",
     "STATE_FILE",
     "CampaignOptions",
     "CampaignResult",
@@ -51,21 +59,10 @@ __all__ = [
     "process_trial",
     "run_campaign",
     "run_parallel",
-    "write_index",
 ]
 
 STATE_FILE = ".ductam-campaign.json"
 MANIFEST = "trial.toml"
-#: Metrics shown as columns of the index page (all scalar metrics go to CSV / Parquet).
-INDEX_METRICS = (
-    ("tracking_rmse_xy_m", "xy RMSE (cm)", 100.0),
-    ("mean_abs_pitch_deg", "mean |pitch| (deg)", 1.0),
-    ("max_abs_pitch_deg", "max |pitch| (deg)", 1.0),
-    ("contact_duration_s", "contact (s)", 1.0),
-    ("duct_rpm_peak", "duct peak (rpm)", 1.0),
-    ("max_push_force_g", "push (g-f)", 1.0),
-    ("max_pull_force_g", "pull (g-f)", 1.0),
-)
 _NOT_METRICS = {"null_reasons", "alignment", "notes"}
 _SKIP_SUFFIXES = {".md", ".txt", ".json", ".html", ".rrd", ".png", ".svg", ".pdf", ".parquet",
                   ".toml", ".yaml", ".yml", ".py", ".log", ".tmp"}
@@ -441,96 +438,6 @@ def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
     write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
 
 
-# --------------------------------------------------------------------------- outputs
-def _metric_table(outcomes: Sequence[TrialOutcome]) -> Any:
-    import pandas as pd
-
-    names: list[str] = []
-    for o in outcomes:
-        names.extend(n for n in o.metrics if n not in names)
-    rows = []
-    for o in outcomes:
-        row: dict[str, Any] = {"key": o.key, "trial": o.name, "path": o.path, "task": o.task,
-                               "mode": o.mode, "status": "ok" if o.ok else "error",
-                               "error": o.error, "verdict": o.verdict,
-                               "duration_s": o.duration_s, "claims_passed": o.passed,
-                               "claims_failed": o.failed}
-        for n in names:
-            row[f"m.{n}"] = o.metrics.get(n)
-        rows.append(row)
-    frame = pd.DataFrame(rows)
-    for col in frame.columns:
-        if col.startswith("m."):
-            numeric = pd.to_numeric(frame[col], errors="coerce")
-            if numeric.notna().sum() == frame[col].notna().sum():
-                frame[col] = numeric.astype("float64")
-            else:
-                frame[col] = frame[col].astype("string")
-    return frame
-
-
-def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
-    """(display text, sort key) of an index cell."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return '<span class="na">-</span>', ""
-    if isinstance(value, str):
-        return esc(value), esc(value)
-    v = value * scale
-    text = f"{v:.3g}" if abs(v) < 1e3 else f"{v:.0f}"
-    if text.startswith("-") and float(text) == 0:
-        text = text[1:]                          # no "-0"
-    return esc(text), esc(repr(v))
-
-
-def write_index(out_dir: Path, outcomes: Sequence[TrialOutcome], comparisons: Sequence[Path],
-                title: str = "DuctAM campaign", check: Any | None = None) -> Path:
-    """The index page: a sortable table of every trial with links and verdicts."""
-    rows = []
-    for o in sorted(outcomes, key=lambda x: x.key):
-        html_out = next((x for x in o.outputs if x.endswith(".html")), None)
-        rrd_out = next((x for x in o.outputs if x.endswith(".rrd")), None)
-        name = esc(o.name or o.key)
-        link = f'<a href="{esc(html_out)}">{name}</a>' if html_out else name
-        if rrd_out:
-            link += f' <a class="badge" href="{esc(rrd_out)}">.rrd</a>'
-        cells = [f'<td data-sort="{esc(o.key)}">{link}</td>', f"<td>{esc(o.task or '-')}</td>",
-                 f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
-        text, key = _fmt(o.duration_s)
-        cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-        for metric, _, scale in INDEX_METRICS:
-            text, key = _fmt(o.metrics.get(metric), scale)
-            cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-        cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
-        verdict = o.verdict
-        cells.append(f'<td><span class="{esc(verdict if verdict != "-" else "na")}">'
-                     f"{esc(verdict)}</span></td>")
-        detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
-        cells.append(f'<td class="wrap"><span class="{"error" if o.error else "na"}">'
-                     f"{esc(detail)}</span></td>")
-        rows.append("<tr>" + "".join(cells) + "</tr>")
-    header = ["trial", "task", "mode", "duration (s)", *[h for _, h, _ in INDEX_METRICS],
-              "claims pass/fail", "verdict", "notes"]
-    head = "".join(f"<th>{esc(h)}</th>" for h in header)
-    grid = (f'<table class="sortable" id="trials"><thead><tr>{head}</tr></thead>'
-            f"<tbody>{''.join(rows)}</tbody></table>")
-    ok = sum(o.ok for o in outcomes)
-    failed = sum(o.failed for o in outcomes)
-    passed = sum(o.passed for o in outcomes)
-    comp = ""
-    if comparisons:
-        comp = "<h2>Comparisons</h2><ul>" + "".join(
-            f'<li><a href="{esc(p.name)}">{esc(p.stem)}</a></li>' for p in comparisons) + "</ul>"
-    summary = table(["trials", "reported", "errors", "trial claims passed", "trial claims failed"],
-                    [[esc(len(outcomes)), esc(ok), esc(len(outcomes) - ok), esc(passed),
-                      esc(failed)]], numeric=(0, 1, 2, 3, 4), table_id="summary")
-    body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(outcomes)} trials &middot; click a "
-            "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a>, "
-            "<a href=\"metrics.parquet\">metrics.parquet</a> and <a href=\"check.json\">"
-            f"check.json</a></p>{summary}<h2>Trials</h2>{grid}{comp}"
-            f"{_check_section(check)}")
-    return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
-
-
 def _peek(trial: TrialInput) -> tuple[str, str]:
     """(task, mode) from a trial's manifest without loading it; ("", "") when unknown."""
     manifest = trial.path / MANIFEST if trial.path.is_dir() else trial.path
@@ -562,7 +469,8 @@ def comparison_groups(trials: Sequence[TrialInput]) -> list[tuple[TrialInput, Tr
 
 
 def campaign_check(outcomes: Sequence[TrialOutcome],
-                   setup: Mapping[str, Mapping[str, float]] | None = None) -> Any | None:
+                   setup: Mapping[str, Mapping[str, float]] | None = None
+                   ) -> CheckReport | None:
     """Every paper claim evaluated over all reported trials (metrics layer's CheckReport)."""
     try:
         from ductam_logs.metrics.check import evaluate_claims
@@ -576,25 +484,6 @@ def campaign_check(outcomes: Sequence[TrialOutcome],
             obs.extend(observations_for(o.values or o.metrics, labels, o.name,
                                         (setup or {}).get(o.task)))
     return evaluate_claims(obs)
-
-
-def _check_section(check: Any | None) -> str:
-    if check is None:
-        return ""
-    from ductam_logs.reports.html import format_value
-    from ductam_logs.reports.metrics_bridge import claim_rows_from_results
-
-    body = []
-    for r, row in zip(check.results, claim_rows_from_results(check.results), strict=True):
-        verdict = {True: '<span class="pass">PASS</span>', False: '<span class="fail">FAIL</span>',
-                   None: '<span class="na">not evaluated</span>'}[r.passed]
-        body.append([esc(r.claim.id), esc(r.claim.section), esc(r.claim.quantity),
-                     esc(row.paper), format_value(row.value), esc(r.runs), verdict,
-                     f'<span class="na">{esc(row.note)}</span>'])
-    return (f"<h2>Paper check</h2><p>{check.passed} passed, {check.failed} failed, "
-            f"{check.not_evaluated} not evaluated (no matching trial).</p>"
-            + table(["claim", "section", "quantity", "paper", "measured", "runs", "verdict",
-                     "note"], body, numeric=(4, 5), table_id="check"))
 
 
 # --------------------------------------------------------------------------- the campaign
@@ -654,21 +543,15 @@ def run_campaign(root: Path, options: CampaignOptions,
         status = "ok" if result.ok else f"error: {result.error}"
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
     ordered = tuple(outcomes[t.key] for t in trials)
-    frame = _metric_table(ordered)
-    csv_path = write_text_atomic(out / "metrics.csv", frame.to_csv(index=False))
-
-    def parquet(tmp: Path) -> None:
-        frame.to_parquet(tmp, index=False)
-
-    parquet_path = write_atomic(out / "metrics.parquet", parquet)
+    tables = write_metric_tables(out, ordered)
     existing = [p for p in comparisons if p.is_file()]
     check = campaign_check(ordered, options.setup)
     if check is not None:
-        write_text_atomic(out / "check.json", json.dumps(check.to_json_dict(), indent=1))
+        write_check_json(out, check)
     index = write_index(out, ordered, existing, check=check)
     _save_state(out, ordered)
     bar.close()
-    return CampaignResult(ordered, index, csv_path, parquet_path, tuple(existing),
+    return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),
                           redone=len(todo), reused=len(trials) - len(todo),
                           seconds=time.perf_counter() - started,
                           check_passed=check.passed if check is not None else 0,

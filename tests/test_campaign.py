@@ -11,17 +11,17 @@ import pytest
 import report_trials as rt
 
 import ductam_logs
-from ductam_logs.cli.main import main
-from ductam_logs.errors import UsageError
-from ductam_logs.metrics.summary import compute_metrics
-from ductam_logs.model.trial import Mode
-from ductam_logs.reports.campaign import (
+from ductam_logs.campaign import (
     STATE_FILE,
     CampaignOptions,
     discover,
     input_hash,
     run_campaign,
 )
+from ductam_logs.cli.main import main
+from ductam_logs.errors import UsageError
+from ductam_logs.metrics.summary import compute_metrics
+from ductam_logs.model.trial import Mode
 
 BAD_MANIFEST = 'name = "broken"\n[[sources]]\npath = "missing.ulg"\n'
 

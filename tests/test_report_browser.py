@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 import report_trials as rt
 
+from ductam_logs.campaign import CampaignOptions, run_campaign
 from ductam_logs.model.trial import Mode
-from ductam_logs.reports.campaign import CampaignOptions, run_campaign
 
 pytestmark = pytest.mark.browser
 

@@ -94,7 +94,7 @@ def _setup_values(experiments: Sequence[Any]) -> dict[str, dict[str, float]]:
 
 def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[Any],
                   bar: Any) -> list[str]:
-    from ductam_logs.reports.campaign import run_parallel
+    from ductam_logs.campaign import run_parallel
 
     bar.total = len(experiments)
     calls = [(simulate_and_write, (e.simulated, e.mode, seed, str(trials_dir),
@@ -112,9 +112,9 @@ def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[
 
 
 def run(args: argparse.Namespace) -> int:
+    from ductam_logs.campaign import CampaignOptions, discover, run_campaign
     from ductam_logs.cli.report_cmd import parse_formats
     from ductam_logs.errors import UsageError
-    from ductam_logs.reports.campaign import CampaignOptions, discover, run_campaign
     from ductam_logs.reports.progress import Progress
 
     formats = parse_formats(args.formats)

@@ -1,0 +1,235 @@
+"""The campaign's outputs over all trials: the index page, the metric tables and ``check.json``.
+
+Pure rendering of what it is given: the caller (:mod:`ductam_logs.campaign`, which discovers,
+loads and measures the trials) passes one :class:`IndexEntry` per trial (its ``TrialOutcome``
+satisfies the protocol) and the paper check (:class:`~ductam_logs.metrics.check.CheckReport`),
+and gets the files written atomically (temporary file, then ``os.replace``) into ``out_dir``:
+
+* ``index.html``: a sortable table of every trial with key metrics, verdicts and links;
+* ``metrics.csv`` and ``metrics.parquet``: one row per trial, every scalar metric a column
+  ``m.<name>``;
+* ``check.json``: every paper claim evaluated over all the trials.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
+
+from ductam_logs.reports.atomic import write_atomic, write_text_atomic
+from ductam_logs.reports.escape import esc
+from ductam_logs.reports.page import SORT_SCRIPT, page, table
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ductam_logs.metrics.check import CheckReport
+
+__all__ = [
+    "INDEX_METRICS",
+    "IndexEntry",
+    "MetricTables",
+    "metric_table",
+    "write_check_json",
+    "write_index",
+    "write_metric_tables",
+]
+
+#: Metrics shown as columns of the index page: (metric name, column header, display scale).
+#: Every scalar metric goes to the CSV / Parquet tables.
+INDEX_METRICS = (
+    ("tracking_rmse_xy_m", "xy RMSE (cm)", 100.0),
+    ("mean_abs_pitch_deg", "mean |pitch| (deg)", 1.0),
+    ("max_abs_pitch_deg", "max |pitch| (deg)", 1.0),
+    ("contact_duration_s", "contact (s)", 1.0),
+    ("duct_rpm_peak", "duct peak (rpm)", 1.0),
+    ("max_push_force_g", "push (g-f)", 1.0),
+    ("max_pull_force_g", "pull (g-f)", 1.0),
+)
+
+
+class IndexEntry(Protocol):
+    """One trial as the index shows it (read-only).
+
+    Attributes:
+        key: unique, file-name-safe id; path: the trial's input path.
+        ok: loaded and reported; ``error`` says why not otherwise.
+        name / task / mode: from the trial's metadata ("" when unknown).
+        duration_s: trial length on its clock, s (None when unknown).
+        passed / failed: paper claims checked on this trial.
+        metrics: every scalar metric by dotted name (None when it does not apply).
+        outputs: output file names (relative to the output directory).
+        missing: stream kinds the task needs that the trial lacks.
+        verdict: ``error``, ``fail``, ``pass`` or ``-``.
+    """
+
+    @property
+    def key(self) -> str: ...
+    @property
+    def path(self) -> str: ...
+    @property
+    def ok(self) -> bool: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def task(self) -> str: ...
+    @property
+    def mode(self) -> str: ...
+    @property
+    def error(self) -> str: ...
+    @property
+    def duration_s(self) -> float | None: ...
+    @property
+    def passed(self) -> int: ...
+    @property
+    def failed(self) -> int: ...
+    @property
+    def metrics(self) -> Mapping[str, float | str | None]: ...
+    @property
+    def outputs(self) -> tuple[str, ...]: ...
+    @property
+    def missing(self) -> tuple[str, ...]: ...
+    @property
+    def verdict(self) -> str: ...
+
+
+@dataclass(frozen=True)
+class MetricTables:
+    """The metric table files written by :func:`write_metric_tables`."""
+
+    csv: Path
+    parquet: Path
+
+
+# --------------------------------------------------------------------------- metric tables
+def metric_table(entries: Sequence[IndexEntry]) -> pd.DataFrame:
+    """One row per trial (in the given order): identity, status, verdict, then ``m.<metric>``.
+
+    A metric column is float64 when every present value is numeric, else a string column.
+    """
+    import pandas as pd
+
+    names: list[str] = []
+    for o in entries:
+        names.extend(n for n in o.metrics if n not in names)
+    rows = []
+    for o in entries:
+        row: dict[str, Any] = {"key": o.key, "trial": o.name, "path": o.path, "task": o.task,
+                               "mode": o.mode, "status": "ok" if o.ok else "error",
+                               "error": o.error, "verdict": o.verdict,
+                               "duration_s": o.duration_s, "claims_passed": o.passed,
+                               "claims_failed": o.failed}
+        for n in names:
+            row[f"m.{n}"] = o.metrics.get(n)
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    for col in frame.columns:
+        if col.startswith("m."):
+            numeric = pd.to_numeric(frame[col], errors="coerce")
+            if numeric.notna().sum() == frame[col].notna().sum():
+                frame[col] = numeric.astype("float64")
+            else:
+                frame[col] = frame[col].astype("string")
+    return frame
+
+
+def write_metric_tables(out_dir: Path, entries: Sequence[IndexEntry]) -> MetricTables:
+    """``out_dir/metrics.csv`` and ``out_dir/metrics.parquet`` of :func:`metric_table`."""
+    frame = metric_table(entries)
+    csv_path = write_text_atomic(out_dir / "metrics.csv", frame.to_csv(index=False))
+
+    def parquet(tmp: Path) -> None:
+        frame.to_parquet(tmp, index=False)
+
+    return MetricTables(csv_path, write_atomic(out_dir / "metrics.parquet", parquet))
+
+
+def write_check_json(out_dir: Path, check: CheckReport) -> Path:
+    """``out_dir/check.json``: the paper check (``claims``, ``passed``, ``failed``, ...)."""
+    return write_text_atomic(out_dir / "check.json", json.dumps(check.to_json_dict(), indent=1))
+
+
+# --------------------------------------------------------------------------- index page
+def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
+    """(display text, sort key) of an index cell."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return '<span class="na">-</span>', ""
+    if isinstance(value, str):
+        return esc(value), esc(value)
+    v = value * scale
+    text = f"{v:.3g}" if abs(v) < 1e3 else f"{v:.0f}"
+    if text.startswith("-") and float(text) == 0:
+        text = text[1:]                          # no "-0"
+    return esc(text), esc(repr(v))
+
+
+def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Sequence[Path],
+                title: str = "DuctAM campaign", check: CheckReport | None = None) -> Path:
+    """The index page: a sortable table of every trial with links and verdicts."""
+    rows = []
+    for o in sorted(entries, key=lambda x: x.key):
+        html_out = next((x for x in o.outputs if x.endswith(".html")), None)
+        rrd_out = next((x for x in o.outputs if x.endswith(".rrd")), None)
+        name = esc(o.name or o.key)
+        link = f'<a href="{esc(html_out)}">{name}</a>' if html_out else name
+        if rrd_out:
+            link += f' <a class="badge" href="{esc(rrd_out)}">.rrd</a>'
+        cells = [f'<td data-sort="{esc(o.key)}">{link}</td>', f"<td>{esc(o.task or '-')}</td>",
+                 f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
+        text, key = _fmt(o.duration_s)
+        cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
+        for metric, _, scale in INDEX_METRICS:
+            text, key = _fmt(o.metrics.get(metric), scale)
+            cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
+        cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
+        verdict = o.verdict
+        cells.append(f'<td><span class="{esc(verdict if verdict != "-" else "na")}">'
+                     f"{esc(verdict)}</span></td>")
+        detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
+        cells.append(f'<td class="wrap"><span class="{"error" if o.error else "na"}">'
+                     f"{esc(detail)}</span></td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    header = ["trial", "task", "mode", "duration (s)", *[h for _, h, _ in INDEX_METRICS],
+              "claims pass/fail", "verdict", "notes"]
+    head = "".join(f"<th>{esc(h)}</th>" for h in header)
+    grid = (f'<table class="sortable" id="trials"><thead><tr>{head}</tr></thead>'
+            f"<tbody>{''.join(rows)}</tbody></table>")
+    ok = sum(o.ok for o in entries)
+    failed = sum(o.failed for o in entries)
+    passed = sum(o.passed for o in entries)
+    comp = ""
+    if comparisons:
+        comp = "<h2>Comparisons</h2><ul>" + "".join(
+            f'<li><a href="{esc(p.name)}">{esc(p.stem)}</a></li>' for p in comparisons) + "</ul>"
+    summary = table(["trials", "reported", "errors", "trial claims passed", "trial claims failed"],
+                    [[esc(len(entries)), esc(ok), esc(len(entries) - ok), esc(passed),
+                      esc(failed)]], numeric=(0, 1, 2, 3, 4), table_id="summary")
+    body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(entries)} trials &middot; click a "
+            "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a>, "
+            "<a href=\"metrics.parquet\">metrics.parquet</a> and <a href=\"check.json\">"
+            f"check.json</a></p>{summary}<h2>Trials</h2>{grid}{comp}"
+            f"{_check_section(check)}")
+    return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
+
+
+def _check_section(check: CheckReport | None) -> str:
+    if check is None:
+        return ""
+    from ductam_logs.reports.html import format_value
+    from ductam_logs.reports.metrics_bridge import claim_rows_from_results
+
+    body = []
+    for r, row in zip(check.results, claim_rows_from_results(check.results), strict=True):
+        verdict = {True: '<span class="pass">PASS</span>', False: '<span class="fail">FAIL</span>',
+                   None: '<span class="na">not evaluated</span>'}[r.passed]
+        body.append([esc(r.claim.id), esc(r.claim.section), esc(r.claim.quantity),
+                     esc(row.paper), format_value(row.value), esc(r.runs), verdict,
+                     f'<span class="na">{esc(row.note)}</span>'])
+    return (f"<h2>Paper check</h2><p>{check.passed} passed, {check.failed} failed, "
+            f"{check.not_evaluated} not evaluated (no matching trial).</p>"
+            + table(["claim", "section", "quantity", "paper", "measured", "runs", "verdict",
+                     "note"], body, numeric=(4, 5), table_id="check"))
