@@ -11,7 +11,7 @@ from typing import Any
 
 EXAMPLES = """\
 examples:
-  ductam-report check                    # simulate every experiment (seeds 0-2) and check all claims
+  ductam-report check                    # every experiment, seeds 0-2: check all claims
   ductam-report check --runs 5 --jobs 2  # seeds 0-4: mean and 95 % interval of each claim
   ductam-report check trials/            # check real trials (every trial.toml below trials/)
   ductam-report check cart-duct/ cart-quad/ --json
