@@ -13,7 +13,6 @@ the simulator's outcome, or the error that stopped the run.
 
 from __future__ import annotations
 
-import importlib
 import os
 import shutil
 import tempfile
@@ -94,19 +93,12 @@ class ExperimentResult:
 
 
 def setup_values(scenario: str) -> dict[str, float]:
-    """Set-up values of a scenario the claims refer to (``PAYLOAD_KG`` of its module, when the
-    simulator's scenario module defines it)."""
+    """Set-up values of a scenario the claims refer to (its payload mass, where it has one);
+    see :func:`ductam_logs.sim.scenarios.setup_values`."""
     from ductam_logs.sim.scenarios import SCENARIO_MODULES
+    from ductam_logs.sim.scenarios import setup_values as scenario_setup
 
-    modname = SCENARIO_MODULES.get(scenario)
-    if modname is None:
-        return {}
-    try:
-        module = importlib.import_module(f"ductam_logs.sim.scenarios.{modname}")
-    except ImportError:
-        return {}
-    payload = getattr(module, "PAYLOAD_KG", None)
-    return {} if payload is None else {"payload_kg": float(payload)}
+    return scenario_setup(scenario) if scenario in SCENARIO_MODULES else {}
 
 
 def _outcome_dict(outcome: Any) -> dict[str, Any]:

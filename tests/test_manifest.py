@@ -61,3 +61,17 @@ def test_bad_manifests_name_key_and_value(tmp_path: Path, body: str, needle: str
     assert needle in str(err.value)
     assert str(err.value).startswith(str(path))
     assert "\n" not in str(err.value)
+
+
+def test_setup_table_becomes_trial_extra(tmp_path: Path) -> None:
+    m = read_manifest(_write(tmp_path, """
+[setup]
+payload_kg = 3.87
+variant = "stand"
+[[sources]]
+path = "flight.ulg"
+"""))
+    assert dict(m.setup) == {"payload_kg": "3.87", "variant": "stand"}
+    bad = '[setup]\npayload_kg = [1]\n[[sources]]\npath = "flight.ulg"'
+    with pytest.raises(ParseError, match=r"setup\.payload_kg"):
+        read_manifest(_write(tmp_path, bad))

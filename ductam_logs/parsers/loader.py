@@ -103,7 +103,7 @@ def load(path: str | os.PathLike[str], options: ParseOptions | None = None,
         name=manifest.name, task=manifest.task,
         mode=manifest.mode if manifest.mode is not None else mode_from_events(sources),
         vehicle=manifest.vehicle, vehicle_body=manifest.vehicle_body, objects=manifest.objects,
-        notes=manifest.notes,
+        notes=manifest.notes, extra=manifest.setup,
     )
     return _assemble(meta, sources)
 

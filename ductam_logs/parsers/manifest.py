@@ -16,7 +16,8 @@ __all__ = ["MANIFEST_NAME", "Manifest", "SourceEntry", "read_manifest"]
 
 MANIFEST_NAME = "trial.toml"
 
-_TOP_KEYS = {"name", "task", "mode", "vehicle_body", "objects", "notes", "vehicle", "sources"}
+_TOP_KEYS = {"name", "task", "mode", "vehicle_body", "objects", "notes", "vehicle", "setup",
+             "sources"}
 _SOURCE_KEYS = {"path", "format", "role", "id", "frame", "clock_offset_s", "use_header_stamp",
                 "rotation", "topics", "bodies"}
 _ROTATIONS = ("helical", "euler_xyz")
@@ -51,6 +52,7 @@ class Manifest:
     objects: tuple[str, ...]
     notes: str
     sources: tuple[SourceEntry, ...]
+    setup: Mapping[str, str] = field(default_factory=dict)
 
 
 def _choice(path: Path, key: str, value: Any, enum: type[Any]) -> Any:
@@ -126,6 +128,15 @@ def _source(path: Path, i: int, table: Any) -> SourceEntry:
     )
 
 
+def _setup(path: Path, table: Any) -> dict[str, str]:
+    _typed(path, "setup", table, dict)
+    out = {}
+    for key, value in table.items():
+        _typed(path, f"setup.{key}", value, (str, int, float))
+        out[str(key)] = str(value)
+    return out
+
+
 def read_manifest(path: Path) -> Manifest:
     """Parse and validate ``trial.toml`` at ``path``.
 
@@ -161,4 +172,5 @@ def read_manifest(path: Path) -> Manifest:
         objects=tuple(str(o) for o in _typed(path, "objects", doc.get("objects", []), list)),
         notes=str(doc.get("notes", "")),
         sources=sources,
+        setup=_setup(path, doc.get("setup", {})),
     )

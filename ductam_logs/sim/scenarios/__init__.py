@@ -13,7 +13,7 @@ from typing import Final
 from ductam_logs.errors import SimError
 from ductam_logs.sim.scenarios.base import ScenarioSpec
 
-__all__ = ["SCENARIOS", "SCENARIO_MODULES", "get_scenario"]
+__all__ = ["SCENARIOS", "SCENARIO_MODULES", "get_scenario", "setup_values"]
 
 #: Scenario name -> module (under ``ductam_logs.sim.scenarios``).
 SCENARIO_MODULES: Final = MappingProxyType({
@@ -51,3 +51,13 @@ def get_scenario(name: str) -> ScenarioSpec:
     if not isinstance(spec, ScenarioSpec):
         raise SimError("scenario", f"{modname} has no SPEC ScenarioSpec")
     return spec
+
+
+def setup_values(name: str) -> dict[str, float]:
+    """Set-up values of scenario ``name`` that a lab would note in the trial's manifest
+    (``[setup]`` table): the payload mass ``payload_kg`` where the scenario module defines
+    ``PAYLOAD_KG`` (cart, drawer). Empty for other scenarios."""
+    get_scenario(name)  # validates the name
+    module = importlib.import_module(f"ductam_logs.sim.scenarios.{SCENARIO_MODULES[name]}")
+    payload = getattr(module, "PAYLOAD_KG", None)
+    return {} if payload is None else {"payload_kg": float(payload)}

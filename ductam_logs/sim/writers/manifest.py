@@ -54,6 +54,16 @@ def _vehicle_lines(vehicle: VehicleParams) -> list[str]:
     return ["", "[vehicle]", *lines] if lines else []
 
 
+def _setup_lines(result: SimResult) -> list[str]:
+    """``[setup]``: what a lab notes about the experiment (e.g. the payload mass, kg)."""
+    from ductam_logs.sim.scenarios import SCENARIO_MODULES, setup_values
+
+    if result.scenario not in SCENARIO_MODULES:
+        return []
+    values = setup_values(result.scenario)
+    return ["", "[setup]", *(f"{_key(k)} = {v!r}" for k, v in values.items())] if values else []
+
+
 def manifest_text(result: SimResult, files: Sequence[WrittenFile]) -> str:
     """The ``trial.toml`` text for ``files`` of ``result``."""
     meta = result.truth.meta
@@ -69,6 +79,7 @@ def manifest_text(result: SimResult, files: Sequence[WrittenFile]) -> str:
         f"objects = [{', '.join(_s(o) for o in objects)}]",
         f"notes = {_s(notes)}",
         *_vehicle_lines(meta.vehicle),
+        *_setup_lines(result),
     ]
     for f in files:
         lines += ["", "[[sources]]", f"path = {_s(f.name)}", f"format = {_s(f.format)}",
