@@ -132,25 +132,37 @@ def make_frame(
     unknown = sorted(set(given) - set(allowed))
     if unknown:
         raise ModelError(kind.value, f"unknown columns {unknown}; allowed {list(allowed)}")
+    cols = COLUMNS[kind]
+    arrays: dict[str, npt.NDArray[np.generic]] = {}
+    for col in cols[1:]:
+        if col.name not in given:
+            continue
+        arr = np.asarray(given[col.name])
+        if arr.ndim == 0:
+            arr = np.full(t_arr.shape, arr.item())
+        if arr.shape[0] != t_arr.shape[0]:
+            raise ModelError(
+                f"{kind.value}.{col.name}", f"has {arr.shape[0]} rows, t has {t_arr.shape[0]}"
+            )
+        arrays[col.name] = arr
+    if not any(c.is_text for c in cols):
+        # one float64 block, filled in place: no per-column copies or block consolidation
+        # (columns, rows) in memory = pandas' own block layout, so the frame wraps it as is
+        block = np.full((len(cols), t_arr.shape[0]), np.nan)
+        block[0] = t_arr
+        for j, col in enumerate(cols[1:], start=1):
+            if col.name in arrays:
+                block[j] = arrays[col.name]
+        return pd.DataFrame(block.T, columns=[c.name for c in cols], copy=False)
     data: dict[str, object] = {"t": t_arr}
-    for col in COLUMNS[kind][1:]:
-        if col.name in given:
-            arr = np.asarray(given[col.name])
-            if arr.ndim == 0:
-                arr = np.full(t_arr.shape, arr.item())
-            if arr.shape[0] != t_arr.shape[0]:
-                raise ModelError(
-                    f"{kind.value}.{col.name}", f"has {arr.shape[0]} rows, t has {t_arr.shape[0]}"
-                )
-            data[col.name] = arr.astype(object if col.is_text else np.float64)
-        else:
-            data[col.name] = np.full(t_arr.shape, "" if col.is_text else np.nan,
-                                     dtype=object if col.is_text else np.float64)
-    frame = pd.DataFrame(data)
-    for col in COLUMNS[kind][1:]:
+    for col in cols[1:]:
         if col.is_text:
-            frame[col.name] = frame[col.name].astype("string")
-    return frame
+            values = arrays.get(col.name, np.full(t_arr.shape, "", dtype=object))
+            data[col.name] = pd.Series(np.asarray(values, dtype=object)).astype("string")
+        else:
+            data[col.name] = (arrays[col.name].astype(np.float64) if col.name in arrays
+                              else np.full(t_arr.shape, np.nan))
+    return pd.DataFrame(data)
 
 
 def validate_frame(kind: StreamKind, frame: pd.DataFrame, where: str = "") -> None:
