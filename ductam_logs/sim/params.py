@@ -212,8 +212,17 @@ class SensorParams:
         gyro_noise_rad_s: gyro white noise, 0.004 rad/s.
         gyro_bias_std_rad_s / gyro_bias_tau_s: slowly drifting gyro bias, 0.002 rad/s, 20 s.
         att_error_std_rad / att_error_tau_s: the EKF's attitude error (Gauss-Markov per axis):
-            0.007 rad (0.4 deg) with 3 s correlation -- an EKF fusing Vicon attitude, whose
-            residual error is dominated by the marker-frame-to-IMU alignment and vibration.
+            0.009 rad (0.5 deg) with 0.5 s correlation -- an EKF fusing Vicon attitude, whose
+            residual error comes from vibration and gyro noise between the 100 Hz Vicon
+            updates (was 0.007 rad with 3 s: a faster error needs a little more amplitude for
+            the same mean |pitch| in duct mode, where the true pitch is minus this error).
+            0.5 s (was 3 s): an EKF fusing external-vision attitude at 100 Hz pulls
+            its tilt back to the Vicon one within a fraction of a second, so its error
+            decorrelates on that scale; a slower error would be a marker-to-IMU misalignment,
+            which is a constant bias, not a 3 s random process. The slow error also made the
+            figure-8's xy RMSE depend strongly on the seed: a 0.4 deg tilt error held for
+            seconds is a 0.07 N horizontal force that the PD loop of Eq. 7 (no integral)
+            rejects only partly.
         est_pos_gain / est_vel_gain: complementary-filter gains K_p = 16 1/s, K_v = 100 1/s^2
             (error dynamics s^2 + 16 s + 100: wn = 10 rad/s, zeta = 0.8), applied at each
             Vicon frame as ``K dt_mocap`` times the residual.
@@ -228,8 +237,8 @@ class SensorParams:
     gyro_noise_rad_s: float = 0.004
     gyro_bias_std_rad_s: float = 0.002
     gyro_bias_tau_s: float = 20.0
-    att_error_std_rad: float = 0.007
-    att_error_tau_s: float = 3.0
+    att_error_std_rad: float = 0.009
+    att_error_tau_s: float = 0.5
     est_pos_gain: float = 16.0
     est_vel_gain: float = 100.0
 
@@ -252,11 +261,18 @@ class DisturbanceParams:
             0.3 s. With the EKF attitude error (SensorParams) it sets the duct-mode mean
             |pitch| (~0.7 deg; ~0.2 deg without either).
 
-    Tuning record (seeds 0-7, ``simulate_batch("figure8", mode, range(8), results=False)
-    .summary``): with these values the figure-8 gives xy RMSE 6.6 +- 1.1 / 6.7 +- 1.2 cm and
-    mean |pitch| 0.69 +- 0.04 / 1.95 +- 0.19 deg in duct / quad mode (paper: 6.2 / 7.5 cm,
-    0.69 / 1.86 deg). The same figures at 100 Hz and 1 kHz physics agree within 0.3 cm and
-    0.02 deg (the integration is converged at 500 Hz).
+    These defaults hold for the interaction scenarios (slow flight next to walls and objects).
+    The figure-8 replaces the four gust values with its own open-arena ones
+    (``scenarios/figure8.py``, ``param_overrides``: 0.22 N / 0.3 s and 0.010 N m / 0.05 s),
+    where its current tuning record is.
+
+    First tuning record (seeds 0-7, ``simulate_batch("figure8", mode, range(8),
+    results=False).summary``, these gusts on the figure-8 too and a 3 s EKF attitude error):
+    xy RMSE 6.6 +- 1.1 / 6.7 +- 1.2 cm, mean |pitch| 0.69 +- 0.04 / 1.95 +- 0.19 deg in duct /
+    quad mode (paper: 6.2 / 7.5 cm, 0.69 / 1.86 deg); the seed-to-seed spread let single
+    seeds miss the paper's band (seed 0: 8.5 cm). In that tuning the same figures at 100 Hz
+    and 1 kHz physics agreed within 0.3 cm and 0.02 deg (the integration is converged at
+    500 Hz).
     """
 
     gust_force_std_n: float = 0.19
