@@ -22,14 +22,14 @@ it meets changes on the time it takes to cross a wake, not on an eddy's turnover
 
 Faster gusts average out within one run, so single seeds scatter less. Tuning record (ground
 truth, ``simulate_batch("figure8", mode, range(10), results=False).summary``, mean +- sample
-std, 500 Hz physics): xy RMSE duct 5.64 +- 0.48 cm (seeds 0-9: 4.8-6.3), quad 5.87 +- 0.53 cm
-(5.0-6.6); mean |pitch| duct 0.64 +- 0.04 deg (0.57-0.68), quad 2.04 +- 0.15 deg (1.89-2.29)
+std, 500 Hz physics): xy RMSE duct 5.95 +- 0.57 cm (seeds 0-9: 4.9-6.8), quad 6.15 +- 0.61 cm
+(5.0-7.0); mean |pitch| duct 0.64 +- 0.04 deg (0.58-0.70), quad 2.01 +- 0.15 deg (1.84-2.27)
 (paper: 6.2 / 7.5 cm, 0.69 / 1.86 deg). Before (the interaction gusts and a 0.4 deg / 3 s EKF
 attitude error): duct 6.5 +- 1.0 cm (5.1-8.5), quad 6.7 +- 1.0 cm (5.3-8.7).
 
 Limits: most of the RMSE is still the seeded disturbances' (with every random input off,
 attitude-loop lag and drag alone give 1.6 / 1.1 cm duct / quad), hence the remaining
-+-0.5 cm scatter. The quad mode's extra error comes from rejecting the gusts (its x force
++-0.6 cm scatter. The quad mode's extra error comes from rejecting the gusts (its x force
 goes through the attitude loop, the duct mode's straight through the fans): 0.3 cm, not the
 paper's 1.3 cm, so the quad mode lands ~1.5 cm below the paper's 7.5 cm.
 """
