@@ -7,12 +7,12 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from ductam_logs.errors import DuctamError
-from ductam_logs.model.trial import Stream, Trial
+
+if TYPE_CHECKING:  # the model pulls in numpy, pandas and scipy: only when the command runs
+    from ductam_logs.model.trial import Stream, Trial
 
 EXAMPLES = """\
 examples:
@@ -54,6 +54,8 @@ class StreamSummary:
 
     @staticmethod
     def of(stream: Stream) -> StreamSummary:
+        import numpy as np
+
         t = stream.data["t"].to_numpy()
         rate = None
         if t.size > 1:

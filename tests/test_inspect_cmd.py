@@ -1,0 +1,55 @@
+"""`ductam-report inspect`: text and JSON on real files, exit codes on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, check=False)
+
+
+def test_json_shape_and_counts(shared_data: Path) -> None:
+    ulog = shared_data / "ulog" / "pyulog_sample.ulg"
+    tracker = shared_data / "mocap" / "vicon_tracker_objects.csv"
+    proc = _run("inspect", str(ulog), str(tracker), "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert [s["format"] for s in doc["sources"]] == ["ulog", "vicon-csv"]
+    for src in doc["sources"]:
+        assert {"path", "format", "streams", "warnings"} <= set(src)
+        for st in src["streams"]:
+            assert {"name", "body", "samples", "t_start_s", "t_end_s", "rate_hz"} <= set(st)
+    ulog_streams = {st["name"]: st for st in doc["sources"][0]["streams"]}
+    assert ulog_streams["position"]["samples"] == 678
+    assert ulog_streams["attitude"]["samples"] == 6461
+    dropouts = [w for w in doc["sources"][0]["warnings"] if w["kind"] == "dropout"]
+    assert len(dropouts) == 4
+    pos = next(st for st in doc["sources"][1]["streams"] if st["name"] == "position")
+    assert (pos["samples"], pos["rate_hz"], pos["body"]) == (547, pytest.approx(100.0),
+                                                            "vehicle")
+    assert pos["t_end_s"] == pytest.approx(5.46)
+
+
+def test_one_unreadable_path_exits_2_and_keeps_the_others(shared_data: Path,
+                                                          tmp_path: Path) -> None:
+    bad = tmp_path / "broken.csv"
+    bad.write_text("")
+    good = shared_data / "mocap" / "motive_v1.21_rigid_body.csv"
+    proc = _run("inspect", str(good), str(bad))
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"error: {bad}: file is empty"
+    assert "motive-csv" in proc.stdout and "Traceback" not in proc.stderr
+
+
+def test_text_output_lists_streams_and_warnings(shared_data: Path) -> None:
+    proc = _run("inspect", str(shared_data / "mocap" / "vicon_nexus_trajectories.csv"))
+    assert proc.returncode == 0
+    assert "markers" in proc.stdout and "warning: gap:" in proc.stdout
