@@ -519,10 +519,11 @@ def run_campaign(root: Path, options: CampaignOptions,
     bar = progress or Progress(len(trials), "campaign", quiet=True)
     for o in outcomes.values():
         bar.step(o.key, "unchanged")
-    calls: list[tuple[Callable[..., Any], tuple[Any, ...]]] = [
-        (process_trial, (t, str(out), options.formats, d)) for t, d in todo]
+    # Comparison pages load two trials each, so they are the longest tasks: queued first in
+    # the same pool (longest first), the short per-trial tasks then fill the workers' tails.
+    calls: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
     comparisons: list[Path] = []
-    if comparisons_wanted:                     # queued after the trials, in the same pool
+    if comparisons_wanted:
         redone = {t.key for t, _ in todo}
         for pair in comparison_groups(trials):
             keys = tuple(t.key for t in pair)
@@ -530,12 +531,14 @@ def run_campaign(root: Path, options: CampaignOptions,
             comparisons.append(out / name)
             if not (out / name).is_file() or any(k in redone for k in keys):
                 calls.append((_compare, (tuple(str(t.path) for t in pair), keys, str(out))))
+    n_compare = len(calls)
+    calls += [(process_trial, (t, str(out), options.formats, d)) for t, d in todo]
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
-        if i >= len(todo):
+        if i < n_compare:
             if isinstance(result, BaseException):
                 bar.message(f"comparison failed: {type(result).__name__}: {result}")
             continue
-        trial, digest = todo[i]
+        trial, digest = todo[i - n_compare]
         if isinstance(result, BaseException):
             result = TrialOutcome(trial.key, str(trial.path), ok=False, input_hash=digest,
                                   error=f"worker failed: {type(result).__name__}: {result}")
