@@ -19,32 +19,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import tempfile
-import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 from typing import Any
 
+from _timing import interleaved_medians  # bench/ is the script's directory
+
 _ROOT = Path(__file__).resolve().parents[1]
 _DEFAULT_DATA = _ROOT.parent / "shared" / "data"
-
-
-def _interleaved(ours: Callable[[], object], ref: Callable[[], object],
-                 runs: int) -> tuple[float, float]:
-    ours()
-    ref()
-    a: list[float] = []
-    b: list[float] = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        ours()
-        a.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        ref()
-        b.append(time.perf_counter() - t0)
-    return statistics.median(a), statistics.median(b)
 
 
 def _rosbags_reference(path: Path) -> Callable[[], object]:
@@ -150,19 +134,19 @@ def main() -> int:
     for path in bags:
         if path.name.endswith(".md"):
             continue
-        ours, ref = _interleaved(partial(RosbagParser().parse, path, ParseOptions()),
+        ours, ref = interleaved_medians(partial(RosbagParser().parse, path, ParseOptions()),
                                  _rosbags_reference(path), args.runs)
         print(f"{path.name:40s} {ours:8.3f} {ref:8.3f} {ours / ref:6.2f}  rosbags AnyReader "
               "+ deserialize")
     with tempfile.TemporaryDirectory() as tmp:
         bag = _synthetic_bag(Path(tmp) / "synthetic_bag", 30_000)
-        ours, ref = _interleaved(partial(RosbagParser().parse, bag, ParseOptions()),
+        ours, ref = interleaved_medians(partial(RosbagParser().parse, bag, ParseOptions()),
                                  _rosbags_reference(bag), args.runs)
         print(f"{'synthetic bag (30k poses + 15k ESC)':40s} {ours:8.3f} {ref:8.3f} "
               f"{ours / ref:6.2f}  rosbags AnyReader + deserialize")
         path = _json_mcap(Path(tmp) / "poses.mcap", 20_000)
         parser_j = McapJsonParser()
-        ours, ref = _interleaved(lambda: parser_j.parse(path, ParseOptions()),
+        ours, ref = interleaved_medians(lambda: parser_j.parse(path, ParseOptions()),
                                  _mcap_json_reference(path), args.runs)
         print(f"{'poses.mcap (20k foxglove JSON)':40s} {ours:8.3f} {ref:8.3f} {ours / ref:6.2f}"
               "  mcap make_reader + json.loads")

@@ -16,14 +16,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from _timing import interleaved_medians  # bench/ is the script's directory
 
 from ductam_logs.parsers import PARSERS, ParseOptions
 
@@ -75,21 +73,6 @@ def make_files(directory: Path, frames: int) -> list[tuple[str, Path, int]]:
     return out
 
 
-def _median(fn: Callable[[], object], ref: Callable[[], object], runs: int,
-            ) -> tuple[float, float]:
-    fn()
-    ref()
-    ours, theirs = [], []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        fn()
-        ours.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        ref()
-        theirs.append(time.perf_counter() - t0)
-    return statistics.median(ours), statistics.median(theirs)
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5, help="timed runs per file (median)")
@@ -103,7 +86,7 @@ def main() -> int:
         for name, path, skip in files:
             parser = PARSERS[name]
             mb = path.stat().st_size / 1e6
-            ours, theirs = _median(lambda p=parser, f=path: p.parse(f, ParseOptions()),
+            ours, theirs = interleaved_medians(lambda p=parser, f=path: p.parse(f, ParseOptions()),
                                    lambda f=path, s=skip: pd.read_csv(f, skiprows=s, header=None),
                                    args.runs)
             print(f"| {path.name} | {name} | {mb:.1f} | {mb / ours:.1f} | {mb / theirs:.1f} "

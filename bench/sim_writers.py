@@ -17,33 +17,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
+from _timing import interleaved_medians  # bench/ is the script's directory
 
 _ROOT = Path(__file__).resolve().parents[1]
 _DEFAULT_LOG = _ROOT.parent / "shared" / "data" / "ulog" / "pyulog_sample.ulg"
-
-
-def _median_pair(ours: Callable[[], Any], theirs: Callable[[], Any],
-                 runs: int) -> tuple[float, float]:
-    ours()
-    theirs()
-    a: list[float] = []
-    b: list[float] = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        ours()
-        a.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        theirs()
-        b.append(time.perf_counter() - t0)
-    return statistics.median(a), statistics.median(b)
 
 
 def main() -> int:
@@ -79,7 +60,7 @@ def main() -> int:
         if counts != expected:
             print(f"MISMATCH: our file reads back {counts}, expected {expected}")
             return 1
-        t_ours, t_theirs = _median_pair(ours, theirs, args.runs)
+        t_ours, t_theirs = interleaved_medians(ours, theirs, args.runs)
         mb_ours = ours_path.stat().st_size / 1e6
         mb_theirs = theirs_path.stat().st_size / 1e6
     print(f"log: {args.log.name}: {len(topics)} topics without nested types, {samples} samples")
