@@ -85,13 +85,6 @@ class _Plain:
         self.name, self.overrides = f"{scenario}-{mode}", ()
 
 
-def _setup_values(experiments: Sequence[Any]) -> dict[str, dict[str, float]]:
-    """Set-up values (payload masses) per task that the simulated manifests do not record."""
-    from ductam_logs.experiments import setup_values
-
-    return {e.scenario: dict(setup_values(e.simulated)) for e in experiments}
-
-
 def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[Any],
                   bar: Any) -> list[str]:
     from ductam_logs.campaign import run_parallel
@@ -147,8 +140,7 @@ def run(args: argparse.Namespace) -> int:
     total = len(discover(trials_dir))
     bar = Progress(total, "report", quiet=quiet, verbose=verbose)
     bar.message(f"reporting {total} trials into {reports_dir} ...")
-    options = CampaignOptions(reports_dir, formats, jobs=args.jobs,
-                              setup=_setup_values(experiments))
+    options = CampaignOptions(reports_dir, formats, jobs=args.jobs)  # set-up: from trial.toml
     result = run_campaign(trials_dir, options, bar)
     seconds = time.perf_counter() - started
     print(f"demo: {len(dirs)} simulated trials, {len(result.outcomes) - result.errors} reported, "
