@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ductam_logs.errors import DuctamError
+from ductam_logs.model.trial import Trial
 
 __all__ = [
     "PAPER_EXPERIMENTS",
@@ -92,13 +93,16 @@ class ExperimentResult:
         return self.error is None
 
 
-def setup_values(scenario: str) -> dict[str, float]:
-    """Set-up values of a scenario the claims refer to (its payload mass, where it has one);
-    see :func:`ductam_logs.sim.scenarios.setup_values`."""
-    from ductam_logs.sim.scenarios import SCENARIO_MODULES
-    from ductam_logs.sim.scenarios import setup_values as scenario_setup
-
-    return scenario_setup(scenario) if scenario in SCENARIO_MODULES else {}
+def _setup_of(trial: Trial) -> dict[str, float]:
+    """The numeric set-up values the trial's ``trial.toml`` records (``[setup]``, e.g. the
+    payload mass), as the paper check reads them."""
+    out = {}
+    for key, value in trial.meta.extra.items():
+        try:
+            out[key] = float(value)
+        except ValueError:
+            continue
+    return out
 
 
 def _outcome_dict(outcome: Any) -> dict[str, Any]:
@@ -136,7 +140,7 @@ def run_experiment(experiment: Experiment, seed: int, directory: str | os.PathLi
     mode = metrics.mode.value if metrics.mode.value in ("duct", "quad", "mixed") else None
     return ExperimentResult(
         experiment, seed, str(trial_dir), metrics.trial, metrics.task.value, mode,
-        metrics.to_json_dict(), _outcome_dict(result.outcome), setup_values(experiment.simulated))
+        metrics.to_json_dict(), _outcome_dict(result.outcome), _setup_of(trial))
 
 
 def _run(args: tuple[Experiment, int, str]) -> ExperimentResult:
