@@ -34,8 +34,8 @@ _DEFAULT_DATA = _ROOT.parent / "shared" / "data"
 def _rosbags_reference(path: Path) -> Callable[[], object]:
     from rosbags.highlevel import AnyReader
 
-    from ductam_logs.parsers.ros_messages import spec_for
-    from ductam_logs.parsers.ros_types import typestore
+    from ductam_logs.parsers.ros.messages import spec_for
+    from ductam_logs.parsers.ros.typesys import typestore
 
     version = 1 if path.suffix == ".bag" else 2
 
@@ -73,7 +73,7 @@ def _synthetic_bag(path: Path, n: int) -> Path:
     """A ROS 2 mcap bag directory: ``n`` vrpn poses at 100 Hz and ``n // 2`` ESC statuses."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from ductam_logs.parsers.ros_types import typestore
+    from ductam_logs.parsers.ros.typesys import typestore
 
     ts = typestore(2)
     T = ts.types
@@ -126,8 +126,8 @@ def main() -> int:
     args = ap.parse_args()
 
     from ductam_logs.parsers.base import ParseOptions
-    from ductam_logs.parsers.mcap_json import McapJsonParser
-    from ductam_logs.parsers.rosbag import RosbagParser
+    from ductam_logs.parsers.ros.bag import RosbagParser
+    from ductam_logs.parsers.ros.mcap_json import McapJsonParser
 
     print(f"{'file':40s} {'ours s':>8s} {'ref s':>8s} {'ratio':>6s}  reference")
     bags = sorted((args.data / "bags").glob("*")) if (args.data / "bags").is_dir() else []

@@ -52,7 +52,7 @@ def _loader() -> Callable[[Path], Any]:
         from ductam_logs.parsers import loader  # noqa: F401
     except ImportError:
         from ductam_logs.parsers.base import ParseOptions
-        from ductam_logs.parsers.ulog import ULogParser
+        from ductam_logs.parsers.ulog.parser import ULogParser
 
         parser = ULogParser()
         return lambda path: parser.parse(path, ParseOptions())
@@ -113,7 +113,7 @@ def _fmt_ms(t: Timing) -> str:
 def bench_ulogs(data_dir: Path, runs: int, extra: Sequence[Path] = ()) -> list[str]:
     from pyulog import ULog
 
-    from ductam_logs.parsers.ulog import ULOG_TOPICS
+    from ductam_logs.parsers.ulog.parser import ULOG_TOPICS
 
     load = _loader()
     rows = ["| ULog | MB | ductam_logs.load ms | pyulog ms (same topics) | ratio "

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ductam_logs.parsers.ros_types import typestore
+from ductam_logs.parsers.ros.typesys import typestore
 
 NS = 1_000_000_000
 
@@ -192,7 +192,7 @@ def write_ros2_mcap(path: Path, entries: Sequence[Entry], chunk_size: int = 1024
     """A bare ROS 2 MCAP written with ``mcap_ros2.writer.Writer`` (as the simulator does)."""
     from mcap_ros2.writer import Writer
 
-    from ductam_logs.parsers.ros_types import msgdef_text
+    from ductam_logs.parsers.ros.typesys import msgdef_text
 
     m = Msgs(2)
     with path.open("wb") as fh:

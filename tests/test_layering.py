@@ -31,8 +31,8 @@ ALLOWED: dict[str, frozenset[str]] = {
     "model": frozenset({"errors", "model"}),
     "parsers": frozenset({"errors", "model", "parsers"}),
     "metrics": frozenset({"errors", "model", "metrics"}),
-    # parsers.ros_types: the ROS message definitions shared by the parsers and the writers
-    "sim": frozenset({"errors", "model", "sim", "parsers.ros_types"}),
+    # parsers.ros.typesys: the ROS message definitions shared by the parsers and the writers
+    "sim": frozenset({"errors", "model", "sim", "parsers.ros.typesys"}),
     "reports": frozenset({"errors", "model", "metrics", "reports"}),
 }
 #: Orchestration above the layers: may import anything.
@@ -194,7 +194,7 @@ def test_checker_flags_upward_imports(module: str, source: str) -> None:
 @pytest.mark.parametrize(("module", "source"), [
     ("ductam_logs.reports.x", "from ductam_logs.metrics.check import evaluate_claims\n"),
     ("ductam_logs.reports.x", "from . import escape\nfrom .page import page\n"),
-    ("ductam_logs.sim.x", "def f():\n    from ductam_logs.parsers.ros_types import typestore\n"),
+    ("ductam_logs.sim.x", "def f():\n    from ductam_logs.parsers.ros.typesys import typestore\n"),
     ("ductam_logs.parsers.x", "import ductam_logs.model.trial\n"),
     ("ductam_logs.campaign", "import ductam_logs\nfrom ductam_logs.parsers import loader\n"),
     ("ductam_logs.cli.x", "from ductam_logs.sim import simulate\n"),

@@ -12,7 +12,7 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind, SourceData
 from ductam_logs.parsers import PARSERS, detect
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.csv_force import ForceCsvParser
+from ductam_logs.parsers.csv.force import ForceCsvParser
 
 PARSER = ForceCsvParser()
 G0 = 9.80665  # standard gravity, m/s^2 (gram-force definition)

@@ -16,9 +16,9 @@ from ductam_logs.errors import ParseError
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind, SourceData, Stream
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.mcap_json import McapJsonParser
 from ductam_logs.parsers.registry import detect
-from ductam_logs.parsers.rosbag import RosbagParser
+from ductam_logs.parsers.ros.bag import RosbagParser
+from ductam_logs.parsers.ros.mcap_json import McapJsonParser
 
 PARSER = McapJsonParser()
 S = math.sqrt(0.5)
@@ -218,7 +218,7 @@ def test_empty_and_junk_raise_parse_error(tmp_path: Path) -> None:
 
 
 def test_cdr_channels_in_a_non_ros2_profile_are_decoded(tmp_path: Path) -> None:
-    from ductam_logs.parsers.ros_types import msgdef_text
+    from ductam_logs.parsers.ros.typesys import msgdef_text
 
     m = Msgs(2)
     path = tmp_path / "cdr.mcap"

@@ -14,7 +14,7 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind, SourceData
 from ductam_logs.parsers import PARSERS
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.csv_motive import MotiveCsvParser
+from ductam_logs.parsers.csv.motive import MotiveCsvParser
 
 PARSER = MotiveCsvParser()
 

@@ -18,8 +18,8 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind, SourceData, Stream, VehicleParams
 from ductam_logs.parsers.base import ParseOptions
 from ductam_logs.parsers.registry import detect
-from ductam_logs.parsers.ros_types import msgdef_text, typestore
-from ductam_logs.parsers.rosbag import RosbagParser
+from ductam_logs.parsers.ros.bag import RosbagParser
+from ductam_logs.parsers.ros.typesys import msgdef_text, typestore
 
 PARSER = RosbagParser()
 M2 = Msgs(2)
@@ -566,8 +566,8 @@ def test_rows_of_unexpected_shape_are_reported_not_raised(tmp_path: Path) -> Non
                      output=np.full(16, 1500.0, f32)), NS)]
     data = parse(write_rosbag2(tmp_path / "bag", entries))
     assert len(one(data, StreamKind.ACTUATORS).data) == 1
-    from ductam_logs.parsers.ros_messages import SPECS
-    from ductam_logs.parsers.ros_streams import TopicCollector, context_for
+    from ductam_logs.parsers.ros.messages import SPECS
+    from ductam_logs.parsers.ros.streams import TopicCollector, context_for
 
     spec = SPECS["px4_msgs/msg/ActuatorOutputs"]
     collector = TopicCollector("src", ParseOptions(), context_for(ParseOptions()))

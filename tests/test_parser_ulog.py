@@ -24,8 +24,8 @@ from ductam_logs.model.schema import StreamKind, column_names, make_frame
 from ductam_logs.model.trial import IssueKind, SourceData, Stream, VehicleParams
 from ductam_logs.parsers import PARSERS, detect
 from ductam_logs.parsers.base import ParseOptions, file_digest
-from ductam_logs.parsers.ulog import ULogParser
-from ductam_logs.parsers.ulog_topics import _frame
+from ductam_logs.parsers.ulog.parser import ULogParser
+from ductam_logs.parsers.ulog.topics import _frame
 
 # --------------------------------------------------------------------------- the ULog builder
 

@@ -18,7 +18,7 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind, SourceData
 from ductam_logs.parsers import PARSERS, detect
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.csv_vicon import ViconCsvParser
+from ductam_logs.parsers.csv.vicon import ViconCsvParser
 
 PARSER = ViconCsvParser()
 

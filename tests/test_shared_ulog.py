@@ -17,7 +17,7 @@ from pyulog.px4 import PX4ULog
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind, SourceData, Stream
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.ulog import ULOG_TOPICS, ULogParser
+from ductam_logs.parsers.ulog.parser import ULOG_TOPICS, ULogParser
 
 pytestmark = pytest.mark.shared_data
 

@@ -9,12 +9,12 @@ from typing import Final
 
 from ductam_logs.errors import ParseError
 from ductam_logs.parsers.base import Parser
-from ductam_logs.parsers.csv_force import ForceCsvParser
-from ductam_logs.parsers.csv_motive import MotiveCsvParser
-from ductam_logs.parsers.csv_vicon import ViconCsvParser
-from ductam_logs.parsers.mcap_json import McapJsonParser
-from ductam_logs.parsers.rosbag import RosbagParser
-from ductam_logs.parsers.ulog import ULogParser
+from ductam_logs.parsers.csv.force import ForceCsvParser
+from ductam_logs.parsers.csv.motive import MotiveCsvParser
+from ductam_logs.parsers.csv.vicon import ViconCsvParser
+from ductam_logs.parsers.ros.bag import RosbagParser
+from ductam_logs.parsers.ros.mcap_json import McapJsonParser
+from ductam_logs.parsers.ulog.parser import ULogParser
 
 __all__ = ["PARSERS", "detect", "get_parser"]
 

@@ -2,7 +2,7 @@
 
 What a Jetson running vrpn_client_ros and mavros would record (profile ``ros2``, ``cdr``
 messages, ``ros2msg`` schemas with the full definition text from
-:func:`ductam_logs.parsers.ros_types.msgdef_text`):
+:func:`ductam_logs.parsers.ros.typesys.msgdef_text`):
 
 =================================  ====================================  ======================
 topic                              type                                  from
@@ -265,7 +265,7 @@ def write_onboard_mcap(result: SimResult, path: Path) -> McapSummary:
     """Write the onboard MCAP of ``result`` to ``path`` atomically."""
     from mcap_ros2.writer import Writer
 
-    from ductam_logs.parsers.ros_types import msgdef_text, typestore
+    from ductam_logs.parsers.ros.typesys import msgdef_text, typestore
 
     messages: list[_Msg] = []
     for k, source in enumerate((_poses, _esc, _setpoints, _imu, _state, _wrench)):

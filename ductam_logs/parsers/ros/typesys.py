@@ -47,7 +47,7 @@ def custom_msg_texts() -> tuple[tuple[str, str], ...]:
     Read once with :mod:`importlib.resources` (so it works from a wheel or a zip too).
     """
     out: list[tuple[str, str]] = []
-    root = resources.files("ductam_logs.parsers").joinpath("msg")
+    root = resources.files("ductam_logs.parsers.ros").joinpath("msg")
     for package in CUSTOM_PACKAGES:
         folder = root.joinpath(package)
         for entry in sorted(folder.iterdir(), key=lambda e: e.name):

@@ -2,9 +2,9 @@
 ``.mcap`` / ``.db3``, read with ``rosbags.highlevel.AnyReader``.
 
 Message types and their streams, frames, time and body naming: see
-:mod:`ductam_logs.parsers.ros_messages` and :mod:`ductam_logs.parsers.ros_streams`.
+:mod:`ductam_logs.parsers.ros.messages` and :mod:`ductam_logs.parsers.ros.streams`.
 px4_msgs and mavros_msgs come from the packaged definitions
-(:func:`ductam_logs.parsers.ros_types.typestore`) when the bag stores none.
+(:func:`ductam_logs.parsers.ros.typesys.typestore`) when the bag stores none.
 
 Nothing is lost silently:
 
@@ -23,7 +23,6 @@ from __future__ import annotations
 import re
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Protocol
@@ -31,41 +30,21 @@ from typing import Any, Protocol
 from ductam_logs.errors import ParseError
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
-from ductam_logs.parsers.mcap_scan import (
+from ductam_logs.parsers.ros.bag_state import Conn, ReadState, wanted_topics
+from ductam_logs.parsers.ros.mcap_scan import (
     MCAP_MAGIC,
     McapScan,
     damage_issues,
     mcap_profile,
     scan_mcap,
 )
-from ductam_logs.parsers.ros_messages import MessageSpec, spec_for
-from ductam_logs.parsers.ros_streams import TopicCollector, context_for
+from ductam_logs.parsers.ros.messages import MessageSpec, spec_for
+from ductam_logs.parsers.ros.streams import TopicCollector, context_for
 
 __all__ = ["RosbagParser"]
 
 ROS1_MAGIC = b"#ROSBAG V2.0"
 SQLITE_MAGIC = b"SQLite format 3\x00"
-
-
-@dataclass(frozen=True)
-class _Conn:
-    """One topic connection as we need it (rosbags or our own scanners)."""
-
-    topic: str
-    msgtype: str
-    announced: int
-
-
-@dataclass
-class _ReadState:
-    """Counts of one parse (mutable, local to the parse)."""
-
-    read: Counter[str] = field(default_factory=Counter)
-    issues: list[DataQualityIssue] = field(default_factory=list)
-    storage: str = ""
-    ros_version: int = 2
-    start_ns: int | None = None
-    end_ns: int | None = None
 
 
 def _head(path: Path, n: int = 16) -> bytes:
@@ -107,7 +86,7 @@ class RosbagParser:
             raise ParseError(path, "file is empty")
         source_id = source_id_for(path, options)
         collector = TopicCollector(source_id, options, context_for(options))
-        state = _ReadState()
+        state = ReadState()
         conns = _read_any(path, options, collector, state, source_id)
         collected = collector.finish()
         issues = [*state.issues, *collected.issues]
@@ -126,24 +105,8 @@ class RosbagParser:
 
 
 # ---------------------------------------------------------------------------- reading
-def _wanted(conns: Sequence[_Conn], options: ParseOptions,
-            collector: TopicCollector) -> set[str]:
-    """Topics to read: known types, restricted by ``options.topics`` (topics or TF frames)."""
-    known = {c.topic for c in conns if spec_for(c.msgtype) is not None}
-    if not options.topics:
-        return known
-    topics = {c.topic for c in conns}
-    chosen = {t for t in options.topics if t in topics}
-    frames = [t for t in options.topics if t not in topics and not t.startswith("/")]
-    tf_topics = {c.topic for c in conns if (s := spec_for(c.msgtype)) and s.role == "tf"}
-    if frames:
-        chosen |= tf_topics
-        collector.restrict_tf_frames(frames)
-    return chosen & known
-
-
 def _read_any(path: Path, options: ParseOptions, collector: TopicCollector,
-              state: _ReadState, source_id: str) -> list[_Conn]:
+              state: ReadState, source_id: str) -> list[Conn]:
     """Read with AnyReader; fall back to the raw scanners on damaged files."""
     from rosbags.highlevel import AnyReaderError
 
@@ -169,12 +132,12 @@ def _read_any(path: Path, options: ParseOptions, collector: TopicCollector,
 
 
 def _read_fallback(path: Path, head: bytes, options: ParseOptions, collector: TopicCollector,
-                   state: _ReadState, source_id: str, reason: str) -> list[_Conn]:
+                   state: ReadState, source_id: str, reason: str) -> list[Conn]:
     """Our record readers, for files rosbags refused or stopped in."""
     if head.startswith(MCAP_MAGIC):
         return _read_mcap_scan([path], options, collector, state, source_id, reason)
     if head.startswith(ROS1_MAGIC):
-        from ductam_logs.parsers.ros1_scan import read_ros1_scan
+        from ductam_logs.parsers.ros.ros1_scan import read_ros1_scan
 
         return read_ros1_scan(path, options, collector, state, source_id, reason)
     if head.startswith(SQLITE_MAGIC):
@@ -191,19 +154,19 @@ def _read_fallback(path: Path, head: bytes, options: ParseOptions, collector: To
 
 
 def _read_with_rosbags(paths: Sequence[Path], options: ParseOptions, collector: TopicCollector,
-                       state: _ReadState, source_id: str, is_dir: bool) -> list[_Conn]:
+                       state: ReadState, source_id: str, is_dir: bool) -> list[Conn]:
     from rosbags.highlevel import AnyReader
 
-    from ductam_logs.parsers.ros_types import typestore
+    from ductam_logs.parsers.ros.typesys import typestore
 
     own = typestore(state.ros_version)
     with AnyReader(list(paths), default_typestore=own) as reader:
         state.storage = _storage_name(reader, paths[0])
         if reader.message_count:
             state.start_ns, state.end_ns = reader.start_time, reader.end_time
-        conns = _merge_conns(_Conn(c.topic, c.msgtype, int(c.msgcount))
+        conns = _merge_conns(Conn(c.topic, c.msgtype, int(c.msgcount))
                              for c in reader.connections)
-        wanted = _wanted(conns, options, collector)
+        wanted = wanted_topics(conns, options, collector)
         selected = [c for c in reader.connections if c.topic in wanted]
         if selected:
             _decode_all(reader, own, selected, collector, state)
@@ -226,7 +189,7 @@ class _Sink(Protocol):
 
 
 def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink,
-                state: _ReadState) -> None:
+                state: ReadState) -> None:
     """Deserialize and collect every message of ``selected`` connections."""
     ros1 = state.ros_version == 1
     own_deser = own.deserialize_ros1 if ros1 else own.deserialize_cdr
@@ -253,17 +216,17 @@ def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink
         collector.add(conn.topic, conn.msgtype, spec, msg, int(log_ns))
 
 
-def _merge_conns(conns: Iterable[_Conn]) -> list[_Conn]:
+def _merge_conns(conns: Iterable[Conn]) -> list[Conn]:
     """One entry per topic (several connections of a topic are summed)."""
-    by_topic: dict[str, _Conn] = {}
+    by_topic: dict[str, Conn] = {}
     for c in conns:
         have = by_topic.get(c.topic)
-        by_topic[c.topic] = c if have is None else _Conn(c.topic, have.msgtype,
+        by_topic[c.topic] = c if have is None else Conn(c.topic, have.msgtype,
                                                           have.announced + c.announced)
     return list(by_topic.values())
 
 
-def _compare_counts(conns: Sequence[_Conn], wanted: set[str], state: _ReadState,
+def _compare_counts(conns: Sequence[Conn], wanted: set[str], state: ReadState,
                     source_id: str, where: str) -> None:
     short = [(c.topic, c.announced, state.read[c.topic]) for c in conns
              if c.topic in wanted and state.read[c.topic] < c.announced]
@@ -276,7 +239,7 @@ def _compare_counts(conns: Sequence[_Conn], wanted: set[str], state: _ReadState,
 
 
 def _recover_directory(path: Path, options: ParseOptions, collector: TopicCollector,
-                       state: _ReadState, source_id: str, lost: dict[str, int]) -> None:
+                       state: ReadState, source_id: str, lost: dict[str, int]) -> None:
     """Re-read the storage files of a bag directory for the topics that came up short.
 
     rosbags matches each storage channel to a metadata.yaml topic by name, type and QoS; a
@@ -284,7 +247,7 @@ def _recover_directory(path: Path, options: ParseOptions, collector: TopicCollec
     """
     from rosbags.highlevel import AnyReader
 
-    from ductam_logs.parsers.ros_types import typestore
+    from ductam_logs.parsers.ros.typesys import typestore
 
     files = sorted([*path.glob("*.mcap"), *path.glob("*.db3")])
     missing = sum(lost.values())
@@ -328,7 +291,7 @@ class _Rebase:
     """Sink used while re-reading short topics: the first pass's rows of a topic are dropped
     (and its count reset) when the direct read delivers its first message of that topic."""
 
-    def __init__(self, collector: TopicCollector, state: _ReadState) -> None:
+    def __init__(self, collector: TopicCollector, state: ReadState) -> None:
         self._c = collector
         self._state = state
         self._reset: set[str] = set()
@@ -372,12 +335,12 @@ def _metadata_total(path: Path) -> int | None:
 
 # ---------------------------------------------------------------------------- damaged MCAP
 def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: TopicCollector,
-                    state: _ReadState, source_id: str, reason: str,
-                    announced: int | None = None) -> list[_Conn]:
+                    state: ReadState, source_id: str, reason: str,
+                    announced: int | None = None) -> list[Conn]:
     """Read ROS 2 MCAP files record by record (rosbags refused them: damaged)."""
-    from ductam_logs.parsers.ros_types import typestore
+    from ductam_logs.parsers.ros.typesys import typestore
 
-    conns: list[_Conn] = []
+    conns: list[Conn] = []
     total_read = 0
     for f in files:
         try:
@@ -389,11 +352,11 @@ def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: Top
         state.storage = state.storage or "ros2 mcap (read record by record)"
         counts = Counter(m.channel_id for m in scan.messages)
         file_conns = _merge_conns(
-            _Conn(ch.topic, scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas
+            Conn(ch.topic, scan.schemas[ch.schema_id].name if ch.schema_id in scan.schemas
                   else "", (scan.announced or {}).get(cid, counts[cid]))
             for cid, ch in scan.channels.items())
         conns.extend(file_conns)
-        wanted = _wanted(file_conns, options, collector)
+        wanted = wanted_topics(file_conns, options, collector)
         for m in sorted(scan.messages, key=lambda m: m.log_time):
             ch = scan.channels.get(m.channel_id)
             if ch is None or ch.topic not in wanted:
@@ -431,17 +394,17 @@ def _read_mcap_scan(files: Sequence[Path], options: ParseOptions, collector: Top
 
 
 def _read_sqlite_scan(files: Sequence[Path], options: ParseOptions,
-                      collector: TopicCollector, state: _ReadState, source_id: str, reason: str,
-                      announced: int | None = None) -> list[_Conn]:
+                      collector: TopicCollector, state: ReadState, source_id: str, reason: str,
+                      announced: int | None = None) -> list[Conn]:
     """Read ROS 2 ``.db3`` files block by block (rosbags refused or stopped: damaged)."""
     import sqlite3
 
     from rosbags.typesys import get_types_from_msg
 
-    from ductam_logs.parsers.ros_types import typestore
-    from ductam_logs.parsers.sqlite_scan import scan_sqlite
+    from ductam_logs.parsers.ros.sqlite_scan import scan_sqlite
+    from ductam_logs.parsers.ros.typesys import typestore
 
-    conns: list[_Conn] = []
+    conns: list[Conn] = []
     total = 0
     for f in files:
         try:
@@ -456,10 +419,10 @@ def _read_sqlite_scan(files: Sequence[Path], options: ParseOptions,
                 continue
         state.storage = "ros2 sqlite3 (read block by block)"
         counts = Counter(t for t, _, _ in scan.messages)
-        file_conns = _merge_conns(_Conn(name, typ, counts[tid])
+        file_conns = _merge_conns(Conn(name, typ, counts[tid])
                                   for tid, (name, typ) in scan.topics.items())
         conns.extend(file_conns)
-        wanted = _wanted(file_conns, options, collector)
+        wanted = wanted_topics(file_conns, options, collector)
         for tid, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):
             name, typ = scan.topics.get(tid, ("", ""))
             spec = spec_for(typ)
@@ -498,14 +461,14 @@ def _read_sqlite_scan(files: Sequence[Path], options: ParseOptions,
 
 
 def _register_schemas(store: Any, scan: McapScan) -> None:
-    from ductam_logs.parsers.ros_types import register_msg_texts
+    from ductam_logs.parsers.ros.typesys import register_msg_texts
 
     register_msg_texts(store, ((sc.name, sc.data.decode("utf-8", "replace"))
                                for sc in scan.schemas.values() if sc.encoding == "ros2msg"))
 
 
 # ---------------------------------------------------------------------------- reporting
-def _unread_issues(conns: Sequence[_Conn], source_id: str,
+def _unread_issues(conns: Sequence[Conn], source_id: str,
                    options: ParseOptions) -> Iterator[DataQualityIssue]:
     unread = [c for c in conns if spec_for(c.msgtype) is None]
     if unread:
@@ -523,7 +486,7 @@ def _unread_issues(conns: Sequence[_Conn], source_id: str,
                                    f"topics asked for but not in the bag: {', '.join(absent)}")
 
 
-def _details(state: _ReadState, conns: Sequence[_Conn]) -> dict[str, str]:
+def _details(state: ReadState, conns: Sequence[Conn]) -> dict[str, str]:
     details = {
         "storage": state.storage,
         "ros_version": str(state.ros_version),

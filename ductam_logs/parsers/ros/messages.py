@@ -1,6 +1,6 @@
 """ROS messages to trial streams: one :class:`MessageSpec` per message type we read.
 
-The bag parser (:mod:`ductam_logs.parsers.rosbag`) and the JSON MCAP parser share these specs.
+The bag parser (:mod:`ductam_logs.parsers.ros.bag`) and the JSON MCAP parser share these specs.
 A spec turns one decoded message (attribute access, as rosbags deserializes it) into rows:
 ``(group, header_stamp_ns, values)``; ``group`` is the TF child frame ("" otherwise),
 ``header_stamp_ns`` is -1 for messages without a header. Rows are collected per topic and group
@@ -138,7 +138,7 @@ class MessageSpec:
 
     Attributes:
         typename: normalized ROS 2 style name, e.g. ``geometry_msgs/msg/PoseStamped``.
-        role: how the body is named (see :func:`ductam_logs.parsers.rosbag` docs).
+        role: how the body is named (see :func:`ductam_logs.parsers.ros.bag` docs).
         rows: one message to rows ``(group, header_stamp_ns or -1, values)``.
         build: all rows' values of one group, the context and the topic -> streams.
     """

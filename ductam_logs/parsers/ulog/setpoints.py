@@ -19,8 +19,8 @@ import numpy.typing as npt
 from ductam_logs.model.frames import euler_zyx_from_quat, quat_from_euler_zyx
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind
-from ductam_logs.parsers.ulog_motion import attitude_columns
-from ductam_logs.parsers.ulog_topics import Built, TopicTable, ULogContext
+from ductam_logs.parsers.ulog.motion import attitude_columns
+from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = ["build_attitude_reference", "build_reference", "trial_yaw"]
 

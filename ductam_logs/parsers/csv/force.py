@@ -57,7 +57,7 @@ from ductam_logs.model.trial import (
     Stream,
 )
 from ductam_logs.parsers.base import ParseOptions, source_id_for
-from ductam_logs.parsers.csv_common import (
+from ductam_logs.parsers.csv.common import (
     gap_issue,
     head_text,
     line_cells,

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.model.schema import StreamKind
-from ductam_logs.parsers.ulog_topics import Built, TopicTable, ULogContext
+from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = ["LoggedText", "build_events", "level_name"]
 

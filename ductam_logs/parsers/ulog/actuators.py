@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind
-from ductam_logs.parsers.ulog_topics import Built, TopicTable, ULogContext
+from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = ["build_actuator_motors", "build_actuator_outputs", "build_rpm", "esc_array_size"]
 

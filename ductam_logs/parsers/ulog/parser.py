@@ -42,23 +42,23 @@ from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, source_id_for
-from ductam_logs.parsers.ulog_actuators import (
+from ductam_logs.parsers.ulog.actuators import (
     build_actuator_motors,
     build_actuator_outputs,
     build_rpm,
 )
-from ductam_logs.parsers.ulog_events import LoggedText, build_events
-from ductam_logs.parsers.ulog_motion import (
+from ductam_logs.parsers.ulog.events import LoggedText, build_events
+from ductam_logs.parsers.ulog.motion import (
     build_acceleration,
     build_angular_velocity,
     build_attitude,
     build_odometry,
     build_position,
 )
-from ductam_logs.parsers.ulog_quality import file_issues
-from ductam_logs.parsers.ulog_read import ULogRead, has_ulog_magic, read_ulog
-from ductam_logs.parsers.ulog_setpoints import build_attitude_reference, build_reference
-from ductam_logs.parsers.ulog_topics import Built, TopicTable, ULogContext
+from ductam_logs.parsers.ulog.quality import file_issues
+from ductam_logs.parsers.ulog.read import ULogRead, has_ulog_magic, read_ulog
+from ductam_logs.parsers.ulog.setpoints import build_attitude_reference, build_reference
+from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = ["DEFAULT_FRAME", "ULOG_TOPICS", "ULogParser"]
 

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from ductam_logs.model.trial import DataQualityIssue, IssueKind
-from ductam_logs.parsers.ulog_read import ULogRead
-from ductam_logs.parsers.ulog_topics import ULogContext
+from ductam_logs.parsers.ulog.read import ULogRead
+from ductam_logs.parsers.ulog.topics import ULogContext
 
 __all__ = ["file_issues"]
 

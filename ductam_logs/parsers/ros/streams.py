@@ -19,7 +19,7 @@ Body names (``ParseOptions.bodies`` maps source names to trial bodies and always
 2. a pose topic (PoseStamped, PoseWithCovarianceStamped, Odometry) or a force topic
    (WrenchStamped) is looked up in ``bodies`` by topic, (Odometry: then by child frame,) then by
    its derived name, the last topic segment that is not generic
-   (:func:`~ductam_logs.parsers.ros_messages.topic_body_name`:
+   (:func:`~ductam_logs.parsers.ros.messages.topic_body_name`:
    ``/vrpn_client_node/<Subject>/pose`` -> ``<Subject>``, ``/rig/wrench`` -> ``rig``);
 3. a TF child frame (``/tf``, ``/tf_static``, TransformStamped) is looked up by frame name;
    every child frame becomes a body, unless ``bodies`` names some child frames (then only
@@ -42,7 +42,7 @@ from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import VEHICLE, Clock, DataQualityIssue, IssueKind, Stream
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.ros_messages import (
+from ductam_logs.parsers.ros.messages import (
     ConvertContext,
     MessageSpec,
     topic_body_name,

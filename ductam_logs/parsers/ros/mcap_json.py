@@ -1,6 +1,6 @@
 """Non-ROS MCAP: files whose header profile is not ``ros2``, with JSON-encoded channels.
 
-Read with the ``mcap`` package's record reader (:mod:`ductam_logs.parsers.mcap_scan`), so a
+Read with the ``mcap`` package's record reader (:mod:`ductam_logs.parsers.ros.mcap_scan`), so a
 truncated or corrupted file keeps what precedes the damage. Channels with
 ``message_encoding == "json"`` are decoded with :func:`json.loads`; their schema name says what
 they are:
@@ -12,10 +12,10 @@ they are:
   (like ROS TF). Time: the message's ``timestamp`` (``sec`` / ``nsec``).
 * ROS type names (``geometry_msgs/msg/PoseStamped``, ``mavros_msgs/msg/ESCStatus``, ...) as JSON
   (e.g. from a bridge), or as ``cdr`` with ``ros2msg`` schemas in a file whose profile is not
-  ``ros2``: read with the same conversions as bags (:mod:`ductam_logs.parsers.ros_messages`).
+  ``ros2``: read with the same conversions as bags (:mod:`ductam_logs.parsers.ros.messages`).
 
 Other encodings (protobuf, flatbuffer, cdr) and unknown schemas are counted and listed (OTHER).
-Time and body naming follow :mod:`ductam_logs.parsers.ros_streams` (``timestamp`` plays the
+Time and body naming follow :mod:`ductam_logs.parsers.ros.streams` (``timestamp`` plays the
 header stamp's role; a zero or missing one falls back to the log time).
 """
 
@@ -31,8 +31,8 @@ from typing import Any
 from ductam_logs.errors import ParseError
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
-from ductam_logs.parsers.mcap_scan import MCAP_MAGIC, damage_issues, mcap_profile, scan_mcap
-from ductam_logs.parsers.ros_messages import (
+from ductam_logs.parsers.ros.mcap_scan import MCAP_MAGIC, damage_issues, mcap_profile, scan_mcap
+from ductam_logs.parsers.ros.messages import (
     BuildResult,
     ConvertContext,
     MessageSpec,
@@ -40,7 +40,7 @@ from ductam_logs.parsers.ros_messages import (
     build_pose,
     spec_for,
 )
-from ductam_logs.parsers.ros_streams import TopicCollector, context_for
+from ductam_logs.parsers.ros.streams import TopicCollector, context_for
 
 __all__ = ["FOXGLOVE_SPECS", "JsonObject", "McapJsonParser"]
 
@@ -237,7 +237,7 @@ class McapJsonParser:
 
 def _cdr_store(scan: Any) -> Any:
     """A ROS 2 typestore with the file's ``ros2msg`` schemas (for cdr channels)."""
-    from ductam_logs.parsers.ros_types import register_msg_texts, typestore
+    from ductam_logs.parsers.ros.typesys import register_msg_texts, typestore
 
     store = typestore(2)
     register_msg_texts(store, ((sc.name, sc.data.decode("utf-8", "replace"))

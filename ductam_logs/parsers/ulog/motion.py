@@ -16,7 +16,7 @@ import numpy.typing as npt
 from ductam_logs.model.frames import euler_zyx_from_quat, matrix_from_quat
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind
-from ductam_logs.parsers.ulog_topics import Built, TopicTable, ULogContext
+from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = [
     "attitude_columns",

@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING, Any
 from ductam_logs.errors import ParseError
 from ductam_logs.model.trial import DataQualityIssue, IssueKind
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.ros_messages import base_type, spec_for
+from ductam_logs.parsers.ros.bag_state import Conn, ReadState, wanted_topics
+from ductam_logs.parsers.ros.messages import base_type, spec_for
 
 if TYPE_CHECKING:
-    from ductam_logs.parsers.ros_streams import TopicCollector
-    from ductam_logs.parsers.rosbag import _Conn, _ReadState
+    from ductam_logs.parsers.ros.streams import TopicCollector
 
 __all__ = ["Ros1Scan", "read_ros1_scan", "scan_ros1"]
 
@@ -167,12 +167,11 @@ def scan_ros1(path: Path) -> Ros1Scan:
 
 
 def read_ros1_scan(path: Path, options: ParseOptions, collector: TopicCollector,
-                   state: _ReadState, source_id: str, reason: str) -> list[_Conn]:
+                   state: ReadState, source_id: str, reason: str) -> list[Conn]:
     """Collect the messages of a damaged ROS 1 bag (rosbags refused it with ``reason``)."""
     from rosbags.typesys import get_types_from_msg
 
-    from ductam_logs.parsers.ros_types import typestore
-    from ductam_logs.parsers.rosbag import _Conn, _wanted
+    from ductam_logs.parsers.ros.typesys import typestore
 
     try:
         scan = scan_ros1(path)
@@ -189,13 +188,13 @@ def read_ros1_scan(path: Path, options: ParseOptions, collector: TopicCollector,
                 continue
     state.storage = "ros1 bag (read record by record)"
     counts = Counter(conn for conn, _, _ in scan.messages)
-    by_topic: dict[str, _Conn] = {}
+    by_topic: dict[str, Conn] = {}
     for cid, c in scan.connections.items():
         have = by_topic.get(c.topic)
         n = counts[cid] + (have.announced if have else 0)
-        by_topic[c.topic] = _Conn(c.topic, base_type(c.msgtype), n)
+        by_topic[c.topic] = Conn(c.topic, base_type(c.msgtype), n)
     conns = list(by_topic.values())
-    wanted = _wanted(conns, options, collector)
+    wanted = wanted_topics(conns, options, collector)
     for cid, t_ns, raw in sorted(scan.messages, key=lambda m: m[1]):
         mc = scan.connections.get(cid)
         if mc is None or mc.topic not in wanted:
