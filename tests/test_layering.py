@@ -48,6 +48,8 @@ class ProjectImport:
     module: str
     line: int
     target: str
+    #: the names of ``from target import a, b`` (maybe submodules of ``target``); else empty
+    names: tuple[str, ...] = ()
 
 
 def module_name(path: Path) -> str:
@@ -86,9 +88,9 @@ def project_imports(source: str, module: str, is_package: bool = False) -> list[
     package = module if is_package else module.rpartition(".")[0]
     found: list[ProjectImport] = []
 
-    def add(node: ast.AST, target: str) -> None:
+    def add(node: ast.AST, target: str, names: tuple[str, ...] = ()) -> None:
         if target == ROOT or target.startswith(ROOT + "."):
-            found.append(ProjectImport(module, getattr(node, "lineno", 0), target))
+            found.append(ProjectImport(module, getattr(node, "lineno", 0), target, names))
 
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
@@ -109,7 +111,7 @@ def project_imports(source: str, module: str, is_package: bool = False) -> list[
                 for alias in node.names:
                     add(node, f"{base}.{alias.name}")
             else:
-                add(node, base)
+                add(node, base, tuple(alias.name for alias in node.names))
         elif isinstance(node, ast.Call) and _is_dynamic_import(node) and node.args:
             prefix = _literal_prefix(node.args[0])
             if prefix is not None:
@@ -143,6 +145,77 @@ def _all_imports() -> list[ProjectImport]:
     return out
 
 
+#: TEMPORARY: the two import circles other helpers of issue 8 are removing
+#: (model/trial.py <-> model/storage.py by shape-model, reports/content.py <->
+#: reports/metrics_bridge.py by shape-up). Delete this allow-list when both have landed: from
+#: then on every circle fails :func:`test_no_import_cycles`.
+KNOWN_CYCLES_TO_REMOVE: frozenset[frozenset[str]] = frozenset({
+    frozenset({"ductam_logs.model.trial", "ductam_logs.model.storage"}),
+    frozenset({"ductam_logs.reports.content", "ductam_logs.reports.metrics_bridge"}),
+})
+
+
+def _resolve(target: str, names: tuple[str, ...], modules: frozenset[str]) -> set[str]:
+    """The package modules an import runs: ``from pkg import sub`` is ``pkg.sub`` when that is a
+    module (else ``pkg`` itself); a name that is no module resolves to its nearest package."""
+    found = {f"{target}.{n}" for n in names if f"{target}.{n}" in modules}
+    if not names or len(found) < len(names):
+        base = target
+        while base not in modules and "." in base:
+            base = base.rpartition(".")[0]
+        if base in modules:
+            found.add(base)
+    return found
+
+
+def import_graph(imports: list[ProjectImport], modules: frozenset[str]) -> dict[str, set[str]]:
+    """Module -> the package modules it imports (module-level, lazy and type-checking alike).
+
+    A module naming itself is no edge: that is a package loading ``f"{itself}.{name}"``, a
+    submodule chosen at run time (``sim.scenarios``), which the literal prefix cannot tell apart.
+    """
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for i in imports:
+        graph.setdefault(i.module, set()).update(_resolve(i.target, i.names, modules) - {i.module})
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
+    """The strongly connected components of ``graph`` with two or more modules, i.e. modules that
+    reach each other through imports (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    cycles: list[frozenset[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component: set[str] = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(frozenset(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return cycles
+
+
 # --------------------------------------------------------------------------- the real package
 def test_every_module_belongs_to_a_known_layer() -> None:
     unknown = sorted({m for m, _ in _package_modules()
@@ -168,6 +241,18 @@ def test_reports_layer_never_loads_files_itself() -> None:
            if layer_of(i.module) == "reports"
            and (i.target == ROOT or i.target.startswith(forbidden))]
     assert bad == []
+
+
+def test_no_import_cycles() -> None:
+    """No circle anywhere in the package, whatever kind of import closes it."""
+    modules = frozenset(m for m, _ in _package_modules())
+    graph = import_graph(_all_imports(), modules)
+    # the graph sees lazy imports and resolves ``from package import submodule``
+    assert "ductam_logs.parsers.ros.ros1_scan" in graph["ductam_logs.parsers.ros.bag"]  # lazy
+    assert "ductam_logs.parsers.loader" in graph[ROOT]
+    cycles = import_cycles(graph)
+    unexpected = sorted(sorted(c) for c in cycles if c not in KNOWN_CYCLES_TO_REMOVE)
+    assert unexpected == [], f"import cycles: {unexpected}"
 
 
 # --------------------------------------------------------------------------- the checker itself
@@ -216,3 +301,36 @@ def test_relative_imports_resolve_from_the_package() -> None:
     assert [i.target for i in got] == ["ductam_logs.reports.content", "ductam_logs.errors"]
     got = project_imports("from .html import x\n", "ductam_logs.reports", is_package=True)
     assert [i.target for i in got] == ["ductam_logs.reports.html"]
+
+
+def _graph_of(sources: dict[str, str]) -> dict[str, set[str]]:
+    modules = frozenset(sources)
+    imports = [i for m, src in sources.items() for i in project_imports(src, m)]
+    return import_graph(imports, modules)
+
+
+@pytest.mark.parametrize("sources", [
+    {"ductam_logs.parsers.a": "from ductam_logs.parsers.b import x\n",
+     "ductam_logs.parsers.b": "from ductam_logs.parsers.a import y\n"},
+    {"ductam_logs.parsers.a": "from ductam_logs.parsers.b import x\n",       # lazy import
+     "ductam_logs.parsers.b": "def f():\n    from ductam_logs.parsers.a import y\n"},
+    {"ductam_logs.parsers.a": "from . import b\n",                          # via the package
+     "ductam_logs.parsers.b": "from .c import z\n",
+     "ductam_logs.parsers.c": "import ductam_logs.parsers.a\n"},
+])
+def test_cycle_checker_finds_circles(sources: dict[str, str]) -> None:
+    assert import_cycles(_graph_of(sources)) == [frozenset(sources)]
+
+
+def test_cycle_checker_accepts_a_shared_module_and_names_from_a_package() -> None:
+    sources = {
+        "ductam_logs.parsers.ros.bag": "from ductam_logs.parsers.ros.state import Conn\n"
+                                       "def f():\n    from .scan import read\n",
+        "ductam_logs.parsers.ros.scan": "from ductam_logs.parsers.ros.state import Conn\n",
+        "ductam_logs.parsers.ros.state": "from ductam_logs.parsers import ParseOptions\n",
+        "ductam_logs.parsers": "from ductam_logs.parsers.base import ParseOptions\n",
+        "ductam_logs.parsers.base": "",
+    }
+    graph = _graph_of(sources)
+    assert graph["ductam_logs.parsers.ros.state"] == {"ductam_logs.parsers"}
+    assert import_cycles(graph) == []
