@@ -34,6 +34,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     # parsers.ros.typesys: the ROS message definitions shared by the parsers and the writers
     "sim": frozenset({"errors", "model", "sim", "parsers.ros.typesys"}),
     "reports": frozenset({"errors", "model", "metrics", "reports"}),
+    "export": frozenset({"errors", "model", "metrics", "export"}),
 }
 #: Orchestration above the layers: may import anything.
 UNRESTRICTED = frozenset({"experiments", "campaign", "cli"})

@@ -1,0 +1,71 @@
+"""``ductam-report export TRIAL... --to FORMAT[,FORMAT...] --out DIR``: trials to other tools."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+EXAMPLES = """\
+examples:
+  ductam-report export trials/figure8-duct-s0 --to tum --out exports/
+  ductam-report export trials/* --to tum,csv,mcap,parquet --out exports/
+  ductam-report export flight.ulg --to csv --rate 50 --out exports/
+
+formats (docs/export.md):
+  tum      OUT/<trial>.<body>.tum and OUT/<trial>.reference.tum: 'timestamp tx ty tz qx qy qz qw'
+           (quaternion w LAST), for evo (evo_ape tum OUT/x.reference.tum OUT/x.vehicle.tum)
+  csv      OUT/<trial>.csv on one uniform time axis (--rate) and OUT/<trial>.columns.csv
+  mcap     OUT/<trial>.mcap with Foxglove schemas (needs: pip install 'ductam-logs[foxglove]')
+  parquet  OUT/trial=<trial>/stream=<kind>.<body>/source=<source>/part-0.parquet (hive layout)
+
+The sources' clocks are aligned first, as 'metrics' does (--no-align skips it).
+
+exit codes: 0 exported (warnings on stderr); 2 bad arguments or a trial could not be read.
+"""
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "export", help="export trials to TUM, CSV, MCAP (Foxglove) or Parquet",
+        description="Write each trial in the formats evo, spreadsheets / PlotJuggler, Foxglove "
+                    "and pandas / DuckDB read.",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("trials", nargs="+", metavar="TRIAL",
+                   help="trial directory, trial.toml or a bare log file")
+    p.add_argument("--to", required=True, metavar="FORMAT[,FORMAT...]",
+                   help="tum, csv, mcap, parquet (comma-separated)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created)")
+    p.add_argument("--rate", type=float, default=100.0, metavar="HZ",
+                   help="rate of the CSV time axis (default: 100 Hz)")
+    p.add_argument("--max-gap", type=float, default=0.2, metavar="S",
+                   help="no interpolation across samples further apart (default: 0.2 s)")
+    p.add_argument("--position", choices=("auto", "mocap", "flight_log", "onboard"),
+                   default="auto", help="vehicle position stream of the pose (default: auto)")
+    p.add_argument("--no-align", action="store_true", help="do not align the sources' clocks")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import ductam_logs
+    from ductam_logs.errors import UsageError
+    from ductam_logs.export import ExportOptions, export_trial, parse_formats
+
+    formats = parse_formats(args.to)
+    options = ExportOptions(align=not args.no_align, position=args.position,
+                            csv_rate_hz=args.rate, max_gap_s=args.max_gap)
+    trials = [ductam_logs.load(path) for path in args.trials]
+    seen: dict[str, str] = {}
+    for path, trial in zip(args.trials, trials, strict=True):
+        if trial.meta.name in seen:
+            raise UsageError(path, f"trial name {trial.meta.name!r} is also the name of "
+                             f"{seen[trial.meta.name]}: their exports would overwrite each other")
+        seen[trial.meta.name] = path
+    for trial in trials:
+        result = export_trial(trial, formats, args.out, options)
+        for line in result.warnings:
+            print(f"warning: {line}", file=sys.stderr)
+        if not args.quiet:
+            print(f"{result.trial}: {len(result.files)} file(s) "
+                  f"({', '.join(f.format.value for f in result.formats)}) in {args.out}")
+    return 0
