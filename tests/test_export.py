@@ -101,9 +101,9 @@ def test_tum_default_pose_is_the_aligned_mocap(duct_trial: Trial, tmp_path: Path
     traj = file_interface.read_tum_trajectory_file(str(tmp_path / f"{name}.vehicle.tum"))
     mocap_t = duct_trial.frame("position", source="mocap")["t"].to_numpy()
     np.testing.assert_allclose(traj.timestamps, mocap_t + shift.offset_s, atol=2e-9)
-    # mocap stamps fall between the 50 Hz setpoints: evo pairs each with the nearest setpoint
-    # (within half a step), the tool interpolates the setpoint at the mocap time; the two
-    # RMSEs differ by that association only (measured here: well under 1 %)
+    # 100 Hz mocap against 50 Hz setpoints: evo pairs each setpoint with its nearest mocap pose
+    # (one to one: about half the mocap poses), the tool compares every mocap pose with the
+    # setpoint interpolated at its time; same data, other pairs (2e-4 relative on 31 s)
     evo_rmse = _evo_ape_rmse(tmp_path / f"{name}.reference.tum",
                              tmp_path / f"{name}.vehicle.tum", m.window, max_diff=0.0101)
     assert evo_rmse == pytest.approx(m.tracking.error_3d.rmse_m, rel=0.02)

@@ -6,6 +6,7 @@ numeric streams (default 100 Hz; multiples of the step, so a 100 Hz source on a 
 its values exactly). Every numeric column of every numeric stream (not ``markers``, which are
 long format, and not ``events``, which are text: both are in the MCAP and Parquet exports) is
 resampled onto it under the rule of :mod:`ductam_logs.export.resample`; no value -> empty cell.
+Numbers are written by pyarrow in the shortest form that reads back to the same float64.
 
 Column names: ``<body>/<kind>/<source>/<column>_<frame>_<unit>`` (frame and unit left out when
 they do not apply), e.g. ``vehicle/position/mocap/x_W_m``, ``vehicle/attitude/fcu/qw_B2W``,
@@ -25,6 +26,8 @@ from types import MappingProxyType
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
+import pyarrow as pa
+import pyarrow.csv as pa_csv
 
 from ductam_logs.export._atomic import write_atomic
 from ductam_logs.export.base import ExportFormat, FormatResult, safe_name, stream_keys
@@ -82,6 +85,7 @@ def csv_columns(stream: Stream, key: str) -> tuple[CsvColumn, ...]:
         frame = _frame(stream.kind, col.name)
         suffix = "".join(f"_{p}" for p in (frame, _UNITS.get(col.unit, col.unit)) if p)
         name = f"{stream.body or 'trial'}/{stream.kind.value}/{key}/{col.name}{suffix}"
+        name = name.replace(",", "_").replace('"', "_").replace("\n", "_")
         out.append(CsvColumn(name, col.unit, frame, stream.body, stream.kind.value,
                              stream.source, stream.topic, col.doc))
     return tuple(out)
@@ -125,12 +129,17 @@ def write_csv(prepared: PreparedTrial, out_dir: Path, rate_hz: float,
     for stream, key in zip(streams, stream_keys(streams), strict=True):
         columns.extend(csv_columns(stream, key))
         data.extend(_resampled(stream, grid, max_gap_s))
-    frame = pd.DataFrame(np.column_stack(data) if data else np.zeros((0, 1)),
-                         columns=[c.name for c in columns], copy=False)
+    names = [c.name for c in columns]
+    table = pa.table([pa.array(col, from_pandas=True) for col in data], names=names)
     base = safe_name(trial.meta.name)
     path = out_dir / f"{base}.csv"
-    write_atomic(path, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.10g",
-                                                na_rep=""))
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as fh:   # header unquoted (names hold no comma or quote)
+            fh.write((",".join(names) + "\n").encode("utf-8"))
+            pa_csv.write_csv(table, fh, pa_csv.WriteOptions(include_header=False))
+
+    write_atomic(path, write)
     doc = pd.DataFrame([vars(c) for c in columns])
     doc_path = write_atomic(out_dir / f"{base}.columns.csv",
                             lambda tmp: doc.to_csv(tmp, index=False))

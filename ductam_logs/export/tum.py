@@ -1,6 +1,7 @@
 """TUM trajectory files: ``DIR/<trial>.<body>.tum`` per body and ``DIR/<trial>.reference.tum``.
 
-One line per pose, ``timestamp tx ty tz qx qy qz qw``, space separated: the trial clock in s,
+One line per pose, ``timestamp tx ty tz qx qy qz qw``, space separated: the trial clock in s
+(17 significant digits, the exact float, so a time window cuts the same samples as the tool's),
 the world (z up) position in m and the body-to-world unit quaternion with **w last** (TUM's
 order; the trial model stores w first). Lines starting with ``#`` are comments (evo skips
 them). Poses as :mod:`ductam_logs.export.poses` builds them.
@@ -20,7 +21,7 @@ from ductam_logs.export.prepare import PreparedTrial
 
 __all__ = ["write_tum"]
 
-_FMT = "%.9f %.9f %.9f %.9f %.10f %.10f %.10f %.10f"
+_FMT = "%.17g %.9f %.9f %.9f %.10f %.10f %.10f %.10f"
 
 
 def _write(path: Path, track: PoseTrack, trial_name: str) -> Path:
