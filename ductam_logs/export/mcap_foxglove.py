@@ -84,25 +84,36 @@ def _json_schema(stream: Stream) -> dict[str, Any]:
     return {"type": "object", "title": f"ductam.{stream.kind.value}", "properties": props}
 
 
+def _json_lines(stream: Stream) -> list[bytes]:
+    """One JSON object per sample: every column of the schema with a value (NaN left out;
+    columns without any value left out); floats as their shortest round-trip repr."""
+    keys: list[str] = []
+    cols: list[list[str]] = []
+    for col in COLUMNS[stream.kind]:
+        if col.is_text:
+            vals = [json.dumps("" if pd.isna(v) else str(v))
+                    for v in stream.data[col.name].astype(object)]
+        else:
+            a = stream.data[col.name].to_numpy(np.float64)
+            fin = np.isfinite(a)
+            if not fin.any():
+                continue
+            vals = [repr(v) if f else "" for v, f in zip(a.tolist(), fin.tolist(), strict=True)]
+        keys.append(json.dumps(col.name))
+        cols.append(vals)
+    return [("{" + ",".join(f"{k}:{v}" for k, v in zip(keys, row, strict=True) if v)
+             + "}").encode("utf-8") for row in zip(*cols, strict=True)]
+
+
 def _series(fg: Any, ctx: Any, stream: Stream, key: str, origin: int) -> None:
     ch = fg.Channel(f"/{stream.body or 'trial'}/{stream.kind.value}/{key}",
                     schema=_json_schema(stream), context=ctx,
                     metadata={"source": stream.source, "topic": stream.topic,
                               "clock": stream.clock.source_clock,
                               "clock_offset_s": repr(stream.clock.offset_s)})
-    names = [c.name for c in COLUMNS[stream.kind]]
-    text = {c.name for c in COLUMNS[stream.kind] if c.is_text}
-    stamps = _ns(stream.data["t"].to_numpy(np.float64), origin)
-    cols = [stream.data[n].to_numpy(object if n in text else np.float64) for n in names]
-    for i in range(stream.samples):
-        msg: dict[str, Any] = {}
-        for n, c in zip(names, cols, strict=True):
-            v = c[i]
-            if n in text:
-                msg[n] = "" if pd.isna(v) else str(v)
-            elif v == v:  # not NaN
-                msg[n] = float(v)
-        ch.log(json.dumps(msg).encode("utf-8"), log_time=int(stamps[i]))
+    stamps = _ns(stream.data["t"].to_numpy(np.float64), origin).tolist()
+    for line, ns in zip(_json_lines(stream), stamps, strict=True):
+        ch.log(line, log_time=ns)
     ch.close()
 
 
