@@ -334,3 +334,18 @@ def test_cli_exports_two_trials(sim_dirs, tmp_path, capsys) -> None:
         assert (tmp_path / f"{n}.reference.tum").is_file()
         assert (tmp_path / f"trial={n}" / "trial.json").is_file()
         assert f"{n}: " in out
+
+
+def test_cli_lists_a_broken_trial_and_exports_the_others(sim_dirs, tmp_path, capsys) -> None:
+    from ductam_logs.cli.main import main
+
+    junk = tmp_path / "junk.ulg"
+    junk.write_bytes(b"not a log")
+    out = tmp_path / "out"
+    code = main(["export", str(junk), str(sim_dirs[0]), "--to", "tum", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    errors = [line for line in err.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1 and str(junk) in errors[0]
+    assert "Traceback" not in err
+    assert (out / f"{ductam_logs.load(sim_dirs[0]).meta.name}.vehicle.tum").is_file()

@@ -21,7 +21,8 @@ formats (docs/export.md):
 
 The sources' clocks are aligned first, as 'metrics' does (--no-align skips it).
 
-exit codes: 0 exported (warnings on stderr); 2 bad arguments or a trial could not be read.
+exit codes: 0 exported (warnings on stderr); 2 bad arguments, or a trial could not be read or
+written (listed as 'error: PATH: reason'; the other trials are still exported).
 """
 
 
@@ -48,24 +49,30 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import ductam_logs
-    from ductam_logs.errors import UsageError
+    from ductam_logs.errors import DuctamError, UsageError
     from ductam_logs.export import ExportOptions, export_trial, parse_formats
 
     formats = parse_formats(args.to)
     options = ExportOptions(align=not args.no_align, position=args.position,
                             csv_rate_hz=args.rate, max_gap_s=args.max_gap)
-    trials = [ductam_logs.load(path) for path in args.trials]
     seen: dict[str, str] = {}
-    for path, trial in zip(args.trials, trials, strict=True):
-        if trial.meta.name in seen:
-            raise UsageError(path, f"trial name {trial.meta.name!r} is also the name of "
-                             f"{seen[trial.meta.name]}: their exports would overwrite each other")
-        seen[trial.meta.name] = path
-    for trial in trials:
-        result = export_trial(trial, formats, args.out, options)
+    failed = 0
+    for path in args.trials:     # one trial in memory at a time; a bad one does not stop the rest
+        try:
+            trial = ductam_logs.load(path)
+            if trial.meta.name in seen:
+                raise UsageError(path, f"trial name {trial.meta.name!r} is also the name of "
+                                 f"{seen[trial.meta.name]}: not exported (its files would "
+                                 "overwrite those)")
+            seen[trial.meta.name] = path
+            result = export_trial(trial, formats, args.out, options)
+        except DuctamError as err:
+            print(f"error: {err}", file=sys.stderr)
+            failed += 1
+            continue
         for line in result.warnings:
             print(f"warning: {line}", file=sys.stderr)
         if not args.quiet:
             print(f"{result.trial}: {len(result.files)} file(s) "
                   f"({', '.join(f.format.value for f in result.formats)}) in {args.out}")
-    return 0
+    return 2 if failed else 0
