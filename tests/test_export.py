@@ -349,3 +349,15 @@ def test_cli_lists_a_broken_trial_and_exports_the_others(sim_dirs, tmp_path, cap
     assert len(errors) == 1 and str(junk) in errors[0]
     assert "Traceback" not in err
     assert (out / f"{ductam_logs.load(sim_dirs[0]).meta.name}.vehicle.tum").is_file()
+
+
+def test_export_help_states_the_formats_and_quaternion_order(capsys) -> None:
+    from ductam_logs.cli.main import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["export", "--help"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert "examples:" in out and "w LAST" in out
+    for fmt in ("tum", "csv", "mcap", "parquet"):
+        assert f"\n  {fmt} " in out
