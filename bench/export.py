@@ -1,7 +1,7 @@
 """Parquet export benchmark: ``export --to parquet`` against pyarrow writing the same frames.
 
-A 10-minute simulated figure-8 flight (ULog + Vicon CSV + ROS 2 MCAP, written once and cached)
-is loaded once; then, in interleaved runs (so both see the same load),
+A 10-minute simulated figure-8 flight (ULog + Vicon CSV; written once and cached) is loaded
+once; then, in interleaved runs (so both see the same load),
 
 * ours: :func:`ductam_logs.export.export_trial` with ``formats="parquet"`` and the default
   options (clock alignment, hive directories, atomic renames, per-file metadata, trial.json),
@@ -32,14 +32,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def _long_flight(work: Path) -> Path:
-    target = work / "figure8-duct-600s"
+    target = work / "figure8-duct-600s-ulog-csv"
     if (target / "trial.toml").is_file():
         return target
     from ductam_logs.sim import simulate
     from ductam_logs.sim.writers import write_trial
 
     print("simulating a 10-minute figure-8 flight (once; cached) ...", flush=True)
-    return write_trial(simulate("figure8", "duct", seed=0, duration_s=600.0), target)
+    result = simulate("figure8", "duct", seed=0, duration_s=600.0)
+    return write_trial(result, target, formats=("ulog", "csv"))
 
 
 def main() -> int:
