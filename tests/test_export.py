@@ -228,6 +228,7 @@ def test_mcap_reads_back_with_the_same_values(duct_trial: Trial, tmp_path: Path)
     assert tf[5][2].child_frame_id == "vehicle" and tf[5][2].parent_frame_id == "world"
     assert tf[5][2].translation.x == pytest.approx(tum[5, 1], abs=1e-8)
     assert "/reference/pose" in topics
+    assert "/reference/transform" not in {c.topic for c in summary.channels.values()}
     # scalar series: every sample, every finite value
     rpm = duct_trial.frame("rpm", source="fcu")
     series = topics["/vehicle/rpm/fcu"]

@@ -57,7 +57,8 @@ def _ns(t: np.ndarray, origin: int) -> np.ndarray:
 def _poses(fg: Any, ctx: Any, track: PoseTrack, origin: int) -> None:
     m = fg.messages
     pose_ch = fg.channels.PoseInFrameChannel(f"/{track.body}/pose", context=ctx)
-    tf_ch = fg.channels.FrameTransformChannel(f"/{track.body}/transform", context=ctx)
+    tf_ch = (None if track.body == "reference" else
+             fg.channels.FrameTransformChannel(f"/{track.body}/transform", context=ctx))
     stamps = _ns(track.t, origin)
     for i in range(track.samples):
         ns = int(stamps[i])
@@ -67,13 +68,14 @@ def _poses(fg: Any, ctx: Any, track: PoseTrack, origin: int) -> None:
         pose_ch.log(m.PoseInFrame(timestamp=ts, frame_id="world", pose=m.Pose(
             position=m.Vector3(x=x, y=y, z=z),
             orientation=m.Quaternion(x=qx, y=qy, z=qz, w=qw))), log_time=ns)
-        if track.body != "reference":
+        if tf_ch is not None:
             tf_ch.log(m.FrameTransform(
                 timestamp=ts, parent_frame_id="world", child_frame_id=track.body,
                 translation=m.Vector3(x=x, y=y, z=z),
                 rotation=m.Quaternion(x=qx, y=qy, z=qz, w=qw)), log_time=ns)
     pose_ch.close()
-    tf_ch.close()
+    if tf_ch is not None:
+        tf_ch.close()
 
 
 def _json_schema(stream: Stream) -> dict[str, Any]:
