@@ -17,7 +17,8 @@ from ductam_logs import __version__
 from ductam_logs.errors import DuctamError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("inspect", "simulate", "metrics", "check", "report", "campaign", "export", "demo")
+COMMANDS = ("inspect", "simulate", "calibrate", "metrics", "check", "report", "campaign",
+            "export", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

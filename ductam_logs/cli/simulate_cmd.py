@@ -15,6 +15,7 @@ examples:
   ductam-report simulate cart --mode quad --seed 3 --formats ulog,csv
   ductam-report simulate door --mode duct --runs 20 --out mc/door-duct   # Monte-Carlo batch
   ductam-report simulate figure8 --mode quad --set gust_force_std_n=0.3 --set physics_hz=1000
+  ductam-report simulate force-rig --mode duct --params PARAMS.toml   # a calibrated vehicle
 
 scenarios: figure8, force-rig (thrust stand), force-rig-scale (digital scale), cart, door,
 drawer, crate (paper Sec. IV).
@@ -52,6 +53,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a simulator parameter (ductam_logs/sim/params.py), "
                    "e.g. gust_force_std_n=0.3 or controller.kp_xy=2; repeatable")
+    p.add_argument("--params", type=Path, default=None, metavar="PARAMS.toml",
+                   help="fly the vehicle of a PARAMS.toml written by 'calibrate' (its values "
+                   "replace the defaults of ductam_logs/sim/params.py; --set wins over it); "
+                   "trial.toml notes record the file")
     p.set_defaults(func=run)
 
 
@@ -80,7 +85,15 @@ def run(args: argparse.Namespace) -> int:
         raise SimError("--mode", f"unknown mode {args.mode!r}; valid: {', '.join(MODES)}")
     if args.runs < 1:
         raise SimError("--runs", f"must be >= 1, got {args.runs}")
-    overrides = _overrides(args.set)
+    overrides: dict[str, Any] = {}
+    note = ""
+    if args.params is not None:
+        from ductam_logs.sim.params_file import load_params_file
+
+        pf = load_params_file(args.params)
+        overrides.update(pf.overrides())
+        note = pf.provenance()
+    overrides.update(_overrides(args.set))
     if args.duration is not None:
         overrides["duration_s"] = args.duration
     quiet = bool(getattr(args, "quiet", False))
@@ -96,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     if args.runs == 1:
         out = args.out if args.out is not None else Path(name(args.seed))
         result = simulate(args.scenario, args.mode, seed=args.seed, **overrides)
-        write_trial(result, out, formats)
+        write_trial(result, out, formats, note=note)
         if not quiet:
             print(f"{out}: {result.outcome.reason}")
         return 0
@@ -106,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     for run_ in iter_batch(args.scenario, args.mode, seeds, **overrides):
         trial_dir = root / name(run_.result.seed)
-        write_trial(run_.result, trial_dir, formats)
+        write_trial(run_.result, trial_dir, formats, note=note)
         rows.append({"trial": trial_dir.name, **run_.summary})
         if not quiet:
             print(f"{trial_dir}: {run_.result.outcome.reason}")

@@ -150,7 +150,7 @@ def _check_formats(formats: Iterable[str]) -> tuple[str, ...]:
 
 
 def write_trial(result: SimResult, out_dir: Path,
-                formats: Iterable[str] = FORMATS) -> Path:
+                formats: Iterable[str] = FORMATS, note: str = "") -> Path:
     """Write ``result`` as one trial directory ``out_dir`` (created); returns ``out_dir``.
 
     Args:
@@ -158,6 +158,7 @@ def write_trial(result: SimResult, out_dir: Path,
         out_dir: the trial directory itself (``trial.toml`` and the files directly inside).
         formats: any of ``"ulog"``, ``"csv"`` (mocap CSV, plus the rig CSV on rig trials),
             ``"mcap"``; a comma-separated string is accepted too.
+        note: appended to the manifest's ``notes`` (e.g. where the parameters came from).
 
     Raises:
         SimError: an unknown or empty format list (naming the valid ones), or recording data
@@ -179,5 +180,5 @@ def write_trial(result: SimResult, out_dir: Path,
     if "csv" in chosen:
         written.extend(_rigs(result, directory))
     write_ground_truth(result, written, directory)
-    write_manifest(result, written, directory)
+    write_manifest(result, written, directory, note)
     return directory

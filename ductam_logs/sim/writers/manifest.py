@@ -64,11 +64,13 @@ def _setup_lines(result: SimResult) -> list[str]:
     return ["", "[setup]", *(f"{_key(k)} = {v!r}" for k, v in values.items())] if values else []
 
 
-def manifest_text(result: SimResult, files: Sequence[WrittenFile]) -> str:
-    """The ``trial.toml`` text for ``files`` of ``result``."""
+def manifest_text(result: SimResult, files: Sequence[WrittenFile], note: str = "") -> str:
+    """The ``trial.toml`` text for ``files`` of ``result`` (``note`` appended to ``notes``)."""
     meta = result.truth.meta
     objects = list(meta.objects)
     notes = f"simulated: scenario {result.scenario}, mode {result.mode.value}, seed {result.seed}"
+    if note:
+        notes += f"; {note}"
     lines = [
         f"# written by ductam-logs {__version__} (simulated trial; true clock offsets are in",
         "# ground_truth.json, not here)",
@@ -96,6 +98,7 @@ def manifest_text(result: SimResult, files: Sequence[WrittenFile]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_manifest(result: SimResult, files: Sequence[WrittenFile], directory: Path) -> Path:
+def write_manifest(result: SimResult, files: Sequence[WrittenFile], directory: Path,
+                   note: str = "") -> Path:
     """Write ``directory/trial.toml`` atomically; returns its path."""
-    return write_text_atomic(Path(directory) / MANIFEST_FILE, manifest_text(result, files))
+    return write_text_atomic(Path(directory) / MANIFEST_FILE, manifest_text(result, files, note))
