@@ -9,6 +9,7 @@ See docs/calibration.md.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -16,11 +17,14 @@ import numpy as np
 
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.calibration.bootstrap import DEFAULT_REPLICATES
-from ductam_logs.metrics.calibration.estimate import Estimate, combine
+from ductam_logs.metrics.calibration.estimate import Estimate, combine, with_type_b
 from ductam_logs.metrics.calibration.hover import HoverFit, fit_hover
 from ductam_logs.metrics.calibration.rig import fit_rig, rig_force_stream
 from ductam_logs.metrics.calibration.spool import fit_spool
 from ductam_logs.model.trial import Task, Trial
+
+#: Accelerometer bias allowed for in k_r / m, m/s^2 (uniform +-; a calibrated MEMS IMU).
+ACCEL_BIAS_M_S2 = 0.05
 
 __all__ = ["Calibration", "CalibrationInput", "Estimate", "FitNote", "calibrate"]
 
@@ -71,7 +75,10 @@ def _ratio_estimate(fits: Sequence[tuple[str, HoverFit]]) -> Estimate:
             method=f"mean of accelerometer f_z / sum rpm^2 over {f.hover_s:.1f} s of hover "
                    f"in {label}; 95 % interval from {f.replicates.size} moving-block bootstrap "
                    "replicates (1 s blocks)"))
-    return combine(parts)[0]
+    ratio = combine(parts)[0]
+    g = fits[0][1].gravity_m_s2
+    return with_type_b(ratio, ACCEL_BIAS_M_S2 / g / math.sqrt(3.0),
+                       f"an accelerometer bias (+-{ACCEL_BIAS_M_S2} m/s^2, uniform)")
 
 
 def _scaled(base: Estimate, name: str, unit: str, factor: float, inverse: bool,

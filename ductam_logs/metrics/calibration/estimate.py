@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Estimate", "combine"]
+__all__ = ["Estimate", "combine", "with_type_b"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,21 @@ class Estimate:
     def relative_width(self) -> float:
         """Width of the 95 % interval over the value (nan for a zero value)."""
         return (self.ci95[1] - self.ci95[0]) / abs(self.value) if self.value else math.nan
+
+
+def with_type_b(est: Estimate, rel_std: float, why: str) -> Estimate:
+    """``est`` with a stated (type B) relative standard uncertainty ``rel_std`` added: in
+    quadrature to ``stderr``, and to each side of the interval as ``1.96 * rel_std * value``
+    in quadrature with that side's bootstrap half-width."""
+    b = abs(est.value) * rel_std
+    lo, hi = est.ci95
+    return Estimate(
+        name=est.name, value=est.value, unit=est.unit, stderr=math.hypot(est.stderr, b),
+        ci95=(est.value - math.hypot(est.value - lo, 1.96 * b),
+              est.value + math.hypot(hi - est.value, 1.96 * b)),
+        samples=est.samples, sources=est.sources,
+        method=f"{est.method}; plus {100 * rel_std:.2g} % (1 sigma) for {why}",
+        fitted=est.fitted)
 
 
 def combine(parts: Sequence[Estimate]) -> tuple[Estimate, float]:

@@ -8,12 +8,14 @@ accelerometer's body-z specific force ``f_z`` (m/s^2, ``sensor_combined``) measu
 with ``rpm_i`` from ``esc_status`` (rpm). Hover samples (where drag is negligible and the model
 holds best): speed below ``MAX_SPEED``, vertical acceleration ``|a_z|`` below ``MAX_ACCEL`` (the
 derivative of the estimator's vertical velocity, smoothed over ``SMOOTH_S``), tilt below
-``MAX_TILT_DEG``. Each gives ``k_r / m = f_z / sum rpm^2``; the estimate is their mean.
+``MAX_TILT_DEG``, not within ``SETTLE_S`` of the log's start (the simulated figure-8s start in
+hover and read 0.5-2 % high over their first second: the run's initial transient). Each gives
+``k_r / m = f_z / sum rpm^2``; the estimate is their mean.
 
 Why the accelerometer and not ``(g + a_z) / (cos(tilt) sum rpm^2)``: the latter needs the
 vertical acceleration from differentiated estimator velocity, and read 0.4 % high on the
-simulated figure-8 hovers (the accelerometer form: within 0.05 %); the hover balance is kept as
-the selection rule. An accelerometer bias enters 1:1 (0.05 m/s^2 = 0.5 % of g).
+simulated figure-8 hovers (the accelerometer form: +0.25 %, inside its interval; over whole
+simulated flights, 0.03 %); the hover balance is kept as the selection rule. An accelerometer bias enters 1:1 (0.05 m/s^2 = 0.5 % of g).
 
 Identifiability: the rotors' thrust and the vehicle's kinematics give **only the ratio**
 ``k_r / m`` (scaling both leaves every motion unchanged). ``k_r`` follows from an assumed mass
@@ -46,6 +48,8 @@ MAX_TILT_DEG = 10.0
 SMOOTH_S = 0.2
 MIN_SAMPLES = 25
 BLOCK_S = 1.0
+#: Samples this close to the start of the log are skipped (estimator and ESC settling), s.
+SETTLE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -103,7 +107,7 @@ def fit_hover(trial: Trial, replicates: int = DEFAULT_REPLICATES, seed: int = 0)
     speed_i = np.interp(tr, tp, np.linalg.norm(vel, axis=1))
     az_i = np.interp(tr, tp, az)
     cos_i = np.interp(tr, ta, cos_tilt)
-    on = (tr >= max(tp[0], ta[0])) & (tr <= min(tp[-1], ta[-1]))
+    on = (tr >= max(tp[0], ta[0]) + SETTLE_S) & (tr <= min(tp[-1], ta[-1]))
     hover = (on & (speed_i < MAX_SPEED) & (np.abs(az_i) < MAX_ACCEL)
              & (cos_i > math.cos(math.radians(MAX_TILT_DEG))) & (s2 > 0) & np.isfinite(s2))
     n = int(hover.sum())

@@ -28,7 +28,7 @@ from scipy.optimize import minimize
 
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.calibration.bootstrap import DEFAULT_REPLICATES, bootstrap
-from ductam_logs.metrics.calibration.estimate import Estimate
+from ductam_logs.metrics.calibration.estimate import Estimate, with_type_b
 from ductam_logs.metrics.calibration.signals import (
     fcu_stream,
     first_order,
@@ -50,6 +50,13 @@ MIN_RPM = 2000.0
 DELTA_STEP_S = 0.02
 #: Filter time constant used in the coarse search, s.
 COARSE_TAU_S = 0.3
+#: Accuracy of the force instrument, % of reading (the +-0.5 % class of kitchen scales and
+#: hobby thrust stands); uniform, so 0.5 / sqrt(3) % standard. A rig's calibration error cannot
+#: be seen in its own data; on the simulated rail the runs also differ by ~0.1 % seed to seed
+#: (the rotors' thrust component through the mount), more than one run's bootstrap shows.
+INSTRUMENT_ACCURACY_PCT = 0.5
+#: Shortest bootstrap block of the rig residuals, s (keeps their slow part: see fit_rig).
+RIG_BLOCK_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -205,7 +212,7 @@ def fit_rig(trial: Trial, replicates: int = DEFAULT_REPLICATES, seed: int = 0) -
     fitted = pb.design(delta, tau) @ coef
     resid = pb.y - fitted
     period = float(np.median(np.diff(pb.t_force)))
-    block = max(5, round(max(1.0, 3.0 * tau) / period))
+    block = max(5, round(max(RIG_BLOCK_S, 5.0 * tau) / period))
 
     def refit(y: FloatArray) -> FloatArray:
         d, s = _nonlinear(pb, y, (delta, tau))
@@ -225,9 +232,12 @@ def fit_rig(trial: Trial, replicates: int = DEFAULT_REPLICATES, seed: int = 0) -
     def est(name: str, j: int) -> Estimate:
         col = boot[:, j]
         lo, hi = np.percentile(col, [2.5, 97.5])
-        return Estimate(name=name, value=float(coef[j]), unit="N/rpm^2",
-                        stderr=float(np.std(col, ddof=1)), ci95=(float(lo), float(hi)),
-                        samples=n, sources=srcs, method=how)
+        boot_est = Estimate(name=name, value=float(coef[j]), unit="N/rpm^2",
+                            stderr=float(np.std(col, ddof=1)), ci95=(float(lo), float(hi)),
+                            samples=n, sources=srcs, method=how)
+        return with_type_b(boot_est, INSTRUMENT_ACCURACY_PCT / 100.0 / math.sqrt(3.0),
+                           f"the instrument's accuracy (+-{INSTRUMENT_ACCURACY_PCT} % of "
+                           "reading, uniform)")
 
     push = est("duct_push_k_n_per_rpm2", 0)
     pull = est("duct_pull_k_n_per_rpm2", 1) if pb.use_pull else None
