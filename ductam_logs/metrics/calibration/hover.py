@@ -15,7 +15,8 @@ hover and read 0.5-2 % high over their first second: the run's initial transient
 Why the accelerometer and not ``(g + a_z) / (cos(tilt) sum rpm^2)``: the latter needs the
 vertical acceleration from differentiated estimator velocity, and read 0.4 % high on the
 simulated figure-8 hovers (the accelerometer form: +0.25 %, inside its interval; over whole
-simulated flights, 0.03 %); the hover balance is kept as the selection rule. An accelerometer bias enters 1:1 (0.05 m/s^2 = 0.5 % of g).
+simulated flights, 0.03 %); the hover balance is kept as the selection rule. An accelerometer
+bias enters 1:1 (0.05 m/s^2 = 0.5 % of g).
 
 Identifiability: the rotors' thrust and the vehicle's kinematics give **only the ratio**
 ``k_r / m`` (scaling both leaves every motion unchanged). ``k_r`` follows from an assumed mass
