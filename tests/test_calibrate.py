@@ -118,3 +118,22 @@ def test_unknown_parameter_is_named(tmp_path: Path, capsys: pytest.CaptureFixtur
                  "--out", str(tmp_path / "t")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'duct_thrust'" in err[0]
+
+
+def test_real_ulog_hover_excludes_the_ground(shared_data: Path) -> None:
+    """PX4 SITL log (armed on the ground at 0-12 rpm for ~5 s, then a takeoff): standing on the
+    ground also reads f_z = g, at almost no rpm, which would give k_r / m > 0.03; only airborne
+    samples (every rotor above 30 % of the log's top speed) may enter the fit."""
+    import numpy as np
+
+    from ductam_logs.metrics.calibration.hover import fit_hover
+    from ductam_logs.parsers.loader import load
+
+    trial = load(shared_data / "ulog" / "pyulog_sample_px4_events.ulg")
+    fit = fit_hover(trial, replicates=50)
+    rpm = trial.frame("rpm")
+    assert rpm is not None
+    top = float(np.percentile(rpm[["rpm1", "rpm2", "rpm3", "rpm4"]].to_numpy(), 99))
+    # every used sample has sum rpm^2 >= 4 (0.3 top)^2, so k_r/m <= g_max / that
+    assert fit.ratio < 30.0 / (4 * (0.3 * top) ** 2)
+    assert fit.samples >= 5 and fit.hover_s >= 1.0

@@ -8,8 +8,10 @@ accelerometer's body-z specific force ``f_z`` (m/s^2, ``sensor_combined``) measu
 with ``rpm_i`` from ``esc_status`` (rpm). Hover samples (where drag is negligible and the model
 holds best): speed below ``MAX_SPEED``, vertical acceleration ``|a_z|`` below ``MAX_ACCEL`` (the
 derivative of the estimator's vertical velocity, smoothed over ``SMOOTH_S``), tilt below
-``MAX_TILT_DEG``, not within ``SETTLE_S`` of the log's start (the simulated figure-8s start in
-hover and read 0.5-2 % high over their first second: the run's initial transient). Each gives
+``MAX_TILT_DEG``, every rotor above ``MIN_SPEED_FRACTION`` of the log's 99th-percentile rotor
+speed (airborne: on the ground at idle ``f_z = g`` holds too), not within ``SETTLE_S`` of the
+log's start (the simulated figure-8s start in hover and read 0.5-2 % high over their first
+second: the run's initial transient). Each gives
 ``k_r / m = f_z / sum rpm^2``; the estimate is their mean.
 
 Why the accelerometer and not ``(g + a_z) / (cos(tilt) sum rpm^2)``: the latter needs the
@@ -47,10 +49,15 @@ MAX_SPEED = 0.3  # m/s
 MAX_ACCEL = 0.3  # m/s^2
 MAX_TILT_DEG = 10.0
 SMOOTH_S = 0.2
-MIN_SAMPLES = 25
+#: Least hover time (s) and samples a fit needs.
+MIN_HOVER_S = 1.0
+MIN_SAMPLES = 5
 BLOCK_S = 1.0
 #: Samples this close to the start of the log are skipped (estimator and ESC settling), s.
 SETTLE_S = 1.0
+#: Every rotor above this fraction of the log's 99th-percentile rotor speed: the rotors carry
+#: the vehicle (excludes standing on the ground armed at idle, where f_z = g holds too).
+MIN_SPEED_FRACTION = 0.3
 
 
 @dataclass(frozen=True)
@@ -94,7 +101,11 @@ def fit_hover(trial: Trial, replicates: int = DEFAULT_REPLICATES, seed: int = 0)
     if not set(cols) <= set(rpm.data.columns):
         raise MetricsError(name, f"RPM stream has no rotor columns {cols}")
     tr = rpm.data["t"].to_numpy(np.float64)
-    s2 = np.sum(rpm.data[cols].to_numpy(np.float64) ** 2, axis=1)
+    speeds = rpm.data[cols].to_numpy(np.float64)
+    s2 = np.sum(speeds ** 2, axis=1)
+    finite = speeds[np.all(np.isfinite(speeds), axis=1)]
+    floor = MIN_SPEED_FRACTION * float(np.percentile(finite, 99)) if finite.size else math.inf
+    carried = np.all(speeds > floor, axis=1)
     tp = pos.data["t"].to_numpy(np.float64)
     vel = pos.data[["vx", "vy", "vz"]].to_numpy(np.float64)
     period = float(np.median(np.diff(tp))) if tp.size > 1 else math.nan
@@ -110,17 +121,18 @@ def fit_hover(trial: Trial, replicates: int = DEFAULT_REPLICATES, seed: int = 0)
     cos_i = np.interp(tr, ta, cos_tilt)
     on = (tr >= max(tp[0], ta[0]) + SETTLE_S) & (tr <= min(tp[-1], ta[-1]))
     hover = (on & (speed_i < MAX_SPEED) & (np.abs(az_i) < MAX_ACCEL)
-             & (cos_i > math.cos(math.radians(MAX_TILT_DEG))) & (s2 > 0) & np.isfinite(s2))
+             & (cos_i > math.cos(math.radians(MAX_TILT_DEG))) & carried & np.isfinite(s2))
     n = int(hover.sum())
-    if n < MIN_SAMPLES:
+    rpm_period = float(np.median(np.diff(tr)))
+    if n < MIN_SAMPLES or n * rpm_period < MIN_HOVER_S:
         raise MetricsError(name, f"only {n} hover samples (speed < {MAX_SPEED} m/s, |a_z| < "
-                           f"{MAX_ACCEL} m/s^2, tilt < {MAX_TILT_DEG:.0f} deg); need "
-                           f"{MIN_SAMPLES}")
+                           f"{MAX_ACCEL} m/s^2, tilt < {MAX_TILT_DEG:.0f} deg, rotors above "
+                           f"{floor:.0f} rpm); need {MIN_HOVER_S:.0f} s and "
+                           f"{MIN_SAMPLES} samples")
     g = trial.meta.vehicle.gravity_m_s2
     fz = np.interp(tr, acc.data["t"].to_numpy(np.float64), acc.data["az"].to_numpy(np.float64))
     ratio_i = fz[hover] / s2[hover]
     ratio = float(np.mean(ratio_i))
-    rpm_period = float(np.median(np.diff(tr)))
     boot = bootstrap(np.full(n, ratio), ratio_i - ratio, max(2, round(BLOCK_S / rpm_period)),
                      lambda y: np.array([np.mean(y)]), replicates, seed)[:, 0]
     return HoverFit(ratio=ratio, replicates=boot, samples=n, hover_s=n * rpm_period,
