@@ -137,3 +137,22 @@ def test_real_ulog_hover_excludes_the_ground(shared_data: Path) -> None:
     # every used sample has sum rpm^2 >= 4 (0.3 top)^2, so k_r/m <= g_max / that
     assert fit.ratio < 30.0 / (4 * (0.3 * top) ** 2)
     assert fit.samples >= 5 and fit.hover_s >= 1.0
+
+
+def test_params_file_applies_and_checks_units(tmp_path: Path) -> None:
+    from ductam_logs.errors import SimError
+    from ductam_logs.sim.params_file import load_params_file, with_params_file
+
+    p = tmp_path / "p.toml"
+    p.write_text('[tool]\nname = "x"\n[parameters.mass_kg]\nvalue = 1.25\nunit = "kg"\n'
+                 '[parameters.duct_tau_s]\nvalue = 0.07\nunit = "s"\n'
+                 '[assumed.rotor_k_n_per_rpm2]\nvalue = 1.0\n')
+    params = with_params_file(DEFAULT_PARAMS, load_params_file(p))
+    assert params.body.mass_kg == 1.25 and params.actuators.duct_tau_s == 0.07
+    assert params.actuators.duct_push_k_n_per_rpm2 == ACT.duct_push_k_n_per_rpm2
+    p.write_text('[parameters.duct_tau_s]\nvalue = 70\nunit = "ms"\n')
+    with pytest.raises(SimError, match="expected 's'"):
+        load_params_file(p)
+    p.write_text('[parameters.mass_kg]\nvalue = -1\nunit = "kg"\n')
+    with pytest.raises(SimError, match="> 0"):
+        load_params_file(p)
