@@ -13,8 +13,9 @@ process pool (``jobs``) or on a Dask cluster (``scheduler``), then has
 
 and writes itself
 
-* ``<trial>.html`` / ``<trial>.rrd`` per trial, and ``compare-*.html`` for each task flown in
-  both modes (duct against quad), rendered by the reports layer from loaded trials;
+* ``<trial>.html`` / ``<trial>.rrd`` per trial (the per-trial pipeline of
+  :mod:`ductam_logs.reports.pipeline`), and ``compare-*.html`` for each task flown in both
+  modes (duct against quad), drawn from the reports of its trials (each measured once);
 * ``.ductam-campaign.json``: the state that makes a second run redo only the trials whose inputs
   changed (SHA-256 of every input file's bytes, the tool version and the formats).
 
@@ -34,28 +35,34 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ductam_logs import __version__
-from ductam_logs.errors import ReportError, UsageError
+from ductam_logs.errors import DuctamError, ReportError, UsageError
+from ductam_logs.metrics.catalog import table_row
+from ductam_logs.metrics.check import CheckReport, evaluate_claims
 from ductam_logs.reports.atomic import write_text_atomic
+from ductam_logs.reports.content import missing_streams
 from ductam_logs.reports.escape import safe_name
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
+from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observations_for
+from ductam_logs.reports.names import comparison_file
+from ductam_logs.reports.pipeline import ReportedTrial, report_trial, write_comparison
 from ductam_logs.reports.progress import Progress
-
-if TYPE_CHECKING:
-    from ductam_logs.metrics.check import CheckReport
 
 __all__ = [
     "STATE_FILE",
     "CampaignOptions",
     "CampaignResult",
+    "ComparisonMember",
+    "ComparisonOutcome",
     "TrialInput",
     "TrialOutcome",
     "campaign_check",
     "comparison_groups",
     "discover",
     "input_hash",
+    "process_comparison",
     "process_trial",
     "run_campaign",
     "run_parallel",
@@ -63,7 +70,6 @@ __all__ = [
 
 STATE_FILE = ".ductam-campaign.json"
 MANIFEST = "trial.toml"
-_NOT_METRICS = {"null_reasons", "alignment", "notes"}
 _SKIP_SUFFIXES = {".md", ".txt", ".json", ".html", ".rrd", ".png", ".svg", ".pdf", ".parquet",
                   ".toml", ".yaml", ".yml", ".py", ".log", ".tmp"}
 
@@ -93,11 +99,14 @@ class TrialOutcome:
         ok: loaded and reported; ``error`` says why not otherwise.
         duration_s: trial length on its clock, s.
         passed / failed: paper claims checked on this trial.
-        metrics: every scalar metric by dotted name (value None when it does not apply).
+        metrics: the trial's metric table columns (``catalog.table_row``; None: does not apply).
         outputs: output file names written (relative to the output directory).
         seconds: processing time, s.
         input_hash: content hash of the inputs this outcome was made from.
         cached: reused from a previous run.
+        missing: stream kinds the task needs that the trial lacks.
+        variant / seed / setup: the trial's labels for the paper check.
+        values: the trial's metrics JSON (``catalog.metrics_json``), for the paper check.
     """
 
     key: str
@@ -265,28 +274,40 @@ def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
 
 
 # --------------------------------------------------------------------------- one trial
-def _flat_metrics(doc: Mapping[str, Any], prefix: str = "") -> dict[str, float | str | None]:
-    out: dict[str, float | str | None] = {}
-    for key, value in doc.items():
-        if not prefix and key in _NOT_METRICS:
-            continue
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            if "value" in value and set(value) <= {"value", "reason", "unit"}:
-                inner = value.get("value")
-                out[name] = float(inner) if isinstance(inner, int | float) else (
-                    None if inner is None else str(inner))
-            else:
-                out.update(_flat_metrics(value, f"{name}."))
-        elif isinstance(value, bool):
-            out[name] = float(value)
-        elif isinstance(value, int | float):
-            out[name] = float(value) if math.isfinite(float(value)) else None
-        elif isinstance(value, str) or value is None:
-            out[name] = value
-        elif isinstance(value, list | tuple):
-            out[f"{name}.count"] = float(len(value))
-    return out
+@dataclass(frozen=True, eq=False)
+class _Done:
+    """One trial through the pipeline: its outcome, and its report when it was reported."""
+
+    outcome: TrialOutcome
+    reported: ReportedTrial | None = None
+
+
+def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
+               digest: str) -> _Done:
+    """Load ``trial`` and run the per-trial pipeline on it; errors become the outcome."""
+    started = time.perf_counter()
+    base = TrialOutcome(key=trial.key, path=str(trial.path), ok=False, input_hash=digest)
+    try:
+        import ductam_logs
+
+        loaded = ductam_logs.load(trial.path)
+        done = report_trial(loaded, Path(out_dir), trial.key, formats, back_link="index.html")
+        report = done.report
+        a, b = report.trial.time_span()
+        passed, failed = report.verdicts
+        labels = labels_for(report.trial)
+        return _Done(replace(
+            base, ok=True, name=loaded.meta.name, task=loaded.meta.task.value,
+            mode=loaded.meta.mode.value, duration_s=float(b - a) if math.isfinite(a) else None,
+            passed=passed, failed=failed, metrics=table_row(report.metrics_json),
+            outputs=tuple(p.name for p in done.outputs), seconds=time.perf_counter() - started,
+            missing=tuple(k.value for k in missing_streams(report.trial)),
+            variant=labels.variant, seed=labels.seed, setup=labels.setup,
+            values=dict(report.metrics_json)), done)
+    except Exception as err:
+        text = str(err) if isinstance(err, DuctamError) else f"{type(err).__name__}: {err}"
+        return _Done(replace(base, error=text.splitlines()[0] if text else type(err).__name__,
+                             seconds=time.perf_counter() - started))
 
 
 def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
@@ -295,56 +316,47 @@ def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
 
     Top-level and picklable so that process pools and Dask workers can run it.
     """
-    started = time.perf_counter()
-    base = TrialOutcome(key=trial.key, path=str(trial.path), ok=False, input_hash=digest)
+    return _run_trial(trial, out_dir, formats, digest).outcome
+
+
+@dataclass(frozen=True)
+class ComparisonMember:
+    """A trial of a comparison page: ``write``: it is redone (its outputs written, its outcome
+    returned); else it is measured only for the page (its cached outcome stays)."""
+
+    trial: TrialInput
+    digest: str
+    write: bool
+
+
+@dataclass(frozen=True)
+class ComparisonOutcome:
+    """What :func:`process_comparison` did: the outcomes of the members it redid, the page's
+    file name, and why the page was not written (``""``: written)."""
+
+    outcomes: tuple[TrialOutcome, ...]
+    name: str
+    error: str = ""
+
+
+def process_comparison(members: tuple[ComparisonMember, ...], out_dir: str,
+                       formats: tuple[str, ...]) -> ComparisonOutcome:
+    """Run the pipeline on the trials of one comparison and write the page from their reports
+    (each trial measured once); never raises. Top-level and picklable, like
+    :func:`process_trial`."""
+    done = [_run_trial(m.trial, out_dir, formats if m.write else (), m.digest) for m in members]
+    name = comparison_file([m.trial.key for m in members])
+    outcomes = tuple(d.outcome for d, m in zip(done, members, strict=True) if m.write)
+    reported = [d.reported for d in done if d.reported is not None]
+    if len(reported) < len(done):
+        failed = [d.outcome for d in done if d.reported is None]
+        return ComparisonOutcome(outcomes, name, "; ".join(f"{o.key}: {o.error}"
+                                                           for o in failed))
     try:
-        import ductam_logs
-        from ductam_logs.reports.content import assemble, missing_streams
-        from ductam_logs.reports.html import write_trial_html
-        from ductam_logs.reports.metrics_bridge import labels_for
-        from ductam_logs.reports.rerun_rec import write_recording
-
-        loaded = ductam_logs.load(trial.path)
-        report = assemble(loaded)
-        out = Path(out_dir)
-        outputs = []
-        if "html" in formats:
-            outputs.append(write_trial_html(report, out, f"{trial.key}.html",
-                                            back_link="index.html").name)
-        if "rerun" in formats:
-            outputs.append(write_recording(report, out, f"{trial.key}.rrd").name)
-        a, b = report.trial.time_span()
-        passed, failed = report.verdicts
-        metrics = report.metrics_json.get("metrics", report.metrics_json)
-        labels = labels_for(report.trial)
-        return replace(
-            base, ok=True, name=loaded.meta.name, task=loaded.meta.task.value,
-            mode=loaded.meta.mode.value, duration_s=float(b - a) if math.isfinite(a) else None,
-            passed=passed, failed=failed, metrics=_flat_metrics(metrics),
-            outputs=tuple(outputs), seconds=time.perf_counter() - started,
-            missing=tuple(k.value for k in missing_streams(report.trial)),
-            variant=labels.variant, seed=labels.seed, setup=labels.setup,
-            values={k: v for k, v in metrics.items() if k not in _NOT_METRICS})
+        write_comparison(reported, Path(out_dir), back_link="index.html")
     except Exception as err:
-        from ductam_logs.errors import DuctamError
-
-        text = str(err) if isinstance(err, DuctamError) else f"{type(err).__name__}: {err}"
-        return replace(base, error=text.splitlines()[0] if text else type(err).__name__,
-                       seconds=time.perf_counter() - started)
-
-
-def _compare(paths: tuple[str, ...], keys: tuple[str, ...], out_dir: str) -> str:
-    """Write one comparison page of already-reported trials; returns its file name."""
-    import ductam_logs
-    from ductam_logs.reports.comparison import render_comparison_html
-    from ductam_logs.reports.content import assemble
-
-    reports = [assemble(ductam_logs.load(Path(p))) for p in paths]
-    name = safe_name("compare-" + "-vs-".join(keys)) + ".html"
-    write_text_atomic(Path(out_dir) / name,
-                      render_comparison_html(reports, [f"{k}.html" for k in keys],
-                                             back_link="index.html"))
-    return name
+        return ComparisonOutcome(outcomes, name, f"{type(err).__name__}: {err}")
+    return ComparisonOutcome(outcomes, name)
 
 
 # --------------------------------------------------------------------------- executors
@@ -469,20 +481,13 @@ def comparison_groups(trials: Sequence[TrialInput]) -> list[tuple[TrialInput, Tr
 
 
 def campaign_check(outcomes: Sequence[TrialOutcome],
-                   setup: Mapping[str, Mapping[str, float]] | None = None
-                   ) -> CheckReport | None:
+                   setup: Mapping[str, Mapping[str, float]] | None = None) -> CheckReport:
     """Every paper claim evaluated over all reported trials (metrics layer's CheckReport)."""
-    try:
-        from ductam_logs.metrics.check import evaluate_claims
-        from ductam_logs.reports.metrics_bridge import TrialLabels, observations_for
-    except ImportError:
-        return None
     obs = []
     for o in outcomes:
         if o.ok:
             labels = TrialLabels(o.task, o.mode, o.variant, o.seed, o.setup)
-            obs.extend(observations_for(o.values or o.metrics, labels, o.name,
-                                        (setup or {}).get(o.task)))
+            obs.extend(observations_for(o.values, labels, o.name, (setup or {}).get(o.task)))
     return evaluate_claims(obs)
 
 
@@ -506,56 +511,74 @@ def run_campaign(root: Path, options: CampaignOptions,
     trials = discover(root, exclude=[out])
     state = {} if options.force else _load_state(out)
     outcomes: dict[str, TrialOutcome] = {}
-    todo: list[tuple[TrialInput, str]] = []
+    digests = {t.key: input_hash(t, options.formats) for t in trials}
+    redo: set[str] = set()
     for trial in trials:
-        digest = input_hash(trial, options.formats)
         old = state.get(trial.key)
-        if (old is not None and old.input_hash == digest and old.ok
+        if (old is not None and old.input_hash == digests[trial.key] and old.ok
                 and all((out / f).is_file() for f in old.outputs)):
             outcomes[trial.key] = replace(old, cached=True)
         else:
-            todo.append((trial, digest))
-    comparisons_wanted = options.compare and "html" in options.formats
+            redo.add(trial.key)
     bar = progress or Progress(len(trials), "campaign", quiet=True)
     for o in outcomes.values():
         bar.step(o.key, "unchanged")
-    # Comparison pages load two trials each, so they are the longest tasks: queued first in
-    # the same pool (longest first), the short per-trial tasks then fill the workers' tails.
+    # A comparison page runs the pipeline on its trials in one task (each measured once, the
+    # page drawn from those reports): the longest tasks, queued first in the same pool; the
+    # short per-trial tasks then fill the workers' tails.
     calls: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
     comparisons: list[Path] = []
-    if comparisons_wanted:
-        redone = {t.key for t, _ in todo}
+    in_groups: set[str] = set()
+    if options.compare and "html" in options.formats:
         for pair in comparison_groups(trials):
-            keys = tuple(t.key for t in pair)
-            name = safe_name("compare-" + "-vs-".join(keys)) + ".html"
-            comparisons.append(out / name)
-            if not (out / name).is_file() or any(k in redone for k in keys):
-                calls.append((_compare, (tuple(str(t.path) for t in pair), keys, str(out))))
+            keys = [t.key for t in pair]
+            page_path = out / comparison_file(keys)
+            comparisons.append(page_path)
+            if not page_path.is_file() or any(k in redo for k in keys):
+                members = tuple(ComparisonMember(t, digests[t.key], t.key in redo)
+                                for t in pair)
+                calls.append((process_comparison, (members, str(out), options.formats)))
+                in_groups.update(k for k in keys if k in redo)
     n_compare = len(calls)
-    calls += [(process_trial, (t, str(out), options.formats, d)) for t, d in todo]
-    for i, result in run_parallel(calls, options.jobs, options.scheduler):
-        if i < n_compare:
-            if isinstance(result, BaseException):
-                bar.message(f"comparison failed: {type(result).__name__}: {result}")
-            continue
-        trial, digest = todo[i - n_compare]
-        if isinstance(result, BaseException):
-            result = TrialOutcome(trial.key, str(trial.path), ok=False, input_hash=digest,
-                                  error=f"worker failed: {type(result).__name__}: {result}")
-        outcomes[trial.key] = result
+    singles = [t for t in trials if t.key in redo and t.key not in in_groups]
+    calls += [(process_trial, (t, str(out), options.formats, digests[t.key])) for t in singles]
+
+    def record(result: TrialOutcome) -> None:
+        outcomes[result.key] = result
         status = "ok" if result.ok else f"error: {result.error}"
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
+
+    for i, result in run_parallel(calls, options.jobs, options.scheduler):
+        if i < n_compare:
+            members = calls[i][1][0]
+            if isinstance(result, BaseException):
+                bar.message(f"comparison failed: {type(result).__name__}: {result}")
+                for m in members:
+                    if m.write:
+                        record(TrialOutcome(m.trial.key, str(m.trial.path), ok=False,
+                                            input_hash=m.digest, error=f"worker failed: "
+                                            f"{type(result).__name__}: {result}"))
+                continue
+            for o in result.outcomes:
+                record(o)
+            if result.error:
+                bar.message(f"comparison {result.name} not written: {result.error}")
+            continue
+        trial = singles[i - n_compare]
+        if isinstance(result, BaseException):
+            result = TrialOutcome(trial.key, str(trial.path), ok=False,
+                                  input_hash=digests[trial.key],
+                                  error=f"worker failed: {type(result).__name__}: {result}")
+        record(result)
     ordered = tuple(outcomes[t.key] for t in trials)
     tables = write_metric_tables(out, ordered)
     existing = [p for p in comparisons if p.is_file()]
     check = campaign_check(ordered, options.setup)
-    if check is not None:
-        write_check_json(out, check)
+    write_check_json(out, check)
     index = write_index(out, ordered, existing, check=check)
     _save_state(out, ordered)
     bar.close()
     return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),
-                          redone=len(todo), reused=len(trials) - len(todo),
+                          redone=len(redo), reused=len(trials) - len(redo),
                           seconds=time.perf_counter() - started,
-                          check_passed=check.passed if check is not None else 0,
-                          check_failed=check.failed if check is not None else 0)
+                          check_passed=check.passed, check_failed=check.failed)

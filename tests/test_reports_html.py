@@ -16,9 +16,10 @@ from ductam_logs.errors import ReportError
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Mode, Task, Trial, TrialMeta
 from ductam_logs.reports.comparison import render_comparison_html
-from ductam_logs.reports.content import TrialReport, assemble, missing_streams
+from ductam_logs.reports.content import TrialReport, missing_streams
 from ductam_logs.reports.escape import esc, inside, safe_name
 from ductam_logs.reports.html import render_trial_html, write_trial_html
+from ductam_logs.reports.metrics_bridge import assemble
 
 XSS_SUBJECT = "<script>alert('subject')</script>"
 XSS_MESSAGE = '<script>alert("ulog")</script><img src=x onerror=alert(1)>'

@@ -14,7 +14,11 @@ import shutil
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ductam_logs.experiments import Experiment
+    from ductam_logs.reports.progress import Progress
 
 #: File that marks DIR/trials as the demo's own (so a rerun may replace it).
 MARKER = ".ductam-demo"
@@ -66,27 +70,8 @@ def simulate_and_write(scenario: str, mode: str, seed: int, out_dir: str, name: 
     return str(write_trial(result, Path(out_dir) / name))
 
 
-def _experiments() -> Sequence[Any]:
-    """The paper's experiments (``ductam_logs.experiments``), else every simulator scenario."""
-    try:
-        from ductam_logs.experiments import PAPER_EXPERIMENTS
-    except ImportError:
-        from ductam_logs.sim import MODES, SCENARIOS
-
-        return [_Plain(s, m) for s in SCENARIOS for m in MODES]
-    return PAPER_EXPERIMENTS
-
-
-class _Plain:
-    """A scenario in one mode, shaped like ``experiments.Experiment``."""
-
-    def __init__(self, scenario: str, mode: str) -> None:
-        self.scenario, self.mode, self.simulated = scenario, mode, scenario
-        self.name, self.overrides = f"{scenario}-{mode}", ()
-
-
-def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[Any],
-                  bar: Any) -> list[str]:
+def _simulate_all(trials_dir: Path, jobs: int, seed: int, experiments: Sequence[Experiment],
+                  bar: Progress) -> list[str]:
     from ductam_logs.campaign import run_parallel
 
     bar.total = len(experiments)
@@ -108,13 +93,14 @@ def run(args: argparse.Namespace) -> int:
     from ductam_logs.campaign import CampaignOptions, discover, run_campaign
     from ductam_logs.cli.report_cmd import parse_formats
     from ductam_logs.errors import UsageError
+    from ductam_logs.experiments import PAPER_EXPERIMENTS
     from ductam_logs.reports.progress import Progress
 
     formats = parse_formats(args.formats)
     if args.jobs < 1:
         raise UsageError("--jobs", f"must be at least 1, got {args.jobs}")
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
-    experiments = list(_experiments())
+    experiments = list(PAPER_EXPERIMENTS)
     if args.scenarios:
         wanted = {x.strip() for x in args.scenarios.split(",") if x.strip()}
         known = sorted({e.scenario for e in experiments})

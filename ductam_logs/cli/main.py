@@ -33,13 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-v", "--verbose", action="store_true", help="print more detail")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"ductam_logs.cli.{name}_cmd")
-        except ModuleNotFoundError as err:  # pragma: no cover - only while a command is built
-            if err.name != f"ductam_logs.cli.{name}_cmd":
-                raise
-            continue
-        module.add_parser(sub)
+        importlib.import_module(f"ductam_logs.cli.{name}_cmd").add_parser(sub)
     return parser
 
 

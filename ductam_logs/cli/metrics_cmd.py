@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ductam_logs.metrics.summary import MetricOptions
+    from ductam_logs.model.trial import Trial
 
 EXAMPLES = """\
 examples:
@@ -13,8 +16,9 @@ examples:
   ductam-report metrics flight.ulg --json
   ductam-report metrics trials/* --window 5 35 --position flight_log
 
-JSON: {"trials": [{"trial", "task", "mode", "metrics": {...}}]}; metric names carry their unit
-(tracking_rmse_xy_m, mean_abs_pitch_deg, contact_duration_s, duct_rpm_mean, max_push_force_g, ...);
+JSON: {"schema": "ductam-metrics/2", "trials": [{"trial", "task", "mode", "metrics": {...}}]};
+the metric names, units and meanings are the metric catalog's (docs/metrics.md):
+tracking_rmse_xy_m, mean_abs_pitch_deg, contact_duration_s, duct_rpm_mean, max_push_force_g, ...;
 a metric that does not apply is null and metrics.null_reasons[name] says why.
 
 Before any metric the sources' clocks are aligned onto the flight log by cross-correlating
@@ -24,24 +28,6 @@ log's estimate (--position chooses).
 
 exit codes: 0 metrics computed; 2 a trial could not be read.
 """
-
-#: Metrics the text output shows (name, label, format).
-_SHOWN = (
-    ("tracking_rmse_xy_m", "xy RMSE", "{:.4f} m"),
-    ("mean_abs_pitch_deg", "mean |pitch|", "{:.3f} deg"),
-    ("max_abs_pitch_deg", "max |pitch|", "{:.2f} deg"),
-    ("contact_duration_s", "contact (longest)", "{:.2f} s"),
-    ("time_to_contact_s", "first contact at", "{:.2f} s"),
-    ("object_displacement_m", "object displacement", "{:.3f} m"),
-    ("yaw_change_deg", "yaw change in contact", "{:.1f} deg"),
-    ("duct_rpm_mean", "duct rpm mean", "{:.0f} rpm"),
-    ("duct_rpm_peak", "duct rpm peak", "{:.0f} rpm"),
-    ("max_push_force_g", "max push", "{:.1f} g-f"),
-    ("max_pull_force_g", "max pull", "{:.1f} g-f"),
-    ("equivalent_pitch_push_deg", "quad pitch for push", "{:.1f} deg"),
-    ("equivalent_pitch_pull_deg", "quad pitch for pull", "{:.1f} deg"),
-)
-
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -61,8 +47,8 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def trial_entry(trial: Any, window: tuple[float, float] | None = None,
-                options: Any = None) -> dict[str, Any]:
+def trial_entry(trial: Trial, window: tuple[float, float] | None = None,
+                options: MetricOptions | None = None) -> dict[str, Any]:
     """One entry of the ``trials`` list: trial, task, mode, metrics."""
     from ductam_logs.metrics.summary import compute_metrics
 
@@ -72,6 +58,8 @@ def trial_entry(trial: Any, window: tuple[float, float] | None = None,
 
 
 def _text(entry: dict[str, Any]) -> str:
+    from ductam_logs.metrics.catalog import View, reason, scalar, viewed
+
     met = entry["metrics"]
     lines = [f"{entry['trial']}  task={entry['task']}  mode={entry['mode']}"]
     for src in met["alignment"]["sources"]:
@@ -81,13 +69,12 @@ def _text(entry: dict[str, Any]) -> str:
             state = "applied" if src["applied"] else f"NOT applied: {src['reason']}"
             lines.append(f"  align {src['source']}: {src['offset_s']:+.4f} s "
                          f"(peak {src['peak']:.3f}, ambiguity {src['ambiguity']:.3f}) {state}")
-    for name, label, fmt in _SHOWN:
-        v = met.get(name)
+    for d in viewed(View.CLI):
+        v = scalar(met, d.name)
         if v is None:
-            why = met["null_reasons"].get(name, "")
-            lines.append(f"  {label:24s} -   ({why})")
-        elif isinstance(v, float) and math.isfinite(v):
-            lines.append(f"  {label:24s} {fmt.format(v)}")
+            lines.append(f"  {d.label:24s} -   ({reason(met, d.name)})")
+        elif isinstance(v, float):
+            lines.append(f"  {d.label:24s} {d.text(v)}")
     contacts = met.get("contacts")
     if contacts:
         lines.append(f"  contacts ({met.get('contact_method')}):")
@@ -99,13 +86,14 @@ def _text(entry: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     import ductam_logs
     from ductam_logs.metrics.base import PositionPreference
+    from ductam_logs.metrics.catalog import SCHEMA
     from ductam_logs.metrics.summary import MetricOptions
 
     options = MetricOptions(align=not args.no_align, position=PositionPreference(args.position))
-    window = tuple(args.window) if args.window else None
+    window = (float(args.window[0]), float(args.window[1])) if args.window else None
     entries = [trial_entry(ductam_logs.load(path), window, options) for path in args.trials]
     if args.json:
-        print(json.dumps({"trials": entries}, indent=1, allow_nan=False))
+        print(json.dumps({"schema": SCHEMA, "trials": entries}, indent=1, allow_nan=False))
     else:
         print("\n\n".join(_text(e) for e in entries))
     return 0

@@ -58,20 +58,10 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _unique(names: list[str]) -> list[str]:
-    seen: dict[str, int] = {}
-    out = []
-    for n in names:
-        k = seen.get(n, 0)
-        seen[n] = k + 1
-        out.append(n if k == 0 else f"{n}-{k + 1}")
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     import ductam_logs
-    from ductam_logs.reports.content import assemble
-    from ductam_logs.reports.escape import safe_name
+    from ductam_logs.reports.names import unique_stems
+    from ductam_logs.reports.pipeline import report_trial, write_comparison
     from ductam_logs.reports.progress import Progress
 
     formats = parse_formats(args.formats)
@@ -79,41 +69,25 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--compare", f"needs two or more trials, got {len(args.trials)}")
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
     trials = [ductam_logs.load(Path(p)) for p in args.trials]   # bad input: exit 2, no output
-    stems = _unique([safe_name(t.meta.name) for t in trials])
+    stems = unique_stems([t.meta.name for t in trials])
     steps = len(trials) + (1 if args.compare else 0)
     bar = Progress(steps, "report", quiet=quiet, verbose=verbose)
-    reports = []
+    done = []
     written: list[Path] = []
     for trial, stem in zip(trials, stems, strict=True):
-        report = assemble(trial)
-        reports.append(report)
-        outs = []
-        if "html" in formats:
-            from ductam_logs.reports.html import write_trial_html
-
-            outs.append(write_trial_html(report, args.out, f"{stem}.html"))
-        if "rerun" in formats:
-            from ductam_logs.reports.rerun_rec import write_recording
-
-            outs.append(write_recording(report, args.out, f"{stem}.rrd"))
-        written.extend(outs)
-        passed, failed = report.verdicts
-        detail = "; ".join(report.notes)
+        one = report_trial(trial, args.out, stem, formats)
+        done.append(one)
+        written.extend(one.outputs)
+        passed, failed = one.report.verdicts
         bar.step(trial.meta.name, f"ok ({passed} claims passed, {failed} failed)"
-                 if passed or failed else "ok", detail)
+                 if passed or failed else "ok", "; ".join(one.report.notes))
     if args.compare:
-        from ductam_logs.reports.atomic import write_text_atomic
-        from ductam_logs.reports.comparison import comparison_file_name, render_comparison_html
-        from ductam_logs.reports.escape import inside
-
-        links = [f"{s}.html" for s in stems] if "html" in formats else []
-        path = inside(args.out, comparison_file_name(reports))
-        written.append(write_text_atomic(path, render_comparison_html(reports, links)))
+        written.append(write_comparison(done, args.out, link="html" in formats))
         bar.step("comparison", "ok")
     bar.close()
     for path in written:
         print(path)
-    failed_claims = sum(r.verdicts[1] for r in reports)
+    failed_claims = sum(d.report.verdicts[1] for d in done)
     if failed_claims:
         print(f"{failed_claims} paper claim(s) failed; see the reports", file=sys.stderr)
         return 1

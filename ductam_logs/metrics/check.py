@@ -1,6 +1,7 @@
 """Evaluate the paper's claims (:mod:`.claims`) on observations of trials.
 
-An :class:`Observation` is one trial's metrics (the :meth:`TrialMetrics.to_json_dict` names),
+An :class:`Observation` is one trial's metrics JSON (:func:`.catalog.metrics_json`; values are
+read through the catalog),
 labelled with its scenario, mode, rig variant and seed, plus the experiment's set-up values
 (payload masses) where known. :func:`evaluate_claims` gives one :class:`ClaimResult` per claim:
 
@@ -25,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from ductam_logs.metrics.base import NotApplicable
+from ductam_logs.metrics.catalog import number
 from ductam_logs.metrics.claims import Claim, ClaimKind, load_claims
 from ductam_logs.metrics.force_rig import relative_difference_percent
 
@@ -187,11 +190,10 @@ def _value(claim: Claim, o: Observation, everything: Sequence[Observation]) -> f
         return float(o.setup[key]) * claim.factor
     if metric == "derived:rig_difference_percent":
         return _rig_difference(o, everything)
-    raw = o.values.get(metric)
-    if raw is None:
-        why = o.values.get("null_reasons", {}).get(metric, "not computed")
-        return f"{o.trial}: {metric} is null ({why})"
-    v = float(raw) * claim.factor
+    raw = number(o.values, metric)
+    if isinstance(raw, NotApplicable):
+        return f"{o.trial}: {metric} is null ({raw.reason})"
+    v = raw * claim.factor
     return abs(v) if claim.absolute else v
 
 
@@ -203,10 +205,11 @@ def _rig_difference(o: Observation, everything: Sequence[Observation]) -> float 
               and s.mode == o.mode and (o.seed is None or s.seed == o.seed)]
     if not stands:
         return f"{o.trial}: no stand trial to compare with"
-    a, b = o.values.get("max_push_force_g"), stands[0].values.get("max_push_force_g")
-    if a is None or b is None or float(b) == 0:
+    a = number(o.values, "max_push_force_g")
+    b = number(stands[0].values, "max_push_force_g")
+    if isinstance(a, NotApplicable) or isinstance(b, NotApplicable) or b == 0:
         return f"{o.trial}: max_push_force_g is null or zero"
-    return relative_difference_percent(float(a), float(b))
+    return relative_difference_percent(a, b)
 
 
 def _reproduced(claim: Claim, obs: Sequence[Observation]) -> ClaimResult:

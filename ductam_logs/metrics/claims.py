@@ -14,6 +14,7 @@ from types import MappingProxyType
 from typing import Any
 
 from ductam_logs.errors import MetricsError
+from ductam_logs.metrics.catalog import Kind, by_name
 
 __all__ = ["Claim", "ClaimKind", "Tolerance", "load_claims"]
 
@@ -92,6 +93,22 @@ _REQUIRED = {
 _ALLOWED = {f for f in Claim.__dataclass_fields__}
 
 
+#: Metrics a claim may name besides the catalog's numbers (``setup:NAME`` is any set-up value).
+_DERIVED = frozenset({"derived:rig_difference_percent"})
+
+
+def _check_metric(name: object, cid: str, where: str) -> None:
+    """A claim's ``metric`` must be a numeric catalog metric, ``setup:NAME`` or a derived one."""
+    if name is None or (isinstance(name, str) and (name.startswith("setup:")
+                                                   or name in _DERIVED)):
+        return
+    d = by_name().get(str(name))
+    if d is None or d.kind not in (Kind.NUMBER, Kind.COUNT):
+        what = "unknown metric" if d is None else f"{d.kind.value} metric (not a number)"
+        raise MetricsError(where, f"claim {cid!r}: {what} {name!r}; see the metric catalog "
+                           "(docs/metrics.md)")
+
+
 def _claim(entry: Mapping[str, Any], where: str) -> Claim:
     cid = str(entry.get("id", "?"))
     unknown = sorted(set(entry) - _ALLOWED)
@@ -106,6 +123,7 @@ def _claim(entry: Mapping[str, Any], where: str) -> Claim:
                            *_REQUIRED[kind]) if k not in entry]
     if missing:
         raise MetricsError(where, f"claim {cid!r}: missing {missing}")
+    _check_metric(entry.get("metric"), cid, where)
     tol = entry.get("tolerance", {})
     bad = sorted(set(tol) - {"abs", "rel", "min", "max"})
     if bad:

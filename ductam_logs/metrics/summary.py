@@ -25,8 +25,6 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-import numpy as np
-
 from ductam_logs.metrics.alignment import AlignmentReport, AlignmentSettings, align_trial
 from ductam_logs.metrics.attitude import AttitudeResult, attitude_stats
 from ductam_logs.metrics.base import (
@@ -37,6 +35,7 @@ from ductam_logs.metrics.base import (
     select_stream,
     source_role,
 )
+from ductam_logs.metrics.catalog import metrics_json
 from ductam_logs.metrics.contact import (
     Contact,
     ContactResult,
@@ -48,7 +47,7 @@ from ductam_logs.metrics.contact import (
 )
 from ductam_logs.metrics.force_rig import RigForces, rig_forces
 from ductam_logs.metrics.modes import ModeSegmentation, mode_segments, trial_mode
-from ductam_logs.metrics.outcomes import ObjectMotion, Outcomes, ReleaseStability, task_outcomes
+from ductam_logs.metrics.outcomes import Outcomes, task_outcomes
 from ductam_logs.metrics.rpm import RpmProfiles, rpm_profiles
 from ductam_logs.metrics.tracking import TrackingResult, active_reference_window, tracking_error
 from ductam_logs.model.schema import StreamKind
@@ -93,7 +92,13 @@ class MetricOptions:
 
 @dataclass(frozen=True, eq=False)
 class TrialMetrics:
-    """Every metric of one trial (values or :class:`NotApplicable` with the reason)."""
+    """Every metric of one trial (values or :class:`NotApplicable` with the reason).
+
+    ``aligned`` is the trial the metrics were computed on: the input with the alignment's clock
+    offsets applied (the input itself when alignment is off or nothing was applied). Layers
+    above show this trial, so that every plot and number shares one clock.
+    The catalog (:mod:`.catalog`) names, describes and serialises every metric.
+    """
 
     trial: str
     task: Task
@@ -110,12 +115,14 @@ class TrialMetrics:
     rpm: RpmProfiles | NotApplicable
     rigs: tuple[RigForces, ...] | NotApplicable
     outcomes: Outcomes
+    aligned: Trial
     issues: int = 0
     notes: tuple[str, ...] = field(default=())
 
     def to_json_dict(self) -> dict[str, Any]:
-        """Flat JSON names with units; ``null`` values have their reason in ``null_reasons``."""
-        return _to_json(self)
+        """The metrics JSON (:func:`~ductam_logs.metrics.catalog.metrics_json`): ``schema``,
+        every catalog entry, ``null`` values with their reason in ``null_reasons``."""
+        return metrics_json(self)
 
 
 # --------------------------------------------------------------------------- compute
@@ -134,7 +141,15 @@ def compute_metrics(
     window: Window | tuple[float | None, float | None] | None = None,
     options: MetricOptions | None = None,
 ) -> TrialMetrics:
-    """Align the trial's sources, then compute every metric on ``window`` (see module doc)."""
+    """Align the trial's sources, then compute every metric on ``window`` (see module doc).
+
+    Args:
+        trial: the loaded trial (any clock offsets the manifest gives already applied).
+        window: (start_s, end_s) on the trial clock, s; None: per task (module doc).
+        options: stream choices and settings; None: the defaults.
+    Returns:
+        the results, with the aligned trial in :attr:`TrialMetrics.aligned`.
+    """
     opt = options or MetricOptions()
     if opt.align:
         aligned = align_trial(trial, opt.alignment)
@@ -262,194 +277,5 @@ def compute_metrics(
         trial=tr.meta.name, task=tr.meta.task, mode=trial_mode(tr, modes), window=win,
         alignment=report, tracking=tracking, attitude=attitude, modes=modes, contacts=contacts,
         contacts_force_sensor=sensor, contacts_estimate=estimate, contacts_object=objc,
-        rpm=rpm, rigs=rigs, outcomes=outcomes, issues=len(tr.issues), notes=tuple(notes))
-
-
-# --------------------------------------------------------------------------- JSON
-def _num(x: float | None) -> float | None:
-    if x is None:
-        return None
-    v = float(x)
-    return v if np.isfinite(v) else None
-
-
-class _Flat:
-    def __init__(self) -> None:
-        self.values: dict[str, Any] = {}
-        self.reasons: dict[str, str] = {}
-
-    def put(self, name: str, value: Any, reason: str | None = None) -> None:
-        if isinstance(value, NotApplicable):
-            self.values[name] = None
-            self.reasons[name] = value.reason
-        elif value is None:
-            self.values[name] = None
-            if reason:
-                self.reasons[name] = reason
-        else:
-            if isinstance(value, bool | str):
-                self.values[name] = value
-            elif isinstance(value, int | np.integer):
-                self.values[name] = int(value)
-            elif isinstance(value, float | np.floating):
-                self.values[name] = _num(float(value))
-            else:
-                self.values[name] = value
-
-    def na(self, names: tuple[str, ...], reason: str) -> None:
-        for n in names:
-            self.put(n, NotApplicable(reason))
-
-
-def _contacts_json(result: ContactResult | NotApplicable) -> Any:
-    if isinstance(result, NotApplicable):
-        return result
-    return [{"start_s": c.start_s, "end_s": c.end_s, "duration_s": c.duration_s,
-             "mean_force_n": _num(c.mean_force_n), "peak_force_n": _num(c.peak_force_n)}
-            for c in result.contacts]
-
-
-def _to_json(m: TrialMetrics) -> dict[str, Any]:
-    f = _Flat()
-    f.put("window_start_s", m.window.start_s, "open window")
-    f.put("window_end_s", m.window.end_s, "open window")
-    f.put("alignment", {
-        "reference_source": m.alignment.reference_source,
-        "reason": m.alignment.reason,
-        "sources": [{"source": s.source, "role": s.role, "offset_s": _num(s.offset_s),
-                     "peak": _num(s.peak), "ambiguity": _num(s.ambiguity),
-                     "signals": list(s.signals), "applied": s.applied, "reason": s.reason,
-                     "spatial": None if s.spatial is None else {
-                         "method": s.spatial.method.value,
-                         "translation_m": list(s.spatial.translation_m),
-                         "yaw_deg": s.spatial.yaw_deg,
-                         "rms_residual_m": s.spatial.rms_residual_m}}
-                    for s in m.alignment.sources]})
-    tk = m.tracking
-    names: tuple[str, ...] = ("tracking_rmse_xy_m", "tracking_rmse_3d_m", "tracking_rmse_z_m",
-             "tracking_mean_xy_m", "tracking_max_xy_m", "tracking_max_3d_m", "tracking_samples",
-             "tracking_laps", "tracking_position_source")
-    if isinstance(tk, NotApplicable):
-        f.na(names, tk.reason)
-    else:
-        f.put("tracking_rmse_xy_m", tk.xy.rmse_m)
-        f.put("tracking_rmse_3d_m", tk.error_3d.rmse_m)
-        f.put("tracking_rmse_z_m", tk.z.rmse_m)
-        f.put("tracking_mean_xy_m", tk.xy.mean_m)
-        f.put("tracking_max_xy_m", tk.xy.max_m)
-        f.put("tracking_max_3d_m", tk.error_3d.max_m)
-        f.put("tracking_samples", tk.samples)
-        f.put("tracking_position_source", tk.position_source)
-        f.put("tracking_laps", [{"lap": lp.index, "start_s": lp.start_s, "end_s": lp.end_s,
-                                 "rmse_xy_m": lp.xy.rmse_m, "rmse_3d_m": lp.error_3d.rmse_m,
-                                 "max_xy_m": lp.xy.max_m} for lp in tk.laps]
-              if tk.laps else None, tk.laps_reason)
-    at = m.attitude
-    names = ("mean_abs_pitch_deg", "mean_abs_roll_deg", "max_abs_pitch_deg", "min_pitch_deg",
-             "max_pitch_deg", "attitude_samples")
-    if isinstance(at, NotApplicable):
-        f.na(names, at.reason)
-    else:
-        f.put("mean_abs_pitch_deg", at.mean_abs_pitch_deg)
-        f.put("mean_abs_roll_deg", at.mean_abs_roll_deg)
-        f.put("max_abs_pitch_deg", at.max_abs_pitch_deg)
-        f.put("min_pitch_deg", at.min_pitch_deg)
-        f.put("max_pitch_deg", at.max_pitch_deg)
-        f.put("attitude_samples", at.samples)
-    if isinstance(m.modes, NotApplicable):
-        f.na(("mode_segments", "mode_source", "duct_mode_s", "quad_mode_s"), m.modes.reason)
-    else:
-        f.put("mode_segments", [{"mode": s.mode.value, "start_s": s.start_s, "end_s": s.end_s}
-                                for s in m.modes.segments])
-        f.put("mode_source", m.modes.source.value)
-        f.put("duct_mode_s", m.modes.duration(Mode.DUCT))
-        f.put("quad_mode_s", m.modes.duration(Mode.QUAD))
-    f.put("contacts", _contacts_json(m.contacts))
-    if isinstance(m.contacts, NotApplicable):
-        f.na(("contact_method",), m.contacts.reason)
-    else:
-        f.put("contact_method", m.contacts.method.value)
-    f.put("contacts_force_sensor", _contacts_json(m.contacts_force_sensor))
-    f.put("contacts_estimate", _contacts_json(m.contacts_estimate))
-    f.put("contacts_object", _contacts_json(m.contacts_object))
-    oc = m.outcomes
-    f.put("contact_duration_s", oc.contact_duration_s)
-    f.put("contact_total_s", oc.contact_total_s)
-    f.put("time_to_contact_s", oc.time_to_contact_s)
-    f.put("approach_time_s", oc.approach_time_s)
-    f.put("yaw_change_deg", oc.yaw_change_deg)
-    if isinstance(oc.pitch_during_contact, NotApplicable):
-        f.na(("contact_mean_abs_pitch_deg", "contact_max_abs_pitch_deg",
-              "contact_mean_pitch_deg"), oc.pitch_during_contact.reason)
-    else:
-        f.put("contact_mean_abs_pitch_deg", oc.pitch_during_contact.mean_abs_pitch_deg)
-        f.put("contact_max_abs_pitch_deg", oc.pitch_during_contact.max_abs_pitch_deg)
-        f.put("contact_mean_pitch_deg", oc.pitch_during_contact.mean_pitch_deg)
-    if isinstance(oc.object, NotApplicable):
-        f.na(("object", "object_displacement_m", "object_rotation_deg",
-              "object_travel_time_s", "object_turn_time_s"), oc.object.reason)
-    else:
-        obj: ObjectMotion = oc.object
-        f.put("object", obj.body)
-        f.put("object_displacement_m", obj.displacement_m)
-        f.put("object_rotation_deg", obj.rotation_deg)
-        f.put("object_travel_time_s", obj.travel_time_s)
-        f.put("object_turn_time_s", obj.turn_time_s)
-    rel = oc.release
-    if isinstance(rel, NotApplicable):
-        f.na(("release_s", "release_peak_pitch_deg", "release_position_deviation_m",
-              "settling_time_s"), rel.reason)
-    else:
-        r: ReleaseStability = rel
-        f.put("release_s", r.release_s)
-        f.put("release_peak_pitch_deg", r.peak_abs_pitch_deg)
-        f.put("release_position_deviation_m", r.position_deviation_m)
-        f.put("settling_time_s", r.settling_time_s)
-    rp = m.rpm
-    names = ("duct_rpm_mean", "duct_rpm_peak", "duct_rpm_contact_mean", "duct_sign",
-             "rotor_rpm_mean", "rotor_rpm_peak", "fans")
-    if isinstance(rp, NotApplicable):
-        f.na(names, rp.reason)
-    else:
-        why = "no finite duct rpm (rpm5, rpm6)"
-        f.put("duct_rpm_mean", rp.duct_mean_rpm, why)
-        f.put("duct_rpm_peak", rp.duct_peak_rpm, why)
-        f.put("duct_rpm_contact_mean", rp.duct_contact_mean_rpm,
-              why if rp.duct_mean_rpm is None else "no contact detected")
-        f.put("duct_sign", rp.duct_sign, why)
-        if rp.rotors:
-            f.put("rotor_rpm_mean", float(np.mean([p.mean_rpm for p in rp.rotors])))
-            f.put("rotor_rpm_peak", float(max(p.peak_rpm for p in rp.rotors)))
-        else:
-            f.na(("rotor_rpm_mean", "rotor_rpm_peak"), "no finite rotor rpm (rpm1..rpm4)")
-        f.put("fans", [{"channel": p.channel, "mean_rpm": p.mean_rpm,
-                        "mean_abs_rpm": p.mean_abs_rpm, "peak_rpm": p.peak_rpm,
-                        "contact_mean_rpm": _num(p.contact_mean_rpm), "sign": p.sign}
-                       for p in (*rp.ducts, *rp.rotors)])
-    names = ("max_push_force_g", "max_pull_force_g", "max_push_force_n", "max_pull_force_n",
-             "equivalent_pitch_push_deg", "equivalent_pitch_pull_deg",
-             "equivalent_thrust_push_g", "equivalent_thrust_pull_g", "rigs")
-    if isinstance(m.rigs, NotApplicable):
-        f.na(names, m.rigs.reason)
-    else:
-        best = max(m.rigs, key=lambda r: r.max_push_n)
-        pull = max(m.rigs, key=lambda r: r.max_pull_n)
-        f.put("max_push_force_g", best.max_push_g)
-        f.put("max_push_force_n", best.max_push_n)
-        f.put("max_pull_force_g", pull.max_pull_g)
-        f.put("max_pull_force_n", pull.max_pull_n)
-        f.put("equivalent_pitch_push_deg", best.push_tilt.pitch_deg)
-        f.put("equivalent_pitch_pull_deg", pull.pull_tilt.pitch_deg)
-        f.put("equivalent_thrust_push_g", best.push_tilt.thrust_g)
-        f.put("equivalent_thrust_pull_g", pull.pull_tilt.thrust_g)
-        f.put("rigs", [{"source": r.source, "max_push_force_g": r.max_push_g,
-                        "max_pull_force_g": r.max_pull_g,
-                        "equivalent_pitch_push_deg": r.push_tilt.pitch_deg,
-                        "equivalent_pitch_pull_deg": r.pull_tilt.pitch_deg,
-                        "samples": r.samples}
-                       for r in m.rigs])
-    f.put("issues", m.issues)
-    f.put("notes", list(m.notes))
-    out = dict(f.values)
-    out["null_reasons"] = dict(f.reasons)
-    return out
+        rpm=rpm, rigs=rigs, outcomes=outcomes, aligned=tr, issues=len(tr.issues),
+        notes=tuple(notes))

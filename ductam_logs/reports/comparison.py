@@ -2,30 +2,29 @@
 
 One self-contained HTML page: the trials side by side (task, mode, duration), their metrics in
 one table (one column per trial, the paper's value where a claim applies), and the overlaid
-figures of :func:`~.figures.overlay_figures` (paths, pitch, duct speed, force).
+figures of :func:`~.figures.overlay_figures` (paths, pitch, duct speed, force). Written by
+:func:`.pipeline.write_comparison` from the reports the per-trial pipeline already made.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 from ductam_logs.errors import ReportError
-from ductam_logs.reports.atomic import write_text_atomic
+from ductam_logs.metrics.check import evaluate_claims
+from ductam_logs.metrics.claims import ClaimKind, load_claims
 from ductam_logs.reports.content import MetricRow, TrialReport
-from ductam_logs.reports.escape import esc, inside, safe_name
+from ductam_logs.reports.escape import esc
 from ductam_logs.reports.figures import overlay_figures
-from ductam_logs.reports.html import figure_html, format_value, html_file_name
+from ductam_logs.reports.html import figure_html, format_value
+from ductam_logs.reports.metrics_bridge import (
+    claim_rows_from_results,
+    labels_for,
+    observations_for,
+)
 from ductam_logs.reports.page import page, table
 
-__all__ = ["comparison_file_name", "render_comparison_html", "write_comparison_html"]
-
-
-def comparison_file_name(reports: Sequence[TrialReport]) -> str:
-    """``compare-<first>-vs-<second>[...].html``, safe and bounded in length."""
-    names = "-vs-".join(safe_name(r.trial.meta.name, 40) for r in reports[:4])
-    more = f"-and-{len(reports) - 4}-more" if len(reports) > 4 else ""
-    return f"compare-{names}{more}.html"
+__all__ = ["render_comparison_html"]
 
 
 def _cell(row: MetricRow | None) -> str:
@@ -39,16 +38,6 @@ def _cell(row: MetricRow | None) -> str:
 
 def _paper_comparisons(reports: Sequence[TrialReport]) -> str:
     """The paper's mode-against-mode claims (e.g. mean |pitch| duct / quad) on these trials."""
-    try:
-        from ductam_logs.metrics.check import evaluate_claims
-        from ductam_logs.metrics.claims import ClaimKind, load_claims
-        from ductam_logs.reports.metrics_bridge import (
-            claim_rows_from_results,
-            labels_for,
-            observations_for,
-        )
-    except ImportError:
-        return ""
     obs = [o for r in reports if r.metrics_json
            for o in observations_for(r.metrics_json, labels_for(r.trial), r.trial.meta.name)]
     tasks = {r.trial.meta.task.value for r in reports}
@@ -141,10 +130,3 @@ def render_comparison_html(reports: Sequence[TrialReport],
             f"<h2>Overlays</h2>{''.join(figure_html(f) for f in figs)}")
     return page(f"Comparison: {title}", body)
 
-
-def write_comparison_html(reports: Sequence[TrialReport], out_dir: Path,
-                          link_reports: bool = True) -> Path:
-    """Write the comparison page into ``out_dir`` (atomically); links to ``<trial>.html``."""
-    links = [html_file_name(r.trial.meta.name) for r in reports] if link_reports else []
-    path = inside(out_dir, comparison_file_name(reports))
-    return write_text_atomic(path, render_comparison_html(reports, links))

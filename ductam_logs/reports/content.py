@@ -1,16 +1,17 @@
 """What a report shows, independent of how it is drawn: metric rows, contacts, missing parts.
 
-:func:`assemble` runs the metrics layer (and the paper check for the trial's claims) on a trial
-and turns the results into :class:`TrialReport`, which the HTML, comparison, Rerun and campaign
-writers all read. When the metrics layer fails on a trial the report still renders and says so.
+:class:`TrialReport` is what the HTML, comparison, Rerun and campaign writers all read;
+:func:`ductam_logs.reports.metrics_bridge.assemble` makes it (metrics, paper check, rows). When
+the metrics layer fails on a trial the report still renders and says so.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ductam_logs.metrics.summary import TrialMetrics
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Task, Trial
 from ductam_logs.reports.figures import Interval
@@ -19,10 +20,7 @@ __all__ = [
     "EXPECTED_STREAMS",
     "MetricRow",
     "TrialReport",
-    "assemble",
-    "contacts_from_metrics",
     "missing_streams",
-    "unit_of",
 ]
 
 #: Streams each task's report needs for its figures and metrics.
@@ -36,35 +34,21 @@ EXPECTED_STREAMS: Mapping[Task, tuple[StreamKind, ...]] = {
     Task.UNKNOWN: (StreamKind.POSITION, StreamKind.ATTITUDE),
 }
 
-_UNITS = (
-    ("_m_s", "m/s"), ("_deg_s", "deg/s"), ("_m", "m"), ("_cm", "cm"), ("_deg", "deg"),
-    ("_rad", "rad"), ("_s", "s"), ("_g", "g-f"), ("_n", "N"), ("_rpm", "rpm"), ("_pct", "%"),
-    ("_percent", "%"), ("_kg", "kg"), ("_hz", "Hz"), ("rpm_mean", "rpm"), ("rpm_peak", "rpm"),
-)
-
-
-def unit_of(name: str) -> str:
-    """The unit a metric name's suffix states (``tracking_rmse_xy_m`` -> ``m``), or ``""``."""
-    low = name.lower()
-    for suffix, unit in _UNITS:
-        if low.endswith(suffix):
-            return unit
-    return ""
-
-
 @dataclass(frozen=True)
 class MetricRow:
     """One line of the metrics table.
 
     Attributes:
-        name: metric name as in the metrics JSON (``mean_abs_pitch_deg``).
+        name: metric name as in the metric catalog (``mean_abs_pitch_deg``); a claim row: the
+            claim's quantity.
         value: the measured value (float), a short text, or None when it does not apply.
-        unit: unit of ``value`` (from the name's suffix).
+        unit: unit of ``value`` (the catalog's; the claim's for a claim row).
         paper: the paper's value with unit where a claim applies (``"0.69 deg"``), else ``""``.
         verdict: ``"pass"`` / ``"fail"`` for a checked claim, ``""`` otherwise.
         note: why the value is missing, or the claim and its tolerance.
         is_claim: a row of the paper-claims table (else a metric, which may still show the
             paper's value and the verdict of the claim on it).
+        label / group: the catalog's label and group of the metric (``""`` for claim rows).
     """
 
     name: str
@@ -74,6 +58,8 @@ class MetricRow:
     verdict: str = ""
     note: str = ""
     is_claim: bool = False
+    label: str = ""
+    group: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,7 +71,9 @@ class TrialReport:
         rows: the metrics table.
         contacts: contact intervals (trial clock, s) to shade on the plots.
         notes: sentences about what could not be computed (metrics failed, claims unknown).
-        metrics_json: the metrics layer's JSON dict of the trial (for CSV/Parquet/index), or {}.
+        metrics_json: the metrics JSON of the trial (:func:`~ductam_logs.metrics.catalog.
+            metrics_json`; for CSV/Parquet/index and the paper check), or {}.
+        metrics: the typed results (None when the metrics layer failed on the trial).
     """
 
     trial: Trial
@@ -93,6 +81,7 @@ class TrialReport:
     contacts: tuple[Interval, ...] = ()
     notes: tuple[str, ...] = ()
     metrics_json: Mapping[str, Any] = field(default_factory=dict)
+    metrics: TrialMetrics | None = None
 
     @property
     def verdicts(self) -> tuple[int, int]:
@@ -110,26 +99,3 @@ def missing_streams(trial: Trial) -> tuple[StreamKind, ...]:
         if frame is None or frame.empty or not frame.drop(columns="t").notna().to_numpy().any():
             out.append(kind)
     return tuple(out)
-
-
-def contacts_from_metrics(metrics: Mapping[str, Any]) -> tuple[Interval, ...]:
-    """Contact intervals from the metrics JSON's ``contacts`` list (``start_s``, ``end_s``)."""
-    out = []
-    items = metrics.get("contacts") or []
-    if isinstance(items, Sequence) and not isinstance(items, str):
-        for item in items:
-            if isinstance(item, Mapping):
-                a, b = item.get("start_s"), item.get("end_s")
-                if isinstance(a, int | float) and isinstance(b, int | float):
-                    out.append(Interval(float(a), float(b), str(item.get("body", ""))))
-    return tuple(out)
-
-
-def assemble(trial: Trial) -> TrialReport:
-    """Run the metrics layer on ``trial`` and build its :class:`TrialReport`.
-
-    Never raises for bad data: a metrics failure becomes a note and an empty metrics table.
-    """
-    from ductam_logs.reports import metrics_bridge
-
-    return metrics_bridge.report_for(trial)

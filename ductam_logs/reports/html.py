@@ -19,8 +19,9 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Trial
 from ductam_logs.reports.atomic import write_text_atomic
 from ductam_logs.reports.content import MetricRow, TrialReport, missing_streams
-from ductam_logs.reports.escape import esc, inside, safe_name
+from ductam_logs.reports.escape import esc, inside
 from ductam_logs.reports.figures import RenderedFigure, figures_for
+from ductam_logs.reports.names import Output, trial_file
 from ductam_logs.reports.page import page, table
 
 __all__ = [
@@ -37,7 +38,7 @@ MAX_EVENTS = 400
 
 def html_file_name(trial_name: str) -> str:
     """The report file name of a trial (safe, inside the output directory)."""
-    return f"{safe_name(trial_name)}.html"
+    return trial_file(trial_name, Output.HTML)
 
 
 def format_value(value: float | str | None, unit: str = "") -> str:

@@ -20,8 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
+from ductam_logs.metrics.catalog import MetricDef, View, table_row, viewed
 from ductam_logs.reports.atomic import write_atomic, write_text_atomic
 from ductam_logs.reports.escape import esc
+from ductam_logs.reports.html import format_value
+from ductam_logs.reports.metrics_bridge import claim_rows_from_results
 from ductam_logs.reports.page import SORT_SCRIPT, page, table
 
 if TYPE_CHECKING:
@@ -39,17 +42,9 @@ __all__ = [
     "write_metric_tables",
 ]
 
-#: Metrics shown as columns of the index page: (metric name, column header, display scale).
-#: Every scalar metric goes to the CSV / Parquet tables.
-INDEX_METRICS = (
-    ("tracking_rmse_xy_m", "xy RMSE (cm)", 100.0),
-    ("mean_abs_pitch_deg", "mean |pitch| (deg)", 1.0),
-    ("max_abs_pitch_deg", "max |pitch| (deg)", 1.0),
-    ("contact_duration_s", "contact (s)", 1.0),
-    ("duct_rpm_peak", "duct peak (rpm)", 1.0),
-    ("max_push_force_g", "push (g-f)", 1.0),
-    ("max_pull_force_g", "pull (g-f)", 1.0),
-)
+#: Metrics shown as columns of the index page (the catalog's ``View.INDEX``); every scalar
+#: metric goes to the CSV / Parquet tables (:func:`~ductam_logs.metrics.catalog.table_row`).
+INDEX_METRICS: tuple[MetricDef, ...] = viewed(View.INDEX)
 
 
 class IndexEntry(Protocol):
@@ -61,7 +56,7 @@ class IndexEntry(Protocol):
         name / task / mode: from the trial's metadata ("" when unknown).
         duration_s: trial length on its clock, s (None when unknown).
         passed / failed: paper claims checked on this trial.
-        metrics: every scalar metric by dotted name (None when it does not apply).
+        metrics: the metric columns of the trial (``catalog.table_row``; None: does not apply).
         outputs: output file names (relative to the output directory).
         missing: stream kinds the task needs that the trial lacks.
         verdict: ``error``, ``fail``, ``pass`` or ``-``.
@@ -107,15 +102,15 @@ class MetricTables:
 
 # --------------------------------------------------------------------------- metric tables
 def metric_table(entries: Sequence[IndexEntry]) -> pd.DataFrame:
-    """One row per trial (in the given order): identity, status, verdict, then ``m.<metric>``.
+    """One row per trial (in the given order): identity, status, verdict, then ``m.<metric>``
+    for every column of :func:`~ductam_logs.metrics.catalog.table_row` (catalog order; the same
+    columns whatever the trials hold).
 
     A metric column is float64 when every present value is numeric, else a string column.
     """
     import pandas as pd
 
-    names: list[str] = []
-    for o in entries:
-        names.extend(n for n in o.metrics if n not in names)
+    names = list(table_row({}))
     rows = []
     for o in entries:
         row: dict[str, Any] = {"key": o.key, "trial": o.name, "path": o.path, "task": o.task,
@@ -182,8 +177,8 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
                  f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
         text, key = _fmt(o.duration_s)
         cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-        for metric, _, scale in INDEX_METRICS:
-            text, key = _fmt(o.metrics.get(metric), scale)
+        for d in INDEX_METRICS:
+            text, key = _fmt(o.metrics.get(d.name), d.index_scale)
             cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
         cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
         verdict = o.verdict
@@ -193,7 +188,7 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
         cells.append(f'<td class="wrap"><span class="{"error" if o.error else "na"}">'
                      f"{esc(detail)}</span></td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
-    header = ["trial", "task", "mode", "duration (s)", *[h for _, h, _ in INDEX_METRICS],
+    header = ["trial", "task", "mode", "duration (s)", *[d.index_header for d in INDEX_METRICS],
               "claims pass/fail", "verdict", "notes"]
     head = "".join(f"<th>{esc(h)}</th>" for h in header)
     grid = (f'<table class="sortable" id="trials"><thead><tr>{head}</tr></thead>'
@@ -219,9 +214,6 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
 def _check_section(check: CheckReport | None) -> str:
     if check is None:
         return ""
-    from ductam_logs.reports.html import format_value
-    from ductam_logs.reports.metrics_bridge import claim_rows_from_results
-
     body = []
     for r, row in zip(check.results, claim_rows_from_results(check.results), strict=True):
         verdict = {True: '<span class="pass">PASS</span>', False: '<span class="fail">FAIL</span>',

@@ -1,8 +1,9 @@
 """The one place the reports layer calls the metrics layer (metrics -> reports, never back).
 
-:func:`report_for` aligns the trial's sources (so that every plot shows one clock), computes the
-metrics on the aligned trial, checks the paper claims that apply to the trial (when the claims
-module is available) and turns it all into a :class:`~ductam_logs.reports.content.TrialReport`.
+:func:`assemble` computes the metrics of a trial (the metrics layer aligns the sources' clocks
+and hands back the aligned trial, so that every plot shows one clock), checks the paper claims
+that apply to the trial and turns it all into a :class:`~ductam_logs.reports.content.TrialReport`
+whose rows the metric catalog (:mod:`ductam_logs.metrics.catalog`) names, labels and groups.
 """
 
 from __future__ import annotations
@@ -13,25 +14,27 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ductam_logs.errors import DuctamError
+from ductam_logs.metrics import catalog
+from ductam_logs.metrics.base import NotApplicable
+from ductam_logs.metrics.check import ClaimResult, Observation, evaluate_claims
+from ductam_logs.metrics.check import observations_from_metrics as _observations
+from ductam_logs.metrics.claims import ClaimKind, load_claims
+from ductam_logs.metrics.summary import TrialMetrics, compute_metrics
 from ductam_logs.model.trial import Trial
-from ductam_logs.reports.content import MetricRow, TrialReport, contacts_from_metrics, unit_of
+from ductam_logs.reports.content import MetricRow, TrialReport
+from ductam_logs.reports.figures import Interval
 
 __all__ = [
     "AlignmentRow",
     "TrialLabels",
     "alignment_rows",
     "annotate_metric_rows",
+    "assemble",
     "claim_rows_from_results",
     "labels_for",
     "metric_rows",
     "observations_for",
-    "report_for",
 ]
-
-#: JSON entries shown in their own tables (or not at all), not as metric rows.
-_NOT_ROWS = {"alignment", "null_reasons", "notes", "contacts", "contacts_force_sensor",
-             "contacts_estimate", "contacts_object", "tracking_laps", "fans", "rigs",
-             "mode_segments"}
 
 
 @dataclass(frozen=True)
@@ -63,21 +66,15 @@ def alignment_rows(doc: Mapping[str, Any]) -> list[AlignmentRow]:
 
 
 def metric_rows(doc: Mapping[str, Any]) -> list[MetricRow]:
-    """Scalar metrics of a metrics JSON dict as rows; null values carry their reason."""
-    reasons = doc.get("null_reasons") or {}
+    """The scalar metrics of the catalog as rows, from a metrics JSON dict, in catalog order;
+    null values carry their reason."""
     rows = []
-    for name, value in doc.items():
-        if name in _NOT_ROWS or isinstance(value, Mapping | list | tuple):
-            continue
-        if value is None:
-            rows.append(MetricRow(name, None, unit_of(name), note=str(reasons.get(name, ""))))
-        elif isinstance(value, bool):
-            rows.append(MetricRow(name, "yes" if value else "no"))
-        elif isinstance(value, int | float):
-            v = float(value)
-            rows.append(MetricRow(name, v if math.isfinite(v) else None, unit_of(name)))
-        else:
-            rows.append(MetricRow(name, str(value)))
+    for d in catalog.scalars():
+        value = catalog.scalar(doc, d.name)
+        unit = "" if d.kind is catalog.Kind.TEXT else d.unit
+        note = catalog.reason(doc, d.name) if value is None else ""
+        rows.append(MetricRow(d.name, value, unit, note=note, label=d.label,
+                              group=d.group.value))
     return rows
 
 
@@ -122,17 +119,15 @@ def labels_for(trial: Trial) -> TrialLabels:
 
 
 def observations_for(values: Mapping[str, Any], labels: TrialLabels, trial_name: str,
-                     setup: Mapping[str, float] | None = None) -> list[Any]:
+                     setup: Mapping[str, float] | None = None) -> list[Observation]:
     """The metrics layer's check observations of one trial (one per rig for rig trials)."""
-    from ductam_logs.metrics.check import observations_from_metrics
-
-    return list(observations_from_metrics(
+    return list(_observations(
         values, labels.scenario, labels.mode, seed=labels.seed,
         setup={**dict(labels.setup), **dict(setup or {})}, trial=trial_name,
         variant=labels.variant))
 
 
-def claim_rows_from_results(results: Sequence[Any]) -> list[MetricRow]:
+def claim_rows_from_results(results: Sequence[ClaimResult]) -> list[MetricRow]:
     """Rows of the paper-claims table from the metrics layer's ``ClaimResult`` objects."""
     rows = []
     for r in results:
@@ -148,34 +143,30 @@ def claim_rows_from_results(results: Sequence[Any]) -> list[MetricRow]:
     return rows
 
 
-def annotate_metric_rows(rows: Sequence[MetricRow], results: Sequence[Any]) -> list[MetricRow]:
+def annotate_metric_rows(rows: Sequence[MetricRow],
+                         results: Sequence[ClaimResult]) -> list[MetricRow]:
     """Metric rows with the paper's value (in the metric's own unit) and the claim's verdict
     beside each metric a reproduced claim is measured on."""
-    by_metric: dict[str, Any] = {}
+    by_metric: dict[str, ClaimResult] = {}
     for r in results:
         metric = str(r.claim.metric or "")
         if metric and ":" not in metric and r.claim.factor and metric not in by_metric:
             by_metric[metric] = r
     out = []
     for row in rows:
-        r = by_metric.get(row.name)
-        if r is None:
+        hit = by_metric.get(row.name)
+        if hit is None:
             out.append(row)
             continue
-        paper = r.claim.value / r.claim.factor
+        paper = hit.claim.value / hit.claim.factor
         out.append(replace(row, paper=f"{paper:g} {row.unit}".strip(),
-                           verdict={True: "pass", False: "fail", None: ""}[r.passed],
-                           note=row.note or f"claim {r.claim.id}"))
+                           verdict={True: "pass", False: "fail", None: ""}[hit.passed],
+                           note=row.note or f"claim {hit.claim.id}"))
     return out
 
 
-def _claim_results(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[Any], str]:
+def _claim_results(trial: Trial, doc: Mapping[str, Any]) -> list[ClaimResult]:
     """The reproduced claims of this trial's scenario and mode, evaluated on it alone."""
-    try:
-        from ductam_logs.metrics.check import evaluate_claims
-        from ductam_logs.metrics.claims import ClaimKind, load_claims
-    except ImportError:
-        return [], "paper claims not available"
     lab = labels_for(trial)
     obs = observations_for(doc, lab, trial.meta.name)
     variants = {o.variant for o in obs}
@@ -184,28 +175,29 @@ def _claim_results(trial: Trial, doc: Mapping[str, Any]) -> tuple[list[Any], str
               and (c.variant is None or c.variant in variants)
               and not str(c.metric or "").startswith("derived:")]
     if not claims:
-        return [], ""
-    return [r for r in evaluate_claims(obs, claims).results if r.runs or r.passed is not None], ""
+        return []
+    return [r for r in evaluate_claims(obs, claims).results if r.runs or r.passed is not None]
 
 
-def report_for(trial: Trial) -> TrialReport:
-    """Metrics and claim verdicts of ``trial`` as a report; failures become notes."""
+def _contacts(metrics: TrialMetrics) -> tuple[Interval, ...]:
+    if isinstance(metrics.contacts, NotApplicable):
+        return ()
+    return tuple(Interval(float(c.start_s), float(c.end_s), "")
+                 for c in metrics.contacts.contacts)
+
+
+def assemble(trial: Trial) -> TrialReport:
+    """Metrics and claim verdicts of ``trial`` as a report; never raises for bad data (a
+    metrics failure becomes a note and an empty metrics table)."""
     try:
-        from ductam_logs.metrics.alignment import align_trial
-        from ductam_logs.metrics.summary import MetricOptions, compute_metrics
-    except ImportError as err:
-        return TrialReport(trial, notes=(f"metrics layer not available: {err}",))
-    try:
-        aligned = align_trial(trial)
-        metrics = replace(compute_metrics(aligned.trial, options=MetricOptions(align=False)),
-                          alignment=aligned.report)
-        doc: dict[str, Any] = metrics.to_json_dict()
+        metrics = compute_metrics(trial)
     except DuctamError as err:
         return TrialReport(trial, notes=(f"metrics failed: {err}",))
-    results, why = _claim_results(aligned.trial, doc)
+    doc = metrics.to_json_dict()
+    results = _claim_results(metrics.aligned, doc)
     rows = claim_rows_from_results(results) + annotate_metric_rows(metric_rows(doc), results)
-    notes = tuple(str(n) for n in doc.get("notes") or ()) + ((why,) if why else ())
-    if aligned.report.reason:
-        notes += (f"time alignment: {aligned.report.reason}",)
-    return TrialReport(aligned.trial, rows=tuple(rows), contacts=contacts_from_metrics(doc),
-                       notes=notes, metrics_json=doc)
+    notes = tuple(metrics.notes)
+    if metrics.alignment.reason:
+        notes += (f"time alignment: {metrics.alignment.reason}",)
+    return TrialReport(metrics.aligned, rows=tuple(rows), contacts=_contacts(metrics),
+                       notes=notes, metrics_json=doc, metrics=metrics)
