@@ -45,6 +45,7 @@ __all__ = [
     "MetricSource",
     "View",
     "by_name",
+    "markdown",
     "metric",
     "metrics_json",
     "number",
@@ -614,3 +615,18 @@ def table_row(doc: Mapping[str, Any]) -> dict[str, float | str | None]:
             v = doc.get(d.name)
             out[f"{d.name}.count"] = float(len(v)) if isinstance(v, list) else None
     return out
+
+
+# --------------------------------------------------------------------------- docs
+def markdown() -> str:
+    """The catalog as the Markdown table of ``docs/metrics.md`` (between its ``catalog``
+    markers; ``tests/test_metrics_catalog.py`` fails when the two differ)."""
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|") or "-"
+
+    lines = ["| name | kind | unit | group | label | description | computed by | paper |",
+             "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| `{d.name}` | {d.kind.value} | {cell(d.unit)} | {d.group.value} | "
+              f"{cell(d.label)} | {cell(d.description)} | {cell(d.computed)} | "
+              f"{cell(d.paper)} |" for d in CATALOG]
+    return "\n".join(lines) + "\n"
