@@ -399,7 +399,7 @@ CATALOG: tuple[MetricDef, ...] = (
     _d("contacts_object", _R, _CON, "", "contacts (object motion)",
        "contacts from a tracked object moving near the vehicle",
        "contact.contacts_from_object_motion", _contacts(lambda m: m.contacts_object)),
-    _d("contact_duration_s", _N, _OUT, "s", "contact (longest)",
+    _d("contact_duration_s", _N, _OUT, "s", "longest contact",
        "duration of the longest contact", "outcomes.task_outcomes",
        lambda m: m.outcomes.contact_duration_s, fmt=".2f",
        paper="Sec. IV-D1 (cart), IV-E (crate)", views=_IDX),
