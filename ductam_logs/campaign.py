@@ -38,10 +38,10 @@ from pathlib import Path
 from typing import Any
 
 from ductam_logs import __version__
+from ductam_logs.atomic import write_text_atomic
 from ductam_logs.errors import DuctamError, ReportError, UsageError
 from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
-from ductam_logs.reports.atomic import write_text_atomic
 from ductam_logs.reports.content import missing_streams
 from ductam_logs.reports.escape import safe_name
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables

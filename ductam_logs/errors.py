@@ -3,7 +3,8 @@
 Every error the package raises on purpose derives from :class:`DuctamError`, with one subclass
 per layer. Messages carry the offending path (or object) and value, so the CLI can print them as
 one line, ``error: PATH: reason``, and exit with :attr:`DuctamError.exit_code`. Unknown
-exceptions are not caught by the CLI and show a traceback.
+exceptions are not caught by the CLI and show a traceback. Every class pickles with its
+attributes and message (errors cross process pools and Dask workers).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ __all__ = [
     "DuctamError",
     "MetricsError",
     "ModelError",
+    "OutputError",
     "ParseError",
     "ReportError",
     "SimError",
@@ -38,6 +40,12 @@ class DuctamError(Exception):
         self.reason = reason
         super().__init__(f"{self.where}: {reason}")
 
+    def __reduce__(self) -> tuple[type[DuctamError], tuple[str, str], dict[str, object]]:
+        # ``Exception`` pickles as ``cls(*self.args)``, and ``args`` holds the one formatted
+        # message; rebuild from (where, reason) instead, so errors cross process pools and Dask
+        # with their class, attributes and message (plus any attribute set later)
+        return (type(self), (self.where, self.reason), dict(self.__dict__))
+
 
 class ModelError(DuctamError):
     """A time series or metadata object does not satisfy the trial schema."""
@@ -57,6 +65,10 @@ class SimError(DuctamError):
 
 class ReportError(DuctamError):
     """A report or recording cannot be written."""
+
+
+class OutputError(DuctamError):
+    """An output file or directory cannot be written (read-only, full disk, not a directory)."""
 
 
 class UsageError(DuctamError):

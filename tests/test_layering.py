@@ -28,13 +28,15 @@ ROOT = "ductam_logs"
 #: Layer -> the project modules (and their submodules) it may import.
 ALLOWED: dict[str, frozenset[str]] = {
     "errors": frozenset({"errors"}),
-    "model": frozenset({"errors", "model"}),
+    # atomic: the one atomic-file writer, on the ground floor with errors (every layer writes)
+    "atomic": frozenset({"errors", "atomic"}),
+    "model": frozenset({"errors", "atomic", "model"}),
     "parsers": frozenset({"errors", "model", "parsers"}),
     "metrics": frozenset({"errors", "model", "metrics"}),
     # parsers.ros.typesys: the ROS message definitions shared by the parsers and the writers
-    "sim": frozenset({"errors", "model", "sim", "parsers.ros.typesys"}),
-    "reports": frozenset({"errors", "model", "metrics", "reports"}),
-    "export": frozenset({"errors", "model", "metrics", "export"}),
+    "sim": frozenset({"errors", "atomic", "model", "sim", "parsers.ros.typesys"}),
+    "reports": frozenset({"errors", "atomic", "model", "metrics", "reports"}),
+    "export": frozenset({"errors", "atomic", "model", "metrics", "export"}),
 }
 #: Orchestration above the layers: may import anything.
 UNRESTRICTED = frozenset({"experiments", "campaign", "cli"})

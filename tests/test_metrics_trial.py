@@ -27,6 +27,7 @@ from ductam_logs.metrics.modes import SegmentationSource, mode_segments
 from ductam_logs.metrics.summary import compute_metrics
 from ductam_logs.model.frames import quat_from_euler_zyx
 from ductam_logs.model.schema import StreamKind, make_frame
+from ductam_logs.model.storage import read_parquet, write_parquet
 from ductam_logs.model.trial import Mode, Stream, Trial
 
 
@@ -232,8 +233,8 @@ def test_metrics_json_has_the_issue_names() -> None:
 
 def test_metrics_command_json_shape(tmp_path) -> None:
     trial = synthetic_trial(duration_s=15.0, pulse=Pulse(6.0, 9.0, 2.0), name="synth")
-    trial.to_parquet(str(tmp_path / "synth"))
-    trial_back = Trial.from_parquet(str(tmp_path / "synth"))
+    write_parquet(trial, tmp_path / "synth")
+    trial_back = read_parquet(tmp_path / "synth")
     from ductam_logs.cli.metrics_cmd import trial_entry
 
     entry = trial_entry(trial_back)

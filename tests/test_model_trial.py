@@ -23,6 +23,8 @@ from ductam_logs.model import (
     TrialMeta,
     VehicleParams,
     make_frame,
+    read_parquet,
+    write_parquet,
 )
 
 
@@ -87,8 +89,8 @@ def test_source_offset_shifts_only_that_source() -> None:
 
 def test_parquet_round_trip(tmp_path: Path) -> None:
     tr = _trial()
-    tr.to_parquet(str(tmp_path / "t"))
-    back = Trial.from_parquet(str(tmp_path / "t"))
+    write_parquet(tr, tmp_path / "t")
+    back = read_parquet(tmp_path / "t")
     assert back.meta == tr.meta
     assert back.sources == tr.sources
     assert back.issues == tr.issues
@@ -105,12 +107,12 @@ def test_parquet_round_trip(tmp_path: Path) -> None:
 
 def test_parquet_rejects_other_schema_version(tmp_path: Path) -> None:
     tr = _trial()
-    tr.to_parquet(str(tmp_path))
+    write_parquet(tr, tmp_path)
     text = (tmp_path / "trial.json").read_text()
     doc = text.replace('"schema_version": 1', '"schema_version": 9')
     (tmp_path / "trial.json").write_text(doc)
     with pytest.raises(ModelError, match="schema_version"):
-        Trial.from_parquet(str(tmp_path))
+        read_parquet(tmp_path)
 
 
 def test_trial_pickles_for_process_pools() -> None:

@@ -21,7 +21,8 @@ from sim_writer_fixtures import CLOCKS, OBJECT, SUBJECT, synthetic_result
 from ductam_logs.errors import ParseError, ReportError, SimError
 from ductam_logs.model.frames import FrameConvention, conversion_for, euler_zyx_from_quat
 from ductam_logs.model.schema import StreamKind
-from ductam_logs.model.trial import VEHICLE, Trial
+from ductam_logs.model.storage import read_parquet
+from ductam_logs.model.trial import VEHICLE
 from ductam_logs.parsers import PARSERS, ParseOptions
 from ductam_logs.sim.result import SimResult
 from ductam_logs.sim.writers import FILE_NAMES, write_trial
@@ -488,7 +489,7 @@ def test_ground_truth_offsets_map_file_clocks_to_sim(trial_dir: Path, ulog: obje
     mc = files["onboard.mcap"]
     assert mc["exact"]["wall_ns_at_sim_t0"] == CLOCKS.mcap_wall_ns_at_t0
     assert files["rig_force.csv"]["offset_s"] == CLOCKS.rig_start_s
-    truth = Trial.from_parquet(str(trial_dir / doc["truth_dir"]))
+    truth = read_parquet(trial_dir / doc["truth_dir"])
     pd.testing.assert_frame_equal(truth.frame("position"), result.truth.frame("position"))
     assert not [p for p in trial_dir.iterdir() if p.name.endswith(".tmp")]
 

@@ -2,6 +2,7 @@
 
 from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import COLUMNS, StreamKind, empty_frame, make_frame, validate_frame
+from ductam_logs.model.storage import read_parquet, write_parquet
 from ductam_logs.model.trial import (
     VEHICLE,
     Clock,
@@ -36,5 +37,7 @@ __all__ = [
     "conversion_for",
     "empty_frame",
     "make_frame",
+    "read_parquet",
     "validate_frame",
+    "write_parquet",
 ]

@@ -1,12 +1,14 @@
 """Parquet storage of a trial: one file per stream plus ``trial.json`` (metadata, sources,
 issues, and the index of stream files). Any parquet reader (pandas, DuckDB, Spark) can take the
-stream files; :func:`read_parquet` rebuilds the :class:`~ductam_logs.model.trial.Trial`."""
+stream files; :func:`read_parquet` rebuilds the :class:`~ductam_logs.model.trial.Trial`.
+
+This module imports the trial model, never the other way round (``Trial`` has no storage
+methods), so the model has no import circle."""
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -14,7 +16,8 @@ from typing import Any
 
 import pandas as pd
 
-from ductam_logs.errors import ModelError
+from ductam_logs.atomic import write_atomic, write_text_atomic
+from ductam_logs.errors import DuctamError, ModelError, OutputError
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import (
     Clock,
@@ -53,16 +56,23 @@ def _source_doc(info: SourceInfo) -> dict[str, Any]:
     return dict(_jsonable(doc))
 
 
-def write_parquet(trial: Trial, directory: str | os.PathLike[str]) -> None:
-    """Write ``trial`` to ``directory`` (created); files are replaced atomically."""
+def write_parquet(trial: Trial, directory: str | os.PathLike[str], *,
+                  error: type[DuctamError] = OutputError) -> None:
+    """Write ``trial`` to ``directory`` (created); every file is replaced atomically.
+
+    Raises:
+        error: a file cannot be written (no temporary file is left behind).
+    """
     out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
     index = []
     for i, s in enumerate(trial.streams):
         fname = f"{i:03d}_{_safe(s.kind.value)}_{_safe(s.body)}.parquet"
-        tmp = out / (fname + ".tmp")
-        s.data.to_parquet(tmp, index=False)
-        os.replace(tmp, out / fname)
+        data = s.data
+
+        def write(tmp: Path, data: pd.DataFrame = data) -> None:
+            data.to_parquet(tmp, index=False)
+
+        write_atomic(out / fname, write, error)
         index.append({"file": fname, "kind": s.kind.value, "body": s.body, "source": s.source,
                       "topic": s.topic, "clock": asdict(s.clock)})
     doc = {
@@ -74,10 +84,7 @@ def write_parquet(trial: Trial, directory: str | os.PathLike[str]) -> None:
         "issues": [_jsonable(asdict(i)) for i in trial.issues],
         "streams": index,
     }
-    fd, tmp_name = tempfile.mkstemp(dir=out, suffix=".json.tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=1)
-    os.replace(tmp_name, out / "trial.json")
+    write_text_atomic(out / "trial.json", json.dumps(doc, indent=1), error)
 
 
 def read_parquet(directory: str | os.PathLike[str]) -> Trial:
@@ -102,7 +109,7 @@ def read_parquet(directory: str | os.PathLike[str]) -> Trial:
     meta = TrialMeta(
         name=m["name"], task=Task(m["task"]), mode=Mode(m["mode"]), vehicle=vehicle,
         vehicle_body=m["vehicle_body"], objects=tuple(m["objects"]), notes=m["notes"],
-        extra=dict(m["extra"]),
+        extra=dict(m["extra"]), seed=m.get("seed"),
     )
     sources = tuple(
         SourceInfo(**{**s, "clock": Clock(**s["clock"]),

@@ -187,7 +187,12 @@ class VehicleParams:
 
 @dataclass(frozen=True)
 class TrialMeta:
-    """What a trial is: name, task, mode, vehicle and the names of its bodies."""
+    """What a trial is: name, task, mode, vehicle and the names of its bodies.
+
+    Attributes:
+        seed: the random seed of a simulated trial (``seed`` in ``trial.toml``, written by the
+            simulator); None for a real flight. Never parsed from the trial's name.
+    """
 
     name: str
     task: Task = Task.UNKNOWN
@@ -197,6 +202,7 @@ class TrialMeta:
     objects: tuple[str, ...] = ()
     notes: str = ""
     extra: Mapping[str, str] = field(default_factory=dict)
+    seed: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extra", {str(k): str(v) for k, v in self.extra.items()})
@@ -298,17 +304,3 @@ class Trial:
 
     def with_issues(self, *issues: DataQualityIssue) -> Trial:
         return replace(self, issues=self.issues + tuple(issues))
-
-    # ----------------------------------------------------------------- storage
-    def to_parquet(self, directory: str) -> None:
-        """Write one parquet file per stream plus ``trial.json`` into ``directory``."""
-        from ductam_logs.model.storage import write_parquet
-
-        write_parquet(self, directory)
-
-    @staticmethod
-    def from_parquet(directory: str) -> Trial:
-        """Read back what :meth:`to_parquet` wrote."""
-        from ductam_logs.model.storage import read_parquet
-
-        return read_parquet(directory)

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ductam_logs.atomic import write_text_atomic
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Trial
-from ductam_logs.reports.atomic import write_text_atomic
 from ductam_logs.reports.content import MetricRow, TrialReport, missing_streams
 from ductam_logs.reports.escape import esc, inside
 from ductam_logs.reports.figures import RenderedFigure, figures_for

@@ -29,10 +29,10 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from ductam_logs.atomic import write_atomic
 from ductam_logs.errors import ReportError
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Trial
-from ductam_logs.reports.atomic import write_atomic
 from ductam_logs.reports.content import TrialReport
 from ductam_logs.reports.escape import inside, safe_name
 from ductam_logs.reports.figures import Interval

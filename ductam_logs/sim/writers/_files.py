@@ -1,52 +1,45 @@
-"""Atomic file writing shared by the writers: write a temporary file, then rename it."""
+"""The simulator's atomic file output: :mod:`ductam_logs.atomic` raising :class:`SimError`."""
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from ductam_logs.errors import ReportError
+from ductam_logs import atomic
+from ductam_logs.errors import SimError
 
-__all__ = ["atomic_path", "write_bytes_atomic", "write_text_atomic"]
+__all__ = ["atomic_dir", "atomic_path", "write_bytes_atomic", "write_text_atomic"]
 
 
 @contextlib.contextmanager
-def atomic_path(target: Path) -> Iterator[Path]:
-    """Yield a temporary path next to ``target``; on success it is renamed onto ``target``.
+def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
+    """:func:`ductam_logs.atomic.atomic_path`; raises :class:`SimError` if it cannot write."""
+    with atomic.atomic_path(target, SimError) as tmp:
+        yield tmp
 
-    On an exception the temporary file is removed and ``target`` is left untouched.
+
+@contextlib.contextmanager
+def atomic_dir(target: str | os.PathLike[str]) -> Iterator[Path]:
+    """:func:`ductam_logs.atomic.atomic_dir`; raises :class:`SimError` if it cannot write."""
+    with atomic.atomic_dir(target, SimError) as tmp:
+        yield tmp
+
+
+def write_bytes_atomic(target: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``target`` atomically; returns ``target``.
 
     Raises:
-        ReportError: the directory of ``target`` cannot be written.
+        SimError: the file cannot be written.
     """
-    target = Path(target)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
-                                        suffix=".tmp")
-    except OSError as err:
-        raise ReportError(target, f"cannot write here: {err.strerror or err}") from err
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        yield tmp
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
+    return atomic.write_bytes_atomic(target, data, SimError)
 
 
-def write_bytes_atomic(target: Path, data: bytes) -> Path:
-    """Write ``data`` to ``target`` atomically; returns ``target``."""
-    with atomic_path(target) as tmp:
-        tmp.write_bytes(data)
-    return Path(target)
+def write_text_atomic(target: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` (UTF-8, line ends as given) to ``target`` atomically; returns ``target``.
 
-
-def write_text_atomic(target: Path, text: str) -> Path:
-    """Write ``text`` (UTF-8, ``\\n`` line ends as given) to ``target`` atomically."""
-    return write_bytes_atomic(target, text.encode("utf-8"))
+    Raises:
+        SimError: the file cannot be written.
+    """
+    return atomic.write_text_atomic(target, text, SimError)

@@ -1,8 +1,8 @@
 """The ground truth of a simulated trial: ``ground_truth/`` (parquet) and ``ground_truth.json``.
 
-``ground_truth/`` is ``result.truth.to_parquet(...)``: the true states on the sim clock (read
-back with :meth:`Trial.from_parquet`). ``ground_truth.json`` holds what tests need to judge the
-tool against the truth:
+``ground_truth/`` is ``write_parquet(result.truth, ...)``: the true states on the sim clock (read
+back with :func:`ductam_logs.model.storage.read_parquet`). ``ground_truth.json`` holds what tests
+need to judge the tool against the truth:
 
 * ``scenario``, ``task``, ``mode``, ``seed``;
 * ``clocks``: the :class:`~ductam_logs.sim.result.SimClocks` fields;
@@ -17,18 +17,16 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from ductam_logs import __version__
-from ductam_logs.errors import ReportError
+from ductam_logs.errors import SimError
+from ductam_logs.model.storage import write_parquet
 from ductam_logs.sim.result import SimResult
-from ductam_logs.sim.writers._files import write_text_atomic
+from ductam_logs.sim.writers._files import atomic_dir, write_text_atomic
 from ductam_logs.sim.writers.records import WrittenFile
 
 __all__ = ["GROUND_TRUTH_DIR", "GROUND_TRUTH_JSON", "ground_truth_doc", "write_ground_truth"]
@@ -86,22 +84,10 @@ def write_ground_truth(result: SimResult, files: Sequence[WrittenFile], director
     The parquet directory is written under a temporary name and renamed into place.
 
     Raises:
-        ReportError: the directory cannot be written.
+        SimError: the directory cannot be written.
     """
     directory = Path(directory)
-    target = directory / GROUND_TRUTH_DIR
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=directory, prefix=f".{GROUND_TRUTH_DIR}.", suffix=".tmp"))
-    except OSError as err:
-        raise ReportError(directory, f"cannot write the ground truth: {err}") from err
-    try:
-        result.truth.to_parquet(str(tmp))
-        if target.exists():
-            shutil.rmtree(target)
-        os.replace(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    with atomic_dir(directory / GROUND_TRUTH_DIR) as tmp:
+        write_parquet(result.truth, tmp, error=SimError)
     text = json.dumps(ground_truth_doc(result, files), indent=1, allow_nan=False)
     return write_text_atomic(directory / GROUND_TRUTH_JSON, text + "\n")
