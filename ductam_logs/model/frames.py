@@ -26,8 +26,10 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "ATTITUDE_COLUMNS",
     "FrameConvention",
     "FrameConversion",
+    "attitude_columns",
     "conversion_for",
     "euler_zyx_from_quat",
     "matrix_from_quat",
@@ -259,3 +261,25 @@ def quat_from_euler_xyz(angles: npt.ArrayLike) -> FloatArray:
     if ok.any():
         out[ok] = Rotation.from_euler("XYZ", a[ok]).as_quat(scalar_first=True)
     return out
+
+
+#: The attitude columns of ``attitude`` and ``attitude_reference`` streams, in schema order.
+ATTITUDE_COLUMNS = ("qw", "qx", "qy", "qz", "roll", "pitch", "yaw")
+
+
+def attitude_columns(q_wxyz: npt.ArrayLike,
+                     euler_rpy: npt.ArrayLike | None = None) -> dict[str, FloatArray]:
+    """The attitude columns (:data:`ATTITUDE_COLUMNS`) from (N, 4) trial-frame (w, x, y, z)
+    quaternions: the quaternion as given, and ZYX roll, pitch, yaw (rad) from
+    :func:`euler_zyx_from_quat`, or ``euler_rpy`` (N, 3) when the caller has exact angles (the
+    simulator, from its rotation matrices). NaN rows stay NaN.
+
+    The one place that builds these columns: every parser and writer of attitude uses it.
+    """
+    q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
+    eul = (euler_zyx_from_quat(q) if euler_rpy is None
+           else np.asarray(euler_rpy, dtype=np.float64).reshape(-1, 3))
+    if eul.shape[0] != q.shape[0]:
+        raise ValueError(f"{q.shape[0]} quaternions but {eul.shape[0]} Euler rows")
+    return {"qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
+            "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}

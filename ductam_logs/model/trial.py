@@ -14,6 +14,7 @@ import pandas as pd
 
 from ductam_logs.errors import ModelError
 from ductam_logs.model.schema import StreamKind, validate_frame
+from ductam_logs.model.vehicle import VehicleParams
 
 __all__ = [
     "VEHICLE",
@@ -147,45 +148,6 @@ class Stream:
 
 
 @dataclass(frozen=True)
-class VehicleParams:
-    """Vehicle settings used by parsers (channel mapping) and metrics (thrust model).
-
-    Defaults are DuctAM's (paper Sec. II and IV; values the paper does not give are the
-    simulator's documented choices, see ``ductam_logs/sim/params.py``).
-
-    Attributes:
-        mass_kg: total mass (paper: 0.987 kg).
-        rotor_channels: 1-based actuator output / ESC indices of rotors T1..T4.
-        duct_channels: 1-based indices of ducted fans T5, T6.
-        duct_height_m: height of the ducts' thrust line above the CoM, h_d (paper: 0.01 m).
-        size_m: frame size x, y, z (paper: 230 x 220 x 130 mm).
-        rotor_thrust_n_per_rpm2: rotor thrust T = k * rpm^2 (N / rpm^2).
-        duct_push_n_per_rpm2: one duct's thrust for positive rpm (N / rpm^2).
-        duct_pull_n_per_rpm2: one duct's thrust magnitude for negative rpm (N / rpm^2).
-        gravity_m_s2: local gravity.
-        pwm_min_us / pwm_max_us: PWM range of ``actuator_outputs`` (rotors: min = 0, max = 1).
-        duct_pwm_center_us: PWM of a stopped bidirectional duct ESC; ducts map
-            ``(pwm - center) / (max - center)`` to -1..1 (negative = reversed, pull).
-        max_rotor_rpm / max_duct_rpm: speeds at full command (used to judge RPM plausibility).
-    """
-
-    mass_kg: float = 0.987
-    rotor_channels: tuple[int, int, int, int] = (1, 2, 3, 4)
-    duct_channels: tuple[int, int] = (5, 6)
-    duct_height_m: float = 0.01
-    size_m: tuple[float, float, float] = (0.230, 0.220, 0.130)
-    rotor_thrust_n_per_rpm2: float = 8.26e-9
-    duct_push_n_per_rpm2: float = 3.311e-9
-    duct_pull_n_per_rpm2: float = 1.063e-9
-    gravity_m_s2: float = 9.81
-    pwm_min_us: float = 1000.0
-    pwm_max_us: float = 2000.0
-    duct_pwm_center_us: float = 1500.0
-    max_rotor_rpm: float = 33000.0
-    max_duct_rpm: float = 45000.0
-
-
-@dataclass(frozen=True)
 class TrialMeta:
     """What a trial is: name, task, mode, vehicle and the names of its bodies.
 
@@ -197,7 +159,7 @@ class TrialMeta:
     name: str
     task: Task = Task.UNKNOWN
     mode: Mode = Mode.UNKNOWN
-    vehicle: VehicleParams = VehicleParams()
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
     vehicle_body: str = VEHICLE
     objects: tuple[str, ...] = ()
     notes: str = ""

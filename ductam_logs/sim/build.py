@@ -33,6 +33,7 @@ from types import MappingProxyType
 import numpy as np
 import numpy.typing as npt
 
+from ductam_logs.model.frames import attitude_columns
 from ductam_logs.model.schema import StreamKind, make_frame
 from ductam_logs.model.trial import (
     VEHICLE,
@@ -90,10 +91,9 @@ def _pose_streams(kind_src: str, body: str, t: FloatArray, p: FloatArray, rot: F
     return [
         Stream(StreamKind.POSITION, body, make_frame(StreamKind.POSITION, t, pos_cols),
                kind_src, topic_pos, clock),
-        Stream(StreamKind.ATTITUDE, body, make_frame(StreamKind.ATTITUDE, t, {
-            "qw": quat[:, 0], "qx": quat[:, 1], "qy": quat[:, 2], "qz": quat[:, 3],
-            "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}), kind_src, topic_att,
-            clock),
+        Stream(StreamKind.ATTITUDE, body, make_frame(StreamKind.ATTITUDE, t,
+                                                     attitude_columns(quat, eul)),
+               kind_src, topic_att, clock),
     ]
 
 
@@ -254,8 +254,7 @@ def _recording(raw: RawBatch, i: int, rec: RunRecord, t_end: float,
     e = so3.euler_zyx(rot_r) if t.size else np.zeros((0, 3))
     fcu.append(Stream(StreamKind.ATTITUDE_REFERENCE, VEHICLE, make_frame(
         StreamKind.ATTITUDE_REFERENCE, t, {
-            "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3], "roll": e[:, 0],
-            "pitch": e[:, 1], "yaw": e[:, 2], "thrust_x": d[:, 9], "thrust_y": np.zeros(t.size),
+            **attitude_columns(q, e), "thrust_x": d[:, 9], "thrust_y": np.zeros(t.size),
             "thrust_z": d[:, 10]}), src, "vehicle_attitude_setpoint", clock))
     t, d = get("act")
     fcu.append(Stream(StreamKind.ACTUATORS, VEHICLE, make_frame(

@@ -56,8 +56,8 @@ from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import (
     FrameConvention,
     FrameConversion,
+    attitude_columns,
     conversion_for,
-    euler_zyx_from_quat,
     normalize_quat,
 )
 from ductam_logs.model.schema import StreamKind, make_frame
@@ -410,12 +410,9 @@ def _pose_stream(b: _Build, raw: str, body: str, cols: list[_Column], scale: flo
     if q is not None:
         missing |= ~np.all(np.isfinite(q), axis=1)
         q = b.conv.quaternions(q)
-        eul = euler_zyx_from_quat(q)
         b.streams.append(Stream(
             StreamKind.ATTITUDE, body,
-            make_frame(StreamKind.ATTITUDE, t, {
-                "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
-                "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}),
+            make_frame(StreamKind.ATTITUDE, t, attitude_columns(q)),
             b.source, topic=cols[0].type, clock=b.clock))
     idx = [c.index for c in cols]
     gap = gap_issue(b.source, f"position/{body}", f"{cols[0].type} {raw!r}", t, missing,

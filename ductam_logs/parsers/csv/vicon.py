@@ -71,8 +71,8 @@ from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import (
     FrameConvention,
     FrameConversion,
+    attitude_columns,
     conversion_for,
-    euler_zyx_from_quat,
     normalize_quat,
     quat_from_euler_xyz,
     quat_from_rotvec,
@@ -453,12 +453,9 @@ def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Namin
         used |= {"RX", "RY", "RZ", "RW"}
         missing |= ~np.all(np.isfinite(q), axis=1)
         q = b.conv.quaternions(q)
-        eul = euler_zyx_from_quat(q)
         b.streams.append(Stream(
             StreamKind.ATTITUDE, body,
-            make_frame(StreamKind.ATTITUDE, t, {
-                "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
-                "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}),
+            make_frame(StreamKind.ATTITUDE, t, attitude_columns(q)),
             b.source, topic=s.name, clock=b.clock))
     cols = [c for c in g.columns if c < v.shape[1]]
     gap = gap_issue(b.source, f"position/{body}", f"{s.name} {body_name(g.name)!r}", t, missing,

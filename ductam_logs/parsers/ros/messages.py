@@ -58,8 +58,8 @@ import pandas as pd
 from ductam_logs.model.frames import (
     FrameConvention,
     FrameConversion,
+    attitude_columns,
     conversion_for,
-    euler_zyx_from_quat,
     matrix_from_quat,
     normalize_quat,
 )
@@ -194,9 +194,7 @@ def _position_part(xyz: FloatArray, vel: FloatArray | None = None) -> PartData:
 
 
 def _attitude_cols(q: FloatArray) -> dict[str, npt.ArrayLike]:
-    eul = euler_zyx_from_quat(q)
-    return {"qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
-            "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}
+    return dict(attitude_columns(q))
 
 
 def _attitude_part(q_src: FloatArray, conv: FrameConversion) -> PartData:
@@ -340,7 +338,7 @@ def _channel_columns(per_index: FloatArray, vehicle: VehicleParams, prefix: str,
     """Columns ``prefix1..6`` from per-index values (N, K; index = channel - 1), NaN if absent."""
     n, k = per_index.shape
     cols: dict[str, npt.ArrayLike] = {}
-    for i, ch in enumerate((*vehicle.rotor_channels, *vehicle.duct_channels), start=1):
+    for i, ch in enumerate(vehicle.actuator_channels, start=1):
         v = per_index[:, ch - 1] if 1 <= ch <= k else np.full(n, np.nan)
         cols[f"{prefix}{i}"] = np.abs(v) if (rotor_abs and i <= 4) else v
     return cols
@@ -406,11 +404,7 @@ def _build_actuator_outputs(values: Sequence[tuple[Any, ...]], ctx: ConvertConte
     pwm = _arr(values)
     cols = _channel_columns(pwm, v, "u", rotor_abs=False)
     for i in range(1, 7):
-        raw = np.asarray(cols[f"u{i}"], dtype=np.float64)
-        if i <= 4:
-            cols[f"u{i}"] = (raw - v.pwm_min_us) / (v.pwm_max_us - v.pwm_min_us)
-        else:
-            cols[f"u{i}"] = (raw - v.duct_pwm_center_us) / (v.pwm_max_us - v.duct_pwm_center_us)
+        cols[f"u{i}"] = v.command_from_pwm(cols[f"u{i}"], i)
     return BuildResult((PartData(StreamKind.ACTUATORS, _frame(StreamKind.ACTUATORS, len(pwm),
                                                               cols)),),
                        (f"{topic}: PWM normalized with pwm_min/max {v.pwm_min_us:g}/"

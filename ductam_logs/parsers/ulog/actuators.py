@@ -29,7 +29,7 @@ FloatArray = npt.NDArray[np.float64]
 def _channels(ctx: ULogContext) -> tuple[tuple[int, bool], ...]:
     """(1-based channel, is_duct) for the six actuator columns u1..u6 / rpm1..rpm6."""
     v = ctx.vehicle
-    return tuple((c, False) for c in v.rotor_channels) + tuple((c, True) for c in v.duct_channels)
+    return tuple((c, v.is_duct(i)) for i, c in enumerate(v.actuator_channels, start=1))
 
 
 def _array_size(table: TopicTable, base: str, leaf: str = "") -> int:
@@ -63,16 +63,12 @@ def build_actuator_outputs(ctx: ULogContext, table: TopicTable) -> Built:
     n_out = (table.raw("noutputs").astype(np.int64) if table.has("noutputs")
              else np.full(len(table), size))
     cols: dict[str, FloatArray] = {}
-    for i, (ch, duct) in enumerate(_channels(ctx), start=1):
+    for i, (ch, _) in enumerate(_channels(ctx), start=1):
         if not 1 <= ch <= size:
             continue
         pwm = table.col(f"output[{ch - 1}]")
         pwm[n_out < ch] = np.nan
-        if duct:
-            u = (pwm - v.duct_pwm_center_us) / (v.pwm_max_us - v.duct_pwm_center_us)
-        else:
-            u = (pwm - v.pwm_min_us) / (v.pwm_max_us - v.pwm_min_us)
-        cols[f"u{i}"] = u
+        cols[f"u{i}"] = v.command_from_pwm(pwm, i)
     built = ctx.stream(StreamKind.ACTUATORS, table.topic, table.timestamps_us(), cols)
     return built + _missing_channels(ctx, table, size, "outputs", StreamKind.ACTUATORS)
 

@@ -13,7 +13,8 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from ductam_logs.model.frames import euler_zyx_from_quat, matrix_from_quat
+from ductam_logs.model.frames import attitude_columns as trial_attitude_columns
+from ductam_logs.model.frames import matrix_from_quat
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import IssueKind
 from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
@@ -43,11 +44,8 @@ def attitude_columns(ctx: ULogContext, q_src: FloatArray) -> tuple[dict[str, Flo
     """Trial quaternion and ZYX Euler columns from source (w, x, y, z) body-FRD-to-NED
     quaternions; also the number of rows without a usable quaternion (NaN or zero)."""
     q = ctx.conversion.quaternions(q_src)
-    eul = euler_zyx_from_quat(q)
     bad = int(np.count_nonzero(~np.all(np.isfinite(q), axis=1)))
-    cols = {"qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
-            "roll": eul[:, 0], "pitch": eul[:, 1], "yaw": eul[:, 2]}
-    return cols, bad
+    return trial_attitude_columns(q), bad
 
 
 def _with_quat_issue(ctx: ULogContext, built: Built, topic: str, bad: int, total: int,

@@ -139,7 +139,7 @@ def _esc(result: SimResult, order: int) -> Iterator[_Msg]:
     if rpm is None:
         return
     vehicle = result.truth.meta.vehicle
-    channels = [c - 1 for c in (*vehicle.rotor_channels, *vehicle.duct_channels)]
+    channels = [c - 1 for c in vehicle.actuator_channels]
     values = rpm.data[[f"rpm{i}" for i in range(1, 7)]].to_numpy(np.float64)
     current = esc_current_a(values, vehicle)
     n_esc = max(6, max(channels) + 1)

@@ -304,9 +304,8 @@ def pwm_us(u: FloatArray, vehicle: VehicleParams) -> FloatArray:
     NaN stays NaN.
     """
     out = np.empty_like(u, dtype=np.float64)
-    lo, hi, mid = vehicle.pwm_min_us, vehicle.pwm_max_us, vehicle.duct_pwm_center_us
-    out[:, :4] = lo + u[:, :4] * (hi - lo)
-    out[:, 4:6] = mid + u[:, 4:6] * (hi - mid)
+    for j in range(6):
+        out[:, j] = vehicle.pwm_from_command(u[:, j], j + 1)
     return out
 
 
@@ -322,7 +321,7 @@ def esc_current_a(rpm: FloatArray, vehicle: VehicleParams) -> FloatArray:
 
 def _channels(vehicle: VehicleParams) -> tuple[int, ...]:
     """0-based output / ESC index of rotor 1-4 and duct 5-6."""
-    ch = tuple(c - 1 for c in (*vehicle.rotor_channels, *vehicle.duct_channels))
+    ch = tuple(c - 1 for c in vehicle.actuator_channels)
     if len(set(ch)) != 6 or min(ch) < 0 or max(ch) >= ESC_SLOTS:
         raise SimError("vehicle channels", f"rotor/duct channels {[c + 1 for c in ch]} must be "
                        f"6 distinct values in 1..{ESC_SLOTS}")
