@@ -7,21 +7,34 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import os
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
     from ductam_logs.model.trial import Trial
+    from ductam_logs.parsers.base import ParseOptions
 
 __all__ = ["__version__", "load"]
 
 
-def load(path: Any, **options: Any) -> Trial:
-    """Load one trial: a directory with ``trial.toml``, a ``trial.toml``, or a bare log file.
+def load(path: str | os.PathLike[str], *, format: str | None = None,
+         options: ParseOptions | None = None) -> Trial:
+    """Load one trial: a directory with ``trial.toml``, a ``trial.toml``, or a bare log file
+    (or ROS 2 bag directory), which becomes a trial of one source.
 
-    See :func:`ductam_logs.parsers.loader.load` for the options.
+    Args:
+        path: the trial directory, manifest or log file.
+        format: parser name for a bare file (``ductam-report inspect --help`` lists them);
+            sniffed when None. A manifest names each source's format itself.
+        options: :class:`~ductam_logs.parsers.base.ParseOptions` for a bare file (frame, body
+            names, vehicle channels, clock offset); a manifest carries its own per source.
+
+    Raises:
+        ParseError: the path, the manifest or a source cannot be read at all (one line naming
+            the file and the reason). Readable damage is kept and reported in ``trial.issues``.
     """
     from ductam_logs.parsers.loader import load as _load
 
-    return _load(path, **options)
+    return _load(path, options=options, format=format)

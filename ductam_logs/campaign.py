@@ -43,6 +43,7 @@ from ductam_logs.errors import DuctamError, ReportError, UsageError
 from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
 from ductam_logs.reports.content import missing_streams
+from ductam_logs.model.manifest import MANIFEST_NAME
 from ductam_logs.reports.escape import safe_name
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
 from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observations_for
@@ -69,7 +70,7 @@ __all__ = [
 ]
 
 STATE_FILE = ".ductam-campaign.json"
-MANIFEST = "trial.toml"
+MANIFEST = MANIFEST_NAME
 _SKIP_SUFFIXES = {".md", ".txt", ".json", ".html", ".rrd", ".png", ".svg", ".pdf", ".parquet",
                   ".toml", ".yaml", ".yml", ".py", ".log", ".tmp"}
 
@@ -456,7 +457,7 @@ def _peek(trial: TrialInput) -> tuple[str, str]:
     if manifest.name != MANIFEST or not manifest.is_file():
         return "", ""
     from ductam_logs.errors import ParseError
-    from ductam_logs.parsers.manifest import read_manifest
+    from ductam_logs.model.manifest import read_manifest
 
     try:
         m = read_manifest(manifest)

@@ -457,7 +457,7 @@ def test_force_csv_scale_and_stand(tmp_path: Path, result: SimResult, trial_dir:
 
 # ----------------------------------------------------------------------------- manifest + truth
 def test_manifest_lists_every_file_without_clock_offsets(trial_dir: Path) -> None:
-    from ductam_logs.parsers.manifest import read_manifest
+    from ductam_logs.model.manifest import read_manifest
 
     doc = tomllib.loads((trial_dir / "trial.toml").read_text())
     assert (doc["name"], doc["task"], doc["mode"]) == ("cart-mixed-s7", "cart", "mixed")
@@ -470,6 +470,7 @@ def test_manifest_lists_every_file_without_clock_offsets(trial_dir: Path) -> Non
     assert all("clock_offset_s" not in s for s in doc["sources"])
     manifest = read_manifest(trial_dir / "trial.toml")  # the project's validating reader
     assert len(manifest.sources) == 4
+    assert doc["seed"] == 7 and manifest.seed == 7          # typed, not parsed from the name
 
 
 def test_ground_truth_offsets_map_file_clocks_to_sim(trial_dir: Path, ulog: object,
@@ -759,7 +760,7 @@ def test_a_run_with_only_an_attitude_stream(tmp_path: Path, result: SimResult) -
 def test_vehicle_settings_go_into_the_manifest(tmp_path: Path, result: SimResult) -> None:
     from dataclasses import replace
 
-    from ductam_logs.parsers.manifest import read_manifest
+    from ductam_logs.model.manifest import read_manifest
 
     vehicle = replace(result.truth.meta.vehicle, mass_kg=1.1, duct_channels=(7, 8),
                       max_duct_rpm=41000.0)

@@ -42,11 +42,11 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ductam_logs import __version__
+    from ductam_logs.atomic import write_text_atomic
     from ductam_logs.errors import UsageError
     from ductam_logs.metrics.calibration import CalibrationInput, calibrate
     from ductam_logs.metrics.calibration.toml_out import to_toml
     from ductam_logs.parsers.loader import load
-    from ductam_logs.reports.atomic import write_text_atomic
 
     if args.bootstrap < 20:
         raise UsageError("--bootstrap", f"need at least 20 replicates, got {args.bootstrap}")

@@ -49,16 +49,17 @@ def add_parser(sub: Any) -> None:
 
 def _trial_paths(paths: list[str]) -> list[Path]:
     from ductam_logs.errors import UsageError
+    from ductam_logs.model.manifest import MANIFEST_NAME
 
     found: list[Path] = []
     for raw in paths:
         p = Path(raw)
         if not p.exists():
             raise UsageError(raw, "no such file or directory")
-        if p.is_dir() and not (p / "trial.toml").is_file() and not (p / "metadata.yaml").is_file():
-            inner = sorted(m.parent for m in p.rglob("trial.toml"))
+        if p.is_dir() and not (p / MANIFEST_NAME).is_file() and not (p / "metadata.yaml").is_file():
+            inner = sorted(m.parent for m in p.rglob(MANIFEST_NAME))
             if not inner:
-                raise UsageError(raw, "directory holds no trial.toml")
+                raise UsageError(raw, f"directory holds no {MANIFEST_NAME}")
             found.extend(inner)
         else:
             found.append(p)

@@ -6,10 +6,10 @@ import os
 from pathlib import Path
 
 from ductam_logs.errors import ParseError
+from ductam_logs.model.manifest import MANIFEST_NAME, Manifest, SourceEntry, read_manifest
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Mode, SourceData, Trial, TrialMeta
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.manifest import MANIFEST_NAME, Manifest, SourceEntry, read_manifest
 from ductam_logs.parsers.registry import detect, get_parser
 
 __all__ = ["find_manifest", "load", "load_source", "mode_from_events"]
@@ -75,7 +75,7 @@ def _assemble(meta: TrialMeta, sources: list[SourceData]) -> Trial:
     )
 
 
-def load(path: str | os.PathLike[str], options: ParseOptions | None = None,
+def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
          format: str | None = None) -> Trial:
     """Load one trial.
 
@@ -103,7 +103,8 @@ def load(path: str | os.PathLike[str], options: ParseOptions | None = None,
         name=manifest.name, task=manifest.task,
         mode=manifest.mode if manifest.mode is not None else mode_from_events(sources),
         vehicle=manifest.vehicle, vehicle_body=manifest.vehicle_body, objects=manifest.objects,
-        notes=manifest.notes, extra=manifest.setup,
+        notes=manifest.notes, extra={k: str(v) for k, v in manifest.setup.items()},
+        seed=manifest.seed,
     )
     return _assemble(meta, sources)
 
