@@ -579,3 +579,17 @@ def test_rows_of_unexpected_shape_are_reported_not_raised(tmp_path: Path) -> Non
     assert done.streams == ()
     (lost,) = done.issues
     assert lost.kind is IssueKind.SAMPLES_LOST and lost.count == 2
+
+
+def test_pwm_rule_and_channel_map_agree_with_the_ulog_parser(tmp_path: Path) -> None:
+    """The ULog test ``test_pwm_channels_and_range_come_from_vehicle_params`` with the same
+    outputs, channel map and PWM range: the same u1..u6 (one rule, VehicleParams')."""
+    out = np.full(16, 0.0, np.float32)
+    out[:8] = (1950, 1000, 1500, 1100, 1200, 1300, 1400, 1900)
+    msg = make(M2, "px4_msgs/msg/ActuatorOutputs", noutputs=8, output=out)
+    bag = write_rosbag2(tmp_path / "bag", [("/fmu/out/actuator_outputs", msg, NS)])
+    vehicle = VehicleParams(rotor_channels=(4, 5, 6, 7), duct_channels=(8, 1),
+                            pwm_min_us=1100.0, pwm_max_us=1900.0, duct_pwm_center_us=1500.0)
+    act = one(parse(bag, vehicle=vehicle), StreamKind.ACTUATORS).data
+    np.testing.assert_allclose(act[["u1", "u2", "u3", "u4", "u5", "u6"]].iloc[0],
+                               [0.0, 0.125, 0.25, 0.375, 1.0, 1.125])
