@@ -42,8 +42,8 @@ from ductam_logs.atomic import write_text_atomic
 from ductam_logs.errors import DuctamError, ReportError, UsageError
 from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
-from ductam_logs.reports.content import missing_streams
 from ductam_logs.model.manifest import MANIFEST_NAME
+from ductam_logs.reports.content import missing_streams
 from ductam_logs.reports.escape import safe_name
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
 from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observations_for

@@ -148,14 +148,6 @@ def _all_imports() -> list[ProjectImport]:
     return out
 
 
-#: TEMPORARY: the two import circles other helpers of issue 8 are removing
-#: (model/trial.py <-> model/storage.py by shape-model, reports/content.py <->
-#: reports/metrics_bridge.py by shape-up). Delete this allow-list when both have landed: from
-#: then on every circle fails :func:`test_no_import_cycles`.
-KNOWN_CYCLES_TO_REMOVE: frozenset[frozenset[str]] = frozenset({
-    frozenset({"ductam_logs.model.trial", "ductam_logs.model.storage"}),
-    frozenset({"ductam_logs.reports.content", "ductam_logs.reports.metrics_bridge"}),
-})
 
 
 def _resolve(target: str, names: tuple[str, ...], modules: frozenset[str]) -> set[str]:
@@ -254,7 +246,7 @@ def test_no_import_cycles() -> None:
     assert "ductam_logs.parsers.ros.ros1_scan" in graph["ductam_logs.parsers.ros.bag"]  # lazy
     assert "ductam_logs.parsers.loader" in graph[ROOT]
     cycles = import_cycles(graph)
-    unexpected = sorted(sorted(c) for c in cycles if c not in KNOWN_CYCLES_TO_REMOVE)
+    unexpected = sorted(sorted(c) for c in cycles)
     assert unexpected == [], f"import cycles: {unexpected}"
 
 

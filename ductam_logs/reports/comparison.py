@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ductam_logs.atomic import write_text_atomic
 from ductam_logs.errors import ReportError
 from ductam_logs.metrics.check import evaluate_claims
 from ductam_logs.metrics.claims import ClaimKind, load_claims

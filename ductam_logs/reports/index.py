@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from ductam_logs.metrics.catalog import MetricDef, View, table_row, viewed
 from ductam_logs.atomic import write_atomic, write_text_atomic
+from ductam_logs.metrics.catalog import MetricDef, View, table_row, viewed
 from ductam_logs.reports.escape import esc
 from ductam_logs.reports.html import format_value
 from ductam_logs.reports.metrics_bridge import claim_rows_from_results

@@ -86,7 +86,7 @@ class TrialLabels:
         scenario: the task (``figure8``, ``force-rig``, ``cart``, ...).
         mode: ``duct`` / ``quad`` / ``mixed`` / ``unknown``.
         variant: the force rig (``scale`` / ``stand``) for rig trials, else None.
-        seed: the simulator seed (from a ``-sN`` name suffix), None for a real trial.
+        seed: the simulator seed (``TrialMeta.seed``, from trial.toml), None for a real trial.
         setup: set-up values from the manifest's extra fields (e.g. ``payload_kg``).
     """
 
@@ -103,11 +103,8 @@ def labels_for(trial: Trial) -> TrialLabels:
     The variant and set-up values come from the manifest's extra fields (``variant``,
     ``payload_kg``, ...) when given; otherwise the metrics layer labels rigs by their source.
     """
-    import re
-
     extra = dict(trial.meta.extra)
     variant = extra.get("variant") or extra.get("rig")
-    m = re.search(r"-s(\d+)$", trial.meta.name) or re.search(r"seed (\d+)", trial.meta.notes)
     setup = []
     for key, value in extra.items():
         try:
@@ -115,7 +112,7 @@ def labels_for(trial: Trial) -> TrialLabels:
         except ValueError:
             continue
     return TrialLabels(trial.meta.task.value, trial.meta.mode.value, variant,
-                       int(m.group(1)) if m else None, tuple(setup))
+                       trial.meta.seed, tuple(setup))
 
 
 def observations_for(values: Mapping[str, Any], labels: TrialLabels, trial_name: str,

@@ -13,8 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ductam_logs.atomic import write_text_atomic
 from ductam_logs.model.trial import Trial
-from ductam_logs.reports.atomic import write_text_atomic
 from ductam_logs.reports.comparison import render_comparison_html
 from ductam_logs.reports.content import TrialReport
 from ductam_logs.reports.escape import inside
