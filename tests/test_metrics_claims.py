@@ -142,12 +142,12 @@ def test_rig_variants_and_the_measured_rig_difference() -> None:
 def test_bad_claims_files_are_refused(tmp_path) -> None:
     base = ('[[claim]]\nid = "a"\nsection = "x"\nquantity = "q"\nvalue = 1.0\nunit = "s"\n'
             'reason = "r"\n')
+    exact = 'kind = "exact"\nclass = "exact"\nformula = "f"\ninputs = {}\ndecimals = 1\n'
     cases = {
-        "unknown.toml": base + 'kind = "exact"\nformula = "f"\ninputs = {}\ndecimals = 1\n'
-                               'colour = "red"\n',
-        "missing.toml": base + 'kind = "reproduced"\nscenario = "cart"\n',
-        "kind.toml": base + 'kind = "guess"\n',
-        "dup.toml": (base + 'kind = "exact"\nformula = "f"\ninputs = {}\ndecimals = 1\n') * 2,
+        "unknown.toml": base + exact + 'colour = "red"\n',
+        "missing.toml": base + 'kind = "reproduced"\nclass = "predicted"\nscenario = "cart"\n',
+        "kind.toml": base + 'kind = "guess"\nclass = "predicted"\n',
+        "dup.toml": (base + exact) * 2,
         "broken.toml": "[[claim]\n",
     }
     for name, text in cases.items():

@@ -16,12 +16,20 @@ examples:
   ductam-report check trials/            # check real trials (every trial.toml below trials/)
   ductam-report check cart-duct/ cart-quad/ --json
 
-Claims are data (ductam_logs/metrics/claims.toml): exact ones are recomputed from the paper's
-own measurements; reproduced ones are measured on trials against a stated tolerance; comparison
-ones compare the modes (duct below quad). With paths, a trial's task and mode come from its
-manifest; claims without a matching trial are 'not evaluated' (not a failure).
+Claims are data (ductam_logs/metrics/claims.toml), each of one class:
+  exact        the paper's own arithmetic, recomputed from its measurements
+  setup        an input of the experiment echoed (the payload in trial.toml [setup])
+  calibrated   a model parameter was fitted to this number (docs/calibration.md): a pass
+               says the fit is up to date, not that the paper is reproduced
+  predicted    a number the model was not fitted to, judged out of sample
+  qualitative  an ordering or an outcome (duct below quad, the quad fails)
+Only predicted and qualitative passes count as reproduced in the headline. Bands are
+value +- 2 x hypot(paper uncertainty, model spread), both stated per claim.
+With paths, a trial's task, mode and set-up values come from its trial.toml; claims without a
+matching trial are 'not evaluated' (not a failure).
 
-exit codes: 0 every evaluated claim passed; 1 a claim failed; 2 bad input.
+exit codes: 0 every evaluated claim passed; 1 a claim failed (any class: a failed calibrated
+claim means params.py no longer matches its fit); 2 bad input.
 """
 
 
@@ -72,25 +80,80 @@ def _fmt(v: float | None, unit: str) -> str:
     return f"{v:.4g} {unit}" if unit not in ("ratio", "%") else f"{v:.3g} {unit}"
 
 
+_CLASS_TITLES = {
+    "predicted": "predicted (out of sample: the model was not fitted to these)",
+    "qualitative": "qualitative (orderings and outcomes)",
+    "calibrated": "calibrated (a model parameter was fitted to these; not a reproduction)",
+    "setup": "set-up values (inputs echoed)",
+    "exact": "exact (the paper's own arithmetic)",
+}
+
+
+def _band(r: Any) -> str:
+    c = r.claim
+    if c.kind.value == "exact":
+        return "exact digits"
+    lo, hi = c.tolerance.band(c.value)
+    if math.isinf(lo):
+        return f"<= {hi:.4g}"
+    if math.isinf(hi):
+        return f">= {lo:.4g}"
+    return f"[{lo:.4g}, {hi:.4g}]"
+
+
 def _table(report: Any) -> str:
-    rows = [("claim", "paper", "measured", "tolerance", "verdict")]
-    for r in report.results:
-        c = r.claim
-        measured = _fmt(r.measured, c.unit)
-        if r.interval is not None:
-            measured += f" [{r.interval[0]:.4g}, {r.interval[1]:.4g}]"
-        tol = "exact digits" if c.kind.value == "exact" else c.tolerance.describe(c.value)
-        rows.append((c.id, _fmt(c.value, c.unit), measured, tol, r.verdict))
-    widths = [max(len(row[i]) for row in rows) for i in range(5)]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
-             for row in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
+    from ductam_logs.metrics.claims import ClaimClass
+
+    header = ("claim", "paper", "measured", "band", "verdict")
+    groups: list[tuple[str, list[tuple[str, ...]]]] = []
+    for cls in (ClaimClass.PREDICTED, ClaimClass.QUALITATIVE, ClaimClass.CALIBRATED,
+                ClaimClass.SETUP, ClaimClass.EXACT):
+        rows: list[tuple[str, ...]] = []
+        for r in report.results:
+            c = r.claim
+            if c.claim_class is not cls:
+                continue
+            measured = _fmt(r.measured, c.unit)
+            if r.interval is not None:
+                measured += f" [{r.interval[0]:.4g}, {r.interval[1]:.4g}]"
+            name = c.id + (f" ({c.parameter})" if c.parameter else "")
+            rows.append((name, _fmt(c.value, c.unit), measured, _band(r), r.verdict))
+        if rows:
+            groups.append((cls.value, rows))
+    every = [header] + [row for _, rows in groups for row in rows]
+    widths = [max(len(row[i]) for row in every) for i in range(5)]
+
+    def line(row: tuple[str, ...]) -> str:
+        return "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+
+    counts = report.by_class()
+    lines = [line(header), "  ".join("-" * w for w in widths)]
+    for cls_name, rows in groups:
+        n = counts[ClaimClass(cls_name)]
+        lines.append(f"# {_CLASS_TITLES[cls_name]}: {n.passed} passed, {n.failed} failed"
+                     + (f", {n.not_evaluated} not evaluated" if n.not_evaluated else ""))
+        lines.extend(line(row) for row in rows)
     details = [f"  {r.claim.id}: {r.detail}" for r in report.results if r.passed is False]
     out = "\n".join(lines)
-    out += (f"\n\n{report.passed} passed, {report.failed} failed, "
-            f"{report.not_evaluated} not evaluated")
+    cal = counts[ClaimClass.CALIBRATED]
+    out += (f"\n\nreproduced: {report.reproduced} of {report.out_of_sample} predicted and "
+            f"qualitative claims; calibration up to date on {cal.passed} of "
+            f"{cal.passed + cal.failed} fitted claims; "
+            f"{report.passed} passed, {report.failed} failed, "
+            f"{report.not_evaluated} not evaluated in all")
     if details:
         out += "\nfailures:\n" + "\n".join(details)
+    return out
+
+
+def _setup_values(trial: Any) -> dict[str, float]:
+    """The numeric ``[setup]`` values of the trial's trial.toml (TrialMeta.extra)."""
+    out: dict[str, float] = {}
+    for key, value in trial.meta.extra.items():
+        try:
+            out[str(key)] = float(value)
+        except (TypeError, ValueError):
+            continue
     return out
 
 
@@ -113,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
             m = compute_metrics(trial)
             mode = trial.meta.mode.value if trial.meta.mode.value != "unknown" else m.mode.value
             obs.extend(observations_from_metrics(m.to_json_dict(), trial.meta.task.value, mode,
+                                                 setup=_setup_values(trial),
                                                  trial=trial.meta.name))
     else:
         from ductam_logs.experiments import observations, run_experiments

@@ -24,6 +24,17 @@ same method on its force magnitude against the external-force estimate of
 lag (a load cell's filter) is absorbed into that offset, so its contacts line up with the
 flight log.
 
+Estimator lag (:func:`estimator_lag`): the position-based offset of the motion capture is
+found against the flight log's *estimated* position, so a lag of that estimate (an
+uncompensated Vicon latency in the EKF) is absorbed into the offset: the mocap is shifted onto
+the lagging estimate and the tracking error, measured on the shifted mocap against the
+reference, comes out smaller than the truth. The check times the aligned mocap a second way,
+against a signal of the flight log with no estimator in it: the IMU's specific force, rotated
+to the world by the logged attitude, gives the horizontal acceleration magnitude |a_xy|; the
+mocap's second derivative gives the same. Their lag (searched within +-0.25 s around the
+applied offset) is what the position offset absorbed: ``lag_s`` > 0 means the flight log's
+position lags its own IMU by that much. It is flagged above ``max_estimator_lag_s``.
+
 Spatial alignment (optional, default none: PX4's EKF fuses the Vicon pose, so both share the
 Vicon frame): ``translation_yaw`` (4 DOF) or ``se3`` (Umeyama, no scale) of the other source's
 poses onto the reference positions at matched times.
@@ -50,6 +61,7 @@ __all__ = [
     "AlignedTrial",
     "AlignmentReport",
     "AlignmentSettings",
+    "EstimatorLag",
     "OffsetEstimate",
     "SourceAlignment",
     "SpatialMethod",
@@ -58,6 +70,7 @@ __all__ = [
     "estimate_offset",
     "estimate_series_offset",
     "estimate_spatial",
+    "estimator_lag",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -87,6 +100,9 @@ class AlignmentSettings:
         max_gap_s: samples further apart are a gap (masked, not interpolated).
         spatial: optional spatial alignment applied after the time offset.
         reference_source: source id to align onto (default: the flight log).
+        max_estimator_lag_s: an estimator lag (:func:`estimator_lag`) beyond this is flagged,
+            s: 20 ms, four times the method's scatter on clean simulated flights (a few ms)
+            and a 1.8 cm along-track error at the figure-8's 0.9 m/s.
     """
 
     dt_s: float = 0.005
@@ -99,6 +115,7 @@ class AlignmentSettings:
     max_gap_s: float = 0.2
     spatial: SpatialMethod = SpatialMethod.NONE
     reference_source: str | None = None
+    max_estimator_lag_s: float = 0.02
 
     def __post_init__(self) -> None:
         if not (self.dt_s > 0 and self.max_lag_s > 0 and self.cutoff_hz > 0):
@@ -164,12 +181,42 @@ class SourceAlignment:
 
 
 @dataclass(frozen=True)
+class EstimatorLag:
+    """How much the flight log's position lags its IMU, timed on the aligned mocap.
+
+    Attributes:
+        source: the mocap source timed.
+        lag_s: lag of the position offset's timing behind the IMU's, s (> 0: the estimate
+            lags and the alignment absorbed it).
+        peak: normalized cross-correlation of the two |a_xy| signals at the lag.
+        flagged: |lag_s| > the settings' ``max_estimator_lag_s``.
+        threshold_s: that limit, s.
+    """
+
+    source: str
+    lag_s: float
+    peak: float
+    flagged: bool
+    threshold_s: float
+
+    def describe(self) -> str:
+        state = "FLAGGED: the clock alignment absorbed an estimator lag; tracking errors " \
+                "are understated" if self.flagged else "ok"
+        return (f"estimator lag {self.lag_s * 1e3:+.1f} ms ({self.source} |a_xy| vs IMU, "
+                f"NCC {self.peak:.3f}; limit {self.threshold_s * 1e3:.0f} ms): {state}")
+
+
+@dataclass(frozen=True)
 class AlignmentReport:
-    """Alignment of every source onto ``reference_source`` (None: nothing to align onto)."""
+    """Alignment of every source onto ``reference_source`` (None: nothing to align onto).
+
+    ``estimator_lag``: the lag check (:func:`estimator_lag`), or the reason it could not run.
+    """
 
     reference_source: str | None
     sources: tuple[SourceAlignment, ...]
     reason: str | None = None
+    estimator_lag: EstimatorLag | NotApplicable | None = None
 
     @property
     def ok(self) -> bool:
@@ -536,7 +583,116 @@ def align_trial(trial: Trial, settings: AlignmentSettings | None = None) -> Alig
         results.append(replace(state, source=src, role=role))
     order = {info.id: i for i, info in enumerate(trial.sources)}
     results.sort(key=lambda r: order.get(r.source, 0))
-    return AlignedTrial(out, AlignmentReport(ref_id, tuple(results)))
+    report = AlignmentReport(ref_id, tuple(results))
+    return AlignedTrial(out, replace(report, estimator_lag=estimator_lag(out, report, cfg)))
+
+
+# --------------------------------------------------------------------------- estimator lag
+_LAG_SEARCH_S = 0.25
+_MIN_ACCEL_STD = 0.15  # m/s^2: less horizontal acceleration variation times nothing
+#: Least NCC of the two |a_xy| signals for a lag to be reported: below it (hover, contact
+#: pushes with little motion) the two signals share too little shape to time.
+_MIN_LAG_NCC = 0.8
+
+
+def _grid_series(t: FloatArray, x: FloatArray, grid: FloatArray, cfg: AlignmentSettings
+                 ) -> FloatArray:
+    frame = pd.DataFrame({"t": t, "v": x})
+    v = interp_columns(frame, grid, ["v"], max_gap_s=cfg.max_gap_s)[:, 0]
+    mask = np.isfinite(v)
+    out = _lowpass(v, mask, cfg.dt_s, cfg.cutoff_hz)
+    out = np.where(_erode(mask, round(1.0 / (cfg.cutoff_hz * cfg.dt_s))), out, np.nan)
+    return np.asarray(out, dtype=np.float64)
+
+
+def _imu_horizontal_accel(trial: Trial, ref_id: str, grid: FloatArray,
+                          cfg: AlignmentSettings) -> FloatArray | NotApplicable:
+    body = trial.meta.vehicle_body
+    acc = [s for s in trial.find(StreamKind.ACCELERATION, None, ref_id) if s.samples]
+    att = [s for s in trial.find(StreamKind.ATTITUDE, body, ref_id) if s.samples]
+    if not acc or not att:
+        return NotApplicable("the flight log has no IMU acceleration or no attitude")
+    a = acc[0].data
+    t = a["t"].to_numpy(np.float64)
+    q = interp_columns(att[0].data, t, ["qw", "qx", "qy", "qz"], max_gap_s=cfg.max_gap_s)
+    ok = np.all(np.isfinite(q), axis=1)
+    if ok.sum() < 10:
+        return NotApplicable("fewer than 10 IMU samples with an attitude")
+    f_b = a[["ax", "ay", "az"]].to_numpy(np.float64)[ok]
+    f_w = np.einsum("nij,nj->ni", matrix_from_quat(q[ok]), f_b)
+    return _grid_series(t[ok], np.hypot(f_w[:, 0], f_w[:, 1]), grid, cfg)
+
+
+def _mocap_horizontal_accel(frame: pd.DataFrame, grid: FloatArray,
+                            cfg: AlignmentSettings) -> FloatArray:
+    p = interp_columns(frame, grid, ["x", "y"], max_gap_s=cfg.max_gap_s)
+    mask = np.all(np.isfinite(p), axis=1)
+    pf = np.stack([_lowpass(p[:, i], mask, cfg.dt_s, cfg.cutoff_hz) for i in range(2)], axis=1)
+    acc = np.gradient(np.gradient(pf, cfg.dt_s, axis=0), cfg.dt_s, axis=0)
+    out = np.hypot(acc[:, 0], acc[:, 1])
+    return np.where(_erode(mask, round(2.0 / (cfg.cutoff_hz * cfg.dt_s))), out, np.nan)
+
+
+def estimator_lag(trial: Trial, report: AlignmentReport,
+                  settings: AlignmentSettings | None = None) -> EstimatorLag | NotApplicable:
+    """The lag check of the module doc on an aligned ``trial`` (its mocap already shifted).
+
+    Returns the reason when there is no applied mocap alignment, no IMU and attitude in the
+    flight log, or too little horizontal acceleration to time.
+    """
+    cfg = settings or AlignmentSettings()
+    if report.reference_source is None:
+        return NotApplicable("no reference source")
+    mocap = next((s for s in report.sources if s.role == SourceRole.MOCAP.value and s.applied),
+                 None)
+    if mocap is None:
+        return NotApplicable("no motion capture aligned by position")
+    body = trial.meta.vehicle_body
+    pos = [s for s in trial.find(StreamKind.POSITION, body, mocap.source) if s.samples]
+    if not pos:
+        return NotApplicable(f"{mocap.source} has no vehicle position")
+    frame = pos[0].data
+    t = frame["t"].to_numpy(np.float64)
+    grid = uniform_grid(float(t[0]), float(t[-1]), cfg.dt_s)
+    imu = _imu_horizontal_accel(trial, report.reference_source, grid, cfg)
+    if isinstance(imu, NotApplicable):
+        return imu
+    moc = _mocap_horizontal_accel(frame, grid, cfg)
+    both = np.isfinite(imu) & np.isfinite(moc)
+    if both.sum() * cfg.dt_s < cfg.min_overlap_s:
+        return NotApplicable("the IMU and the mocap overlap too briefly")
+    if np.std(imu[both]) < _MIN_ACCEL_STD or np.std(moc[both]) < _MIN_ACCEL_STD:
+        return NotApplicable(f"horizontal acceleration hardly varies (std < "
+                             f"{_MIN_ACCEL_STD} m/s^2): nothing to time the estimate by")
+    n = round(_LAG_SEARCH_S / cfg.dt_s)
+    shifts = np.arange(-n, n + 1)
+    score = np.full(shifts.size, -np.inf)
+    size = imu.size
+    for i, k in enumerate(shifts.tolist()):  # moc(t + k dt) against imu(t)
+        a = imu[max(0, -k):size - max(0, k)]
+        b = moc[max(0, k):size - max(0, -k)]
+        ok = np.isfinite(a) & np.isfinite(b)
+        if ok.sum() < 10:
+            continue
+        x, y = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
+        denom = float(np.sqrt(np.sum(x * x) * np.sum(y * y)))
+        if denom > 0:
+            score[i] = float(np.sum(x * y) / denom)
+    j = int(np.argmax(score))
+    if not np.isfinite(score[j]):
+        return NotApplicable("no overlap at any lag")
+    frac = 0.0
+    if 0 < j < score.size - 1 and np.all(np.isfinite(score[j - 1:j + 2])):
+        y0, y1, y2 = score[j - 1:j + 2]
+        denom = y0 - 2.0 * y1 + y2
+        if denom < 0:
+            frac = float(np.clip(0.5 * (y0 - y2) / denom, -0.5, 0.5))
+    if score[j] < _MIN_LAG_NCC:
+        return NotApplicable(f"the IMU's and the mocap's horizontal accelerations correlate "
+                             f"too weakly to time (NCC {score[j]:.2f} < {_MIN_LAG_NCC})")
+    lag = float((shifts[j] + frac) * cfg.dt_s)
+    return EstimatorLag(mocap.source, lag, float(score[j]), abs(lag) > cfg.max_estimator_lag_s,
+                        cfg.max_estimator_lag_s)
 
 
 def _align_force(trial: Trial, force: Stream, cfg: AlignmentSettings) -> SourceAlignment:

@@ -254,7 +254,20 @@ def _alignment(m: MetricSource) -> dict[str, Any]:
                          "translation_m": list(s.spatial.translation_m),
                          "yaw_deg": s.spatial.yaw_deg,
                          "rms_residual_m": s.spatial.rms_residual_m}}
-                    for s in a.sources]}
+                    for s in a.sources],
+        "estimator_lag": _lag(a.estimator_lag)}
+
+
+def _lag(lag: Any) -> dict[str, Any] | None:
+    """The alignment's estimator-lag check (alignment.estimator_lag): lag_s, flagged, ..."""
+    from ductam_logs.metrics.alignment import EstimatorLag
+
+    if lag is None:
+        return None
+    if not isinstance(lag, EstimatorLag):
+        return {"lag_s": None, "flagged": False, "reason": getattr(lag, "reason", str(lag))}
+    return {"lag_s": _num(lag.lag_s), "peak": _num(lag.peak), "flagged": lag.flagged,
+            "threshold_s": lag.threshold_s, "source": lag.source, "reason": None}
 
 
 def _laps(tk: TrackingResult) -> Any:

@@ -28,12 +28,13 @@ import numpy as np
 
 from ductam_logs.metrics.base import NotApplicable
 from ductam_logs.metrics.catalog import number
-from ductam_logs.metrics.claims import Claim, ClaimKind, load_claims
+from ductam_logs.metrics.claims import Claim, ClaimClass, ClaimKind, load_claims
 from ductam_logs.metrics.force_rig import relative_difference_percent
 
 __all__ = [
     "CheckReport",
     "ClaimResult",
+    "ClassCount",
     "Observation",
     "evaluate_claims",
     "exact_value",
@@ -89,8 +90,44 @@ class ClaimResult:
 
 
 @dataclass(frozen=True)
+class ClassCount:
+    """Verdicts of the claims of one class."""
+
+    passed: int = 0
+    failed: int = 0
+    not_evaluated: int = 0
+
+
+@dataclass(frozen=True)
 class CheckReport:
+    """The verdicts in claim order. Only ``predicted`` and ``qualitative`` passes count as the
+    paper reproduced (:attr:`reproduced`); ``calibrated`` passes say the fit is up to date,
+    ``setup`` ones that the inputs were recorded, ``exact`` ones that the paper's arithmetic
+    holds."""
+
     results: tuple[ClaimResult, ...]
+
+    def by_class(self) -> dict[ClaimClass, ClassCount]:
+        """Counts per class, every class present (zeros where none)."""
+        out: dict[ClaimClass, ClassCount] = {}
+        for cls in ClaimClass:
+            rs = [r for r in self.results if r.claim.claim_class is cls]
+            out[cls] = ClassCount(sum(r.passed is True for r in rs),
+                                  sum(r.passed is False for r in rs),
+                                  sum(r.passed is None for r in rs))
+        return out
+
+    @property
+    def reproduced(self) -> int:
+        """Passed predicted and qualitative claims: the results of the paper reproduced."""
+        return sum(1 for r in self.results
+                   if r.passed is True and r.claim.claim_class.reproduces)
+
+    @property
+    def out_of_sample(self) -> int:
+        """Evaluated predicted and qualitative claims (the denominator of :attr:`reproduced`)."""
+        return sum(1 for r in self.results
+                   if r.passed is not None and r.claim.claim_class.reproduces)
 
     @property
     def passed(self) -> int:
@@ -111,7 +148,8 @@ class CheckReport:
             band = r.band
             rows.append({
                 "id": r.claim.id, "section": r.claim.section, "quantity": r.claim.quantity,
-                "kind": r.claim.kind.value, "paper": r.claim.value,
+                "kind": r.claim.kind.value, "class": r.claim.claim_class.value,
+                "parameter": r.claim.parameter, "paper": r.claim.value,
                 "measured": _finite(r.measured), "unit": r.claim.unit, "pass": r.passed,
                 "tolerance": (None if r.claim.kind is ClaimKind.EXACT
                               else r.claim.tolerance.describe(r.claim.value)),
@@ -120,8 +158,12 @@ class CheckReport:
                 "interval95": None if r.interval is None else [_finite(v) for v in r.interval],
                 "detail": r.detail,
             })
+        classes = {cls.value: {"passed": n.passed, "failed": n.failed,
+                               "not_evaluated": n.not_evaluated}
+                   for cls, n in self.by_class().items()}
         return {"claims": rows, "passed": self.passed, "failed": self.failed,
-                "not_evaluated": self.not_evaluated}
+                "not_evaluated": self.not_evaluated, "classes": classes,
+                "reproduced": self.reproduced, "out_of_sample": self.out_of_sample}
 
 
 def _finite(x: float | None) -> float | None:

@@ -1,5 +1,12 @@
 """The paper's claims, loaded from ``claims.toml`` (data, not code). See that file's header for
-the kinds (exact / reproduced / comparison) and the tolerance forms."""
+the kinds (exact / reproduced / comparison), the classes (exact / setup / calibrated / predicted /
+qualitative: what a pass means) and the tolerance forms.
+
+A band around a value is built from stated uncertainties (``paper`` and ``model``, one standard
+deviation each, in the claim's unit): ``value +- k sqrt(paper^2 + model^2)`` with coverage
+``k`` (default 2, about 95 %). One-sided bounds (``min`` / ``max``) are for orderings and
+outcomes (qualitative claims).
+"""
 
 from __future__ import annotations
 
@@ -16,7 +23,7 @@ from typing import Any
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.catalog import Kind, by_name
 
-__all__ = ["Claim", "ClaimKind", "Tolerance", "load_claims"]
+__all__ = ["Claim", "ClaimClass", "ClaimKind", "Tolerance", "load_claims"]
 
 
 class ClaimKind(StrEnum):
@@ -25,18 +32,65 @@ class ClaimKind(StrEnum):
     COMPARISON = "comparison"
 
 
+class ClaimClass(StrEnum):
+    """What a pass of the claim means.
+
+    * ``exact``: the paper's own arithmetic, recomputed from its measurements;
+    * ``setup``: an input of the experiment echoed (a payload mass in trial.toml);
+    * ``calibrated``: a model parameter was set from this number (``parameter`` names it), so a
+      pass says the calibration is up to date, not that the model reproduces the paper;
+    * ``predicted``: a number the model was not fitted to, judged out of sample;
+    * ``qualitative``: an ordering or an outcome (duct below quad, the quad fails).
+
+    Only ``predicted`` and ``qualitative`` passes count as results of the paper reproduced.
+    """
+
+    EXACT = "exact"
+    SETUP = "setup"
+    CALIBRATED = "calibrated"
+    PREDICTED = "predicted"
+    QUALITATIVE = "qualitative"
+
+    @property
+    def reproduces(self) -> bool:
+        """True for the classes whose passes count as the paper reproduced."""
+        return self in (ClaimClass.PREDICTED, ClaimClass.QUALITATIVE)
+
+
 @dataclass(frozen=True)
 class Tolerance:
-    """A band around (or bound on) a value: ``abs``, ``rel`` or explicit ``min`` / ``max``."""
+    """A band around (or bound on) a value.
+
+    Attributes:
+        paper / model: one-standard-deviation uncertainties of the paper's value (its set-up:
+            resolution, accuracy, a single trial) and of the model's mean (Monte-Carlo spread),
+            in the claim's unit; the band is ``value +- k hypot(paper, model)``.
+        k: coverage factor of that band (2: about 95 %).
+        abs / rel: a fixed half-width (absolute, or relative to the value).
+        min / max: explicit one- or two-sided bounds (override the band's ends).
+    """
 
     abs: float | None = None
     rel: float | None = None
     min: float | None = None
     max: float | None = None
+    paper: float | None = None
+    model: float | None = None
+    k: float = 2.0
+
+    @property
+    def sigma(self) -> float | None:
+        """The combined standard uncertainty hypot(paper, model), or None without either."""
+        if self.paper is None and self.model is None:
+            return None
+        return math.hypot(self.paper or 0.0, self.model or 0.0)
 
     def band(self, value: float) -> tuple[float, float]:
         """(low, high) for a claim of ``value``; infinite where open."""
         lo, hi = -math.inf, math.inf
+        sigma = self.sigma
+        if sigma is not None:
+            lo, hi = value - self.k * sigma, value + self.k * sigma
         if self.abs is not None:
             lo, hi = value - self.abs, value + self.abs
         if self.rel is not None:
@@ -49,6 +103,10 @@ class Tolerance:
         return lo, hi
 
     def describe(self, value: float) -> str:
+        sigma = self.sigma
+        if sigma is not None and self.min is None and self.max is None:
+            return (f"+-{self.k * sigma:.3g} ({self.k:g} x hypot(paper {self.paper or 0:g}, "
+                    f"model {self.model or 0:g}))")
         if self.abs is not None:
             return f"+-{self.abs:g}"
         if self.rel is not None:
@@ -72,6 +130,8 @@ class Claim:
     unit: str
     kind: ClaimKind
     reason: str
+    claim_class: ClaimClass = ClaimClass.PREDICTED
+    parameter: str | None = None
     scenario: str | None = None
     mode: str | None = None
     variant: str | None = None
@@ -90,7 +150,31 @@ _REQUIRED = {
     ClaimKind.REPRODUCED: ("scenario", "mode", "metric", "tolerance"),
     ClaimKind.COMPARISON: ("scenario", "mode", "versus", "metric", "tolerance"),
 }
-_ALLOWED = {f for f in Claim.__dataclass_fields__}
+_ALLOWED = ({f for f in Claim.__dataclass_fields__} - {"claim_class"}) | {"class"}
+_TOLERANCE_KEYS = frozenset({"abs", "rel", "min", "max", "paper", "model", "k"})
+
+
+def _class_of(entry: Mapping[str, Any], kind: ClaimKind, cid: str, where: str) -> ClaimClass:
+    """The claim's ``class``, checked against its kind, metric and ``parameter``."""
+    try:
+        cls = ClaimClass(entry["class"])
+    except (KeyError, ValueError) as err:
+        raise MetricsError(where, f"claim {cid!r}: class must be one of "
+                           f"{[c.value for c in ClaimClass]}, got {entry.get('class')!r}"
+                           ) from err
+    if (cls is ClaimClass.EXACT) != (kind is ClaimKind.EXACT):
+        raise MetricsError(where, f"claim {cid!r}: class 'exact' goes with kind 'exact' "
+                           f"(and only with it), got class {cls.value!r} kind {kind.value!r}")
+    is_setup = str(entry.get("metric", "")).startswith("setup:")
+    if (cls is ClaimClass.SETUP) != is_setup:
+        raise MetricsError(where, f"claim {cid!r}: class 'setup' goes with a 'setup:' metric "
+                           f"(and only with it), got class {cls.value!r} metric "
+                           f"{entry.get('metric')!r}")
+    if (cls is ClaimClass.CALIBRATED) != bool(entry.get("parameter")):
+        raise MetricsError(where, f"claim {cid!r}: a calibrated claim names the model "
+                           f"'parameter' it set (and only a calibrated one), got class "
+                           f"{cls.value!r} parameter {entry.get('parameter')!r}")
+    return cls
 
 
 #: Metrics a claim may name besides the catalog's numbers (``setup:NAME`` is any set-up value).
@@ -124,14 +208,16 @@ def _claim(entry: Mapping[str, Any], where: str) -> Claim:
     if missing:
         raise MetricsError(where, f"claim {cid!r}: missing {missing}")
     _check_metric(entry.get("metric"), cid, where)
+    cls = _class_of(entry, kind, cid, where)
     tol = entry.get("tolerance", {})
-    bad = sorted(set(tol) - {"abs", "rel", "min", "max"})
+    bad = sorted(set(tol) - _TOLERANCE_KEYS)
     if bad:
         raise MetricsError(where, f"claim {cid!r}: unknown tolerance keys {bad}")
     return Claim(
         id=cid, section=str(entry["section"]), quantity=str(entry["quantity"]),
         value=float(entry["value"]), unit=str(entry["unit"]), kind=kind,
-        reason=str(entry["reason"]), scenario=entry.get("scenario"), mode=entry.get("mode"),
+        reason=str(entry["reason"]), claim_class=cls, parameter=entry.get("parameter"),
+        scenario=entry.get("scenario"), mode=entry.get("mode"),
         variant=entry.get("variant"), versus=entry.get("versus"), metric=entry.get("metric"),
         factor=float(entry.get("factor", 1.0)), absolute=bool(entry.get("absolute", False)),
         tolerance=Tolerance(**{k: float(v) for k, v in tol.items()}),

@@ -25,7 +25,13 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-from ductam_logs.metrics.alignment import AlignmentReport, AlignmentSettings, align_trial
+from ductam_logs.metrics.abort import find_abort
+from ductam_logs.metrics.alignment import (
+    AlignmentReport,
+    AlignmentSettings,
+    EstimatorLag,
+    align_trial,
+)
 from ductam_logs.metrics.attitude import AttitudeResult, attitude_stats
 from ductam_logs.metrics.base import (
     NotApplicable,
@@ -157,6 +163,9 @@ def compute_metrics(
     else:
         tr, report = trial, AlignmentReport(None, (), "alignment switched off")
     notes: list[str] = []
+    lag = report.estimator_lag
+    if isinstance(lag, EstimatorLag) and lag.flagged:
+        notes.append(lag.describe())
     reference = select_stream(tr, StreamKind.REFERENCE, opt.reference_roles)
     win = Window.of(window)
     if window is None and tr.meta.task is Task.FIGURE8 and not isinstance(reference,
@@ -170,6 +179,11 @@ def compute_metrics(
             win = win.intersect(Window(own[0].start_s, own[-1].end_s))
             notes.append(f"window: limited to the {tr.meta.mode.value}-mode segments "
                          f"({segs.source.value}): {win.describe()}")
+    abort = find_abort(tr) if window is None else None
+    if abort is not None:  # the flight ends at the abort: what follows is the fall
+        win = win.intersect(Window(None, abort.t_s))
+        notes.append(f"window: ends at the abort logged by {abort.source} at "
+                     f"{abort.t_s:.2f} s ({abort.text})")
     position = select_stream(tr, StreamKind.POSITION, _POSITION_ROLES[opt.position])
     if (opt.position is PositionPreference.AUTO and not isinstance(position, NotApplicable)
             and position.source != report.reference_source):
