@@ -196,6 +196,7 @@ def _result(raw: RawBatch, i: int) -> SimResult:
            if window is not None else {}),
         "seed": str(seed), "physics_hz": repr(params.physics_hz),
         "mocap_latency_s": repr(params.sensors.mocap_latency_s),
+        "mocap_delay_comp_s": repr(params.sensors.mocap_delay_comp_s),
         "ulog_boot_us_at_t0": str(clocks.ulog_boot_us_at_t0),
         "vicon_frame1_s": repr(clocks.vicon_frame1_s),
         "mcap_wall_ns_at_t0": str(clocks.mcap_wall_ns_at_t0),

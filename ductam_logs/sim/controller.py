@@ -74,8 +74,11 @@ class Setpoint:
     Attributes:
         p, v, a: (n, 3) world position m, velocity m/s, acceleration (feed-forward) m/s^2.
         yaw, yaw_rate: (n,) rad, rad/s.
-        duct_override: (n,) normalized duct thrust command (-1..1) that replaces the duct
-            mixer's output where finite (force-rig ramps); NaN = use the controller.
+        duct_force_n: (n,) longitudinal force setpoint along x_d, N, that replaces the
+            position controller's ``m a_duct`` where finite (a force-rig test asks the flight
+            controller for a force); it still goes through the duct mixer (Eq. 16) and the
+            ESC output stage, so a broken duct path shows on the rig. NaN = the position
+            controller's own a_duct.
     """
 
     p: FloatArray
@@ -83,7 +86,7 @@ class Setpoint:
     a: FloatArray
     yaw: FloatArray
     yaw_rate: FloatArray
-    duct_override: FloatArray
+    duct_force_n: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,6 +247,11 @@ class Controller:
             a_c[:, 2] += body.gravity_m_s2
             dec = decompose_acceleration(a_c, sp.yaw, duct)
             rot_r = attitude_from_acceleration(dec.a_quad, sp.yaw, ctl.max_tilt_rad)
+            forced = np.isfinite(sp.duct_force_n) & duct
+            if forced.any():  # a force setpoint (rig test) replaces m a_duct
+                dec = Decomposition(
+                    a_duct=np.where(forced, sp.duct_force_n / body.mass_kg, dec.a_duct),
+                    a_quad=dec.a_quad)
             frac = np.minimum(np.maximum(
                 np.where(dec.a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull)
                 * dec.a_duct, -1.0), 1.0)  # duct_mixer (Eq. 16), one column since k5 = k6
@@ -266,7 +274,6 @@ class Controller:
         self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha
         torque = self._j * (self._kp * w_e + self._ki * self.rate_int + self._kd * self.d_filt)
         rotor_thrust = quad_mixer(thrust, torque, body)
-        frac = np.where(np.isfinite(sp.duct_override), sp.duct_override, frac)
         command = np.empty((p.shape[0], 6))
         command[:, :4] = rotor_command(rotor_thrust, self.act)
         u_duct = duct_command(frac)

@@ -204,7 +204,18 @@ class SensorParams:
 
     Attributes:
         mocap_rate_hz: Vicon frame rate, 100 Hz (*paper* setup; the issue).
-        mocap_latency_s: capture-to-estimator latency (Vicon -> vrpn -> mavros -> PX4), 0.015 s.
+        mocap_latency_s: capture-to-estimator latency (Vicon -> vrpn -> mavros -> PX4), 0.015 s:
+            the cameras' exposure and the Vicon Tracker's processing (a few ms) before the
+            vrpn client stamps the pose on the Jetson, then ROS, mavros and the serial link to
+            the NxtPX4v2 (~10 ms).
+        mocap_delay_comp_s: the part of that latency the estimator compensates (its residual
+            is formed against the estimate this far back), 0.010 s: mavros carries the vrpn
+            stamp through PX4's timesync, so EKF2 fuses each pose at its stamp and the
+            transport after it is compensated; the ~5 ms before the stamp (exposure,
+            Tracker processing) is not, with ``EKF2_EV_DELAY`` at its PX4 default 0 ms. So
+            the flight log's position lags the vehicle by ~5 ms. (Mutation: 0.05 s latency
+            with 0 s compensated is the 50 ms uncompensated lag the alignment's lag check
+            must flag.)
         mocap_pos_noise_m: white position noise per axis, 0.5 mm (Vicon on a small body).
         mocap_att_noise_rad: white attitude noise per axis, 0.003 rad (0.17 deg).
         imu_rate_hz: rate of the recorded IMU stream, 250 Hz (mavros/PX4 high-rate IMU).
@@ -232,6 +243,7 @@ class SensorParams:
 
     mocap_rate_hz: float = 100.0
     mocap_latency_s: float = 0.015
+    mocap_delay_comp_s: float = 0.010
     mocap_pos_noise_m: float = 0.0005
     mocap_att_noise_rad: float = 0.003
     imu_rate_hz: float = 250.0

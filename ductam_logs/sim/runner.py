@@ -186,8 +186,10 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     mocap_decim = params.decimation(sens.mocap_rate_hz)
     mocap_dt = mocap_decim * dt
     latency_steps = max(0, round(sens.mocap_latency_s / dt))
+    assumed_steps = max(0, round(sens.mocap_delay_comp_s / dt))
     estimator = Estimator(state.p, state.v, body.gravity_m_s2, sens.est_pos_gain,
-                          sens.est_vel_gain, mocap_dt)
+                          sens.est_vel_gain, mocap_dt,
+                          history_steps=max(latency_steps, assumed_steps))
 
     # --- randomness (per run generators; see disturbances.py). IMU noise at the IMU rate;
     # disturbances updated at 100 Hz (held in between); gyro bias / EKF error at 50 Hz.
@@ -253,7 +255,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                      gyro_bias.x, np.zeros((n, 6)), sens)
     err_m = Estimator.error_matrix(att_err.x)
     sp = Setpoint(p=np.zeros((n, 3)), v=np.zeros((n, 3)), a=np.zeros((n, 3)), yaw=np.zeros(n),
-                  yaw_rate=np.zeros(n), duct_override=np.full(n, np.nan))
+                  yaw_rate=np.zeros(n), duct_force_n=np.full(n, np.nan))
     gust_force = gust_f.x
     gust_torque = gust_t.x
     thrust_rel = thrust_noise.x
@@ -269,7 +271,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         sp.a[:] = ref.a[k]
         sp.yaw[:] = ref.yaw[k]
         sp.yaw_rate[:] = ref.yaw_rate[k]
-        sp.duct_override[:] = np.nan
+        sp.duct_force_n[:] = np.nan
         estimator.deliver(k)
         rot_hat = Estimator.attitude(state.rot, err_m)
         if guidance is not None:
@@ -315,7 +317,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         mocap_due = (k + 1) % mocap_decim == 0
         if mocap_due:
             z = mocap_position(state.p, mocap_noise.draw(), sens)
-            estimator.capture(z, k + 1 + latency_steps)
+            estimator.capture(z, k + 1 + latency_steps, k + 1 + latency_steps - assumed_steps)
         # recording
         tk = (k + 1) * dt
         for i, obj in enumerate(objects):

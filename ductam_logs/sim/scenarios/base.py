@@ -32,7 +32,7 @@ exposes ``SPEC``).
    controller with a :class:`GuidanceInput`: it may edit ``g.setpoint`` in place per run (e.g.
    "push forward into the object until the cart has moved 2 m, then hold": move ``p``/``v``
    ahead of the estimate, set ``a`` as a feed-forward, let ``yaw`` follow a door with
-   ``yaw = estimated yaw``, or ramp the ducts directly through ``duct_override``), switch
+   ``yaw = estimated yaw``, or ask for a duct force through ``duct_force_n``), switch
    modes per run through ``g.duct`` and write log messages with ``g.log(mask, text)``.
    It sees what the onboard computer would (estimate, contact flags of the last step) and, for
    operator-like decisions, the truth.

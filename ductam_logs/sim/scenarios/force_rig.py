@@ -18,6 +18,11 @@ attitude are held; :class:`~ductam_logs.sim.objects.RailRig`), CoM at (0, 0, 0.3
   the +-0.5 % accuracy class of such scales), so it shows 1367.4 x 1.0037 = 1372 g-f (*paper*:
   1372 g-f, 0.37 % above the stand).
 
+The ramps are force setpoints handed to the flight controller (``Setpoint.duct_force_n``,
+the rated full push / pull of the fans, 13.41 / 4.305 N); the controller maps them through the
+duct mixer (Eq. 16, ``K_duct`` = m / F_max) to the ESC commands, as a bench test run through PX4
+does. So a broken duct path (a zero mixer gain, a wrong thrust coefficient) reads on the rig.
+
 Quad mode on either rig: the ducts stay idle and the mission asks the vehicle to move 0.3 m
 forward; the rail holds the airframe level (60 N m/rad against the rotors' ~0.5 N m of pitch
 authority: < 0.5 deg), so the rotors' thrust stays vertical and the rig reads almost nothing
@@ -40,6 +45,7 @@ import numpy as np
 from ductam_logs.model.trial import Task
 from ductam_logs.sim.interaction import Interaction
 from ductam_logs.sim.objects import G0, RailRig, RailRigParams, RigKind
+from ductam_logs.sim.params import ActuatorParams
 from ductam_logs.sim.result import Outcome
 from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext, ScenarioSpec
 from ductam_logs.sim.scenarios.interaction_common import (
@@ -60,14 +66,17 @@ SCALE = RailRigParams(kind=RigKind.SCALE, anchor_m=ANCHOR, filter_s=0.4,
                       calibration=SCALE_CALIBRATION, resolution_n=G0 * 1e-3)
 PATH = PushPath(start_m=ANCHOR, yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=1.5,
                 approach_s=0.1, approach_m=0.0, push_speed_m_s=0.1, push_m=0.3)
-#: (start s, ramp s, hold s, down s, level) of each duct-command ramp.
-PUSH_RAMP = (1.5, 3.0, 2.5, 1.0, 1.0)
-PULL_RAMP = (9.0, 3.0, 2.5, 1.0, -1.0)
+#: The fans' rated full push and pull (both fans), N: what the bench test asks for.
+RATED_PUSH_N = ActuatorParams().duct_push_max_n
+RATED_PULL_N = ActuatorParams().duct_pull_max_n
+#: (start s, ramp s, hold s, down s, level N) of each duct force-setpoint ramp.
+PUSH_RAMP = (1.5, 3.0, 2.5, 1.0, RATED_PUSH_N)
+PULL_RAMP = (9.0, 3.0, 2.5, 1.0, -RATED_PULL_N)
 
 
 def duct_ramp(ramps: tuple[tuple[float, float, float, float, float], ...]
               ) -> Callable[[float], float]:
-    """Normalized duct thrust command (-1..1) as a function of time for trapezoid ramps."""
+    """Longitudinal force setpoint (N, + = push) as a function of time for trapezoid ramps."""
 
     def u(t: float) -> float:
         for start, up, hold, down, level in ramps:

@@ -178,12 +178,20 @@ class PushGuidance:
       level. A quadrotor cannot feed a horizontal force forward without tilting into the
       object before touching it, so the quad-mode benchmark flies the same position reference
       without it: its push comes from the growing position error alone (Eq. 7 -> tilt).
+      This asymmetry is the simulator's, not the paper's (which says only "under the same
+      conditions"). Fed forward in quad mode too (measured, seed 0), the quad still fails
+      the cart (its pitch runs away to the 55 deg kill at 4.3 s; 10.1 N peak push) and the
+      crate (it stands), but its pitch then runs to the kill (56.8 deg on the crate) instead of
+      the paper's 34.9 deg: the quad-mode pitch claims are calibrated on this mission's
+      reference lengths, not predictions.
     * ``yaw_follows_contact``: after the first contact the yaw reference follows the estimated
       yaw while in contact (a yaw-compliant contact mode), so what turns the vehicle is the
       contact torque on its flat head, not the controller; between and after contacts it holds
       the last yaw of the contact. The compliance is limited to ``yaw_window_rad`` of the
       path's heading (beyond it the controller holds the edge of the window).
-    * ``duct_ramp``: optional (t -> normalized duct command) for rig trials, duct mode only.
+    * ``duct_ramp``: optional (t -> longitudinal force setpoint, N) for rig trials, duct mode
+      only: handed to the flight controller (``Setpoint.duct_force_n``), which maps it through
+      the duct mixer (Eq. 16) to the ESC commands, as a bench test through PX4 would.
     """
 
     def __init__(self, n: int, path: PushPath, feedforward_m_s2: float = 0.0,
@@ -215,8 +223,8 @@ class PushGuidance:
             sp.yaw = np.where(self.touched, self.yaw_hold, sp.yaw)
             sp.yaw_rate = np.where(self.touched, 0.0, sp.yaw_rate)
         if self.duct_ramp is not None:
-            u = self.duct_ramp(g.t)
-            sp.duct_override = np.where(g.duct, u, sp.duct_override)
+            force = self.duct_ramp(g.t)
+            sp.duct_force_n = np.where(g.duct, force, sp.duct_force_n)
 
 
 def yaw_change(record: RunRecord, since_s: float, until_s: float | None = None) -> float:
