@@ -14,13 +14,22 @@ it meets changes on the time it takes to cross a wake, not on an eddy's turnover
 
 * ``gust_force_std_n`` 0.22 N, ``gust_force_tau_s`` 0.3 s: ~2.3 % of the weight; 0.3 s is
   the time to cross a ~0.25 m wake at ~0.8 m/s.
-* ``gust_torque_std_n_m`` 0.010 N m, ``gust_torque_tau_s`` 0.05 s: the body torque of
-  unsteady prop wash and duct-inlet flow (~3 % of the roll/pitch authority), turbulent on a
+* ``gust_torque_std_n_m`` 0.0135 N m (FITTED, see below), ``gust_torque_tau_s`` 0.05 s: the
+  body torque of unsteady prop wash and duct-inlet flow (~4 % of the roll/pitch authority),
+  turbulent on a
   few times the ~20 ms scale of the induced flow through the rotors (0.2 m at ~10 m/s). It
   shakes the attitude (with the EKF attitude error it sets the duct mode's mean |pitch|)
   with less of the slow tilt that moves the vehicle.
 
-Faster gusts average out within one run, so single seeds scatter less. Tuning record (ground
+Calibration (docs/calibration.md, ``scripts/fit_sim.py``): the two gust amplitudes are the
+figure-8's fitted parameters, on the duct mode only: ``gust_torque_std_n_m`` from the logged
+mean |pitch| (0.69 deg) and ``gust_force_std_n`` from the xy RMSE (6.2 cm); the quad mode's
+figures are then predictions. Fit record (seeds 0-2, through the written and re-loaded logs,
+with the 5 ms residual Vicon lag of SensorParams): torque 0.010 N m gave 0.557 deg (runs 0.532,
+0.522, 0.618): stale; 0.0135 N m gives 0.684 deg (0.645, 0.649, 0.758), band [0.573, 0.807];
+gust force 0.22 N gives 6.10 cm (6.85, 5.78, 5.68), band [4.68, 7.72]: kept.
+
+Faster gusts average out within one run, so single seeds scatter less. Earlier tuning record (ground
 truth, ``simulate_batch("figure8", mode, range(10), results=False).summary``, mean +- sample
 std, 500 Hz physics): xy RMSE duct 5.95 +- 0.57 cm (seeds 0-9: 4.9-6.8), quad 6.15 +- 0.61 cm
 (5.0-7.0); mean |pitch| duct 0.64 +- 0.04 deg (0.58-0.70), quad 2.01 +- 0.15 deg (1.84-2.27)
@@ -51,7 +60,7 @@ TRAJECTORY = FigureEight(size_m=(3.2, 1.6), height_m=1.0, lap_s=12.5, laps=2.0, 
 OPEN_ARENA_AIR = MappingProxyType({
     "gust_force_std_n": 0.22,
     "gust_force_tau_s": 0.3,
-    "gust_torque_std_n_m": 0.010,
+    "gust_torque_std_n_m": 0.0135,
     "gust_torque_tau_s": 0.05,
 })
 
