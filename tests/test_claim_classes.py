@@ -143,6 +143,6 @@ def test_check_table_groups_by_class_with_the_honest_headline(tmp_path: Path) ->
     text = _table(ok)
     assert text.index("# predicted") < text.index("# qualitative") < text.index("# calibrated")
     assert "reproduced: 2 of 2 predicted and qualitative claims" in text
-    assert "c2 (p)" in text   # a calibrated claim names its parameter
+    assert "\n  c2: p" in text   # a calibrated claim names its parameter
     bad = evaluate_claims([_obs("cart", "duct", 0, m0=9.0, m1=1.0, m2=1.0)], claims)
     assert "reproduced: 1 of 2" in _table(bad) and bad.failed == 1

@@ -116,8 +116,7 @@ def _table(report: Any) -> str:
             measured = _fmt(r.measured, c.unit)
             if r.interval is not None:
                 measured += f" [{r.interval[0]:.4g}, {r.interval[1]:.4g}]"
-            name = c.id + (f" ({c.parameter})" if c.parameter else "")
-            rows.append((name, _fmt(c.value, c.unit), measured, _band(r), r.verdict))
+            rows.append((c.id, _fmt(c.value, c.unit), measured, _band(r), r.verdict))
         if rows:
             groups.append((cls.value, rows))
     every = [header] + [row for _, rows in groups for row in rows]
@@ -141,6 +140,11 @@ def _table(report: Any) -> str:
             f"{cal.passed + cal.failed} fitted claims; "
             f"{report.passed} passed, {report.failed} failed, "
             f"{report.not_evaluated} not evaluated in all")
+    fitted = [f"  {r.claim.id}: {r.claim.parameter}" for r in report.results
+              if r.claim.parameter]
+    if fitted:
+        out += "\nfitted parameters of the calibrated claims (docs/calibration.md):\n" \
+            + "\n".join(fitted)
     if details:
         out += "\nfailures:\n" + "\n".join(details)
     return out

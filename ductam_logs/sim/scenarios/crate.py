@@ -2,9 +2,9 @@
 
 Setup (world z up, m): the vehicle hovers at (0, 0, 0.40) facing +x; the crate (0.30 m along
 the push, 0.35 m deep, 0.45 m high) stands with its back face at x = 0.50 and its front
-bottom edge at x = 0.80. At 1.4 s the reference starts moving at a steady 0.40 m/s for 1.30 m
+bottom edge at x = 0.80. At 1.4 s the reference starts moving at a steady 0.40 m/s for 1.27 m
 and holds: the head, 0.375 m from the crate, touches it about 1 s later (*paper*: approach
-from 0 to 1 s), the reference then runs on 0.93 m into it. The head pushes at h = 0.41 m (a
+from 0 to 1 s), the reference then runs on 0.90 m into it. The head pushes at h = 0.41 m (a
 little lower when the altitude sags under the push: ~8.9 N at 0.395 m).
 
 Crate (why these numbers give the paper's outcomes):
@@ -20,13 +20,18 @@ Crate (why these numbers give the paper's outcomes):
   to push: the position loop catches it, its pitch stays small (the ducts, not the tilt, did
   the pushing) (*paper*: pushed for about 1.5 s until it toppled; stable after the release).
 * quad mode: 8.6 N would take atan(8.6 / (0.987 x 9.81)) = 41.6 deg of pitch. The stalled
-  error grows with the reference to about 0.93 m (1.30 - 0.375); Eq. 7's PD then asks for
-  K_v K_p e = 4.5 x 0.93 = 4.2 m/s^2 (23 deg; more while the reference still moves), and the
+  error grows with the reference to about 0.90 m (1.27 - 0.375); Eq. 7's PD then asks for
+  K_v K_p e = 4.5 x 0.90 = 4.0 m/s^2 (23 deg; more while the reference still moves), and the
   contact at the head, which drops below the CoM as the vehicle pitches, adds a nose-down
   moment that the attitude loop only partly rejects (its rate integral is clamped at 0.3 rad,
   0.03 N m): the pitch peaks at 32-37 deg with about 6 N of sustained push, short of 8.6 N:
   the crate stands (*paper*: failed even at 34.9 deg). A longer push goal would run the pitch
   away as in the cart trial (1.2 m: 43 deg).
+
+Calibration (docs/calibration.md): the push length is fitted to the quad mode's 34.9 deg
+(claim ``crate.quad.pitch``, logged max pitch, seeds 0-2): 1.30 m gave 36.45 deg, 1.24 m 33.55
+deg (33.86, 34.32, 32.45), 1.27 m 35.13 deg (35.45, 35.44, 34.48). The duct-mode claims read
+the same at all three (the crate topples 0.5 m into the push).
 """
 
 from __future__ import annotations
@@ -56,7 +61,7 @@ __all__ = ["CRATE", "PATH", "PLANNED_FORCE_N", "SPEC", "topple_force_n"]
 
 CRATE = CrateParams(mass_kg=2.4, width_m=0.30, height_m=0.45, front_x_m=0.80, depth_m=0.35)
 PATH = PushPath(start_m=(0.0, 0.0, 0.40), yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=1.4,
-                approach_s=0.1, approach_m=0.0, push_speed_m_s=0.40, push_m=1.30)
+                approach_s=0.1, approach_m=0.0, push_speed_m_s=0.40, push_m=1.27)
 #: The contact force the duct-mode mission feeds forward, N.
 PLANNED_FORCE_N = 6.8
 
