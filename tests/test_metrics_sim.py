@@ -15,6 +15,7 @@ import pytest
 import ductam_logs
 from ductam_logs.metrics.base import NotApplicable
 from ductam_logs.metrics.summary import TrialMetrics, compute_metrics
+from ductam_logs.sim.params import DEFAULT_PARAMS
 
 sim = pytest.importorskip("ductam_logs.sim", reason="the simulator is not available")
 writers = pytest.importorskip("ductam_logs.sim.writers", reason="the sim writers are not there")
@@ -70,6 +71,11 @@ def test_alignment_recovers_the_true_clock_offsets_within_5ms(sim_trials, key) -
         # the loader starts every source at t = 0: the offset to add is the true time of the
         # source's first sample on the flight log's clock (which starts at sim t = 0)
         expected = truth[name]["first_sample_sim_s"] - truth["flight.ulg"]["first_sample_sim_s"]
+        # both are aligned on the flight log's position estimate, which lags the vehicle by
+        # the Vicon latency the EKF does not compensate (5 ms, SensorParams): the alignment
+        # absorbs it (the estimator-lag check flags such a lag beyond 20 ms)
+        sens = DEFAULT_PARAMS.sensors
+        expected += sens.mocap_latency_s - sens.mocap_delay_comp_s
         assert got.offset_s == pytest.approx(expected, abs=0.005), (source, got)
 
 
