@@ -1,6 +1,6 @@
 """Re-fit the simulator's fitted parameters and say whether ``sim/params.py`` is up to date.
 
-The calibration protocol is docs/calibration.md. Two groups of fitted parameters:
+The calibration protocol is docs/sim_calibration.md. Two groups of fitted parameters:
 
 1. closed form, from the paper's force rigs (no simulation): the duct thrust coefficients from
    the thrust stand's 1367 / 439 g-f, and the digital scale's span factor from 1372 / 1367;
@@ -11,7 +11,7 @@ The calibration protocol is docs/calibration.md. Two groups of fitted parameters
    the script proposes ``x * target / measured`` (both figures grow about in proportion to
    their gust) and you re-run with ``--set NAME=VALUE`` until it is, then write the value
    into scripts' source of truth (scenarios/figure8.py OPEN_ARENA_AIR) and the record into
-   docs/calibration.md.
+   docs/sim_calibration.md.
 
 Everything else the quad mode does on the figure-8 is predicted from these.
 

@@ -106,11 +106,19 @@ def test_bad_classes_are_refused(tmp_path: Path, text: str) -> None:
         load_claims(path)
 
 
+_M = ("contact_duration_s", "object_displacement_m", "time_to_contact_s")
+
+
+def _cart(a: float, b: float, c: float) -> Observation:
+    return _obs("cart", "duct", 0, contact_duration_s=a, object_displacement_m=b,
+                time_to_contact_s=c)
+
+
 def _claims_file(tmp_path: Path) -> Path:
     rows = []
     for i, cls in enumerate(("predicted", "qualitative", "calibrated")):
         rows.append(f'[[claim]]\nid = "c{i}"\nsection = "x"\nquantity = "q"\nvalue = 1.0\n'
-                    f'unit = "s"\nreason = "r"\n{_REPRODUCED}metric = "m{i}"\nclass = "{cls}"\n'
+                    f'unit = "s"\nreason = "r"\n{_REPRODUCED}metric = "{_M[i]}"\nclass = "{cls}"\n'
                     + ('parameter = "p"\n' if cls == "calibrated" else ""))
     path = tmp_path / "claims.toml"
     path.write_text("\n".join(rows), encoding="utf-8")
@@ -119,7 +127,7 @@ def _claims_file(tmp_path: Path) -> Path:
 
 def test_per_class_counts_and_the_headline(tmp_path: Path) -> None:
     claims = load_claims(_claims_file(tmp_path))
-    obs = [_obs("cart", "duct", 0, m0=1.0, m1=5.0, m2=1.0)]   # c1 (qualitative) fails
+    obs = [_cart(1.0, 5.0, 1.0)]   # c1 (qualitative) fails
     report = evaluate_claims(obs, claims)
     counts = report.by_class()
     assert (counts[ClaimClass.PREDICTED].passed, counts[ClaimClass.PREDICTED].failed) == (1, 0)
@@ -139,10 +147,10 @@ def test_check_table_groups_by_class_with_the_honest_headline(tmp_path: Path) ->
     from ductam_logs.cli.check_cmd import _table
 
     claims = load_claims(_claims_file(tmp_path))
-    ok = evaluate_claims([_obs("cart", "duct", 0, m0=1.0, m1=1.0, m2=1.0)], claims)
+    ok = evaluate_claims([_cart(1.0, 1.0, 1.0)], claims)
     text = _table(ok)
     assert text.index("# predicted") < text.index("# qualitative") < text.index("# calibrated")
     assert "reproduced: 2 of 2 predicted and qualitative claims" in text
     assert "\n  c2: p" in text   # a calibrated claim names its parameter
-    bad = evaluate_claims([_obs("cart", "duct", 0, m0=9.0, m1=1.0, m2=1.0)], claims)
+    bad = evaluate_claims([_cart(9.0, 1.0, 1.0)], claims)
     assert "reproduced: 1 of 2" in _table(bad) and bad.failed == 1

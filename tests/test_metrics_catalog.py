@@ -126,7 +126,8 @@ def test_claims_are_validated_against_the_catalog(tmp_path: Path) -> None:
         if c.metric and ":" not in c.metric:
             assert catalog.metric(c.metric).kind in (Kind.NUMBER, Kind.COUNT), c.id
     good = ('[[claim]]\nid = "x.one"\nsection = "IV-B"\nquantity = "q"\nvalue = 1.0\nunit = "deg"\n'
-            'scenario = "figure8"\nmode = "duct"\nkind = "reproduced"\nmetric = "{m}"\n'
+            'scenario = "figure8"\nmode = "duct"\nkind = "reproduced"\nclass = "predicted"\n'
+            'metric = "{m}"\n'
             'tolerance = {{ abs = 1 }}\nreason = "r"\n')
     path = tmp_path / "claims.toml"
     path.write_text(good.format(m="mean_abs_pitch_deg"), encoding="utf-8")

@@ -19,7 +19,7 @@ examples:
 Claims are data (ductam_logs/metrics/claims.toml), each of one class:
   exact        the paper's own arithmetic, recomputed from its measurements
   setup        an input of the experiment echoed (the payload in trial.toml [setup])
-  calibrated   a model parameter was fitted to this number (docs/calibration.md): a pass
+  calibrated   a model parameter was fitted to this number (docs/sim_calibration.md): a pass
                says the fit is up to date, not that the paper is reproduced
   predicted    a number the model was not fitted to, judged out of sample
   qualitative  an ordering or an outcome (duct below quad, the quad fails)
@@ -143,7 +143,7 @@ def _table(report: Any) -> str:
     fitted = [f"  {r.claim.id}: {r.claim.parameter}" for r in report.results
               if r.claim.parameter]
     if fitted:
-        out += "\nfitted parameters of the calibrated claims (docs/calibration.md):\n" \
+        out += "\nfitted parameters of the calibrated claims (docs/sim_calibration.md):\n" \
             + "\n".join(fitted)
     if details:
         out += "\nfailures:\n" + "\n".join(details)

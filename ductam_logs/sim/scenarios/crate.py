@@ -28,7 +28,7 @@ Crate (why these numbers give the paper's outcomes):
   the crate stands (*paper*: failed even at 34.9 deg). A longer push goal would run the pitch
   away as in the cart trial (1.2 m: 43 deg).
 
-Calibration (docs/calibration.md): the push length is fitted to the quad mode's 34.9 deg
+Calibration (docs/sim_calibration.md): the push length is fitted to the quad mode's 34.9 deg
 (claim ``crate.quad.pitch``, logged max pitch, seeds 0-2): 1.30 m gave 36.45 deg, 1.24 m 33.55
 deg (33.86, 34.32, 32.45), 1.27 m 35.13 deg (35.45, 35.44, 34.48). The duct-mode claims read
 the same at all three (the crate topples 0.5 m into the push).

@@ -21,7 +21,7 @@ it meets changes on the time it takes to cross a wake, not on an eddy's turnover
   shakes the attitude (with the EKF attitude error it sets the duct mode's mean |pitch|)
   with less of the slow tilt that moves the vehicle.
 
-Calibration (docs/calibration.md, ``scripts/fit_sim.py``): the two gust amplitudes are the
+Calibration (docs/sim_calibration.md, ``scripts/fit_sim.py``): the two gust amplitudes are the
 figure-8's fitted parameters, on the duct mode only: ``gust_torque_std_n_m`` from the logged
 mean |pitch| (0.69 deg) and ``gust_force_std_n`` from the xy RMSE (6.2 cm); the quad mode's
 figures are then predictions. Fit record (seeds 0-2, through the written and re-loaded logs,
