@@ -18,6 +18,7 @@ import numpy as np
 from ductam_logs.atomic import write_text_atomic
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Trial
+from ductam_logs.model.vehicle import VehicleParams
 from ductam_logs.reports.content import MetricRow, TrialReport, missing_streams
 from ductam_logs.reports.escape import esc, inside
 from ductam_logs.reports.figures import RenderedFigure, figures_for
@@ -163,17 +164,16 @@ def _metric_table(rows: Sequence[MetricRow], table_id: str) -> str:
 
 
 def metrics_section(rows: Sequence[MetricRow]) -> str:
-    """The metrics table (name, value, unit, paper value, verdict, note); claims first, the
-    metrics that do not apply to this trial folded away with their reasons."""
+    """The metrics table (name, value, unit, paper value, verdict, note); the metrics that do
+    not apply to this trial folded away with their reasons. The paper claims are in the
+    headline (:func:`_headline`), not repeated here."""
     if not rows:
         return '<p class="na">No metrics computed.</p>'
     claims = [r for r in rows if r.is_claim]
     values = [r for r in rows if not r.is_claim and r.value is not None]
     absent = [r for r in rows if not r.is_claim and r.value is None]
-    parts = []
-    if claims:
-        parts.append("<h3>Paper claims</h3>" + _metric_table(claims, "claims"))
-    parts.append(_metric_table(values, "metrics"))
+    parts = [f'<p class="sub">{len(claims)} paper claims in the headline above.</p>'
+             if claims else "", _metric_table(values, "metrics")]
     if absent:
         parts.append(f"<details><summary>{len(absent)} metrics do not apply to this trial "
                      "(reasons)</summary>" + _metric_table(absent, "metrics-na") + "</details>")
@@ -219,20 +219,70 @@ def _not_drawn(trial: Trial, figures: Sequence[RenderedFigure]) -> list[str]:
     return [text for key, text in wanted if key not in keys]
 
 
+def _vehicle_line(trial: Trial) -> str:
+    """The vehicle and where its parameters came from (the model records no provenance: a
+    vehicle equal to the defaults is the paper's DuctAM, assumed)."""
+    veh = trial.meta.vehicle
+    if veh == VehicleParams():
+        return ("parameters assumed (paper's DuctAM: "
+                f"{veh.mass_kg * 1000:.0f} g, rotors {veh.rotor_channels}, ducts "
+                f"{veh.duct_channels}); the log does not say which vehicle flew")
+    return (f"parameters set for this trial (not the paper's defaults): "
+            f"{veh.mass_kg * 1000:.0f} g, rotors {veh.rotor_channels}, ducts {veh.duct_channels}")
+
+
+def _quality_badge(trial: Trial, report: TrialReport) -> str:
+    missing = missing_streams(trial)
+    issues = len(trial.issues)
+    if not missing and not issues and not report.notes:
+        return '<span class="badge ok">data: complete</span>'
+    bits = []
+    if missing:
+        bits.append(f"{len(missing)} expected stream{'s' if len(missing) > 1 else ''} missing")
+    if issues:
+        bits.append(f"{issues} data-quality issue{'s' if issues > 1 else ''}")
+    if report.notes:
+        bits.append(f"{len(report.notes)} note{'s' if len(report.notes) > 1 else ''}")
+    return f'<a class="badge warnb" href="#quality">data: {esc(", ".join(bits))}</a>'
+
+
+def _headline(report: TrialReport) -> str:
+    """Task, mode, outcome, the paper claims (measured, paper, verdict), quality, vehicle."""
+    trial = report.trial
+    meta = trial.meta
+    passed, failed = report.verdicts
+    if passed or failed:
+        cls = "fail" if failed else "pass"
+        outcome = (f'<span class="{cls}">{passed} paper claim{"s" if passed != 1 else ""} '
+                   f"passed, {failed} failed</span>")
+    else:
+        outcome = '<span class="na">no paper claim applies to this trial</span>'
+    a, b = trial.time_span()
+    span = esc(f"{b - a:.1f} s") if math.isfinite(a) else "n/a"
+    facts = (f'<p class="facts"><span class="badge">task {esc(meta.task.value)}</span>'
+             f'<span class="badge {esc(meta.mode.value)}">mode {esc(meta.mode.value)}</span>'
+             f'<span class="badge">{span}</span>{_quality_badge(trial, report)} '
+             f"&middot; {outcome}</p>"
+             f'<p class="sub">Vehicle {esc(meta.vehicle_body)}: {esc(_vehicle_line(trial))}.</p>')
+    claims = [r for r in report.rows if r.is_claim]
+    table_html = _metric_table(claims, "claims") if claims else ""
+    return f'<div class="headline" id="headline">{facts}{table_html}</div>'
+
+
 def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | None = None,
                       back_link: str | None = None) -> str:
     """The complete HTML page of one trial (figures drawn here unless given).
 
+    Order: headline (task, mode, outcome, claims, data quality, vehicle), the figures at full
+    width (the paper's figures, then the interactive analysis panels), then the details
+    (metrics, sources and clocks, streams, data quality, events), long sections folded.
     ``back_link``: a relative link shown at the top (the campaign's ``index.html``).
     """
+    from ductam_logs.reports.panels.section import figures_section
+
     trial = report.trial
     figs = list(figures) if figures is not None else figures_for(trial, report.contacts)
-    passed, failed = report.verdicts
-    verdict = ""
-    if passed or failed:
-        cls = "fail" if failed else "pass"
-        verdict = (f'<p>Paper claims on this trial: <span class="{cls}">{passed} passed, '
-                   f"{failed} failed</span>.</p>")
+    panels = figures_section(trial, [(c.start_s, c.end_s) for c in report.contacts])
     contacts = ""
     if report.contacts:
         contacts = table(["contact", "start (s)", "end (s)", "duration (s)"], [
@@ -241,19 +291,27 @@ def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | N
             numeric=(1, 2, 3), table_id="contacts")
     back = (f'<p class="sub"><a href="{esc(back_link)}">&larr; campaign index</a></p>'
             if back_link else "")
+    paper = ""
+    if figs:
+        paper = ("<h3>Paper figures</h3>" + "".join(figure_html(f) for f in figs))
+    events = _events(trial)
     body = (
         f"{back}<h1>{esc(trial.meta.name)}</h1>"
-        f'<p class="sub">DuctAM trial report &middot; task {esc(trial.meta.task.value)} '
-        f"&middot; mode {esc(trial.meta.mode.value)}</p>{verdict}"
-        f"<h2>Summary</h2>{_summary(trial)}"
-        f"<h2>Sources</h2>{_sources(trial)}{_alignment(report)}"
-        f"<h2>Streams</h2>{_streams(trial)}"
-        f"<h2>Data quality</h2>{_warnings(trial, report, _not_drawn(trial, figs))}"
-        f"<h2>Metrics</h2>{metrics_section(report.rows)}{contacts}"
-        f"<h2>Figures</h2>{''.join(figure_html(f) for f in figs) or '<p class=na>No figure.</p>'}"
-        f"<h2>Events</h2>{_events(trial)}"
+        f'<p class="sub">DuctAM trial report</p>{_headline(report)}'
+        f'<h2 id="figures-title">Figures</h2>{paper}{panels.html}'
+        f"<h2>Details</h2>"
+        f"<details open><summary>Metrics</summary>{metrics_section(report.rows)}{contacts}"
+        "</details>"
+        f"<details open><summary>Summary</summary>{_summary(trial)}</details>"
+        f"<details><summary>Sources and clock offsets ({len(trial.sources)})</summary>"
+        f"{_sources(trial)}{_alignment(report)}</details>"
+        f"<details><summary>Streams ({len(trial.streams)})</summary>{_streams(trial)}</details>"
+        f'<details open id="quality"><summary>Data quality</summary>'
+        f"{_warnings(trial, report, _not_drawn(trial, figs))}</details>"
+        f"<details><summary>Events</summary>{events}</details>"
     )
-    return page(f"{trial.meta.name} - DuctAM report", body)
+    return page(f"{trial.meta.name} - DuctAM report", body, panels.scripts,
+                data_blocks=(panels.data_block,) if panels.data_block else ())
 
 
 def write_trial_html(report: TrialReport, out_dir: Path, file_name: str | None = None,

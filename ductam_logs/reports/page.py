@@ -23,8 +23,30 @@ CSS = """
         --na:#7a7f87; --warn:#8a5a00; --bg:#ffffff; --band:#f5f7fa; }
 * { box-sizing: border-box; }
 body { font: 14px/1.45 -apple-system, "Segoe UI", "DejaVu Sans", Arial, sans-serif;
-       color: var(--ink); background: var(--bg); margin: 0 auto; max-width: 1100px;
+       color: var(--ink); background: var(--bg); margin: 0 auto; max-width: 1880px;
        padding: 18px 26px 40px; }
+.details-width, table, .box, p, details { max-width: 1200px; }
+.table-wrap { overflow-x: auto; max-width: 100%; }
+.headline { border: 1px solid var(--line); border-radius: 6px; padding: 10px 14px;
+            background: var(--band); max-width: 1200px; }
+.headline .facts { margin: 0 0 6px; font-size: 14px; }
+.badge.ok { background: #e3f4e8; border-color: #8cc79c; }
+.badge.warnb { background: #fff3d6; border-color: #e6c47a; color: var(--warn);
+               text-decoration: none; }
+section.panel { margin: 4px 0 16px; max-width: none; }
+section.panel h4 { font-size: 13.5px; margin: 6px 0 2px; }
+.bk-plot { width: 100%; }
+p.caption { color: var(--mute); font-size: 12.5px; margin: 2px 0 0; max-width: none; }
+.box.omitted ul { margin: 4px 0 0 18px; padding: 0; }
+img.print-only { display: none; }
+details > summary { font-size: 16px; font-weight: 600; color: var(--ink); margin: 12px 0 6px; }
+@media print {
+  .screen-only { display: none !important; }
+  img.print-only { display: block; width: 100%; height: auto; }
+  body { max-width: none; padding: 0; }
+  details { display: block; }
+  section.panel { break-inside: avoid; }
+}
 h1 { font-size: 22px; margin: 4px 0 2px; word-break: break-all; }
 h2 { font-size: 17px; margin: 26px 0 8px; border-bottom: 1px solid var(--line);
      padding-bottom: 3px; }
@@ -111,17 +133,21 @@ def _sha256(script: str) -> str:
     return "'sha256-" + base64.b64encode(hashlib.sha256(script.encode()).digest()).decode() + "'"
 
 
-def page(title: str, body: str, scripts: Sequence[str] = ()) -> str:
+def page(title: str, body: str, scripts: Sequence[str] = (),
+         data_blocks: Sequence[str] = ()) -> str:
     """A complete HTML document. ``title`` is escaped here; ``body`` must already be safe HTML.
 
-    ``scripts`` are extra inline scripts (constants of this package, never file data).
+    ``scripts`` are extra inline scripts (this package's constants, BokehJS and Bokeh's loader:
+    never file data), each allowed by its SHA-256. ``data_blocks`` are non-executed
+    ``<script type="application/json">`` elements (file strings inside are JSON-escaped,
+    ``<`` as ``\\u003c``), placed before the scripts.
     """
     all_scripts = [ERROR_HOOK, *scripts]
     csp = ("default-src 'none'; img-src data:; style-src 'unsafe-inline'; "
            f"script-src {' '.join(_sha256(s) for s in all_scripts)}; "
            "base-uri 'none'; form-action 'none'")
     head_script = f"<script>{ERROR_HOOK}</script>"
-    tail = "".join(f"<script>{s}</script>" for s in scripts)
+    tail = "".join(data_blocks) + "".join(f"<script>{s}</script>" for s in scripts)
     return (
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
         f"<meta http-equiv=\"Content-Security-Policy\" content=\"{esc(csp)}\">\n"

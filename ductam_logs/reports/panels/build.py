@@ -1,0 +1,384 @@
+"""The analysis panels of any trial, built from its streams (PX4 Flight Review's set and more).
+
+In page order: the x-y path; position and velocity per axis, every source of the vehicle's pose
+against the setpoint; roll, pitch, yaw against the attitude setpoint; body rates; actuator
+outputs per channel (rotors 1-4, ducts 5-6); motor and duct speed; interaction force; raw
+acceleration, acceleration and angular-rate spectra and spectrograms (vibration); the other
+tracked bodies; mocap markers; logged messages. Flight-mode, disarmed and contact intervals shade
+every time panel. A panel whose streams are absent is not drawn; for PX4 logs the panels Flight
+Review users expect but whose topics the parser does not read are listed as :class:`Omitted`.
+
+Units: m, m/s, deg, deg/s, rpm, N, m/s^2; spectra in (unit)^2/Hz, spectrograms in dB.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.trial import Stream, Trial
+from ductam_logs.reports.panels.model import (
+    Band,
+    Image,
+    Line,
+    Omitted,
+    Panel,
+    PanelKind,
+    PanelSet,
+    SeriesTable,
+)
+from ductam_logs.reports.panels.series import make_table
+from ductam_logs.reports.panels.shading import bands_for, contact_bands
+
+__all__ = ["AXIS_COLOURS", "CHANNEL_COLOURS", "build_panels"]
+
+FloatArray = npt.NDArray[np.float64]
+
+AXIS_COLOURS = ("#1f77b4", "#2ca02c", "#d62728")
+#: Rotors 1-4 and ducts 5-6: six clearly different hues (ducts purple and brown).
+CHANNEL_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                   "#e377c2", "#17becf")
+SOURCE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2")
+SETPOINT = "#111111"
+MAX_BODIES = 8
+#: PX4 Flight Review's bands on estimator_status.vibe[2] (delta-velocity vibration, m/s).
+FLIGHT_REVIEW_VIBE_BANDS_M_S = (0.02, 0.04)
+
+
+def _finite(stream: Stream, cols: Sequence[str]) -> list[str]:
+    data = stream.data
+    return [c for c in cols if c in data.columns and bool(data[c].notna().any())]
+
+
+def _label(stream: Stream) -> str:
+    return stream.topic or stream.source
+
+
+class _Builder:
+    """Collects panels and omissions for one trial."""
+
+    def __init__(self, trial: Trial, contacts: Sequence[tuple[float, float]]) -> None:
+        self.trial = trial
+        self.bands: tuple[Band, ...] = bands_for(trial) + contact_bands(contacts)
+        self.panels: list[Panel] = []
+        self.omitted: list[Omitted] = []
+        self.is_px4 = any(s.format == "ulog" for s in trial.sources)
+
+    def vehicle(self, kind: StreamKind) -> list[Stream]:
+        return [s for s in self.trial.find(kind, self.trial.meta.vehicle_body) if s.samples]
+
+    def add(self, panel: Panel) -> None:
+        if panel.lines or panel.image is not None:
+            self.panels.append(panel)
+
+    def omit(self, title: str, reason: str, group: str) -> None:
+        self.omitted.append(Omitted(title, reason, group))
+
+    # ------------------------------------------------------------------ tracking
+    def path(self) -> None:
+        tables: list[SeriesTable] = []
+        lines: list[Line] = []
+        for i, s in enumerate(self.vehicle(StreamKind.POSITION)):
+            if len(_finite(s, ["x", "y"])) == 2 and s.samples > 1:
+                tables.append(make_table(s.data["x"], [s.data["y"]], ["y"]))
+                lines.append(Line(len(tables) - 1, "y", _label(s),
+                                  SOURCE_COLOURS[i % len(SOURCE_COLOURS)]))
+        for s in self.vehicle(StreamKind.REFERENCE)[:1]:
+            if len(_finite(s, ["x", "y"])) == 2:
+                tables.append(make_table(s.data["x"], [s.data["y"]], ["y"]))
+                lines.append(Line(len(tables) - 1, "y", f"setpoint ({_label(s)})", SETPOINT,
+                                  "dashed"))
+        self.add(Panel("path", "Path, top view", "x-y of every source of the vehicle's "
+                       "position (world frame, z up) and the position setpoint.",
+                       PanelKind.XY, "x (m)", "y (m)", tuple(tables), tuple(lines), height=380,
+                       group="Tracking"))
+
+    def per_axis(self, kind: StreamKind, ref_kind: StreamKind | None, axes: Sequence[str],
+                 names: Sequence[str], unit: str, scale: float, group: str,
+                 key: str, what: str) -> None:
+        streams = self.vehicle(kind)
+        refs = self.vehicle(ref_kind)[:1] if ref_kind is not None else []
+        for j, (axis, name) in enumerate(zip(axes, names, strict=True)):
+            tables: list[SeriesTable] = []
+            lines: list[Line] = []
+            for i, s in enumerate(streams):
+                if _finite(s, [axis]):
+                    tables.append(make_table(s.data["t"], [_values(s, axis) * scale], [axis]))
+                    colour = AXIS_COLOURS[j] if i == 0 else SOURCE_COLOURS[(i + 1) %
+                                                                           len(SOURCE_COLOURS)]
+                    lines.append(Line(len(tables) - 1, axis, _label(s), colour))
+            if not lines:
+                continue
+            has_ref = False
+            for r in refs:
+                if _finite(r, [axis]):
+                    tables.append(make_table(r.data["t"], [_values(r, axis) * scale], [axis]))
+                    lines.append(Line(len(tables) - 1, axis, f"setpoint ({_label(r)})", SETPOINT,
+                                      "dashed"))
+                    has_ref = True
+            setpoint = "" if has_ref or ref_kind is None else " No setpoint for this axis " \
+                "in the log."
+            self.add(Panel(f"{key}-{axis}", f"{what}: {name}",
+                           f"{what} {name} of every source against the setpoint.{setpoint}",
+                           PanelKind.TIME, "time (s)", f"{name} ({unit})", tuple(tables),
+                           tuple(lines), self.bands, group=group))
+
+    # ------------------------------------------------------------------ actuators, rpm, force
+    def channels(self, kind: StreamKind, cols: Sequence[str], labels: Sequence[str],
+                 unit: str, scale: float, key: str, title: str, group: str) -> None:
+        for n, s in enumerate(s for s in self.trial.find(kind) if s.samples):
+            present = _finite(s, cols)
+            if not present:
+                continue
+            table = make_table(s.data["t"], [s.data[c].to_numpy(np.float64) * scale
+                                             for c in present], present)
+            lines = tuple(Line(0, c, labels[list(cols).index(c)],
+                               CHANNEL_COLOURS[list(cols).index(c) % len(CHANNEL_COLOURS)])
+                          for c in present)
+            body = "" if s.body in ("", self.trial.meta.vehicle_body) else f" ({s.body})"
+            self.add(Panel(f"{key}-{n}", f"{title}{body}: {_label(s)}",
+                           f"{title} from {_label(s)} (source {s.source}), one line per channel.",
+                           PanelKind.TIME, "time (s)", unit, (table,), lines, self.bands,
+                           group=group))
+
+    # ------------------------------------------------------------------ vibration
+    def vibration(self) -> None:
+        acc = self.vehicle(StreamKind.ACCELERATION)
+        gyro = self.vehicle(StreamKind.ANGULAR_VELOCITY)
+        if acc:
+            s = acc[0]
+            present = _finite(s, ["ax", "ay", "az"])
+            if present:
+                table = make_table(s.data["t"], [s.data[c] for c in present], present)
+                self.add(Panel("accel-raw", f"Raw acceleration: {_label(s)}",
+                               "Body-frame specific force (gravity included). Rule of thumb in "
+                               "PX4's log guide: z touching x/y in hover means too much "
+                               "vibration.", PanelKind.TIME, "time (s)", "acceleration (m/s²)",
+                               (table,), tuple(Line(0, c, c[-1], AXIS_COLOURS[i])
+                                               for i, c in enumerate(present)), self.bands,
+                               group="Vibration"))
+        for streams, cols, unit, scale, key, what in (
+                (acc, ["ax", "ay", "az"], "(m/s²)²/Hz", 1.0, "accel", "acceleration"),
+                (gyro, ["wx", "wy", "wz"], "(deg/s)²/Hz", float(np.degrees(1.0)), "gyro",
+                 "angular rate")):
+            if not streams:
+                continue
+            s = streams[0]
+            spec = _spectra(s, cols, scale)
+            if spec is None:
+                self.omit(f"{what.capitalize()} spectrum", f"{_label(s)} has too few evenly "
+                          "spaced samples for a spectrum (needs 64 at a steady rate).",
+                          "Vibration")
+                continue
+            freq, psd, fs = spec
+            table = SeriesTable(freq, psd, tuple(cols))
+            self.add(Panel(f"{key}-psd", f"{what.capitalize()} power spectral density: "
+                           f"{_label(s)}", f"Welch estimate over the whole log, sample rate "
+                           f"{fs:.0f} Hz (Nyquist {fs / 2:.0f} Hz).", PanelKind.SPECTRUM,
+                           "frequency (Hz)", unit, (table,),
+                           tuple(Line(0, c, c[-1], AXIS_COLOURS[i]) for i, c in enumerate(cols)
+                                 if np.isfinite(psd[:, i]).any()),
+                           log_y=True, group="Vibration"))
+            image = _spectrogram(s, cols, scale)
+            if image is not None:
+                self.add(Panel(f"{key}-spectrogram", f"{what.capitalize()} spectrogram: "
+                               f"{_label(s)}", "Power spectral density over time, sum of the "
+                               "three axes, in dB (as Flight Review's \"Power Spectral "
+                               "Density\" plots): ideally only the lowest few Hz are bright.",
+                               PanelKind.SPECTROGRAM, "time (s)", "frequency (Hz)",
+                               image=image, height=220, group="Vibration"))
+        if self.is_px4:
+            lo, hi = FLIGHT_REVIEW_VIBE_BANDS_M_S
+            self.omit("Vibration metric", "estimator_status.vibe (Flight Review shades it green "
+                      f"below {lo} m/s, orange to {hi} m/s, red above) is not read by the ULog "
+                      "parser.", "Vibration")
+
+    # ------------------------------------------------------------------ other bodies, markers
+    def bodies(self) -> None:
+        vehicle = self.trial.meta.vehicle_body
+        shown = 0
+        for body in self.trial.bodies(StreamKind.POSITION):
+            if body == vehicle:
+                continue
+            streams = [s for s in self.trial.find(StreamKind.POSITION, body) if s.samples > 1]
+            if not streams:
+                continue
+            if shown >= MAX_BODIES:
+                self.omit(f"Body {body}", f"more than {MAX_BODIES} bodies: only the first "
+                          f"{MAX_BODIES} are drawn.", "Bodies")
+                continue
+            s = streams[0]
+            present = _finite(s, ["x", "y", "z"])
+            if not present:
+                continue
+            table = make_table(s.data["t"], [s.data[c] for c in present], present)
+            self.add(Panel(f"body-{shown}", f"Position of {body}: {_label(s)}",
+                           f"World x, y, z of the tracked body {body} (source {s.source}).",
+                           PanelKind.TIME, "time (s)", "position (m)", (table,),
+                           tuple(Line(0, c, c, AXIS_COLOURS[i]) for i, c in enumerate(present)),
+                           self.bands, group="Bodies"))
+            shown += 1
+        for n, s in enumerate(s for s in self.trial.find(StreamKind.MARKERS) if s.samples):
+            data = s.data
+            ok = data[["x", "y", "z"]].notna().all(axis=1).to_numpy()
+            t = data["t"].to_numpy(np.float64)
+            frames, index = np.unique(t, return_inverse=True)
+            visible = np.bincount(index, weights=ok.astype(np.float64), minlength=frames.size)
+            names = data["marker"].nunique()
+            table = make_table(frames, [visible], ["visible"])
+            self.add(Panel(f"markers-{n}", f"Visible markers of {s.body}: {_label(s)}",
+                           f"Markers with a position in each frame, of {names} named; dips are "
+                           "occlusions.", PanelKind.TIME, "time (s)", "markers", (table,),
+                           (Line(0, "visible", "visible markers", CHANNEL_COLOURS[n % 8]),),
+                           self.bands, height=180, group="Bodies"))
+
+    # ------------------------------------------------------------------ messages
+    def messages(self) -> None:
+        rows_t: list[float] = []
+        rows_level: list[float] = []
+        levels = {"debug": 0.0, "info": 1.0, "warning": 2.0, "error": 3.0}
+        for s in self.trial.find(StreamKind.EVENTS):
+            logs = s.data[s.data["kind"] == "log"]
+            rows_t += logs["t"].astype(float).tolist()
+            rows_level += [levels.get(str(v), 1.0) for v in logs["level"]]
+        if not rows_t:
+            return
+        t = np.asarray(rows_t)
+        lv = np.asarray(rows_level)
+        table = SeriesTable(t, lv[:, None], ("level",))
+        self.add(Panel("messages", "Logged messages", "One mark per logged message at its "
+                       "time: 0 debug, 1 info, 2 warning, 3 error (texts in the events table "
+                       "below).", PanelKind.TIME, "time (s)", "level", (table,),
+                       (Line(0, "level", "message", "#444444", "dots"),), self.bands,
+                       height=150, group="Events"))
+
+    def px4_omissions(self) -> None:
+        if not self.is_px4:
+            return
+        self.omit("Estimator innovations and test ratios", "estimator_innovations and "
+                  "estimator_innovation_test_ratios (external vision / mocap fusion health) are "
+                  "not read by the ULog parser.", "Estimator")
+        self.omit("Parameters on the time axis", "the ULog parser does not keep the log's "
+                  "parameters (initial values and in-flight changes).", "Events")
+        self.omit("Body-rate setpoint", "vehicle_rates_setpoint is not read by the ULog "
+                  "parser: the rate panels show the estimate only.", "Attitude")
+
+
+def _values(stream: Stream, column: str) -> FloatArray:
+    values = stream.data[column].to_numpy(np.float64)
+    if column == "yaw" and stream.kind in (StreamKind.ATTITUDE, StreamKind.ATTITUDE_REFERENCE):
+        out = values.copy()
+        ok = np.isfinite(out)
+        out[ok] = np.unwrap(out[ok])
+        return out
+    return values
+
+
+def _uniform(stream: Stream, cols: Sequence[str], scale: float
+             ) -> tuple[FloatArray, FloatArray, float] | None:
+    """The stream resampled onto an even grid at its median rate: (t, values (N, k), fs)."""
+    t = stream.data["t"].to_numpy(np.float64)
+    if t.size < 64:
+        return None
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        return None
+    grid = np.arange(t[0], t[-1], dt)
+    if grid.size < 64:
+        return None
+    values = np.full((grid.size, len(cols)), np.nan)
+    for i, c in enumerate(cols):
+        v = stream.data[c].to_numpy(np.float64) * scale
+        ok = np.isfinite(v)
+        if ok.sum() >= 64:
+            values[:, i] = np.interp(grid, t[ok], v[ok])
+    return grid, values, 1.0 / dt
+
+
+def _spectra(stream: Stream, cols: Sequence[str], scale: float
+             ) -> tuple[FloatArray, FloatArray, float] | None:
+    from scipy.signal import welch
+
+    uni = _uniform(stream, cols, scale)
+    if uni is None:
+        return None
+    _, values, fs = uni
+    nper = int(min(1024, 2 ** np.floor(np.log2(values.shape[0] / 4)))) \
+        if values.shape[0] >= 256 else 64
+    out = []
+    freq = np.zeros(0)
+    for i in range(values.shape[1]):
+        col = values[:, i]
+        if np.isfinite(col).all():
+            freq, p = welch(col - col.mean(), fs=fs, nperseg=nper)
+        else:
+            p = None
+        out.append(p)
+    if not freq.size:
+        return None
+    psd = np.column_stack([p if p is not None else np.full(freq.size, np.nan) for p in out])
+    keep = freq > 0
+    return freq[keep], np.maximum(psd[keep], 1e-12), fs
+
+
+def _spectrogram(stream: Stream, cols: Sequence[str], scale: float) -> Image | None:
+    from scipy.signal import spectrogram
+
+    uni = _uniform(stream, cols, scale)
+    if uni is None or uni[1].shape[0] < 512:
+        return None
+    t, values, fs = uni
+    ok = [i for i in range(values.shape[1]) if np.isfinite(values[:, i]).all()]
+    if not ok:
+        return None
+    nper = 256
+    total = None
+    times = np.zeros(0)
+    freq = np.zeros(0)
+    for i in ok:
+        freq, times, sxx = spectrogram(values[:, i] - values[:, i].mean(), fs=fs, nperseg=nper,
+                                       noverlap=nper // 2)
+        total = sxx if total is None else total + sxx
+    assert total is not None
+    step = max(1, int(np.ceil(times.size / 400)))      # at most 400 time columns
+    if step > 1:
+        cut = (times.size // step) * step
+        total = total[:, :cut].reshape(total.shape[0], -1, step).mean(axis=2)
+        times = times[:cut].reshape(-1, step).mean(axis=1)
+    db = 10.0 * np.log10(np.maximum(total, 1e-12))
+    return Image(db.astype(np.float64), float(t[0] + times[0]), float(t[0] + times[-1]),
+                 float(freq[0]), float(freq[-1]), "PSD (dB)")
+
+
+def build_panels(trial: Trial, contacts: Sequence[tuple[float, float]] = ()) -> PanelSet:
+    """Every panel the trial's streams allow, in page order, and what is left out and why."""
+    b = _Builder(trial, contacts)
+    b.path()
+    b.per_axis(StreamKind.POSITION, StreamKind.REFERENCE, ("x", "y", "z"), ("x", "y", "z"), "m",
+               1.0, "Tracking", "pos", "Position")
+    b.per_axis(StreamKind.POSITION, StreamKind.REFERENCE, ("vx", "vy", "vz"),
+               ("vx", "vy", "vz"), "m/s", 1.0, "Tracking", "vel", "Velocity")
+    deg = float(np.degrees(1.0))
+    b.per_axis(StreamKind.ATTITUDE, StreamKind.ATTITUDE_REFERENCE, ("roll", "pitch", "yaw"),
+               ("roll", "pitch", "yaw"), "deg", deg, "Attitude", "att", "Attitude")
+    b.per_axis(StreamKind.ANGULAR_VELOCITY, None, ("wx", "wy", "wz"),
+               ("roll rate", "pitch rate", "yaw rate"), "deg/s", deg, "Attitude", "rate",
+               "Body rate")
+    b.channels(StreamKind.ACTUATORS, [f"u{i}" for i in range(1, 7)],
+               ["rotor 1", "rotor 2", "rotor 3", "rotor 4", "duct 5", "duct 6"],
+               "normalized command", 1.0, "act", "Actuator outputs", "Actuators")
+    b.channels(StreamKind.RPM, [f"rpm{i}" for i in range(1, 7)],
+               ["rotor 1", "rotor 2", "rotor 3", "rotor 4", "duct 5", "duct 6"],
+               "speed (rpm)", 1.0, "rpm", "Motor and duct speed", "Actuators")
+    if b.is_px4 and not [s for s in trial.find(StreamKind.RPM) if s.samples]:
+        b.omit("Motor and duct speed", "no esc_status with rpm in this log.", "Actuators")
+    b.channels(StreamKind.FORCE, ["fx", "fy", "fz"], ["fx", "fy", "fz"], "force (N)", 1.0,
+               "force", "Interaction force", "Force")
+    b.vibration()
+    b.bodies()
+    b.messages()
+    b.px4_omissions()
+    return PanelSet(tuple(b.panels), tuple(b.omitted))

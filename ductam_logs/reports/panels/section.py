@@ -1,0 +1,69 @@
+"""The figures section of a trial page: interactive panels, their print twins, what is left out.
+
+Each panel is a ``<section class="panel">`` with its title, the Bokeh root (``screen-only``), the
+static SVG (``print-only``, a ``data:`` image) and its caption; panels are grouped under ``<h3>``
+headings. The panels left out are listed with one line each.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ductam_logs.model.trial import Trial
+from ductam_logs.reports.escape import esc
+from ductam_logs.reports.panels.bokeh_view import embed_panels
+from ductam_logs.reports.panels.build import build_panels
+from ductam_logs.reports.panels.model import PanelSet
+from ductam_logs.reports.panels.svg_view import panel_svg
+
+__all__ = ["FiguresSection", "figures_section"]
+
+
+@dataclass(frozen=True)
+class FiguresSection:
+    """HTML of the section, the JSON data block and the scripts the page must run."""
+
+    html: str
+    data_block: str
+    scripts: tuple[str, ...]
+    panel_keys: tuple[str, ...]
+
+
+def _omitted(panels: PanelSet) -> str:
+    if not panels.omitted:
+        return ""
+    items = "".join(f"<li><b>{esc(o.title)}</b>: {esc(o.reason)}</li>" for o in panels.omitted)
+    return f'<div class="box omitted" id="panels-omitted"><b>Not drawn:</b><ul>{items}</ul></div>'
+
+
+def figures_section(trial: Trial, contacts: Sequence[tuple[float, float]] = (),
+                    print_svg: bool = True) -> FiguresSection:
+    """The interactive figures of ``trial`` (see :func:`~.build.build_panels`)."""
+    panels = build_panels(trial, contacts)
+    if not panels.panels:
+        return FiguresSection('<p class="na">No stream to plot.</p>' + _omitted(panels), "",
+                              (), ())
+    a, b = trial.time_span()
+    embed = embed_panels(panels.panels, (a, b) if math.isfinite(a) and b > a else None)
+    parts = []
+    group = None
+    for panel in panels.panels:
+        if panel.group != group:
+            group = panel.group
+            parts.append(f"<h3>{esc(group)}</h3>")
+        static = ""
+        if print_svg:
+            uri = base64.b64encode(panel_svg(panel)).decode("ascii")
+            static = (f'<img class="print-only" alt="{esc(panel.title)}" '
+                      f'src="data:image/svg+xml;base64,{uri}">')
+        parts.append(f'<section class="panel" id="panel-{esc(panel.key)}" '
+                     f'data-kind="{esc(panel.kind.value)}"><h4>{esc(panel.title)}</h4>'
+                     f'<div class="screen-only">{embed.divs[panel.key]}</div>{static}'
+                     f'<p class="caption">{esc(panel.caption)}</p></section>')
+    hint = ('<p class="sub screen-only">Drag to pan, wheel to zoom (the time axes move '
+            "together), hover for values, click a legend entry to hide its series.</p>")
+    return FiguresSection(hint + "".join(parts) + _omitted(panels), embed.data_block,
+                          embed.scripts, tuple(p.key for p in panels.panels))
