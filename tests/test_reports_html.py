@@ -87,9 +87,31 @@ def test_figure8_report_has_summary_metrics_and_the_three_fig4_panels(fig8_html:
 
 
 def test_only_our_own_scripts_are_in_the_page(fig8_html: str) -> None:
+    """Executed scripts: the error hook, BokehJS as shipped by the bokeh package and Bokeh's
+    loader, each allowed by its hash; the plot data is a non-executed JSON block."""
+    import base64
+    import hashlib
+
+    from bokeh.resources import INLINE
+
+    from ductam_logs.reports.page import ERROR_HOOK
+
     doc = _parse(fig8_html)
-    assert doc.tags.count("script") == 1                # the error hook, nothing else
     assert not [t for t in doc.tags if t.startswith("handler:")]
+    scripts = re.findall(r"<script( [^>]*)?>(.*?)</script>", fig8_html, re.S)
+    executed = [body for attrs, body in scripts if not attrs]
+    data = [body for attrs, body in scripts if attrs]
+    assert [a for a, _ in scripts if a] == [' type="application/json" id="bokeh-docs"']
+    assert "<" not in data[0] and ">" not in data[0]
+    library = set(INLINE.js_raw)
+    assert executed[0] == ERROR_HOOK
+    assert [b in library for b in executed[1:-1]] == [True] * (len(executed) - 2)
+    assert "document.getElementById('bokeh-docs').textContent" in executed[-1]
+    csp = re.search(r'Content-Security-Policy" content="([^"]*)"', fig8_html)
+    assert csp is not None
+    for body in executed:
+        digest = base64.b64encode(hashlib.sha256(body.encode()).digest()).decode()
+        assert f"sha256-{digest}" in csp.group(1)
 
 
 def test_strings_from_files_are_escaped(tmp_path: Path) -> None:
@@ -102,7 +124,6 @@ def test_strings_from_files_are_escaped(tmp_path: Path) -> None:
     out = write_trial_html(assemble(trial), tmp_path / "out")
     html = out.read_text(encoding="utf-8")
     doc = _parse(html)
-    assert doc.tags.count("script") == 1
     assert not [t for t in doc.tags if t.startswith("handler:")]
     assert "<script>alert" not in html and "<img src=x" not in html
     assert esc(XSS_SUBJECT) in html and esc(XSS_MESSAGE) in html

@@ -158,6 +158,17 @@ def _shade(ax: Any, contacts: Sequence[Interval], label: bool = True) -> None:
                    label="contact" if (label and i == 0) else None)
 
 
+def _legend_right(ax: Any) -> None:
+    """The legend outside the axes, right of the data area (the tight bounding box keeps it)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+
+
+def _legend_above(ax: Any) -> None:
+    """The legend outside the axes, above the data area (for side-by-side panels)."""
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), borderaxespad=0.0, ncols=3,
+              handlelength=1.2, columnspacing=0.8)
+
+
 def _unwrap(angle_rad: FloatArray) -> FloatArray:
     """``np.unwrap`` over the finite samples; NaN gaps stay NaN."""
     out = np.array(angle_rad, dtype=np.float64)
@@ -237,7 +248,7 @@ def _fig8_path(trial: Trial, snapshots: int = 14) -> RenderedFigure | None:
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.legend(loc="upper right")
+        _legend_right(ax)
         what = "x-y path over the reference" if ref is not None else \
             "x-y path (no reference logged)"
         glyphs = ("; vehicle glyphs (230 x 220 mm, top view) at evenly spaced times with the "
@@ -261,7 +272,7 @@ def _fig8_tracking(trial: Trial) -> RenderedFigure | None:
             if axis in pos.columns:
                 ax.plot(pos["t"], pos[axis], color=colour, label="measured")
             ax.set_ylabel(f"{axis} (m)")
-        axes[0].legend(loc="upper right", ncols=2)
+        _legend_right(axes[0])
         axes[-1].set_xlabel("time (s)")
         return _render(fig, "fig4b", "Position tracking",
                        "Measured x, y, z against the reference (cf. Fig. 4b).")
@@ -279,7 +290,7 @@ def _position_attitude(trial: Trial, key: str = "fig4c") -> RenderedFigure | Non
             for axis, c in zip(("x", "y", "z"), AXIS_COLOURS, strict=True):
                 if axis in pos.columns:
                     axes[0].plot(pos["t"], pos[axis], color=c, label=axis)
-            axes[0].legend(loc="upper right", ncols=3)
+            _legend_right(axes[0])
         else:
             axes[0].text(0.5, 0.5, "no position stream", ha="center", transform=axes[0].transAxes)
         axes[0].set_ylabel("position (m)")
@@ -290,7 +301,7 @@ def _position_attitude(trial: Trial, key: str = "fig4c") -> RenderedFigure | Non
                     if name == "yaw":
                         values = _unwrap(values)          # no +-180 deg jumps
                     axes[1].plot(att["t"], np.degrees(values), color=c, label=name)
-            axes[1].legend(loc="upper right", ncols=3)
+            _legend_right(axes[1])
         else:
             axes[1].text(0.5, 0.5, "no attitude stream", ha="center", transform=axes[1].transAxes)
         axes[1].set_ylabel("attitude (deg)")
@@ -323,7 +334,7 @@ def _rig_force(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure | N
         _shade(axes[0], contacts)
         axes[0].axhline(0.0, color="k", lw=0.5)
         axes[0].set_ylabel("force (g-f)")
-        axes[0].legend(loc="upper left")
+        _legend_right(axes[0])
         axes[1].plot(force["t"], eq, color=MODE_COLOURS["quad"], ls="--",
                      label="quad mode: pitch needed, atan(F / m g)")
         if att is not None:
@@ -336,7 +347,7 @@ def _rig_force(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure | N
         axes[1].axhline(0.0, color="k", lw=0.5)
         axes[1].set_ylabel("pitch (deg)")
         axes[1].set_xlabel("time (s)")
-        axes[1].legend(loc="upper left")
+        _legend_right(axes[1])
         return _render(fig, "fig5", "Longitudinal force and equivalent pitch",
                        "Rig reading in gram-force (+ = push) and the pitch a plain quadrotor of "
                        f"{veh.mass_kg * 1000:.0f} g would need for the same force while holding "
@@ -345,44 +356,45 @@ def _rig_force(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure | N
 
 # --------------------------------------------------------------------------- Fig. 6
 def _task_profiles(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure | None:
+    """Position, pitch and duct speed side by side: only the panels that have data (no empty
+    axes); the caption names what is drawn, what is missing and whether contacts are shaded."""
     pos = _frame(trial, StreamKind.POSITION, ["x", "y", "z"])
     att = _frame(trial, StreamKind.ATTITUDE, ["pitch"])
     ducts = _duct_rpm(trial)
-    if pos is None and att is None and ducts is None:
+    present = [name for name, item in (("position", pos), ("pitch", att), ("ducts", ducts))
+               if item is not None]
+    if not present:
         return None
     with _style():
-        fig = _new_figure(7.6, 2.4, wspace=0.55)
-        axes = fig.subplots(1, 3)
+        fig = _new_figure(2.6 * len(present), 2.4, wspace=0.45)
+        axes = np.atleast_1d(fig.subplots(1, len(present)))
+        slot = dict(zip(present, axes, strict=True))
         if pos is not None:
             for axis, c in zip(("x", "y", "z"), AXIS_COLOURS, strict=True):
                 if axis in pos.columns:
-                    axes[0].plot(pos["t"], pos[axis], color=c, label=axis)
-        else:
-            axes[0].text(0.5, 0.5, "no position stream", ha="center", transform=axes[0].transAxes)
-        axes[0].set_ylabel("position (m)")
+                    slot["position"].plot(pos["t"], pos[axis], color=c, label=axis)
+            slot["position"].set_ylabel("position (m)")
         if att is not None:
-            axes[1].plot(att["t"], np.degrees(att["pitch"]), color=_mode_colour(trial),
-                         label="pitch")
-        else:
-            axes[1].text(0.5, 0.5, "no attitude stream", ha="center", transform=axes[1].transAxes)
-        axes[1].set_ylabel("pitch (deg)")
+            slot["pitch"].plot(att["t"], np.degrees(att["pitch"]), color=_mode_colour(trial),
+                               label="pitch")
+            slot["pitch"].set_ylabel("pitch (deg)")
         if ducts is not None:
             frame, cols, label = ducts
-            for col, c in zip(cols, ("#1f5fbf", "#7fa7e0"), strict=False):
-                axes[2].plot(frame["t"], frame[col], color=c, label=col.replace("rpm", "duct "))
-            axes[2].set_ylabel(label)
-        else:
-            axes[2].text(0.5, 0.5, "no RPM or actuator stream", ha="center",
-                         transform=axes[2].transAxes)
-            axes[2].set_ylabel("duct speed (rpm)")
+            for col, c in zip(cols, ("#9467bd", "#8c564b"), strict=False):
+                slot["ducts"].plot(frame["t"], frame[col], color=c,
+                                   label=col.replace("rpm", "duct ").replace("u", "duct "))
+            slot["ducts"].set_ylabel(label)
         for ax in axes:
             _shade(ax, contacts)
             ax.set_xlabel("time (s)")
             if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="best")          # few decimated points: "best" is cheap here
+                _legend_above(ax)
+        missing = [name for name in ("position", "pitch", "ducts") if name not in present]
+        shaded = "; contact intervals shaded" if contacts else "; no contact detected"
+        gone = f"; not logged: {', '.join(missing)}" if missing else ""
         return _render(fig, "fig6", "Position, pitch and ducted-fan profiles",
-                       "Estimated position, pitch profile and ducted-fan RPM; contact intervals "
-                       "shaded (cf. Fig. 6).")
+                       f"{', '.join(present).capitalize()} against time{shaded}{gone} "
+                       "(cf. Fig. 6).")
 
 
 def figures_for(trial: Trial, contacts: Sequence[Interval] = ()) -> list[RenderedFigure]:
@@ -394,14 +406,9 @@ def figures_for(trial: Trial, contacts: Sequence[Interval] = ()) -> list[Rendere
     elif task is Task.FORCE_RIG:
         builders = [_rig_force(trial, contacts), _task_profiles(trial, contacts)]
     elif task is Task.UNKNOWN:
-        pos = trial.frame(StreamKind.POSITION)
-        moves = pos is not None and len(pos) > 1 and float(np.nanmax(
-            np.ptp(pos[["x", "y"]].to_numpy(np.float64), axis=0), initial=0.0)) > 0.5
-        builders = [_fig8_path(trial) if moves else None, _fig8_tracking(trial),
-                    _position_attitude(trial), _rig_force(trial, contacts),
-                    _task_profiles(trial, contacts)]
+        builders = []       # no paper figure applies: the analysis panels show the streams
     else:
-        builders = [_task_profiles(trial, contacts), _position_attitude(trial, "fig6b")]
+        builders = [_task_profiles(trial, contacts)]
     return [f for f in builders if f is not None]
 
 
@@ -436,7 +443,7 @@ def overlay_figures(
             ax.set_aspect("equal", adjustable="datalim")
             ax.set_xlabel("x (m)")
             ax.set_ylabel("y (m)")
-            ax.legend(loc="upper right")
+            _legend_right(ax)
             out.append(_render(fig, "cmp-path", "Paths overlaid", "x-y paths of every trial."))
         atts = [_frame(t, StreamKind.ATTITUDE, ["pitch"]) for t in trials]
         ducts = [_duct_rpm(t) for t in trials]
@@ -462,7 +469,7 @@ def overlay_figures(
                                 label=labels[i])
                     _shade(ax, contacts[i] if i < len(contacts) else (), label=False)
                 ax.set_ylabel(ylabel)
-            axes[0].legend(loc="upper right")
+            _legend_right(axes[0])
             axes[-1].set_xlabel("time (s)")
             out.append(_render(fig, "cmp-profiles", "Profiles overlaid",
                                "Pitch, first duct's speed and rig force of every trial on its own "

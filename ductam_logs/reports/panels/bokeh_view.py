@@ -23,7 +23,7 @@ from ductam_logs.reports.panels.model import Panel, PanelKind
 __all__ = ["BokehEmbed", "embed_panels"]
 
 DOCS_ID = "bokeh-docs"
-_TOOLS = "pan,box_zoom,wheel_zoom,reset,save"
+_TOOLS = "pan,box_zoom,wheel_zoom,reset"
 
 
 @dataclass(frozen=True)
@@ -69,24 +69,35 @@ def _figure(panel: Panel, x_range: Any) -> Any:
 
 
 def _draw(fig: Any, panel: Panel) -> None:
-    from bokeh.models import LinearColorMapper
-    from bokeh.models.annotations import ColorBar
+    """Glyphs added directly (``add_glyph``: one model per glyph, not the five of
+    ``figure.line``), one legend item per band label and per line."""
+    from bokeh.models import ColumnDataSource, LinearColorMapper
+    from bokeh.models.annotations import ColorBar, LegendItem
+    from bokeh.models.glyphs import Line as BkLine
+    from bokeh.models.glyphs import Scatter, VStrip
     from bokeh.palettes import Viridis256
 
+    items = []
     for band_label in dict.fromkeys(b.label for b in panel.bands):
         group = [b for b in panel.bands if b.label == band_label]
-        fig.vstrip(x0=[b.start_s for b in group], x1=[b.end_s for b in group],
-                   fill_color=group[0].colour, fill_alpha=group[0].alpha, line_alpha=0,
-                   legend_label=band_label, name=band_label)
+        src = ColumnDataSource({"x0": [b.start_s for b in group],
+                                "x1": [b.end_s for b in group]})
+        glyph = VStrip(x0="x0", x1="x1", fill_color=group[0].colour,
+                       fill_alpha=group[0].alpha, line_alpha=0)
+        r = fig.add_glyph(src, glyph, name=band_label)
+        items.append(LegendItem(label=band_label, renderers=[r]))
     for line in panel.lines:
         table = panel.tables[line.table]
         src = _source(table.x, table.column(line.column))
         if line.dash == "dots":
-            fig.scatter("x", "y", source=src, size=6, color=line.colour,
-                        legend_label=line.label, name=line.label)
+            r = fig.add_glyph(src, Scatter(x="x", y="y", size=6, fill_color=line.colour,
+                                           line_color=line.colour), name=line.label)
         else:
-            fig.line("x", "y", source=src, line_color=line.colour, line_width=line.width,
-                     line_dash=line.dash, legend_label=line.label, name=line.label)
+            r = fig.add_glyph(src, BkLine(x="x", y="y", line_color=line.colour,
+                                          line_width=line.width, line_dash=line.dash),
+                              name=line.label)
+        items.append(LegendItem(label=line.label, renderers=[r]))
+    fig.legend[0].items = items
     if panel.image is not None:
         img = panel.image
         finite = img.values[np.isfinite(img.values)]
@@ -97,7 +108,7 @@ def _draw(fig: Any, panel: Panel) -> None:
                   name="spectrogram")
         fig.add_layout(ColorBar(color_mapper=mapper, title=img.label, width=10), "right")
         fig.y_range.range_padding = 0
-        fig.legend.visible = False
+        fig.legend[0].visible = False
 
 
 def embed_panels(panels: Sequence[Panel], t_range: tuple[float, float] | None) -> BokehEmbed:
