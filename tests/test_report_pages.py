@@ -1,0 +1,217 @@
+"""Every page type in a real browser: interactive panels render offline and read well.
+
+Per page (figure-8, interaction, rig from code; a real PX4 ULog, a ROS 1 bag and two mocap CSVs
+from ../shared/data): headless Chromium driven over the DevTools pipe (:mod:`report_cdp`) opens
+the written report and checks
+
+* no console error or warning, no uncaught exception, no CSP violation, the page's own error box
+  empty;
+* no request leaves the page (every URL it asked for is ``file:`` or ``data:``);
+* one Bokeh plot per panel section, each with at least one glyph and a data area whose pixels
+  are not blank (screenshot clipped to the data area);
+* no legend box overlaps its plot's data area (boxes from BokehJS's own layout);
+* the time panels share one x range (one linked time axis), legends hide series on click.
+
+A full-page screenshot of each is written next to the report (and copied to
+``$DUCTAM_SCREENSHOT_DIR`` when set).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import report_trials as rt
+from report_cdp import CHROMIUM, Browser
+
+import ductam_logs
+from ductam_logs.model.trial import Mode, Trial
+from ductam_logs.reports.content import assemble
+from ductam_logs.reports.html import write_trial_html
+
+pytestmark = pytest.mark.browser
+
+FIGURES = "Bokeh.index.roots.filter(v => v.model.type === 'Figure')"
+READY = (f"window.Bokeh !== undefined && {FIGURES}.length === "
+         "document.querySelectorAll('section.panel').length && "
+         f"{FIGURES}.every(v => v.has_finished())")
+
+#: Per Bokeh root: host box (page px), data-area box and legend boxes (canvas px), glyph count.
+MEASURE = r"""
+(() => {
+  const out = [];
+  for (const v of Bokeh.index.roots.filter(v => v.model.type === "Figure")) {
+    const host = v.el.getBoundingClientRect();
+    let frame = null, legends = [], glyphs = 0, visible = 0;
+    for (const rv of v.computed_renderer_views) {
+      const b = rv.bbox;
+      if (rv.model.type === "Legend" && rv.model.visible) {
+        legends.push([b.x0, b.y0, b.x1, b.y1]);
+      }
+      if (rv.model.type === "GlyphRenderer") {
+        glyphs += 1; if (rv.model.visible) { visible += 1; }
+      }
+    }
+    const axes = v.computed_renderer_views.filter(rv => rv.model.type === "LinearAxis"
+                                                   || rv.model.type === "LogAxis");
+    const bottom = axes.find(a => a.bbox.x1 - a.bbox.x0 > a.bbox.y1 - a.bbox.y0);
+    const left = axes.find(a => a !== bottom);
+    if (bottom && left) { frame = [left.bbox.x1, 30, bottom.bbox.x1, bottom.bbox.y0]; }
+    const fb = v.frame_view && v.frame_view.bbox;
+    if (fb && fb.width > 0) { frame = [fb.x0, fb.y0, fb.x1, fb.y1]; }
+    out.push({host: [host.x + scrollX, host.y + scrollY, host.width, host.height],
+              frame, legends, glyphs, visible, xrange: v.model.x_range.id,
+              kind: v.el.closest("section.panel").dataset.kind});
+  }
+  return out;
+})()
+"""
+
+
+def _chromium() -> None:
+    if not CHROMIUM.is_file():
+        pytest.skip(f"{CHROMIUM} not found (Debian package 'chromium' is not installed)")
+
+
+def _overlap(a: list[float], b: list[float]) -> float:
+    """Area of the intersection of two (x0, y0, x1, y1) boxes."""
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    return max(w, 0.0) * max(h, 0.0)
+
+
+def _png_std(png: bytes) -> float:
+    import matplotlib.image as mpimg
+
+    img = np.asarray(mpimg.imread(io.BytesIO(png), format="png"))[..., :3]
+    return float(img.std())
+
+
+def _check_page(page: Path, width: int = 1400) -> list[dict[str, Any]]:
+    """Open ``page``, run every check of the module docstring, return the measured plots."""
+    _chromium()
+    html = page.read_text(encoding="utf-8")
+    sections = html.count('<section class="panel"')
+    with Browser(width, 1000) as browser:
+        browser.open(page, READY)
+        browser.pump(1.0)
+        plots: list[dict[str, Any]] = browser.eval(MEASURE)
+        assert len(plots) == sections > 0
+        for i, plot in enumerate(plots):
+            assert plot["glyphs"] >= 1, plot
+            frame = plot["frame"]
+            assert frame is not None and frame[2] - frame[0] > 200, plot
+            for legend in plot["legends"]:
+                assert _overlap(legend, frame) == 0.0, (i, legend, frame)
+            x, y = plot["host"][0], plot["host"][1]
+            clip = {"x": x + frame[0] + 1, "y": y + frame[1] + 1,
+                    "width": frame[2] - frame[0] - 2, "height": frame[3] - frame[1] - 2}
+            shot = browser.screenshot(page.with_suffix(f".plot{i}.png"), clip)
+            assert _png_std(shot) > 0.01, f"plot {i} of {page.name} looks blank"
+        full = browser.screenshot(page.with_suffix(".png"))
+        assert _png_std(full) > 0.05
+        errors = browser.eval("document.getElementById('js-errors').textContent")
+        log = browser.log
+    assert errors == ""
+    assert [c for c in log.console if c.startswith(("error", "warning", "assert"))] == []
+    assert log.exceptions == []
+    assert [e for e in log.log if e.startswith(("error", "warning"))] == []
+    assert [u for u in log.requests if not u.startswith(("file:", "data:"))] == []
+    target = os.environ.get("DUCTAM_SCREENSHOT_DIR")
+    if target:
+        Path(target).mkdir(parents=True, exist_ok=True)
+        shutil.copy(page.with_suffix(".png"), Path(target) / page.with_suffix(".png").name)
+    time_ranges = {p["xrange"] for p in plots if p["kind"] in ("time", "spectrogram")}
+    assert len(time_ranges) <= 1                      # one linked time axis
+    return plots
+
+
+def _write(trial: Trial, out: Path) -> Path:
+    return write_trial_html(assemble(trial), out)
+
+
+def test_figure8_page(tmp_path: Path) -> None:
+    plots = _check_page(_write(rt.figure8(Mode.DUCT), tmp_path))
+    assert sum(p["kind"] == "time" for p in plots) >= 6
+
+
+def test_interaction_page_links_time_and_hides_series_on_legend_click(tmp_path: Path) -> None:
+    page = _write(rt.cart(), tmp_path)
+    _check_page(page)
+    with Browser(1400, 1000) as browser:
+        browser.open(page, READY)
+        browser.pump(1.0)
+        linked = browser.eval(r"""(() => {
+          const views = Bokeh.index.roots.filter(v => v.model.type === "Figure").filter(
+              v => v.el.closest("section.panel").dataset.kind === "time");
+          const r = views[0].model.x_range; r.start = 4.0; r.end = 5.0;
+          return views.map(v => [v.model.x_range.start, v.model.x_range.end]);
+        })()""")
+        assert len(linked) >= 3 and all(pair == [4.0, 5.0] for pair in linked)
+        # click the first legend entry of the first time plot: its series is hidden
+        where = browser.eval(r"""(() => {
+          const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
+              v => v.el.closest("section.panel").dataset.kind === "time");
+          v.el.scrollIntoView();
+          const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
+          const host = v.el.getBoundingClientRect();
+          const item = legend.model.items[0];
+          return [host.x + legend.bbox.x0 + 30, host.y + legend.bbox.y0 + 14,
+                  item.renderers[0].visible];
+        })()""")
+        assert where[2] is True
+        browser.pump(0.3)
+        for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
+            browser.call("Input.dispatchMouseEvent", {"type": kind, "x": where[0],
+                                                      "y": where[1], "button": "left",
+                                                      "clickCount": 1})
+        browser.pump(0.5)
+        hidden = browser.eval(r"""(() => {
+          const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
+              v => v.el.closest("section.panel").dataset.kind === "time");
+          const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
+          return legend.model.items[0].renderers[0].visible;
+        })()""")
+        assert hidden is False
+
+
+def test_rig_page(tmp_path: Path) -> None:
+    page = _write(rt.rig(), tmp_path)
+    _check_page(page)
+    assert 'id="panel-force-0"' in page.read_text(encoding="utf-8")
+
+
+def test_real_px4_ulog_page(shared_data: Path, tmp_path: Path) -> None:
+    trial = ductam_logs.load(shared_data / "aerial" / "ats_tactip1_px4.ulg")
+    page = _write(trial, tmp_path)
+    plots = _check_page(page)
+    html = page.read_text(encoding="utf-8")
+    for key in ("pos-x", "vel-vx", "att-roll", "rate-wx", "act-0", "accel-psd",
+                "accel-spectrogram", "gyro-psd"):
+        assert f'id="panel-{key}"' in html
+    assert "Estimator innovations" in html and "not read by the ULog parser" in html
+    assert "parameters assumed (paper&#x27;s DuctAM" in html
+    assert len(plots) >= 15
+    assert page.stat().st_size < 3_000_000
+
+
+def test_ros_bag_page(shared_data: Path, tmp_path: Path) -> None:
+    trial = ductam_logs.load(shared_data / "bags" / "robot_localization_test1.bag")
+    page = _write(trial, tmp_path)
+    _check_page(page)
+    html = page.read_text(encoding="utf-8")
+    assert 'id="panel-accel-psd"' in html and 'id="panel-rate-wz"' in html
+    assert 'id="panel-act-0"' not in html and "Estimator innovations" not in html
+
+
+@pytest.mark.parametrize("name", ["motive_v1.21_rigid_body.csv", "vicon_nexus_trajectories.csv"])
+def test_mocap_csv_page(shared_data: Path, tmp_path: Path, name: str) -> None:
+    trial = ductam_logs.load(shared_data / "mocap" / name)
+    page = _write(trial, tmp_path)
+    _check_page(page)
+    assert 'id="panel-markers-0"' in page.read_text(encoding="utf-8")
