@@ -381,8 +381,7 @@ def _task_profiles(trial: Trial, contacts: Sequence[Interval]) -> RenderedFigure
         if ducts is not None:
             frame, cols, label = ducts
             for col, c in zip(cols, ("#9467bd", "#8c564b"), strict=False):
-                slot["ducts"].plot(frame["t"], frame[col], color=c,
-                                   label=col.replace("rpm", "duct ").replace("u", "duct "))
+                slot["ducts"].plot(frame["t"], frame[col], color=c, label=f"duct {col[-1]}")
             slot["ducts"].set_ylabel(label)
         for ax in axes:
             _shade(ax, contacts)

@@ -201,8 +201,9 @@ def _events(trial: Trial) -> str:
 
 def figure_html(fig: RenderedFigure) -> str:
     """An inline figure with its caption."""
-    width = round(fig.width_in * 125)
-    return (f'<figure id="{esc(fig.key)}"><img alt="{esc(fig.title)}" style="width: {width}px" '
+    width = round(fig.width_in * 190)          # full width up to about 1000-1450 px
+    return (f'<figure id="{esc(fig.key)}"><img alt="{esc(fig.title)}" '
+            f'style="width: 100%; max-width: {width}px" '
             f'src="{fig.data_uri()}">'
             f"<figcaption><b>{esc(fig.title)}.</b> {esc(fig.caption)}</figcaption></figure>")
 

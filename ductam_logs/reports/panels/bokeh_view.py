@@ -23,6 +23,10 @@ from ductam_logs.reports.panels.model import Panel, PanelKind
 __all__ = ["BokehEmbed", "embed_panels"]
 
 DOCS_ID = "bokeh-docs"
+#: Width of the y-axis side and of the legend column (px), the same for every panel.
+LEFT_PX, LEGEND_PX = 72, 250
+#: Legend labels are cut to this many characters so the legend column keeps its width.
+LABEL_CHARS = 32
 _TOOLS = "pan,box_zoom,wheel_zoom,reset"
 
 
@@ -58,7 +62,9 @@ def _figure(panel: Panel, x_range: Any) -> Any:
     if panel.kind is PanelKind.XY:
         kwargs["match_aspect"] = True
     fig = figure(**kwargs)
-    fig.min_border_left = 60
+    # fixed side widths so the data areas of all panels line up (one time axis, read down)
+    fig.min_border_left = LEFT_PX
+    fig.min_border_right = LEGEND_PX
     legend = Legend(items=[], click_policy="hide", location="top_left",
                     label_text_font_size="11px", spacing=0, margin=4)
     fig.add_layout(legend, "right")
@@ -85,7 +91,7 @@ def _draw(fig: Any, panel: Panel) -> None:
         glyph = VStrip(x0="x0", x1="x1", fill_color=group[0].colour,
                        fill_alpha=group[0].alpha, line_alpha=0)
         r = fig.add_glyph(src, glyph, name=band_label)
-        items.append(LegendItem(label=band_label, renderers=[r]))
+        items.append(LegendItem(label=_short(band_label), renderers=[r]))
     for line in panel.lines:
         table = panel.tables[line.table]
         src = _source(table.x, table.column(line.column))
@@ -96,7 +102,7 @@ def _draw(fig: Any, panel: Panel) -> None:
             r = fig.add_glyph(src, BkLine(x="x", y="y", line_color=line.colour,
                                           line_width=line.width, line_dash=line.dash),
                               name=line.label)
-        items.append(LegendItem(label=line.label, renderers=[r]))
+        items.append(LegendItem(label=_short(line.label), renderers=[r]))
     fig.legend[0].items = items
     if panel.image is not None:
         img = panel.image
@@ -143,6 +149,10 @@ def embed_panels(panels: Sequence[Panel], t_range: tuple[float, float] | None) -
         divs[panel.key] = f'<div class="bk-plot" id="{root.elementid}"></div>'
     block = f'<script type="application/json" id="{DOCS_ID}">{data}</script>'
     return BokehEmbed(divs, block, (*library, loader))
+
+
+def _short(label: str) -> str:
+    return label if len(label) <= LABEL_CHARS else label[: LABEL_CHARS - 1] + "…"
 
 
 def _plain(value: Any) -> Any:

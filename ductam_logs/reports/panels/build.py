@@ -30,7 +30,7 @@ from ductam_logs.reports.panels.model import (
     PanelSet,
     SeriesTable,
 )
-from ductam_logs.reports.panels.series import make_table
+from ductam_logs.reports.panels.series import make_table, make_xy_table
 from ductam_logs.reports.panels.shading import bands_for, contact_bands
 
 __all__ = ["AXIS_COLOURS", "CHANNEL_COLOURS", "build_panels"]
@@ -42,6 +42,8 @@ AXIS_COLOURS = ("#1f77b4", "#2ca02c", "#d62728")
 CHANNEL_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
                    "#e377c2", "#17becf")
 SOURCE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2")
+#: Second, third ... source of one quantity (none of them an axis colour).
+OTHER_SOURCES = ("#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 SETPOINT = "#111111"
 MAX_BODIES = 8
 #: PX4 Flight Review's bands on estimator_status.vibe[2] (delta-velocity vibration, m/s).
@@ -83,12 +85,12 @@ class _Builder:
         lines: list[Line] = []
         for i, s in enumerate(self.vehicle(StreamKind.POSITION)):
             if len(_finite(s, ["x", "y"])) == 2 and s.samples > 1:
-                tables.append(make_table(s.data["x"], [s.data["y"]], ["y"]))
+                tables.append(make_xy_table(s.data["t"], s.data["x"], s.data["y"]))
                 lines.append(Line(len(tables) - 1, "y", _label(s),
                                   SOURCE_COLOURS[i % len(SOURCE_COLOURS)]))
         for s in self.vehicle(StreamKind.REFERENCE)[:1]:
             if len(_finite(s, ["x", "y"])) == 2:
-                tables.append(make_table(s.data["x"], [s.data["y"]], ["y"]))
+                tables.append(make_xy_table(s.data["t"], s.data["x"], s.data["y"]))
                 lines.append(Line(len(tables) - 1, "y", f"setpoint ({_label(s)})", SETPOINT,
                                   "dashed"))
         self.add(Panel("path", "Path, top view", "x-y of every source of the vehicle's "
@@ -107,8 +109,8 @@ class _Builder:
             for i, s in enumerate(streams):
                 if _finite(s, [axis]):
                     tables.append(make_table(s.data["t"], [_values(s, axis) * scale], [axis]))
-                    colour = AXIS_COLOURS[j] if i == 0 else SOURCE_COLOURS[(i + 1) %
-                                                                           len(SOURCE_COLOURS)]
+                    colour = AXIS_COLOURS[j] if i == 0 else \
+                        OTHER_SOURCES[(i - 1) % len(OTHER_SOURCES)]
                     lines.append(Line(len(tables) - 1, axis, _label(s), colour))
             if not lines:
                 continue

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from ductam_logs.reports.decimate import minmax_indices
 from ductam_logs.reports.panels.model import SeriesTable
 
-__all__ = ["GAP_FACTOR", "MAX_POINTS", "make_table", "with_gaps"]
+__all__ = ["GAP_FACTOR", "MAX_POINTS", "make_table", "make_xy_table", "thin", "with_gaps"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,6 +58,16 @@ def make_table(t: npt.ArrayLike, columns: Sequence[npt.ArrayLike], names: Sequen
     t_arr, block = with_gaps(t_arr, block)
     idx = minmax_indices(block if block.shape[1] else t_arr, max_points)
     return SeriesTable(t_arr[idx], block[idx], tuple(names))
+
+
+def make_xy_table(t: npt.ArrayLike, x: npt.ArrayLike, y: npt.ArrayLike,
+                  max_points: int = MAX_POINTS) -> SeriesTable:
+    """A decimated path ``y`` against ``x`` in time order (gaps found on ``t``), column ``y``."""
+    t_arr = np.asarray(t, dtype=np.float64)
+    block = np.column_stack([np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)])
+    t_arr, block = with_gaps(t_arr, block)
+    idx = minmax_indices(block, max_points)
+    return SeriesTable(block[idx, 0], block[idx, 1:], ("y",))
 
 
 def thin(table: SeriesTable, max_points: int) -> SeriesTable:
