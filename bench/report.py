@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -36,18 +37,44 @@ ULOG = ROOT.parent / "shared" / "data" / "ulog" / "pyulog_sample.ulg"
 CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
 
 
-def _timed(cmd: list[str]) -> float:
+def _timed(cmd: list[str], tree: Path | None = None) -> float:
+    """Wall time of ``cmd``; its CPU time (user + system) goes to ``CPU`` (less sensitive to
+    a loaded machine). ``tree``: run the package from that checkout (the reference)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     if done.returncode not in (0, 1):          # 1: a paper claim failed; the outputs are written
         raise SystemExit(f"failed ({done.returncode}): {' '.join(cmd)}\n{done.stderr[-2000:]}")
     return elapsed
 
 
+CPU: list[float] = []
+
+
 def _median(cmd: list[str], runs: int) -> tuple[float, list[float]]:
     times = [_timed(cmd) for _ in range(runs)]
     return statistics.median(times), times
+
+
+def _side_by_side(cmd: list[str], runs: int, reference: Path, label: str, goal: str) -> None:
+    """``cmd`` from this tree and from ``reference``, interleaved; medians of wall and CPU."""
+    ours: list[tuple[float, float]] = []
+    ref: list[tuple[float, float]] = []
+    for _ in range(runs):
+        ours.append((_timed(cmd, ROOT), CPU[-1]))
+        ref.append((_timed(cmd, reference), CPU[-1]))
+    for name, rows in (("this tree", ours), (f"reference {reference}", ref)):
+        wall = statistics.median(r[0] for r in rows)
+        cpu = statistics.median(r[1] for r in rows)
+        print(f"{label}, {name}: median wall {wall:.2f} s, CPU {cpu:.2f} s (runs "
+              f"{', '.join(f'{w:.2f}/{c:.2f}' for w, c in rows)}) goal {goal}; "
+              f"load {os.getloadavg()[0]:.1f}")
 
 
 def _long_flight(work: Path) -> Path:
@@ -87,6 +114,8 @@ def main() -> None:
     parser.add_argument("--skip-long", action="store_true")
     parser.add_argument("--skip-campaign", action="store_true")
     parser.add_argument("--skip-report", action="store_true", help="only the campaign part")
+    parser.add_argument("--reference", type=Path, default=None,
+                        help="a checkout to time side by side (e.g. /work/main)")
     args = parser.parse_args()
     work: Path = args.work
     work.mkdir(parents=True, exist_ok=True)
@@ -96,6 +125,8 @@ def main() -> None:
         out = work / "out-ulog"
         cmd = [*CLI, "report", str(ULOG), "--out", str(out), "--format", "html,rerun"]
         _timed(cmd)                                               # warm the page cache
+        if args.reference is not None:
+            _side_by_side(cmd, args.runs, args.reference, "report, pyulog sample", "< 3 s")
         med, times = _median(cmd, args.runs)
         size = ULOG.stat().st_size / 1e6
         print(f"report, pyulog sample ({size:.1f} MB ULog, html+rerun): median {med:.2f} s "
@@ -105,6 +136,8 @@ def main() -> None:
         trial = _long_flight(work)
         cmd = [*CLI, "report", str(trial), "--out", str(work / "out-long"),
                "--format", "html,rerun"]
+        if args.reference is not None:
+            _side_by_side(cmd, args.runs, args.reference, "report, 10-minute flight", "< 10 s")
         med, times = _median(cmd, args.runs)
         mb = sum(p.stat().st_size for p in trial.rglob("*") if p.is_file()) / 1e6
         print(f"report, 10-minute simulated flight ({mb:.1f} MB of logs, html+rerun): "

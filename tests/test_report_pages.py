@@ -215,3 +215,32 @@ def test_mocap_csv_page(shared_data: Path, tmp_path: Path, name: str) -> None:
     page = _write(trial, tmp_path)
     _check_page(page)
     assert 'id="panel-markers-0"' in page.read_text(encoding="utf-8")
+
+
+def test_campaign_index_fits_900_px(tmp_path: Path) -> None:
+    """The index table (14 columns) does not overflow a 900 px window; the verdict is seen."""
+    from ductam_logs.campaign import CampaignOptions, run_campaign
+
+    _chromium()
+    root = tmp_path / "trials"
+    rt.write_trial_dir(rt.figure8(Mode.DUCT, name="figure8-duct-long-trial-name-s0"),
+                       root / "f8-duct")
+    rt.write_trial_dir(rt.cart(), root / "cart")
+    out = tmp_path / "out"
+    run_campaign(root, CampaignOptions(out, ("html",), jobs=1))
+    with Browser(900, 900) as browser:
+        browser.open(out / "index.html", "document.documentElement.dataset.sortable === '1'")
+        sizes = browser.eval(r"""(() => {
+          const heads = [...document.querySelectorAll('#trials thead th')];
+          const verdict = heads.find(h => h.textContent.trim() === 'verdict');
+          return [document.documentElement.scrollWidth, window.innerWidth,
+                  verdict.getBoundingClientRect().right,
+                  document.querySelector('#trials').getBoundingClientRect().right];
+        })()""")
+        browser.screenshot(out / "index-900.png")
+        log = browser.log
+    scroll_width, inner, verdict_right, table_right = sizes
+    assert scroll_width <= inner == 900
+    assert verdict_right <= inner and table_right <= inner
+    assert log.exceptions == [] and [u for u in log.requests
+                                     if not u.startswith(("file:", "data:"))] == []

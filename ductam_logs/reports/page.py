@@ -40,6 +40,14 @@ p.caption { color: var(--mute); font-size: 12.5px; margin: 2px 0 0; max-width: n
 .box.omitted ul { margin: 4px 0 0 18px; padding: 0; }
 img.print-only { display: none; }
 details > summary { font-size: 16px; font-weight: 600; color: var(--ink); margin: 12px 0 6px; }
+@media (max-width: 1150px) {
+  body { padding: 12px 10px 30px; }
+  table.sortable { font-size: 11.5px; }
+  table.sortable th, table.sortable td { padding: 3px 4px; }
+  table.sortable td:first-child { white-space: normal; word-break: break-word; }
+  table.sortable td.wrap, td.wrap { max-width: 160px; }
+  th, td { overflow-wrap: anywhere; }
+}
 @media print {
   .screen-only { display: none !important; }
   img.print-only { display: block; width: 100%; height: auto; }
