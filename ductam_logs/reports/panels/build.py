@@ -83,11 +83,18 @@ class _Builder:
     def path(self) -> None:
         tables: list[SeriesTable] = []
         lines: list[Line] = []
-        for i, s in enumerate(self.vehicle(StreamKind.POSITION)):
-            if len(_finite(s, ["x", "y"])) == 2 and s.samples > 1:
-                tables.append(make_xy_table(s.data["t"], s.data["x"], s.data["y"]))
-                lines.append(Line(len(tables) - 1, "y", _label(s),
-                                  SOURCE_COLOURS[i % len(SOURCE_COLOURS)]))
+        moving = [s for s in self.vehicle(StreamKind.POSITION)
+                  if len(_finite(s, ["x", "y"])) == 2 and s.samples > 1]
+        extent = max((float(np.nanmax(np.ptp(s.data[["x", "y"]].to_numpy(np.float64), axis=0)))
+                      for s in moving), default=0.0)
+        if moving and extent < 0.01:
+            self.omit("Path, top view", f"the vehicle's x-y position spans {extent * 100:.2f} cm "
+                      "(it did not move): see the position panels.", "Tracking")
+            return
+        for i, s in enumerate(moving):
+            tables.append(make_xy_table(s.data["t"], s.data["x"], s.data["y"]))
+            lines.append(Line(len(tables) - 1, "y", _label(s),
+                              SOURCE_COLOURS[i % len(SOURCE_COLOURS)]))
         for s in self.vehicle(StreamKind.REFERENCE)[:1]:
             if len(_finite(s, ["x", "y"])) == 2:
                 tables.append(make_xy_table(s.data["t"], s.data["x"], s.data["y"]))
