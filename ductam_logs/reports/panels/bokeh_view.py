@@ -40,12 +40,6 @@ class BokehEmbed:
     scripts: tuple[str, ...]
 
 
-def _source(x: Any, y: Any) -> Any:
-    from bokeh.models import ColumnDataSource
-
-    return ColumnDataSource({"x": np.asarray(x, np.float32), "y": np.asarray(y, np.float32)})
-
-
 def _figure(panel: Panel, x_range: Any) -> Any:
     from bokeh.models import HoverTool
     from bokeh.models.annotations import Legend
@@ -68,8 +62,8 @@ def _figure(panel: Panel, x_range: Any) -> Any:
     legend = Legend(items=[], click_policy="hide", location="top_left",
                     label_text_font_size="11px", spacing=0, margin=4)
     fig.add_layout(legend, "right")
-    hover = HoverTool(tooltips=[("series", "$name"), (panel.x_label, "@x{0.000}"),
-                                (panel.y_label, "@y{0.0000}")], line_policy="nearest")
+    hover = HoverTool(tooltips=[("series", "$name"), (panel.x_label, "$snap_x{0.000}"),
+                                (panel.y_label, "$snap_y{0.0000}")], line_policy="nearest")
     fig.add_tools(hover)
     return fig
 
@@ -92,14 +86,21 @@ def _draw(fig: Any, panel: Panel) -> None:
                        fill_alpha=group[0].alpha, line_alpha=0)
         r = fig.add_glyph(src, glyph, name=band_label)
         items.append(LegendItem(label=_short(band_label), renderers=[r]))
+    sources: dict[int, Any] = {}                 # one data source per table, shared by its lines
     for line in panel.lines:
-        table = panel.tables[line.table]
-        src = _source(table.x, table.column(line.column))
+        if line.table not in sources:
+            table = panel.tables[line.table]
+            data = {"x": np.asarray(table.x, np.float32)}
+            data.update({f"c{i}": np.asarray(table.columns[:, i], np.float32)
+                         for i in range(len(table.names))})
+            sources[line.table] = ColumnDataSource(data)
+        src = sources[line.table]
+        y = f"c{panel.tables[line.table].names.index(line.column)}"
         if line.dash == "dots":
-            r = fig.add_glyph(src, Scatter(x="x", y="y", size=6, fill_color=line.colour,
+            r = fig.add_glyph(src, Scatter(x="x", y=y, size=6, fill_color=line.colour,
                                            line_color=line.colour), name=line.label)
         else:
-            r = fig.add_glyph(src, BkLine(x="x", y="y", line_color=line.colour,
+            r = fig.add_glyph(src, BkLine(x="x", y=y, line_color=line.colour,
                                           line_width=line.width, line_dash=line.dash),
                               name=line.label)
         items.append(LegendItem(label=_short(line.label), renderers=[r]))
