@@ -244,3 +244,22 @@ def test_campaign_index_fits_900_px(tmp_path: Path) -> None:
     assert verdict_right <= inner and table_right <= inner
     assert log.exceptions == [] and [u for u in log.requests
                                      if not u.startswith(("file:", "data:"))] == []
+
+
+def test_print_media_shows_the_static_svgs_instead_of_the_canvas(tmp_path: Path) -> None:
+    page = _write(rt.cart(), tmp_path)
+    _chromium()
+    with Browser(1000, 1000) as browser:
+        browser.open(page, READY)
+        browser.call("Emulation.setEmulatedMedia", {"media": "print"})
+        browser.pump(0.5)
+        shown = browser.eval(r"""(() => {
+          const imgs = [...document.querySelectorAll('img.print-only')];
+          const plots = [...document.querySelectorAll('.screen-only')];
+          return [imgs.length, imgs.filter(i => i.getBoundingClientRect().height > 50
+                                              && i.naturalWidth > 0).length,
+                  plots.filter(p => p.getBoundingClientRect().height > 0).length];
+        })()""")
+        browser.screenshot(page.with_suffix(".print.png"))
+    total, visible, canvases = shown
+    assert total == visible > 0 and canvases == 0

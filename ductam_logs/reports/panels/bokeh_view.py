@@ -90,7 +90,7 @@ def _draw(fig: Any, panel: Panel) -> None:
     for line in panel.lines:
         if line.table not in sources:
             table = panel.tables[line.table]
-            data = {"x": np.asarray(table.x, np.float32)}
+            data: dict[str, Any] = {"x": np.asarray(table.x, np.float32)}
             data.update({f"c{i}": np.asarray(table.columns[:, i], np.float32)
                          for i in range(len(table.names))})
             sources[line.table] = ColumnDataSource(data)

@@ -170,21 +170,38 @@ def panel_svg(panel: Panel) -> bytes:
     return "".join(out).encode("utf-8")
 
 
-def _cells(values: FloatArray, xr: FloatArray, yr: FloatArray) -> str:
-    """A spectrogram as an embedded PNG (``data:`` URI: no fetch) stretched over the plot."""
-    import base64
-    import io
+def _png(rgb: npt.NDArray[np.uint8]) -> bytes:
+    """A minimal RGB PNG (8 bit, no filter) of ``rgb`` (rows, columns, 3)."""
+    import struct
+    import zlib
 
-    from matplotlib.image import imsave
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    rows, cols, _ = rgb.shape
+    raw = b"".join(b"\x00" + rgb[r].tobytes() for r in range(rows))
+    header = struct.pack(">IIBBBBB", cols, rows, 8, 2, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+
+
+def _cells(values: FloatArray, xr: FloatArray, yr: FloatArray) -> str:
+    """A spectrogram as an embedded PNG (``data:`` URI: no fetch) stretched over the plot,
+    coloured with Bokeh's Viridis256 palette (the same as the interactive plot)."""
+    import base64
+
+    from bokeh.palettes import Viridis256
 
     finite = values[np.isfinite(values)]
     if not finite.size:
         return ""
     low, high = (float(v) for v in np.percentile(finite, [5, 99.5]))
-    buf = io.BytesIO()
-    imsave(buf, np.nan_to_num(values[::-1], nan=float(low)), vmin=low, vmax=high,
-           cmap="viridis", format="png")
-    uri = base64.b64encode(buf.getvalue()).decode("ascii")
+    lut = np.array([[int(c[i:i + 2], 16) for i in (1, 3, 5)] for c in Viridis256],
+                   dtype=np.uint8)
+    scaled = (np.nan_to_num(values[::-1], nan=low) - low) / max(high - low, 1e-12)
+    idx = np.clip((scaled * 255).round(), 0, 255).astype(np.intp)
+    uri = base64.b64encode(_png(lut[idx])).decode("ascii")
     return (f'<image x="{xr[0]:.1f}" y="{yr[1]:.1f}" width="{xr[1] - xr[0]:.1f}" '
             f'height="{yr[0] - yr[1]:.1f}" preserveAspectRatio="none" '
             f'href="data:image/png;base64,{uri}"/>')
