@@ -76,7 +76,9 @@ def _visit(page: Path, tmp: Path, width: int = 1280, height: int = 2400) -> Visi
          f"--log-net-log={net_log}", "--dump-dom", page.resolve().as_uri()],
         capture_output=True, text=True, timeout=120, check=False)
     assert dumped.returncode == 0, dumped.stderr[-2000:]
-    console = [line for line in dumped.stderr.splitlines() if ":CONSOLE" in line]
+    # every console line counts except BokehJS's one info line when the page sets its level
+    console = [line for line in dumped.stderr.splitlines() if ":CONSOLE" in line
+               and "setting log level to: 'warn'" not in line]
     shot = page.with_suffix(".png")
     subprocess.run(
         [exe, *FLAGS, f"--user-data-dir={profile}-shot", f"--window-size={width},{height}",
@@ -149,7 +151,8 @@ def test_trial_report_opens_offline_and_draws_figures(campaign: Path, tmp_path: 
     _assert_clean(visit)
     assert 'id="fig6"' in visit.dom and 'id="metrics"' in visit.dom
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in visit.dom    # shown as text
-    assert visit.dom.count("<script>") == 1                          # only the error hook
+    # the error hook, BokehJS, its log-level line and Bokeh's loader (all hashed in the CSP)
+    assert visit.dom.count("<script>") == 4
     _assert_not_blank(visit.screenshot)
 
 

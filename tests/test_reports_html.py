@@ -92,7 +92,7 @@ def test_only_our_own_scripts_are_in_the_page(fig8_html: str) -> None:
     import base64
     import hashlib
 
-    from bokeh.resources import INLINE
+    from bokeh.resources import Resources
 
     from ductam_logs.reports.page import ERROR_HOOK
 
@@ -103,7 +103,7 @@ def test_only_our_own_scripts_are_in_the_page(fig8_html: str) -> None:
     data = [body for attrs, body in scripts if attrs]
     assert [a for a, _ in scripts if a] == [' type="application/json" id="bokeh-docs"']
     assert "<" not in data[0] and ">" not in data[0]
-    library = set(INLINE.js_raw)
+    library = set(Resources(mode="inline", log_level="warn").js_raw)
     assert executed[0] == ERROR_HOOK
     assert [b in library for b in executed[1:-1]] == [True] * (len(executed) - 2)
     assert "document.getElementById('bokeh-docs').textContent" in executed[-1]

@@ -125,7 +125,7 @@ def embed_panels(panels: Sequence[Panel], t_range: tuple[float, float] | None) -
     from bokeh.embed.elements import script_for_render_items
     from bokeh.embed.util import standalone_docs_json_and_render_items
     from bokeh.models import Range1d
-    from bokeh.resources import INLINE
+    from bokeh.resources import Resources
 
     x_range = Range1d(start=t_range[0], end=t_range[1]) if t_range is not None else None
     figs = []
@@ -143,7 +143,8 @@ def embed_panels(panels: Sequence[Panel], t_range: tuple[float, float] | None) -
     from bokeh.core.types import ID
 
     loader = script_for_render_items(ID(DOCS_ID), [item])
-    bundle = bundle_for_objs_and_resources(figs, INLINE)
+    # inline BokehJS, logging only warnings and errors (no info lines on the console)
+    bundle = bundle_for_objs_and_resources(figs, Resources(mode="inline", log_level="warn"))
     library = tuple(bundle.js_raw)
     divs = {}
     for panel, root in zip(panels, item.roots, strict=True):
