@@ -31,7 +31,7 @@ from report_cdp import CHROMIUM, Browser
 
 import ductam_logs
 from ductam_logs.model.trial import Mode, Trial
-from ductam_logs.reports.content import assemble
+from ductam_logs.reports.metrics_bridge import assemble
 from ductam_logs.reports.html import write_trial_html
 
 pytestmark = pytest.mark.browser
