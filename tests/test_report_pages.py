@@ -31,8 +31,8 @@ from report_cdp import CHROMIUM, Browser
 
 import ductam_logs
 from ductam_logs.model.trial import Mode, Trial
-from ductam_logs.reports.metrics_bridge import assemble
 from ductam_logs.reports.html import write_trial_html
+from ductam_logs.reports.metrics_bridge import assemble
 
 pytestmark = pytest.mark.browser
 
