@@ -13,7 +13,9 @@ from enum import StrEnum
 import pandas as pd
 
 from ductam_logs.errors import ModelError
+from ductam_logs.model.parameters import ParameterSet, parameters_of
 from ductam_logs.model.schema import StreamKind, validate_frame
+from ductam_logs.model.segments import FlightSegments
 from ductam_logs.model.vehicle import VehicleParams
 
 __all__ = [
@@ -123,7 +125,12 @@ class SourceInfo:
 
 @dataclass(frozen=True, eq=False)
 class Stream:
-    """One time series: ``data`` has exactly the columns of ``kind`` (see schema)."""
+    """One time series: ``data`` has exactly the columns of ``kind`` (see schema).
+
+    ``nominal_rate_hz`` is the rate the format states for this stream (a Vicon section's or
+    Motive's export frame rate), None when the file states none. An ``events`` frame is always
+    in time order (sorted here when it is not).
+    """
 
     kind: StreamKind
     body: str
@@ -131,9 +138,14 @@ class Stream:
     source: str
     topic: str = ""
     clock: Clock = Clock("unknown")
+    nominal_rate_hz: float | None = None
 
     def __post_init__(self) -> None:
         validate_frame(self.kind, self.data, f"{self.source}:{self.topic or self.kind.value}")
+        if (self.kind is StreamKind.EVENTS and len(self.data) > 1
+                and not self.data["t"].is_monotonic_increasing):
+            ordered = self.data.sort_values("t", kind="stable").reset_index(drop=True)
+            object.__setattr__(self, "data", ordered)
 
     @property
     def samples(self) -> int:
@@ -177,16 +189,22 @@ class SourceData:
     info: SourceInfo
     streams: tuple[Stream, ...]
     issues: tuple[DataQualityIssue, ...] = ()
+    segments: FlightSegments = field(default_factory=FlightSegments)
+    parameters: ParameterSet | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class Trial:
-    """One normalized trial: metadata, sources, streams on one clock, data-quality issues."""
+    """One normalized trial: metadata, sources, streams on one clock, data-quality issues,
+    flight segments (:mod:`ductam_logs.model.segments`) and per-source parameters
+    (:mod:`ductam_logs.model.parameters`)."""
 
     meta: TrialMeta
     sources: tuple[SourceInfo, ...]
     streams: tuple[Stream, ...]
     issues: tuple[DataQualityIssue, ...] = ()
+    segments: FlightSegments = field(default_factory=FlightSegments)
+    parameters: tuple[ParameterSet, ...] = ()
 
     # ----------------------------------------------------------------- look-ups
     def __iter__(self) -> Iterator[Stream]:
@@ -241,6 +259,23 @@ class Trial:
                 return info
         raise ModelError(self.meta.name, f"no source {source_id!r}")
 
+    def parameters_of(self, source_id: str) -> ParameterSet:
+        """The parameters of one source (an empty set when it logged none)."""
+        return parameters_of(self.parameters, source_id)
+
+    def events(self) -> pd.DataFrame:
+        """Every source's events in one frame sorted by time (stable): the ``events`` columns
+        plus ``source``."""
+        frames = [s.data.assign(source=s.source) for s in self.find(StreamKind.EVENTS)
+                  if s.samples]
+        if not frames:
+            cols = [c for c in ("t", "kind", "level", "text", "source")]
+            return pd.DataFrame({c: pd.Series([], dtype="float64" if c == "t" else "string")
+                                 for c in cols})
+        out = pd.concat(frames, ignore_index=True)
+        out["source"] = out["source"].astype("string")
+        return out.sort_values("t", kind="stable").reset_index(drop=True)
+
     def time_span(self) -> tuple[float, float]:
         """(first, last) sample time over all streams, s; (nan, nan) for an empty trial."""
         starts = [float(s.data["t"].iloc[0]) for s in self.streams if s.samples]
@@ -259,7 +294,11 @@ class Trial:
             if i.id == source_id else i
             for i in self.sources
         )
-        return replace(self, streams=streams, sources=sources)
+        segments = self.segments.shifted(source_id, delta_s)
+        params = tuple(p.shifted(delta_s) if p.source == source_id else p
+                       for p in self.parameters)
+        return replace(self, streams=streams, sources=sources, segments=segments,
+                       parameters=params)
 
     def with_streams(self, streams: tuple[Stream, ...]) -> Trial:
         return replace(self, streams=streams)

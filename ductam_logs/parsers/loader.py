@@ -8,6 +8,7 @@ from pathlib import Path
 from ductam_logs.errors import ParseError
 from ductam_logs.model.manifest import MANIFEST_NAME, Manifest, SourceEntry, read_manifest
 from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.segments import merge_segments
 from ductam_logs.model.trial import Mode, SourceData, Trial, TrialMeta
 from ductam_logs.parsers.base import ParseOptions
 from ductam_logs.parsers.registry import detect, get_parser
@@ -27,9 +28,11 @@ def find_manifest(path: Path) -> Path | None:
 def load_source(path: Path, options: ParseOptions | None = None,
                 format: str | None = None) -> SourceData:
     """Parse one file (or bag directory) with the named or detected parser."""
-    parser = get_parser(format) if format else detect(path)
     if not path.exists():
         raise ParseError(path, "no such file or directory")
+    if not format and path.is_dir() and not any(p.is_file() for p in path.rglob("*")):
+        raise ParseError(path, f"no log files in {path}")
+    parser = get_parser(format) if format else detect(path)
     return parser.parse(path, options or ParseOptions())
 
 
@@ -72,6 +75,8 @@ def _assemble(meta: TrialMeta, sources: list[SourceData]) -> Trial:
         sources=tuple(s.info for s in sources),
         streams=tuple(st for s in sources for st in s.streams),
         issues=tuple(i for s in sources for i in s.issues),
+        segments=merge_segments([s.segments for s in sources]),
+        parameters=tuple(s.parameters for s in sources if s.parameters is not None),
     )
 
 

@@ -116,7 +116,7 @@ def build_rpm(ctx: ULogContext, table: TopicTable) -> Built:
             notes.append(Built.of_issue(ctx.issue(
                 IssueKind.NO_DATA, f"{table.topic}: ESC {ch} (rpm{i}) is beyond esc_count "
                 f"(at most {int(count.max())}) in every message (column NaN)", kind)))
-        elif not np.any(col[ok] != 0):
+        elif i <= 4 and not np.any(col[ok] != 0):  # ducts: parser.duct_idle (commanded?)
             notes.append(Built.of_issue(ctx.issue(
                 IssueKind.NO_DATA, f"{table.topic}: ESC {ch} (rpm{i}) reads 0 in every "
                 "message", kind, int(ok.sum()))))

@@ -38,6 +38,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Final
 
+import numpy as np
+
 from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
@@ -48,6 +50,7 @@ from ductam_logs.parsers.ulog.actuators import (
     build_rpm,
 )
 from ductam_logs.parsers.ulog.events import LoggedText, build_events
+from ductam_logs.parsers.ulog.flight import SEGMENT_TOPICS, build_segments
 from ductam_logs.parsers.ulog.motion import (
     build_acceleration,
     build_angular_velocity,
@@ -55,9 +58,11 @@ from ductam_logs.parsers.ulog.motion import (
     build_odometry,
     build_position,
 )
-from ductam_logs.parsers.ulog.quality import file_issues
+from ductam_logs.parsers.ulog.params import build_parameters
+from ductam_logs.parsers.ulog.quality import duct_idle, file_issues
 from ductam_logs.parsers.ulog.read import ULogRead, has_ulog_magic, read_ulog
 from ductam_logs.parsers.ulog.setpoints import build_attitude_reference, build_reference
+from ductam_logs.parsers.ulog.timecheck import time_window
 from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = ["DEFAULT_FRAME", "ULOG_TOPICS", "ULogParser"]
@@ -71,7 +76,8 @@ ULOG_TOPICS: Final = (
     "sensor_combined", "vehicle_acceleration", "trajectory_setpoint",
     "vehicle_local_position_setpoint", "vehicle_attitude_setpoint", "actuator_motors",
     "actuator_outputs", "esc_status", "vehicle_odometry", "vehicle_mocap_odometry",
-    "vehicle_visual_odometry", "ductam_mode", "vehicle_status",
+    "vehicle_visual_odometry", "ductam_mode", "vehicle_status", "actuator_armed",
+    "vehicle_land_detected",
 )
 
 _Builder = Callable[[ULogContext, TopicTable], "Built | None"]
@@ -213,14 +219,20 @@ class ULogParser:
         offset = (options.clock_offset_s if options.clock_offset_s is not None
                   else -start_us * 1e-6)
         source = source_id_for(path, options)
-        ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle,
-                          options.bodies)
         tables = _tables(read)
+        texts = _logged_texts(ulog)
+        window = time_window(start_us, [t.timestamps_us() for ts in tables.values() for t in ts]
+                             + [np.array([m.timestamp_us for m in texts], dtype=np.float64)])
+        ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle,
+                          options.bodies, window)
         built = _build_all(ctx, tables)
-        built = built + build_events(ctx, _logged_texts(ulog), _first(tables, "ductam_mode"),
+        built = built + build_events(ctx, texts, _first(tables, "ductam_mode"),
                                      _first(tables, "vehicle_status"))
-        issues = (list(built.issues) + _untimed(ctx, read)
-                  + file_issues(ctx, read, wanted, {d.name for d in ulog.data_list}))
+        segments = build_segments(ctx, tables, texts)
+        idle = duct_idle(ctx, built.streams, segments)
+        issues = (list(built.issues) + list(idle.issues) + _untimed(ctx, read)
+                  + file_issues(ctx, read, wanted, {d.name for d in ulog.data_list},
+                                quiet=SEGMENT_TOPICS))
         unknown = [t for t in options.topics if t not in ULOG_TOPICS]
         if unknown:
             issues.append(ctx.issue(IssueKind.OTHER, f"topics {unknown} are not read by the "
@@ -232,9 +244,11 @@ class ULogParser:
         info = SourceInfo(
             id=source, path=str(path), format=self.name, role=options.role or "flight_log",
             size_bytes=read.size_bytes, sha256=read.sha256, clock=ctx.clock,
-            details=MappingProxyType(_details(read, frame, sorted(tables))),
+            details=MappingProxyType({**_details(read, frame, sorted(tables)), **idle.facts}),
         )
-        return SourceData(info, built.streams, tuple(issues))
+        return SourceData(info, built.streams, tuple(issues),
+                          segments=segments,
+                          parameters=build_parameters(ctx, ulog))
 
 
 def _first(tables: Mapping[str, tuple[TopicTable, ...]], name: str) -> TopicTable | None:

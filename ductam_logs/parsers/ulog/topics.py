@@ -26,6 +26,7 @@ from ductam_logs.model.trial import (
     Stream,
     VehicleParams,
 )
+from ductam_logs.parsers.ulog.timecheck import TimeWindow, impossible_times
 
 __all__ = ["PX4_BOOT_CLOCK", "Built", "TopicTable", "ULogContext"]
 
@@ -145,6 +146,8 @@ class ULogContext:
         vehicle: channel mapping and PWM settings.
         bodies: topic (``name`` or ``name[i]``) to body name; unlisted topics are the
             vehicle's (e.g. ``{"vehicle_mocap_odometry": "mocap"}``).
+        window: plausible sample times (see :mod:`~ductam_logs.parsers.ulog.timecheck`);
+            samples outside it are left out of every stream and counted.
     """
 
     source: str
@@ -153,6 +156,7 @@ class ULogContext:
     offset_s: float
     vehicle: VehicleParams
     bodies: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    window: TimeWindow = field(default_factory=TimeWindow)
 
     def body_for(self, topic: str) -> str:
         """The body of a stream from ``topic``: the ``bodies`` entry of the topic (with or
@@ -171,6 +175,15 @@ class ULogContext:
         rel = (np.asarray(t_us, dtype=np.float64) - float(self.start_us)) * 1e-6
         return rel + (self.start_us * 1e-6 + self.offset_s)
 
+    def span_text(self) -> str:
+        """The plausible window on the trial clock, for messages."""
+        lo, hi = self.trial_time(np.array([self.window.lo_us, self.window.hi_us]))
+        return f"{lo:.3f} .. {hi:.3f} s"
+
+    def keep_mask(self, t_us: FloatArray) -> npt.NDArray[np.bool_]:
+        """True for samples whose time is possible."""
+        return ~impossible_times(np.asarray(t_us, dtype=np.float64), self.window)
+
     def issue(self, kind: IssueKind, message: str, stream: str | None = None, count: int = 0,
               t_start_s: float | None = None, duration_s: float | None = None
               ) -> DataQualityIssue:
@@ -180,16 +193,30 @@ class ULogContext:
     def stream(self, kind: StreamKind, topic: str, t_us: FloatArray,
                columns: Mapping[str, npt.ArrayLike], body: str | None = None) -> Built:
         """A stream on the trial clock (body: ``body``, else :meth:`body_for` the topic); rows
-        are sorted by time when the log's were not."""
-        t = self.trial_time(t_us)
+        are sorted by time when the log's were not; samples with impossible times are left
+        out and counted (one ``clock`` issue)."""
         issues: tuple[DataQualityIssue, ...] = ()
+        t_us = np.asarray(t_us, dtype=np.float64)
+        bad = impossible_times(t_us, self.window)
+        if bad.any():
+            n_bad = int(bad.sum())
+            shown = ", ".join(f"{x:.6g} s" for x in self.trial_time(t_us[bad][:3]))
+            issues += (self.issue(
+                IssueKind.CLOCK, f"{topic}: {n_bad} of {t_us.size} samples have impossible "
+                f"times (e.g. {shown}; the log spans {self.span_text()}): left out",
+                kind.value, n_bad),)
+            keep = ~bad
+            t_us = t_us[keep]
+            columns = {k: (np.asarray(v)[keep] if np.ndim(v) else v)
+                       for k, v in columns.items()}
+        t = self.trial_time(t_us)
         if t.size > 1:
             backwards = int(np.count_nonzero(np.diff(t) < 0))
             if backwards:
                 order = np.argsort(t, kind="stable")
                 t = t[order]
                 columns = {k: np.asarray(v)[order] for k, v in columns.items()}
-                issues = (self.issue(IssueKind.NON_MONOTONIC,
+                issues += (self.issue(IssueKind.NON_MONOTONIC,
                                      f"{topic}: timestamp goes backwards {backwards} times; "
                                      "rows sorted by time", kind.value, backwards),)
         frame = _frame(kind, t, columns)

@@ -1,0 +1,46 @@
+"""PX4 parameters of a ULog (pyulog's ``initial_parameters``, defaults, ``changed_parameters``).
+
+Defaults come from the logger's ``Q`` messages when the log has them: bit 1 (default of the
+current airframe) is preferred to bit 0 (system default). A change is dated by pyulog with the
+last data timestamp before the ``P`` message; a change at an impossible time (see
+:mod:`~ductam_logs.parsers.ulog.timecheck`) is kept at the window's end.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ductam_logs.model.parameters import Parameter, ParameterChange, ParameterSet
+from ductam_logs.parsers.ulog.topics import ULogContext
+
+__all__ = ["build_parameters"]
+
+_AIRFRAME_BIT = 1
+_SYSTEM_BIT = 0
+
+
+def _value(v: Any) -> int | float:
+    return int(v) if isinstance(v, int | np.integer) else float(v)
+
+
+def build_parameters(ctx: ULogContext, ulog: Any) -> ParameterSet:
+    """The parameters of a parsed :class:`pyulog.ULog`."""
+    airframe = ulog.get_default_parameters(_AIRFRAME_BIT) or {}
+    system = ulog.get_default_parameters(_SYSTEM_BIT) or {}
+    params = []
+    for name, value in sorted(ulog.initial_parameters.items()):
+        if name in airframe:
+            default, origin = _value(airframe[name]), "airframe"
+        elif name in system:
+            default, origin = _value(system[name]), "system"
+        else:
+            default, origin = None, ""
+        params.append(Parameter(str(name), _value(value), default, origin))
+    changes = []
+    for t_us, name, value in ulog.changed_parameters:
+        t = float(np.clip(float(t_us), ctx.window.lo_us, ctx.window.hi_us))
+        t_s = float(ctx.trial_time(np.array([t], dtype=np.float64))[0])
+        changes.append(ParameterChange(str(name), t_s, _value(value)))
+    return ParameterSet(ctx.source, tuple(params), tuple(changes))
