@@ -31,7 +31,7 @@ def test_json_shape_and_counts(shared_data: Path) -> None:
     assert ulog_streams["position"]["samples"] == 678
     assert ulog_streams["attitude"]["samples"] == 6461
     dropouts = [w for w in doc["sources"][0]["warnings"] if w["kind"] == "dropout"]
-    assert len(dropouts) == 4
+    assert len(dropouts) == 3  # and one of 0 ms, which is no warning
     pos = next(st for st in doc["sources"][1]["streams"] if st["name"] == "position")
     assert (pos["samples"], pos["rate_hz"], pos["body"]) == (547, pytest.approx(100.0),
                                                             "vehicle")

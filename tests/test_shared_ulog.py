@@ -103,7 +103,11 @@ def test_pyulog_sample_counts_and_dropouts(shared_data: Path) -> None:
     assert stream(data, StreamKind.ATTITUDE, "vehicle_attitude").samples == 6461
     assert stream(data, StreamKind.ACTUATORS, "actuator_outputs").samples == 1311
     drops = [i for i in data.issues if i.kind is IssueKind.DROPOUT]
-    assert len(drops) == len(ulog.dropouts) == 4
+    # a 0 ms dropout loses nothing: counted in the others' message, not a warning of its own
+    lossy = [d for d in ulog.dropouts if d.duration > 0]
+    assert len(drops) == len(lossy) == 3 and len(ulog.dropouts) == 4
+    assert all("1 more of 0 ms" in d.message for d in drops)
+    assert data.info.details["dropouts"] == "4"
     total_ms = sum(d.duration_s or 0.0 for d in drops) * 1000
     assert total_ms == pytest.approx(sum(d.duration for d in ulog.dropouts)) == 119
     # old field names: heading is 'yaw', body rates come from vehicle_attitude

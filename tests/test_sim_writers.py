@@ -194,7 +194,8 @@ def test_flight_ulog_topics_and_formats(ulog: object) -> None:
     names = {d.name for d in ulog.data_list}
     assert names == {"vehicle_local_position", "vehicle_attitude", "vehicle_attitude_setpoint",
                      "trajectory_setpoint", "vehicle_angular_velocity", "sensor_combined",
-                     "actuator_outputs", "esc_status", "ductam_mode"}
+                     "actuator_outputs", "esc_status", "ductam_mode", "vehicle_status",
+                     "actuator_armed"}
     assert ulog.dropouts == [] and not ulog.file_corruption
     assert ulog.msg_info_dict["sys_name"] == "DuctAM"
     assert {"ver_hw", "ver_sw"} <= set(ulog.msg_info_dict)
@@ -745,7 +746,8 @@ def test_a_run_with_only_an_attitude_stream(tmp_path: Path, result: SimResult) -
     out = write_trial(bare, tmp_path / "bare")
     u = pyulog.ULog(str(out / FILE_NAMES["ulog"]))
     # a mixed run without mode events: its mode is unknown, so no ductam_mode is written
-    assert {d.name for d in u.data_list} == {"vehicle_attitude"}
+    assert {d.name for d in u.data_list} == {"vehicle_attitude", "vehicle_status",
+                                             "actuator_armed"}
     doc = tomllib.loads((out / "trial.toml").read_text())
     assert [s["path"] for s in doc["sources"]] == ["flight.ulg", "onboard.mcap"]
     # a duct run without mode events logs its one mode at 1 Hz over the log's span

@@ -22,6 +22,9 @@ sensor_combined             ``acceleration`` (+ the angular velocity at the same
 actuator_outputs            ``actuators``: 16 outputs, 6 used, PWM us (see :func:`pwm_us`)
 esc_status                  ``rpm``: 6 ESCs in ``esc_report[8]``, signed int32 rpm
 ductam_mode                 ``events`` of kind ``mode``: at each switch and at 1 Hz
+vehicle_status              armed (``arming_state`` 2) and OFFBOARD (``nav_state`` 14) from the
+                            first to the last sample, at 2 Hz and at an abort
+actuator_armed              ``armed``; ``manual_lockdown`` (the kill switch) from an abort on
 ==========================  ===============================================================
 
 Logged strings (``L``): every ``events`` row that is not a mode row, with its own text and level
@@ -32,7 +35,7 @@ simulator logs one at each switch).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -79,6 +82,14 @@ F = ULogField
 DUCTAM_MODE_TOPIC: Final = "ductam_mode"
 #: ``ductam_mode.mode`` values.
 MODE_CODES: Final[Mapping[str, int]] = MappingProxyType({"quad": 0, "duct": 1})
+#: What the simulator's abort log row starts with (``abort: <reason>``, sim/build.py).
+ABORT_PREFIX: Final = "abort:"
+#: vehicle_status values written: ARMING_STATE_ARMED, NAVIGATION_STATE_OFFBOARD.
+ARMING_STATE_ARMED: Final = 2
+NAV_STATE_OFFBOARD: Final = 14
+#: Rate of vehicle_status / actuator_armed samples (Hz; PX4 publishes them at 1-2 Hz and on
+#: every change).
+STATUS_HZ: Final = 2.0
 #: Length of ``esc_status.esc`` (PX4 logs have 8, newer ones 12; readers take it from the format).
 ESC_SLOTS: Final = 8
 #: Battery voltage written in esc_report (6S pack under load, V; illustrative).
@@ -160,6 +171,20 @@ def _formats() -> Mapping[str, ULogFormat]:
     )))
     fmts.append(padded_format(DUCTAM_MODE_TOPIC, (F("uint64_t", "timestamp"), F("uint8_t", "mode")),
                               nested))
+    fmts.append(padded_format("vehicle_status", (
+        F("uint64_t", "timestamp"), F("uint64_t", "armed_time"), F("uint64_t", "takeoff_time"),
+        F("uint64_t", "nav_state_timestamp"), F("uint32_t", "valid_warning_flags"),
+        F("uint8_t", "arming_state"), F("uint8_t", "latest_arming_reason"),
+        F("uint8_t", "latest_disarming_reason"), F("uint8_t", "nav_state_user_intention"),
+        F("uint8_t", "nav_state"), F("uint8_t", "executor_in_charge"),
+        F("uint8_t", "hil_state"), F("uint8_t", "vehicle_type"), F("bool", "failsafe"),
+        F("bool", "failsafe_and_user_took_over"), F("bool", "is_vtol"),
+    ), nested))
+    fmts.append(padded_format("actuator_armed", (
+        F("uint64_t", "timestamp"), F("bool", "armed"), F("bool", "prearmed"),
+        F("bool", "ready_to_arm"), F("bool", "lockdown"), F("bool", "manual_lockdown"),
+        F("bool", "force_failsafe"), F("bool", "in_esc_calibration_mode"),
+    ), nested))
     return MappingProxyType({f.name: f for f in fmts})
 
 
@@ -410,6 +435,44 @@ def _mode_timeline(events: pd.DataFrame | None, initial: Mode, t0: float, t1: fl
     return _ModeTimeline(t_all, modes)
 
 
+def _abort_time(events: pd.DataFrame | None) -> float | None:
+    """The first abort the simulator logged (an error row ``abort: <reason>``), or None."""
+    if events is None or not len(events):
+        return None
+    rows = events[(events["kind"] == "log")
+                  & events["text"].astype(str).str.startswith(ABORT_PREFIX)]
+    return float(rows["t"].min()) if len(rows) else None
+
+
+def _status_topics(t0: float, t1: float, abort_s: float | None,
+                   us: Callable[[FloatArray], npt.NDArray[np.uint64]]) -> list[ULogTopic]:
+    """``vehicle_status`` and ``actuator_armed`` as PX4 logs them: at 2 Hz and at a change.
+
+    The simulated vehicle is armed and in OFFBOARD from the first to the last sample; an abort
+    is the pilot's kill switch: ``actuator_armed.manual_lockdown`` is set from the abort on
+    (PX4 disarms a killed vehicle only after COM_KILL_DISARM, 5 s by default, which is after the
+    recording ends).
+    """
+    ticks = t0 + np.arange(int(np.floor(max(t1 - t0, 0.0) * STATUS_HZ)) + 1) / STATUS_HZ
+    ticks = np.unique(np.concatenate([ticks, [t1], [] if abort_s is None else [abort_s]]))
+    stamps = us(ticks)
+    status = _empty("vehicle_status", ticks.size)
+    status["timestamp"] = stamps
+    status["armed_time"] = stamps[0]
+    status["nav_state_timestamp"] = stamps[0]
+    status["arming_state"] = ARMING_STATE_ARMED
+    status["nav_state"] = NAV_STATE_OFFBOARD
+    status["nav_state_user_intention"] = NAV_STATE_OFFBOARD
+    status["vehicle_type"] = 1  # rotary wing
+    armed = _empty("actuator_armed", ticks.size)
+    armed["timestamp"] = stamps
+    armed["armed"] = True
+    armed["ready_to_arm"] = True
+    if abort_s is not None:
+        armed["manual_lockdown"] = ticks >= abort_s
+    return [ULogTopic("vehicle_status", status), ULogTopic("actuator_armed", armed)]
+
+
 def mode_message(mode_text: str) -> str:
     """The logged string written at a mode switch."""
     return f"DuctAM mode: {mode_text}"
@@ -502,6 +565,8 @@ def flight_ulog(result: SimResult) -> ULogLog:
             mode["timestamp"] = ulog_us(clocks, timeline.t, "fcu mode")
             mode["mode"] = timeline.mode
             topics.append(ULogTopic(DUCTAM_MODE_TOPIC, mode))
+        topics += _status_topics(t0, t1, _abort_time(events),
+                                 lambda t: ulog_us(clocks, t, "fcu status"))
 
     info: dict[str, str | int | float] = {
         "sys_name": "DuctAM", "ver_hw": "DUCTAM_SIM", "ver_sw": f"ductam-logs-{__version__}",
