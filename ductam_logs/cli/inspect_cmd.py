@@ -42,7 +42,12 @@ def add_parser(sub: Any) -> None:
 
 @dataclass(frozen=True)
 class StreamSummary:
-    """One stream as ``inspect`` reports it (times in s on the trial clock)."""
+    """One stream as ``inspect`` reports it (times in s on the trial clock).
+
+    ``rate_hz`` is the nominal rate when the format states one (``rate_from`` "nominal"),
+    else the mean rate (``rate_from`` "mean"); ``mean_rate_hz`` is (distinct sample times - 1)
+    / span. Events have no rate.
+    """
 
     name: str
     body: str
@@ -51,22 +56,59 @@ class StreamSummary:
     t_start_s: float | None
     t_end_s: float | None
     rate_hz: float | None
+    mean_rate_hz: float | None
+    rate_from: str | None
 
     @staticmethod
     def of(stream: Stream) -> StreamSummary:
         import numpy as np
 
+        from ductam_logs.model.schema import StreamKind
+
         t = stream.data["t"].to_numpy()
-        rate = None
-        if t.size > 1:
-            dt = np.diff(np.unique(t))
-            med = float(np.median(dt)) if dt.size else 0.0
-            rate = round(1.0 / med, 3) if med > 0 else None
+        mean = None
+        if t.size > 1 and stream.kind is not StreamKind.EVENTS:
+            distinct = np.unique(t)
+            span = float(distinct[-1] - distinct[0])
+            mean = round((distinct.size - 1) / span, 3) if span > 0 else None
+        nominal = stream.nominal_rate_hz if stream.kind is not StreamKind.EVENTS else None
+        rate = nominal if nominal is not None else mean
         return StreamSummary(
             name=stream.kind.value, body=stream.body, topic=stream.topic, samples=int(t.size),
             t_start_s=float(t[0]) if t.size else None, t_end_s=float(t[-1]) if t.size else None,
-            rate_hz=rate,
+            rate_hz=rate, mean_rate_hz=mean,
+            rate_from=None if rate is None else ("nominal" if nominal is not None else "mean"),
         )
+
+
+def _parameters(trial: Trial, source: str) -> dict[str, Any] | None:
+    params = trial.parameters_of(source)
+    if not params.count and not params.changes:
+        return None
+    return {
+        "count": params.count,
+        "defaults_logged": params.has_defaults,
+        "non_default": [{"name": p.name, "value": p.value, "default": p.default}
+                        for p in params.non_default()],
+        "changed": [{"name": c.name, "t_s": c.t_s, "value": c.value}
+                    for c in params.changed_in_flight()],
+    }
+
+
+def _segments(trial: Trial, source: str) -> dict[str, Any]:
+    seg = trial.segments
+    return {
+        "intervals": [{"kind": i.kind.value, "value": i.value, "t_start_s": i.t_start_s,
+                       "t_end_s": i.t_end_s, "topic": i.topic}
+                      for i in seg.intervals if i.source == source],
+        "aborts": [{"kind": a.kind.value, "t_s": a.t_s, "reason": a.reason, "topic": a.topic}
+                   for a in seg.aborts if a.source == source],
+        "missing": [m for m in seg.missing if m.startswith(f"{source}:")],
+    }
+
+
+#: ``SourceInfo.details`` keys that are facts worth a line (not warnings).
+_FACTS = ("ducts_idle",)
 
 
 def summarize(trial: Trial) -> list[dict[str, Any]]:
@@ -81,6 +123,9 @@ def summarize(trial: Trial) -> list[dict[str, Any]]:
             "role": info.role,
             "clock": {"source_clock": info.clock.source_clock, "offset_s": info.clock.offset_s},
             "streams": [s.__dict__ for s in streams],
+            "parameters": _parameters(trial, info.id),
+            "segments": _segments(trial, info.id),
+            "info": [info.details[k] for k in _FACTS if k in info.details],
             "warnings": [
                 {"kind": i.kind.value, "stream": i.stream, "count": i.count,
                  "t_start_s": i.t_start_s, "duration_s": i.duration_s, "message": i.message}
@@ -94,6 +139,28 @@ def _fmt(v: float | None, digits: int = 3) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+def _rate_text(s: dict[str, Any]) -> str:
+    """The rate, with the mean beside a nominal rate it differs from by more than 1 %."""
+    rate, mean = s["rate_hz"], s["mean_rate_hz"]
+    text = _fmt(rate, 1)
+    if s["rate_from"] == "nominal" and mean is not None and abs(mean - rate) > 0.01 * rate:
+        text += f" (mean {mean:.1f})"
+    return text
+
+
+def _print_segments(src: dict[str, Any]) -> None:
+    seg = src["segments"]
+    by_kind: dict[str, list[str]] = {}
+    for i in seg["intervals"]:
+        by_kind.setdefault(i["kind"], []).append(
+            f"{i['value']} {i['t_start_s']:.2f}-{i['t_end_s']:.2f}")
+    for kind, parts in by_kind.items():
+        shown = ", ".join(parts[:6]) + (f", ... ({len(parts)} in all)" if len(parts) > 6 else "")
+        print(f"  {kind}: {shown} s")
+    for a in seg["aborts"]:
+        print(f"  abort: {a['kind']} at {a['t_s']:.3f} s ({a['reason']}; {a['topic']})")
+
+
 def _print_text(sources: list[dict[str, Any]]) -> None:
     for src in sources:
         print(f"{src['path']}  [{src['format']}]  clock {src['clock']['source_clock']} "
@@ -104,7 +171,19 @@ def _print_text(sources: list[dict[str, Any]]) -> None:
             label = f"{s['name']}" + (f" ({s['body']})" if s["body"] else "")
             print(f"  {label:<32} {s['samples']:>8} samples  "
                   f"{_fmt(s['t_start_s'])} .. {_fmt(s['t_end_s'])} s  "
-                  f"{_fmt(s['rate_hz'], 1):>7} Hz  {s['topic']}")
+                  f"{_rate_text(s):>7} Hz  {s['topic']}")
+        _print_segments(src)
+        params = src["parameters"]
+        if params:
+            changed = ", ".join(f"{c['name']}={c['value']} at {c['t_s']:.3f} s"
+                                for c in params["changed"][:8])
+            default = (f", {len(params['non_default'])} differ from their logged default"
+                       if params["defaults_logged"] else ", no defaults logged")
+            print(f"  parameters: {params['count']}{default}; "
+                  f"{len(params['changed'])} changed during the log" + (f" ({changed})"
+                                                                       if changed else ""))
+        for fact in src["info"]:
+            print(f"  info: {fact}")
         for w in src["warnings"]:
             print(f"  warning: {w['kind']}: {w['message']}")
 

@@ -43,7 +43,7 @@ per body and marker; garbage cells, backwards frames and a truncated last row as
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Final
@@ -306,7 +306,8 @@ class MotiveCsvParser:
         info = SourceInfo(id=source, path=str(path), format=self.name, role=options.role,
                           size_bytes=file.size_bytes, sha256=file.sha256, clock=clock,
                           details=MappingProxyType(details))
-        return SourceData(info, tuple(b.streams), tuple(b.issues))
+        streams = tuple(replace(st, nominal_rate_hz=rate) for st in b.streams)
+        return SourceData(info, streams, tuple(b.issues))
 
     @staticmethod
     def _streams(b: _Build, columns: list[_Column], meta: dict[str, str], scale: float,

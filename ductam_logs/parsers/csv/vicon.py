@@ -108,6 +108,8 @@ FloatArray = npt.NDArray[np.float64]
 SECTION_NAMES: Final = ("Devices", "Joints", "Model Outputs", "Segments", "Trajectories",
                         "Objects")
 _POSE_SECTIONS: Final = ("Objects", "Segments")
+#: Last words of a Devices group name that name a channel of the device before them.
+_DEVICE_PARTS: Final = ("force", "moment", "cop")
 _BLANK = re.compile(r"^[ \t,;]*\r?$", re.M)
 #: The newline that ends a data block: the next line is blank / all delimiters, or the end.
 _BLOCK_END = re.compile(r"\n[ \t,;]*(?:\r?\n|\r?\Z)")
@@ -532,12 +534,29 @@ def _marker_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
     _skipped(b, s.name, what, len(skipped), skipped)
 
 
+def _all_empty(s: _Section, g: _Group) -> bool:
+    """True when every cell of the group's columns is empty (NaN) in every row."""
+    cols = [c for c in g.columns if c < s.values.shape[1]]
+    return not cols or not np.isfinite(s.values[:, cols]).any()
+
+
+def _device_name(group: str) -> str:
+    """The device a Devices column group belongs to: ``"Plate 1 - Force"`` -> ``"Plate 1"``;
+    Nexus's ``"Combined Force"`` / ``"Combined Moment"`` / ``"Combined CoP"`` -> ``"Combined"``
+    (so the combined moment lands in the combined force's torque columns)."""
+    if " - " in group:
+        return group.split(" - ", 1)[0].strip() or "device"
+    head, _, last = group.strip().rpartition(" ")
+    if head and last.lower() in _DEVICE_PARTS:
+        return head
+    return group.strip() or "device"
+
+
 def _device_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
                    topics: tuple[str, ...]) -> None:
     devices: dict[str, list[_Group]] = {}
     for g in s.groups:
-        device = g.name.split(" - ", 1)[0].strip() or "device"
-        devices.setdefault(device, []).append(g)
+        devices.setdefault(_device_name(g.name), []).append(g)
     skipped: list[str] = []
     n_skipped = 0
     for device, groups in devices.items():
@@ -572,9 +591,10 @@ def _device_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
                 if (g.name, c) not in used]
         wanted = _wanted(topics, s.name, device, naming)
         if not any(k in cols for k in ("fx", "fy", "fz")) or not wanted:
-            if wanted:
-                skipped += rest
-                n_skipped += len(rest)
+            if wanted:  # moments without a force are not read either: count every column
+                every = [f"{device} {lab}" for g in groups for lab in g.labels]
+                skipped += every
+                n_skipped += len(every)
             continue
         skipped += rest
         n_skipped += len(rest)
@@ -664,7 +684,9 @@ class ViconCsvParser:
         info = SourceInfo(id=source, path=str(path), format=self.name, role=options.role,
                           size_bytes=file.size_bytes, sha256=file.sha256, clock=clock,
                           details=MappingProxyType(details))
-        return SourceData(info, tuple(b.streams), tuple(b.issues))
+        rates = {s.name: s.rate_hz for s in sections}
+        streams = tuple(replace(st, nominal_rate_hz=rates.get(st.topic)) for st in b.streams)
+        return SourceData(info, streams, tuple(b.issues))
 
     @staticmethod
     def _section_streams(b: _Build, s: _Section, sections: list[_Section], first: float,
@@ -679,8 +701,19 @@ class ViconCsvParser:
         t = (s.frame - first) / s.rate_hz + offset
         if s.name in _POSE_SECTIONS:
             skipped: list[str] = []
+            empty = [g for g in s.groups if _all_empty(s, g)]
+            if empty:
+                n_cols = sum(len(g.columns) for g in empty)
+                what = ("every subject" if len(empty) == len(s.groups)
+                        else f"{len(empty)} of {len(s.groups)} subjects")
+                b.issues.append(DataQualityIssue(
+                    IssueKind.NO_DATA, b.source,
+                    f"{s.name}: {what} empty in all {s.frame.size} rows ({n_cols} empty "
+                    f"columns: {', '.join(body_name(g.name) for g in empty[:5])}"
+                    f"{', ...' if len(empty) > 5 else ''}): no stream made for them",
+                    count=n_cols))
             for g in s.groups:
-                if not _wanted(options.topics, s.name, g.name, naming):
+                if not _wanted(options.topics, s.name, g.name, naming) or g in empty:
                     continue
                 skipped += [f"{body_name(g.name)} {lab}"
                             for lab in _pose_group(b, s, g, t, naming, options.rotation)]
