@@ -141,11 +141,11 @@ class Stream:
     nominal_rate_hz: float | None = None
 
     def __post_init__(self) -> None:
-        validate_frame(self.kind, self.data, f"{self.source}:{self.topic or self.kind.value}")
-        if (self.kind is StreamKind.EVENTS and len(self.data) > 1
+        if (self.kind is StreamKind.EVENTS and "t" in self.data and len(self.data) > 1
                 and not self.data["t"].is_monotonic_increasing):
             ordered = self.data.sort_values("t", kind="stable").reset_index(drop=True)
             object.__setattr__(self, "data", ordered)
+        validate_frame(self.kind, self.data, f"{self.source}:{self.topic or self.kind.value}")
 
     @property
     def samples(self) -> int:
