@@ -53,3 +53,49 @@ def test_text_output_lists_streams_and_warnings(shared_data: Path) -> None:
     proc = _run("inspect", str(shared_data / "mocap" / "vicon_nexus_trajectories.csv"))
     assert proc.returncode == 0
     assert "markers" in proc.stdout and "warning: gap:" in proc.stdout
+
+
+def test_json_rates_parameters_and_segments(shared_data: Path) -> None:
+    import numpy as np
+    import pyulog
+
+    ulog = shared_data / "ulog" / "pyulog_sample.ulg"
+    tracker = shared_data / "mocap" / "vicon_tracker_objects.csv"
+    proc = _run("inspect", str(ulog), str(tracker), "--json")
+    assert proc.returncode == 0, proc.stderr
+    src, vicon = json.loads(proc.stdout)["sources"]
+    ref = pyulog.ULog(str(ulog), ["vehicle_attitude", "vehicle_status"])
+    t = ref.get_dataset("vehicle_attitude").data["timestamp"].astype(np.float64) * 1e-6
+    att = next(s for s in src["streams"] if s["name"] == "attitude")
+    # no nominal rate in a ULog: rate_hz is the mean rate
+    assert att["rate_from"] == "mean"
+    assert att["rate_hz"] == att["mean_rate_hz"] == pytest.approx(
+        (np.unique(t).size - 1) / (t[-1] - t[0]), abs=1e-3)
+    params = src["parameters"]
+    assert params["count"] == len(ref.initial_parameters)
+    assert [c["name"] for c in params["changed"]] == ["COM_AUTOS_PAR"] * 4
+    assert all(set(c) == {"name", "t_s", "value"} for c in params["changed"])
+    kinds = {i["kind"] for i in src["segments"]["intervals"]}
+    assert kinds == {"arming", "flight_mode"}
+    pos = next(s for s in vicon["streams"] if s["name"] == "position")
+    assert (pos["rate_hz"], pos["rate_from"]) == (100.0, "nominal")
+    assert vicon["parameters"] is None
+
+
+def test_empty_directory_says_no_log_files(tmp_path: Path) -> None:
+    empty = tmp_path / "nothing"
+    (empty / "sub").mkdir(parents=True)
+    proc = _run("inspect", str(empty))
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"error: {empty}: no log files in {empty}"
+
+
+def test_text_shows_segments_parameters_and_the_idle_ducts(shared_data: Path) -> None:
+    proc = _run("inspect", str(shared_data / "ulog" / "pyulog_sample_px4_events.ulg"))
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "arming: disarmed" in out and "armed 14.94-30.14" in out
+    assert "flight_mode: AUTO_LOITER" in out
+    assert "parameters: 875, 62 differ from their logged default" in out
+    assert "info: ESC 5 (rpm5), ESC 6 (rpm6) read 0 rpm" in out
+    assert "reads 0 in every message" not in out

@@ -239,3 +239,21 @@ def test_semicolon_motive_and_single_line_file(tmp_path: Path):
     assert stream(data, StreamKind.POSITION).data["x"].iloc[0] == pytest.approx(1.5)
     with pytest.raises(ParseError, match="no 'Frame,Time"):
         parse(write(tmp_path, meta_line(), "one.csv"))
+
+
+def test_nominal_rate_is_the_export_rate_where_times_are_rounded(tmp_path: Path):
+    """A 360 Hz export whose times are rounded to ms: 1 / median dt says 333.3 Hz; the stream
+    carries the header's 360 Hz and the mean rate stays near it."""
+    n = 361
+    rows = [quat_row(k, round(k / 360, 3), IDENTITY, (0, 0, 0)) for k in range(n)]
+    data = parse(write(tmp_path, motive_text(rows, rate="360.000000")))
+    pos = stream(data, StreamKind.POSITION, "vehicle")
+    assert pos.nominal_rate_hz == 360.0
+    t = pos.data["t"].to_numpy()
+    assert 1 / np.median(np.diff(t)) == pytest.approx(333.333, abs=0.01)
+    from ductam_logs.cli.inspect_cmd import StreamSummary
+
+    summary = StreamSummary.of(pos)
+    assert (summary.rate_hz, summary.rate_from) == (360.0, "nominal")
+    assert summary.mean_rate_hz == pytest.approx((n - 1) / (t[-1] - t[0]), abs=1e-3)
+    assert summary.mean_rate_hz == pytest.approx(360.0, abs=0.1)

@@ -472,3 +472,63 @@ def test_unclosed_quote_is_a_one_line_parse_error(tmp_path: Path):
     with pytest.raises(ParseError, match="line 6 unreadable") as err:
         parse(write(tmp_path, text))
     assert "\n" not in str(err.value) and "take.csv" in str(err.value)
+
+
+# ----------------------------------------------------------------- combined plates, empty sections
+COMBINED = """Devices
+1000
+,,Combined Force,,,Combined Moment,,,Combined CoP,,
+Frame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz
+,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm
+{rows}
+"""
+
+
+def test_nexus_combined_moment_goes_into_the_combined_force_torques(tmp_path: Path):
+    rows = "\n".join(f"1,{k},{k},0,{-k},{1000 * k},{-2000 * k},500,1,2,3" for k in range(10))
+    data = parse(write(tmp_path, COMBINED.format(rows=rows)))
+    force = [s for s in data.streams if s.kind is StreamKind.FORCE]
+    assert len(force) == 1 and force[0].body == "Combined"
+    f = force[0].data
+    np.testing.assert_allclose(f["fx"], np.arange(10))
+    np.testing.assert_allclose(f["tx"], np.arange(10))          # N.mm -> N m
+    np.testing.assert_allclose(f["ty"], -2 * np.arange(10))
+    np.testing.assert_allclose(f["tz"], 0.5)
+    other = [i.message for i in issues(data, IssueKind.OTHER)]
+    assert any("Devices: 3 column(s) skipped" in m and "Combined Cx" in m for m in other)
+    assert force[0].nominal_rate_hz == 1000.0
+
+
+def test_moments_without_a_force_are_counted_as_skipped(tmp_path: Path):
+    text = ("Devices\n1000\n,,Plate 2 - Moment,,\nFrame,Sub Frame,Mx,My,Mz\n,,N.mm,N.mm,N.mm\n"
+            "1,0,1,2,3\n1,1,1,2,3\n")
+    data = parse(write(tmp_path, text))
+    assert not [s for s in data.streams if s.kind is StreamKind.FORCE]
+    other = [i.message for i in issues(data, IssueKind.OTHER)]
+    assert any("Devices: 3 column(s) skipped" in m for m in other), other
+
+
+def test_an_all_empty_segments_section_is_one_warning_not_empty_streams(tmp_path: Path):
+    subjects = [f"Sub:Seg{k}" for k in range(13)]
+    names = ",,".join("," .join([s] + [""] * 5) for s in subjects)
+    head = ("Segments\n100\n,," + names + "\nFrame,Sub Frame," + ",".join(
+        ["RX,RY,RZ,TX,TY,TZ"] * 13) + "\n,," + ",".join(["deg,deg,deg,mm,mm,mm"] * 13) + "\n")
+    rows = "".join(f"{f},0" + "," * 78 + "\n" for f in range(1, 449))
+    traj = ("\nTrajectories\n100\n,,Sub:LASI,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n"
+            + "".join(f"{f},0,1,2,3\n" for f in range(1, 449)))
+    data = parse(write(tmp_path, head + rows + traj))
+    assert not [s for s in data.streams if s.topic == "Segments"]
+    empty = [i for i in issues(data, IssueKind.NO_DATA) if i.message.startswith("Segments")]
+    assert len(empty) == 1 and empty[0].count == 78
+    assert "every subject empty in all 448 rows (78 empty columns" in empty[0].message
+    assert not [i for i in issues(data, IssueKind.GAP) if "Segments" in i.message]
+    mk = [s for s in data.streams if s.kind is StreamKind.MARKERS]
+    assert len(mk) == 1 and mk[0].samples == 448 and mk[0].nominal_rate_hz == 100.0
+
+
+def test_nominal_rate_of_the_shared_tracker_export(shared_data: Path):
+    data = parse(shared_data / "mocap" / "vicon_tracker_objects.csv")
+    header_rate = float((shared_data / "mocap" / "vicon_tracker_objects.csv").read_text(
+        encoding="utf-8", errors="replace").splitlines()[1].split(",")[0])
+    for s in data.streams:
+        assert s.nominal_rate_hz == header_rate
