@@ -55,7 +55,7 @@ def test_parameter_set_non_default_and_changes() -> None:
     assert ps.shifted(1.0).changes[0].t_s == 5.0
 
 
-def _unsorted(t: list[float], text: list[str]):  # noqa: ANN202
+def _unsorted(t: list[float], text: list[str]):
     import pandas as pd
 
     return pd.DataFrame({"t": np.asarray(t, dtype=np.float64),

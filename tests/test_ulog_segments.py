@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyulog
 import pytest
+import pyulog
 from sim_writer_fixtures import CLOCKS, synthetic_result
 
 from ductam_logs.model.schema import StreamKind, make_frame
@@ -26,7 +26,7 @@ from ductam_logs.sim.writers.ulog import ulog_bytes
 from ductam_logs.sim.writers.ulog_px4 import flight_ulog
 
 
-def _parse(path: Path):  # noqa: ANN202
+def _parse(path: Path):
     return ULogParser().parse(path, ParseOptions())
 
 
@@ -81,7 +81,7 @@ def test_log_without_status_says_so(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------------ sim writes what PX4 writes
-def _with_abort(at_s: float):  # noqa: ANN202
+def _with_abort(at_s: float):
     result = synthetic_result()
     fcu = list(result.recording.fcu)
     k = next(i for i, s in enumerate(fcu) if s.kind is StreamKind.EVENTS)
@@ -164,7 +164,7 @@ def test_changed_in_flight_leaves_out_rewrites_of_the_same_value(shared_data: Pa
 
 
 # ------------------------------------------------------------------ impossible times
-def _messages(buf: bytes):  # noqa: ANN202
+def _messages(buf: bytes):
     """(offset, type, size) of every ULog message after the 16-byte header."""
     pos = 16
     while pos + 3 <= len(buf):
@@ -224,8 +224,9 @@ def test_flipped_timestamp_bytes_are_left_out_and_counted(shared_data: Path, tmp
 
 
 def test_a_clean_log_loses_no_sample(shared_data: Path) -> None:
-    for path in sorted((shared_data / "ulog").glob("*.ulg")) + [
-            shared_data / "aerial/ats_tactip1_px4.ulg"]:
+    paths = [*sorted((shared_data / "ulog").glob("*.ulg")),
+             shared_data / "aerial/ats_tactip1_px4.ulg"]
+    for path in paths:
         data = _parse(path)
         assert not [i for i in data.issues if i.kind is IssueKind.CLOCK], path.name
         ref = pyulog.ULog(str(path), ["vehicle_attitude"], disable_str_exceptions=True)
