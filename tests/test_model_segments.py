@@ -89,3 +89,19 @@ def test_with_source_offset_moves_segments_and_parameter_changes() -> None:
     assert [i.t_start_s for i in moved.segments.of("flight_mode")] == [0.5, 1.5]
     assert moved.parameters_of("fcu").changes[0].t_s == 1.5
     assert moved.parameters_of("other").count == 0
+
+
+def test_parquet_round_trip_keeps_segments_and_parameters(tmp_path) -> None:
+    seg = FlightSegments(
+        intervals_from_samples(SegmentKind.ARMING, [0, 1, 2], ["disarmed", "armed", "armed"],
+                               "fcu", "vehicle_status.arming_state"),
+        (Abort(AbortKind.KILL, 1.5, "actuator_armed.manual_lockdown set", "fcu", "a"),),
+        ("x: none",))
+    params = (ParameterSet("fcu", (Parameter("A", 1, 2, "system"), Parameter("B", 0.5)),
+                           (ParameterChange("A", 1.0, 3),)),)
+    trial = Trial(TrialMeta("t"), (SourceInfo("fcu", "f", "ulog"),), (), segments=seg,
+                  parameters=params)
+    trial.to_parquet(str(tmp_path / "t"))
+    back = Trial.from_parquet(str(tmp_path / "t"))
+    assert back.segments == seg
+    assert back.parameters == params

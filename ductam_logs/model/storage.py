@@ -18,7 +18,9 @@ import pandas as pd
 
 from ductam_logs.atomic import write_atomic, write_text_atomic
 from ductam_logs.errors import DuctamError, ModelError, OutputError
+from ductam_logs.model.parameters import Parameter, ParameterChange, ParameterSet
 from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.segments import Abort, AbortKind, FlightSegments, Interval, SegmentKind
 from ductam_logs.model.trial import (
     Clock,
     DataQualityIssue,
@@ -83,6 +85,8 @@ def write_parquet(trial: Trial, directory: str | os.PathLike[str], *,
         "sources": [_source_doc(s) for s in trial.sources],
         "issues": [_jsonable(asdict(i)) for i in trial.issues],
         "streams": index,
+        "segments": _jsonable(asdict(trial.segments)),
+        "parameters": [_jsonable(asdict(p)) for p in trial.parameters],
     }
     write_text_atomic(out / "trial.json", json.dumps(doc, indent=1), error)
 
@@ -126,4 +130,15 @@ def read_parquet(directory: str | os.PathLike[str]) -> Trial:
                 data[col] = data[col].astype("string")
         streams.append(Stream(kind=kind, body=entry["body"], data=data, source=entry["source"],
                               topic=entry["topic"], clock=Clock(**entry["clock"])))
-    return Trial(meta=meta, sources=sources, streams=tuple(streams), issues=issues)
+    seg = doc.get("segments") or {}
+    segments = FlightSegments(
+        intervals=tuple(Interval(**{**i, "kind": SegmentKind(i["kind"])})
+                        for i in seg.get("intervals", ())),
+        aborts=tuple(Abort(**{**a, "kind": AbortKind(a["kind"])}) for a in seg.get("aborts", ())),
+        missing=tuple(seg.get("missing", ())))
+    parameters = tuple(
+        ParameterSet(p["source"], tuple(Parameter(**x) for x in p["parameters"]),
+                     tuple(ParameterChange(**x) for x in p["changes"]))
+        for p in doc.get("parameters", ()))
+    return Trial(meta=meta, sources=sources, streams=tuple(streams), issues=issues,
+                 segments=segments, parameters=parameters)
