@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ductam_logs.model.frames import FrameConvention
 from ductam_logs.model.schema import COLUMNS
+from ductam_logs.model.segments import AbortKind, SegmentKind
 from ductam_logs.model.trial import IssueKind, Mode, Task
 
 BEGIN = "<!-- generated:begin (python -m ductam_logs.model.schema_doc) -->"
@@ -31,7 +32,8 @@ def render() -> str:
         lines += [f"| `{c.name}` | {c.unit or '-'} | {c.doc} |" for c in cols]
         lines.append("")
     lines += ["### Enumerations", ""]
-    lines += [_enum_line(e) for e in (Task, Mode, IssueKind, FrameConvention)]
+    lines += [_enum_line(e) for e in (Task, Mode, IssueKind, FrameConvention, SegmentKind,
+                                              AbortKind)]
     return "\n".join(lines)
 
 

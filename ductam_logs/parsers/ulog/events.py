@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.segments import NAV_STATE_NAMES
 from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
 __all__ = ["LoggedText", "build_events", "level_name"]
@@ -29,13 +30,7 @@ __all__ = ["LoggedText", "build_events", "level_name"]
 _ANSI: Final = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]")
 _MODES: Final = {0: "quad", 1: "duct"}
 _ARMED: Final = 2  # vehicle_status.ARMING_STATE_ARMED in every PX4 version
-#: nav_state values whose meaning has not changed across PX4 versions.
-_NAV_STATES: Final = {
-    0: "MANUAL", 1: "ALTCTL", 2: "POSCTL", 3: "AUTO_MISSION", 4: "AUTO_LOITER", 5: "AUTO_RTL",
-    10: "ACRO", 12: "DESCEND", 13: "TERMINATION", 14: "OFFBOARD", 15: "STAB",
-    17: "AUTO_TAKEOFF", 18: "AUTO_LAND", 19: "AUTO_FOLLOW_TARGET", 20: "AUTO_PRECLAND",
-    21: "ORBIT",
-}
+_NAV_STATES: Final = NAV_STATE_NAMES
 
 
 @dataclass(frozen=True)

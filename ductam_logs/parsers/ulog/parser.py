@@ -20,7 +20,13 @@ mocap_odometry, vehicle_
 visual_odometry
 logged messages, ductam_mode, events (body "")     one stream, sorted by time
 vehicle_status
+vehicle_status, actuator_     segments             arming, flight mode, kills (flight.py)
+armed, vehicle_land_detected,
+ductam_mode, logged messages
+initial/changed parameters    parameters           params.py
 ============================  ===================  ==========================================
+
+Samples with impossible times are left out and counted (timecheck.py).
 
 Bodies: :attr:`ParseOptions.bodies` maps a topic (``name`` or ``name[i]``) to another body,
 e.g. ``{"vehicle_mocap_odometry": "mocap"}``. Clock: ``px4_boot_us``;
