@@ -51,6 +51,11 @@ def _norm(*cols: np.ndarray) -> float:
     return float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
 
 
+def _mean(x: object) -> float:
+    v = np.asarray(x, dtype=np.float64)
+    return float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+
+
 def tool_value(s: Stream) -> float:
     """The tool's number of one stream (the same magnitude as :class:`Row.value`)."""
     d = s.data
@@ -59,15 +64,15 @@ def tool_value(s: Stream) -> float:
     if s.kind in (StreamKind.POSITION, StreamKind.REFERENCE, StreamKind.MARKERS):
         return _norm(d["x"], d["y"], d["z"])
     if s.kind in (StreamKind.ATTITUDE, StreamKind.ATTITUDE_REFERENCE):
-        return float(np.nanmean(np.abs(d["qw"])))
+        return _mean(np.abs(d["qw"]))
     if s.kind is StreamKind.ANGULAR_VELOCITY:
         return _norm(d["wx"], d["wy"], d["wz"])
     if s.kind is StreamKind.ACCELERATION:
         return _norm(d["ax"], d["ay"], d["az"])
     if s.kind is StreamKind.ACTUATORS:
-        return float(np.nanmean(d["u1"]))
+        return _mean(d["u1"])
     if s.kind is StreamKind.RPM:
-        return float(np.nanmean(d["rpm1"]))
+        return _mean(d["rpm1"])
     raise AssertionError(f"no value for {s.kind}")
 
 
