@@ -99,3 +99,15 @@ def test_text_shows_segments_parameters_and_the_idle_ducts(shared_data: Path) ->
     assert "parameters: 875, 62 differ from their logged default" in out
     assert "info: ESC 5 (rpm5), ESC 6 (rpm6) read 0 rpm" in out
     assert "reads 0 in every message" not in out
+
+
+def test_text_names_the_topic_of_streams_that_share_kind_and_body(shared_data: Path) -> None:
+    proc = _run("inspect", str(shared_data / "mocap" / "motive_v1.21_rigid_body.csv"),
+                str(shared_data / "bags" / "evo_nav2_turtlebot.mcap"))
+    assert proc.returncode == 0, proc.stderr
+    labels = [line.split("  ")[1].strip() for line in proc.stdout.splitlines()
+              if line.startswith("  ") and " samples " in line]
+    assert "markers (vehicle, Rigid Body Marker)" in labels
+    assert "markers (vehicle, Marker)" in labels
+    assert "position (odom, /odom)" in labels and "position (odom, /tf)" in labels
+    assert "position (vehicle)" in labels  # a unique stream keeps the short label

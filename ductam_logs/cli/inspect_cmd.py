@@ -167,9 +167,14 @@ def _print_text(sources: list[dict[str, Any]]) -> None:
               f"offset {src['clock']['offset_s']:+.6f} s")
         if not src["streams"]:
             print("  (no streams)")
+        seen = [(s["name"], s["body"]) for s in src["streams"]]
         for s in src["streams"]:
-            label = f"{s['name']}" + (f" ({s['body']})" if s["body"] else "")
-            print(f"  {label:<32} {s['samples']:>8} samples  "
+            # two streams of one kind and body (/odom and /tf, Motive's two marker sets): the
+            # label names the topic too
+            twice = seen.count((s["name"], s["body"])) > 1
+            inner = ", ".join(x for x in (s["body"], s["topic"] if twice else "") if x)
+            label = s["name"] + (f" ({inner})" if inner else "")
+            print(f"  {label:<36} {s['samples']:>8} samples  "
                   f"{_fmt(s['t_start_s'])} .. {_fmt(s['t_end_s'])} s  "
                   f"{_rate_text(s):>7} Hz  {s['topic']}")
         _print_segments(src)
