@@ -94,9 +94,9 @@ def test_text_shows_segments_parameters_and_the_idle_ducts(shared_data: Path) ->
     proc = _run("inspect", str(shared_data / "ulog" / "pyulog_sample_px4_events.ulg"))
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
-    assert "arming: disarmed" in out and "armed 14.94-30.14" in out
+    assert "arming: disarmed" in out and "armed 14.94 .. 30.14" in out
     assert "flight_mode: AUTO_LOITER" in out
-    assert "parameters: 875, 62 differ from their logged default" in out
+    assert "parameters: 875 (62 differ from their logged default)" in out
     assert "info: ESC 5 (rpm5), ESC 6 (rpm6) read 0 rpm" in out
     assert "reads 0 in every message" not in out
 

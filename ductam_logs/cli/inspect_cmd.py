@@ -153,7 +153,7 @@ def _print_segments(src: dict[str, Any]) -> None:
     by_kind: dict[str, list[str]] = {}
     for i in seg["intervals"]:
         by_kind.setdefault(i["kind"], []).append(
-            f"{i['value']} {i['t_start_s']:.2f}-{i['t_end_s']:.2f}")
+            f"{i['value']} {i['t_start_s']:.2f} .. {i['t_end_s']:.2f}")
     for kind, parts in by_kind.items():
         shown = ", ".join(parts[:6]) + (f", ... ({len(parts)} in all)" if len(parts) > 6 else "")
         print(f"  {kind}: {shown} s")
@@ -182,9 +182,9 @@ def _print_text(sources: list[dict[str, Any]]) -> None:
         if params:
             changed = ", ".join(f"{c['name']}={c['value']} at {c['t_s']:.3f} s"
                                 for c in params["changed"][:8])
-            default = (f", {len(params['non_default'])} differ from their logged default"
-                       if params["defaults_logged"] else ", no defaults logged")
-            print(f"  parameters: {params['count']}{default}; "
+            default = (f"{len(params['non_default'])} differ from their logged default"
+                       if params["defaults_logged"] else "no defaults logged")
+            print(f"  parameters: {params['count']} ({default}); "
                   f"{len(params['changed'])} changed during the log" + (f" ({changed})"
                                                                        if changed else ""))
         for fact in src["info"]:
