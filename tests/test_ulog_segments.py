@@ -221,6 +221,15 @@ def test_flipped_timestamp_bytes_are_left_out_and_counted(shared_data: Path, tmp
             assert s.samples == s0.samples
     lo, hi = load(bad).time_span()
     assert lo > -1 and hi < 70
+    # pyulog dates later parameter changes and dropouts by its running maximum timestamp:
+    # after the flipped sample those dates are absurd, and the tool says "unknown" instead
+    absurd = [(t - ref.start_timestamp) * 1e-6 > 1e3 for t, _, _ in ref.changed_parameters]
+    assert data.parameters is not None
+    assert [np.isnan(c.t_s) for c in data.parameters.changes] == absurd
+    late = [i for i in data.issues if i.kind is IssueKind.DROPOUT and i.t_start_s is None]
+    if byte >= 5:
+        assert absurd and all(absurd)
+        assert late and "unknown time" in late[0].message
 
 
 def test_a_clean_log_loses_no_sample(shared_data: Path) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,8 +91,8 @@ def _parameters(trial: Trial, source: str) -> dict[str, Any] | None:
         "defaults_logged": params.has_defaults,
         "non_default": [{"name": p.name, "value": p.value, "default": p.default}
                         for p in params.non_default()],
-        "changed": [{"name": c.name, "t_s": c.t_s, "value": c.value}
-                    for c in params.changed_in_flight()],
+        "changed": [{"name": c.name, "t_s": c.t_s if math.isfinite(c.t_s) else None,
+                     "value": c.value} for c in params.changed_in_flight()],
     }
 
 
@@ -180,7 +181,9 @@ def _print_text(sources: list[dict[str, Any]]) -> None:
         _print_segments(src)
         params = src["parameters"]
         if params:
-            changed = ", ".join(f"{c['name']}={c['value']} at {c['t_s']:.3f} s"
+            changed = ", ".join(f"{c['name']}={c['value']} at "
+                                + ("an unknown time" if c["t_s"] is None
+                                   else f"{c['t_s']:.3f} s")
                                 for c in params["changed"][:8])
             default = (f"{len(params['non_default'])} differ from their logged default"
                        if params["defaults_logged"] else "no defaults logged")

@@ -40,7 +40,8 @@ class Parameter:
 
 @dataclass(frozen=True)
 class ParameterChange:
-    """A parameter set to ``value`` at ``t_s`` (trial clock, s) during the log."""
+    """A parameter set to ``value`` at ``t_s`` (trial clock, s) during the log; ``t_s`` is NaN
+    when the log does not date it reliably."""
 
     name: str
     t_s: float
@@ -83,7 +84,7 @@ class ParameterSet:
         (time order); a re-write of the same value is not a change."""
         current = {p.name: p.value for p in self.parameters}
         out = []
-        for c in sorted(self.changes, key=lambda c: c.t_s):
+        for c in self.changes:  # in log order (a NaN time sorts nowhere)
             if current.get(c.name) != c.value:
                 out.append(c)
             current[c.name] = c.value

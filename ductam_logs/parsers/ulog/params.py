@@ -2,8 +2,9 @@
 
 Defaults come from the logger's ``Q`` messages when the log has them: bit 1 (default of the
 current airframe) is preferred to bit 0 (system default). A change is dated by pyulog with the
-last data timestamp before the ``P`` message; a change at an impossible time (see
-:mod:`~ductam_logs.parsers.ulog.timecheck`) is kept at the window's end.
+largest data timestamp before the ``P`` message; after a sample with an impossible time (see
+:mod:`~ductam_logs.parsers.ulog.timecheck`) that date is meaningless, and the change is kept
+with ``t_s`` NaN (time unknown).
 """
 
 from __future__ import annotations
@@ -40,7 +41,6 @@ def build_parameters(ctx: ULogContext, ulog: Any) -> ParameterSet:
         params.append(Parameter(str(name), _value(value), default, origin))
     changes = []
     for t_us, name, value in ulog.changed_parameters:
-        t = float(np.clip(float(t_us), ctx.window.lo_us, ctx.window.hi_us))
-        t_s = float(ctx.trial_time(np.array([t], dtype=np.float64))[0])
-        changes.append(ParameterChange(str(name), t_s, _value(value)))
+        changes.append(ParameterChange(str(name), ctx.trial_time_or_nan(float(t_us)),
+                                       _value(value)))
     return ParameterSet(ctx.source, tuple(params), tuple(changes))

@@ -84,15 +84,17 @@ def _dropouts(ctx: ULogContext, dropouts: Sequence[Any]) -> list[DataQualityIssu
         return []
     total_ms = sum(int(d.duration) for d in lossy)
     zero = len(dropouts) - len(lossy)
-    t_us = np.array([int(d.timestamp) for d in lossy], dtype=np.float64)
-    t_s = ctx.trial_time(t_us)
+    t_s = [ctx.trial_time_or_nan(float(d.timestamp)) for d in lossy]
     n = len(lossy)
     extra = f"; {zero} more of 0 ms" if zero else ""
     return [
         ctx.issue(IssueKind.DROPOUT,
-                  f"logger dropped data for {int(d.duration)} ms at t = {t:.3f} s "
-                  f"(dropout {i} of {n}, {total_ms} ms in total{extra})",
-                  t_start_s=float(t), duration_s=int(d.duration) / 1000)
+                  f"logger dropped data for {int(d.duration)} ms "
+                  + (f"at t = {t:.3f} s" if np.isfinite(t) else
+                     "at an unknown time (dated after an impossible timestamp)")
+                  + f" (dropout {i} of {n}, {total_ms} ms in total{extra})",
+                  t_start_s=float(t) if np.isfinite(t) else None,
+                  duration_s=int(d.duration) / 1000)
         for i, (d, t) in enumerate(zip(lossy, t_s, strict=True), start=1)
     ]
 

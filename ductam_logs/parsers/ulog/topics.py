@@ -177,8 +177,15 @@ class ULogContext:
 
     def span_text(self) -> str:
         """The plausible window on the trial clock, for messages."""
+        if not np.isfinite(self.window.lo_us) or not np.isfinite(self.window.hi_us):
+            return "any time"
         lo, hi = self.trial_time(np.array([self.window.lo_us, self.window.hi_us]))
         return f"{lo:.3f} .. {hi:.3f} s"
+
+    def trial_time_or_nan(self, t_us: float) -> float:
+        """One time (us since boot) on the trial clock, NaN when it is impossible."""
+        arr = np.array([t_us], dtype=np.float64)
+        return float(self.trial_time(arr)[0]) if self.keep_mask(arr)[0] else float("nan")
 
     def keep_mask(self, t_us: FloatArray) -> npt.NDArray[np.bool_]:
         """True for samples whose time is possible."""
@@ -202,8 +209,8 @@ class ULogContext:
             n_bad = int(bad.sum())
             shown = ", ".join(f"{x:.6g} s" for x in self.trial_time(t_us[bad][:3]))
             issues += (self.issue(
-                IssueKind.CLOCK, f"{topic}: {n_bad} of {t_us.size} samples have impossible "
-                f"times (e.g. {shown}; the log spans {self.span_text()}): left out",
+                IssueKind.CLOCK, f"{topic} ({kind.value}): {n_bad} of {t_us.size} samples "
+                f"have impossible times (e.g. {shown}; possible: {self.span_text()}): left out",
                 kind.value, n_bad),)
             keep = ~bad
             t_us = t_us[keep]
