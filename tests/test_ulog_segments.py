@@ -271,3 +271,18 @@ def test_commanded_duct_reading_zero_is_a_warning(tmp_path: Path) -> None:
     assert len(zero) == 1 and "ESC 5 (rpm5)" in zero[0].message
     assert "commanded up to" in zero[0].message
     assert "ducts_idle" not in data.info.details
+
+
+def test_a_latched_first_message_before_the_start_is_kept() -> None:
+    from ductam_logs.parsers.ulog.timecheck import impossible_times, time_window
+
+    start = 50_000_000.0
+    regular = start + np.arange(0, 60e6, 1e4)
+    window = time_window(int(start), [regular])
+    latched = np.array([2e6, start + 1e6, start + 2e6])  # first one: 48 s before the start
+    assert not impossible_times(latched, window).any()
+    late = np.array([start + 1e6, 2e6, start + 2e6])     # the same time later is impossible
+    np.testing.assert_array_equal(impossible_times(late, window), [False, True, False])
+    spike = start + np.array([1e6, 1.01e6, 30e6, 1.02e6, 1.03e6])  # inside the window
+    np.testing.assert_array_equal(impossible_times(spike, window),
+                                  [False, False, True, False, False])

@@ -9,7 +9,8 @@ The rule (see docs/ulog.md):
 
 * the log's span is robust: from the header's start time to the 99.9th percentile of every
   read timestamp; a sample more than ``max(10 s, 10 % of that span)`` before its start or after
-  its end is impossible;
+  its end is impossible, except a topic's first message dated between boot and the start (the
+  logger writes the last message of a rarely published topic when it subscribes);
 * a lone spike is impossible too: a sample more than ``max(1 s, 100 median steps)`` away from
   both neighbours while the neighbours are within that of each other (a time that jumps and
   comes back). Other backward steps are kept and sorted (``non_monotonic``).
@@ -61,6 +62,8 @@ def impossible_times(t_us: FloatArray, window: TimeWindow) -> npt.NDArray[np.boo
     """Which samples of one topic (``t_us`` in log order) have impossible times."""
     t = np.asarray(t_us, dtype=np.float64)
     bad = ~np.isfinite(t) | (t < window.lo_us) | (t > window.hi_us)
+    if t.size and 0.0 <= t[0] < window.lo_us:
+        bad[0] = False  # a topic's first message may be an old one, latched at subscription
     keep = np.flatnonzero(~bad)
     if keep.size >= 3:
         tk = t[keep]
