@@ -283,6 +283,11 @@ def test_a_latched_first_message_before_the_start_is_kept() -> None:
     assert not impossible_times(latched, window).any()
     late = np.array([start + 1e6, 2e6, start + 2e6])     # the same time later is impossible
     np.testing.assert_array_equal(impossible_times(late, window), [False, True, False])
-    spike = start + np.array([1e6, 1.01e6, 30e6, 1.02e6, 1.03e6])  # inside the window
-    np.testing.assert_array_equal(impossible_times(spike, window),
-                                  [False, False, True, False, False])
+    spike = start + 1e6 + np.arange(100) * 1e4
+    spike[40] = start + 30e6  # inside the window, but 29 s away from both neighbours
+    expected = np.zeros(100, dtype=bool)
+    expected[40] = True
+    np.testing.assert_array_equal(impossible_times(spike, window), expected)
+    step = start + 1e6 + np.arange(100) * 1e4
+    step[40:] += 20e6  # a jump that stays (a clock step) is not a spike
+    assert not impossible_times(step, window).any()
