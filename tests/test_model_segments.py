@@ -101,7 +101,9 @@ def test_parquet_round_trip_keeps_segments_and_parameters(tmp_path) -> None:
                            (ParameterChange("A", 1.0, 3),)),)
     trial = Trial(TrialMeta("t"), (SourceInfo("fcu", "f", "ulog"),), (), segments=seg,
                   parameters=params)
-    trial.to_parquet(str(tmp_path / "t"))
-    back = Trial.from_parquet(str(tmp_path / "t"))
+    from ductam_logs.model import read_parquet, write_parquet
+
+    write_parquet(trial, tmp_path / "t")
+    back = read_parquet(tmp_path / "t")
     assert back.segments == seg
     assert back.parameters == params
