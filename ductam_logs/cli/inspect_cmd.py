@@ -109,7 +109,7 @@ def _segments(trial: Trial, source: str) -> dict[str, Any]:
 
 
 #: ``SourceInfo.details`` keys that are facts worth a line (not warnings).
-_FACTS = ("ducts_idle",)
+_FACTS = ("ducts_idle", "bodies", "arming")
 
 
 def summarize(trial: Trial) -> list[dict[str, Any]]:
@@ -127,6 +127,8 @@ def summarize(trial: Trial) -> list[dict[str, Any]]:
             "parameters": _parameters(trial, info.id),
             "segments": _segments(trial, info.id),
             "info": [info.details[k] for k in _FACTS if k in info.details],
+            **({"bodies": json.loads(info.details["bodies_json"])}
+               if "bodies_json" in info.details else {}),
             "warnings": [
                 {"kind": i.kind.value, "stream": i.stream, "count": i.count,
                  "t_start_s": i.t_start_s, "duration_s": i.duration_s, "message": i.message}

@@ -31,6 +31,7 @@ from ductam_logs.errors import ParseError
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
 from ductam_logs.parsers.ros.bag_state import Conn, ReadState, wanted_topics
+from ductam_logs.parsers.ros.bodies import bodies_details
 from ductam_logs.parsers.ros.mcap_scan import (
     MCAP_MAGIC,
     McapScan,
@@ -100,8 +101,9 @@ class RosbagParser:
         info = SourceInfo(
             id=source_id, path=str(path), format=self.name, role=options.role,
             size_bytes=size, sha256=digest, clock=collected.clock,
-            details=MappingProxyType(_details(state, conns)))
-        return SourceData(info, collected.streams, tuple(issues))
+            details=MappingProxyType({**_details(state, conns), **bodies_details(
+                collected.bodies, collected.streams, collected.facts)}))
+        return SourceData(info, collected.streams, tuple(issues), segments=collected.segments)
 
 
 # ---------------------------------------------------------------------------- reading

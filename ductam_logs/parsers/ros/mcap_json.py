@@ -31,6 +31,7 @@ from typing import Any
 from ductam_logs.errors import ParseError
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, SourceInfo
 from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
+from ductam_logs.parsers.ros.bodies import bodies_details
 from ductam_logs.parsers.ros.mcap_scan import MCAP_MAGIC, damage_issues, mcap_profile, scan_mcap
 from ductam_logs.parsers.ros.messages import (
     BuildResult,
@@ -226,13 +227,14 @@ class McapJsonParser:
                                 for c in scan.channels),
             "messages_read": str(len(scan.messages)),
         }
+        details.update(bodies_details(collected.bodies, collected.streams, collected.facts))
         if times:
             details["duration_s"] = f"{(max(times) - min(times)) / 1e9:.3f}"
             details["start_time_ns"] = str(min(times))
         info = SourceInfo(id=source_id, path=str(path), format=self.name, role=options.role,
                           size_bytes=size, sha256=digest, clock=collected.clock,
                           details=MappingProxyType(details))
-        return SourceData(info, collected.streams, tuple(issues))
+        return SourceData(info, collected.streams, tuple(issues), segments=collected.segments)
 
 
 def _cdr_store(scan: Any) -> Any:

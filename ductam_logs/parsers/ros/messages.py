@@ -84,8 +84,9 @@ Row = tuple[str, int, tuple[Any, ...]]
 NAN = float("nan")
 
 #: What a spec's body is: a pose of a named body, an odometry (named body whose rows' group is
-#: its child frame), a TF child frame, the vehicle (onboard data), or a force sensor.
-Role = Literal["pose", "odom", "tf", "vehicle", "force"]
+#: its child frame), a TF child frame, the vehicle (onboard data), a force sensor, or a twist
+#: (the vehicle's when in a body frame or a flight controller's namespace, else its own body).
+Role = Literal["pose", "odom", "tf", "vehicle", "force", "twist"]
 
 
 @dataclass(frozen=True)
@@ -558,7 +559,7 @@ def _build_local_position(values: Sequence[tuple[Any, ...]], ctx: ConvertContext
 
 # --------------------------------------------------------------------------- events
 def _rows_state(msg: Any) -> Iterator[Row]:
-    yield "", _hdr(msg), (str(msg.mode), bool(msg.armed))
+    yield "", _hdr(msg), (str(msg.mode), bool(msg.armed), bool(msg.connected))
 
 
 def _build_state(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
@@ -567,11 +568,12 @@ def _build_state(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: 
     texts: list[str] = []
     prev_mode: str | None = None
     prev_armed: bool | None = None
-    for i, (mode, armed) in enumerate(values):
+    for i, (mode, armed, *_) in enumerate(values):
         if mode != prev_mode:
-            idx.append(i)
-            kinds.append("flight_mode")
-            texts.append(mode)
+            if mode:  # mavros sends "" before the FCU is connected
+                idx.append(i)
+                kinds.append("flight_mode")
+                texts.append(mode)
             prev_mode = mode
         if armed != prev_armed:
             if prev_armed is not None or armed:
@@ -587,6 +589,63 @@ def _build_state(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: 
     return BuildResult((part,))
 
 
+#: PX4 ``vehicle_status.arming_state`` ARMED (the same in every PX4 version).
+PX4_ARMED = 2
+#: PX4 ``vehicle_status.latest_disarming_reason`` values (``ARM_DISARM_REASON_*``).
+PX4_DISARM_REASONS = {
+    0: "transition to standby", 1: "stick gesture", 2: "RC switch", 3: "internal command",
+    4: "external command", 5: "mission start", 6: "safety button", 7: "auto disarm on land",
+    8: "auto disarm preflight", 9: "kill switch", 10: "lockdown", 11: "failure detector",
+    12: "shutdown", 13: "unit test",
+}
+
+
+def _rows_vehicle_status(msg: Any) -> Iterator[Row]:
+    yield "", -1, (int(msg.nav_state), int(msg.arming_state) == PX4_ARMED,
+                   int(msg.latest_disarming_reason), bool(msg.failsafe))
+
+
+def _build_vehicle_status(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+                          topic: str) -> BuildResult:
+    from ductam_logs.model.segments import NAV_STATE_NAMES
+
+    state = [(NAV_STATE_NAMES.get(int(v[0]), f"nav_state {int(v[0])}"), bool(v[1]))
+             for v in values]
+    return _build_state(state, ctx, topic)
+
+
+def _rows_land_detected(msg: Any) -> Iterator[Row]:
+    yield "", -1, (bool(msg.landed),)
+
+
+def _build_nothing(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+                   topic: str) -> BuildResult:
+    """Topics read for flight segments only (no stream)."""
+    return BuildResult(())
+
+
+def build_pose_reference(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+                         topic: str) -> BuildResult:
+    """A pose setpoint (mavros ``setpoint_position/local``, PoseStamped, ENU) -> reference:
+    x, y, z and the yaw of the orientation (NaN when the quaternion is zero: not given)."""
+    a = _arr(values)
+    n = len(a)
+    q = a[:, 3:7].copy()
+    given = np.linalg.norm(q, axis=1) > 1e-9
+    yaw = np.full(n, np.nan)
+    if given.any():
+        yaw[given] = euler_zyx_from_quat(normalize_quat(q[given]))[:, 2]
+    nan = np.full(n, np.nan)
+    cols: dict[str, npt.ArrayLike] = {
+        "x": a[:, 0], "y": a[:, 1], "z": a[:, 2], "vx": nan, "vy": nan, "vz": nan,
+        "ax": nan, "ay": nan, "az": nan, "yaw": yaw, "yaw_rate": nan}
+    notes = () if given.all() else (
+        f"{topic}: {int(n - given.sum())} of {n} pose setpoints have a zero quaternion: "
+        "yaw not given (NaN)",)
+    return BuildResult((PartData(StreamKind.REFERENCE, _frame(StreamKind.REFERENCE, n, cols)),),
+                       notes)
+
+
 # --------------------------------------------------------------------------- registry
 def _spec(typename: str, role: Role, rows: RowsFn, build: BuildFn) -> MessageSpec:
     return MessageSpec(typename, role, rows, build)
@@ -599,7 +658,7 @@ SPECS: dict[str, MessageSpec] = {s.typename: s for s in (
     _spec("tf2_msgs/msg/TFMessage", "tf", _rows_tf, build_pose),
     _spec("nav_msgs/msg/Odometry", "odom", _rows_odometry, _build_odometry),
     _spec("sensor_msgs/msg/Imu", "vehicle", _rows_imu, _build_imu),
-    _spec("geometry_msgs/msg/TwistStamped", "vehicle", _rows_twist, _build_twist),
+    _spec("geometry_msgs/msg/TwistStamped", "twist", _rows_twist, _build_twist),
     _spec("geometry_msgs/msg/WrenchStamped", "force", _rows_wrench, _build_wrench),
     _spec("mavros_msgs/msg/ESCStatus", "vehicle", _rows_mavros_esc, _build_rpm),
     _spec("mavros_msgs/msg/ESCTelemetry", "vehicle", _rows_mavros_esc_telemetry, _build_rpm),
@@ -623,6 +682,8 @@ SPECS: dict[str, MessageSpec] = {s.typename: s for s in (
     _spec("px4_msgs/msg/ActuatorOutputs", "vehicle", _rows_actuator_outputs,
           _build_actuator_outputs),
     _spec("px4_msgs/msg/EscStatus", "vehicle", _rows_px4_esc, _build_px4_rpm),
+    _spec("px4_msgs/msg/VehicleStatus", "vehicle", _rows_vehicle_status, _build_vehicle_status),
+    _spec("px4_msgs/msg/VehicleLandDetected", "vehicle", _rows_land_detected, _build_nothing),
 )}
 
 
@@ -654,7 +715,8 @@ def spec_for(typename: str) -> MessageSpec | None:
 GENERIC_SEGMENTS = frozenset({
     "pose", "poses", "pose_stamped", "odom", "odometry", "data", "wrench", "status", "state",
     "twist", "velocity", "imu", "transform", "tf", "out", "in", "local", "raw", "filtered",
-    "vrpn_client_node", "mocap", "vicon", "optitrack", "natnet",
+    "vrpn_client_node", "vrpn_client", "mocap", "vicon", "optitrack", "natnet",
+    "estimated_odometry", "estimated_transform", "raw_transform",
 })
 
 

@@ -40,13 +40,26 @@ import numpy.typing as npt
 
 from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.segments import FlightSegments
 from ductam_logs.model.trial import VEHICLE, Clock, DataQualityIssue, IssueKind, Stream
 from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.parsers.ros.bodies import (
+    BodyChoice,
+    BodyClass,
+    fc_namespace,
+    is_mocap_topic,
+    is_pose_setpoint,
+    other_body_name,
+    stream_rank,
+)
 from ductam_logs.parsers.ros.messages import (
     ConvertContext,
     MessageSpec,
+    base_type,
+    build_pose_reference,
     topic_body_name,
 )
+from ductam_logs.parsers.ros.ros_segments import SEGMENT_TYPES, StatusRows, segments_from_status
 
 __all__ = ["HEADER_CLOCK", "LOG_CLOCK", "CollectedStreams", "TopicCollector", "context_for"]
 
@@ -54,6 +67,9 @@ HEADER_CLOCK = "ros_header_stamp_ns"
 LOG_CLOCK = "ros_log_time_ns"
 #: Mocap subject names that are this project's vehicle when ``bodies`` does not say otherwise.
 VEHICLE_SUBJECTS = frozenset({"ductam"})
+#: A header stamp further than this from its log time (after the source's median shift) is
+#: stale (a latched message re-sent at subscription): the log time is used instead, s.
+STALE_S = 10.0
 
 
 def context_for(options: ParseOptions) -> ConvertContext:
@@ -88,6 +104,9 @@ class CollectedStreams:
     issues: tuple[DataQualityIssue, ...]
     clock: Clock
     messages_read: Mapping[str, int]
+    bodies: tuple[BodyChoice, ...] = ()
+    segments: FlightSegments = field(default_factory=FlightSegments)
+    facts: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +201,8 @@ class TopicCollector:
                 if named_frames and entry.spec.role == "tf" and group not in named_frames:
                     continue
                 pending.extend(self._build(entry, group, g, issues))
-        pending.sort(key=lambda p: _ROLE_RANK.get(p.role, 3))  # stable: poses first
+        choices = self._body_names(pending)
+        pending.sort(key=lambda p: stream_rank(p.role, p.topic))  # stable
         use_header, shift = self._log_to_header_shift(pending)
         notes, fallback = (_clock_notes(pending) if self._options.use_header_stamp
                            else ([], 0))
@@ -196,8 +216,9 @@ class TopicCollector:
                 + "; ".join(notes), count=fallback))
         times = [np.where(p.header > 0, p.header, p.log + shift) if use_header else p.log
                  for p in pending]
+        if use_header:
+            issues.extend(self._stale_stamps(pending, times, shift))
         src_clock = HEADER_CLOCK if use_header else LOG_CLOCK
-        names = self._body_names(pending)
         first = min((int(ns.min()) for ns in times if ns.size), default=0)
         offset = self._options.clock_offset_s
         base_s = (first / 1e9 + offset) if offset is not None else 0.0
@@ -217,10 +238,55 @@ class TopicCollector:
                     stream=p.kind.value, count=back))
             data = data.copy()
             data["t"] = t
-            streams.append(Stream(p.kind, names[(p.role, p.name, p.topic)], data, self._source,
-                                  topic=p.topic, clock=clock))
+            streams.append(Stream(p.kind, choices[(p.role, p.name, p.topic)].body, data,
+                                  self._source, topic=p.topic, clock=clock))
+        status = [StatusRows(e.topic, e.msgtype, self._row_times(e.groups[""], use_header, shift,
+                                                                 first, base_s),
+                             e.groups[""].values)
+                  for e in self._topics.values()
+                  if "" in e.groups and base_type(e.spec.typename) in SEGMENT_TYPES]
+        seg = segments_from_status(status, self._source)
         read = {e.topic: e.messages for e in self._topics.values()}
-        return CollectedStreams(tuple(streams), tuple(issues), clock, read)
+        return CollectedStreams(tuple(streams), tuple(issues), clock, read,
+                                tuple(dict.fromkeys(choices.values())), seg.segments, seg.facts)
+
+    @staticmethod
+    def _row_times(g: _Group, use_header: bool, shift: int, first: int,
+                   base_s: float) -> npt.NDArray[np.float64]:
+        """Trial times (s) of every row of a group, by the rules of :meth:`finish`."""
+        header = np.asarray(g.header_ns, dtype=np.int64)
+        log = np.asarray(g.log_ns, dtype=np.int64)
+        if use_header:
+            ns = np.where(header > 0, header, log + shift)
+            stale = (header > 0) & (np.abs(header - (log + shift)) > STALE_S * 1e9)
+            ns = np.where(stale, log + shift, ns)
+        else:
+            ns = log
+        return np.asarray((ns - first).astype(np.float64) / 1e9 + base_s)
+
+    def _stale_stamps(self, pending: Sequence[_Pending], times: list[npt.NDArray[np.int64]],
+                      shift: int) -> list[DataQualityIssue]:
+        """Rows stamped more than :data:`STALE_S` from their log time (after the source's
+        median shift): latched messages re-sent to the recorder (``/tf_static``, a mavros
+        ``state`` from before the recording) or bad stamps. They take their (shifted) log time,
+        in place in ``times``; one CLOCK issue says for which topics and by how much."""
+        said: dict[str, tuple[int, float]] = {}
+        for i, p in enumerate(pending):
+            stale = (p.header > 0) & (np.abs(p.header - (p.log + shift)) > STALE_S * 1e9)
+            if not stale.any():
+                continue
+            times[i] = np.where(stale, p.log + shift, times[i])
+            worst = float(np.max(np.abs(p.header[stale] - (p.log[stale] + shift)))) / 1e9
+            n, w = said.get(p.topic, (0, 0.0))
+            said[p.topic] = (max(n, int(stale.sum())), max(w, worst))
+        if not said:
+            return []
+        listing = "; ".join(f"{t}: {n} (up to {w:.0f} s)" for t, (n, w) in said.items())
+        return [DataQualityIssue(
+            IssueKind.CLOCK, self._source,
+            f"messages stamped more than {STALE_S:g} s away from when they were recorded "
+            f"(latched, or a stale stamp) are placed at their log time: {listing}",
+            count=sum(n for n, _ in said.values()))]
 
     def _named_tf_frames(self) -> frozenset[str]:
         """TF child frames that ``bodies`` names (then the other frames are left out)."""
@@ -239,8 +305,11 @@ class TopicCollector:
 
     def _build(self, entry: _Topic, group: str, g: _Group,
                issues: list[DataQualityIssue]) -> list[_Pending]:
+        build = entry.spec.build
+        if entry.spec.role == "pose" and is_pose_setpoint(entry.topic):
+            build = build_pose_reference
         try:
-            result = entry.spec.build(g.values, self._ctx, entry.topic)
+            result = build(g.values, self._ctx, entry.topic)
         except (ValueError, TypeError, IndexError) as err:  # rows of unexpected shape
             label = entry.topic + (f" [{group}]" if group else "")
             issues.append(DataQualityIssue(
@@ -265,38 +334,78 @@ class TopicCollector:
                                 log if idx is None else log[idx], part.data))
         return out
 
-    def _body_names(self, pending: Sequence[_Pending]) -> dict[tuple[str, str, str], str]:
+    def _body_names(self, pending: Sequence[_Pending]) -> dict[tuple[str, str, str], BodyChoice]:
+        """The body of each pending stream by the rule of :mod:`ductam_logs.parsers.ros.bodies`."""
         bodies = self._options.bodies
-        names: dict[tuple[str, str, str], str] = {}
-        explicit: set[tuple[str, str, str]] = set()
+        out: dict[tuple[str, str, str], BodyChoice] = {}
+        named: list[tuple[str, str, str]] = []
+        fc_names = {found[0].lower(): f"{found[0]} ({found[1]})" for p in pending
+                    if (found := fc_namespace(p.topic)) and found[0]}
         for p in pending:
             key = (p.role, p.name, p.topic)
-            if p.role == "vehicle":
-                names[key] = bodies.get(p.topic, VEHICLE)
+            if key in out:
                 continue
             keys = (p.topic, p.frame, p.name) if p.frame and p.role in ("odom", "tf") \
                 else (p.topic, p.name)
-            for source_name in keys:
-                if source_name in bodies:
-                    names[key] = bodies[source_name]
-                    explicit.add(key)
-                    break
+            mapped = next((bodies[k] for k in keys if k in bodies), None)
+            if mapped is not None:
+                out[key] = BodyChoice(p.topic, p.frame, mapped, _class_of(mapped, p),
+                                      "named in bodies (manifest)")
+                continue
+            fc = fc_namespace(p.topic)
+            if fc is not None:
+                out[key] = BodyChoice(p.topic, p.frame, VEHICLE, BodyClass.VEHICLE,
+                                      f"in the {fc[1]} namespace")
+            elif p.role == "vehicle":
+                out[key] = BodyChoice(p.topic, p.frame, VEHICLE, BodyClass.VEHICLE,
+                                      "onboard message type")
+            elif p.role == "twist":
+                if p.kind is StreamKind.ANGULAR_VELOCITY:
+                    out[key] = BodyChoice(p.topic, p.frame, VEHICLE, BodyClass.VEHICLE,
+                                          "body-frame twist")
+                else:
+                    out[key] = BodyChoice(
+                        p.topic, p.frame, other_body_name(p.topic), BodyClass.OTHER,
+                        "a twist in no body frame, outside a flight controller's namespace")
             else:
-                names[key] = p.name
+                out[key] = BodyChoice(p.topic, p.frame, p.name, _class_of(p.name, p),
+                                      "named from the topic" if p.role != "tf"
+                                      else "TF child frame")
+                if p.role in ("pose", "odom", "tf"):
+                    named.append(key)
         maps_vehicle = VEHICLE in set(bodies.values())
-        pose_keys = [k for k in names if k[0] in _POSE_ROLES and k not in explicit]
-        for k in pose_keys:
-            if names[k].lower() in VEHICLE_SUBJECTS:
-                names[k] = VEHICLE
+        for k in named:
+            c = out[k]
+            if c.body.lower() in VEHICLE_SUBJECTS:
+                out[k] = BodyChoice(c.topic, c.frame, VEHICLE, BodyClass.VEHICLE,
+                                    f"mocap subject {c.body!r} (this project's vehicle)")
+                maps_vehicle = True
+            elif c.body.lower() in fc_names:
+                out[k] = BodyChoice(c.topic, c.frame, VEHICLE, BodyClass.VEHICLE,
+                                    f"{c.body!r} is named like the flight controller's "
+                                    f"namespace {fc_names[c.body.lower()]}")
                 maps_vehicle = True
         if not maps_vehicle and not self._options.topics and not bodies:
-            distinct = {names[k] for k in names if k[0] in _POSE_ROLES}
+            distinct = {out[k].body for k in named}
             if len(distinct) == 1:
                 only = distinct.pop()
-                for k in pose_keys:
-                    if names[k] == only:
-                        names[k] = VEHICLE
-        return names
+                for k in named:
+                    c = out[k]
+                    out[k] = BodyChoice(c.topic, c.frame, VEHICLE, BodyClass.VEHICLE,
+                                        f"the only pose body ({only!r}) of a bare file")
+        return out
+
+
+def _class_of(body: str, p: _Pending) -> BodyClass:
+    if body == VEHICLE:
+        return BodyClass.VEHICLE
+    if p.role == "force":
+        return BodyClass.FORCE
+    if is_mocap_topic(p.topic):
+        return BodyClass.MOCAP
+    if p.role == "tf":
+        return BodyClass.FRAME
+    return BodyClass.OTHER if p.role == "twist" else BodyClass.POSE
 
 
 def _clock_notes(pending: Sequence[_Pending]) -> tuple[list[str], int]:
@@ -316,9 +425,3 @@ def _clock_notes(pending: Sequence[_Pending]) -> tuple[list[str], int]:
         if parts:
             notes.append(f"{topic}: {', '.join(parts)}")
     return notes, sum(a + b for a, b in seen.values())
-
-
-#: Stream order of a source: poses of named bodies (mocap) before onboard estimates, so the
-#: first attitude / position of the vehicle is the mocap's when a bag has both.
-_ROLE_RANK = {"pose": 0, "odom": 0, "tf": 1, "force": 2, "vehicle": 3}
-_POSE_ROLES = ("pose", "odom", "tf")
