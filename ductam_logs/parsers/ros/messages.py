@@ -60,6 +60,7 @@ from ductam_logs.model.frames import (
     FrameConversion,
     attitude_columns,
     conversion_for,
+    euler_zyx_from_quat,
     matrix_from_quat,
     normalize_quat,
 )
