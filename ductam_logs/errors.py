@@ -9,6 +9,7 @@ attributes and message (errors cross process pools and Dask workers).
 
 from __future__ import annotations
 
+import re
 from os import PathLike
 
 __all__ = [
@@ -21,6 +22,8 @@ __all__ = [
     "ReportError",
     "SimError",
     "UsageError",
+    "excerpt",
+    "terminal_text",
 ]
 
 
@@ -79,3 +82,28 @@ class CheckFailedError(DuctamError):
     """One or more paper claims did not reproduce (exit code 1)."""
 
     exit_code = 1
+
+
+#: C0 and C1 control characters and DEL (ANSI/OSC escapes start with ESC or a C1 code).
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def terminal_text(value: object) -> str:
+    """``str(value)`` safe to print on a terminal as one line.
+
+    Control characters (the ESC of ANSI/OSC sequences, NUL, CR, LF, tab, C1 codes) become their
+    Python escapes (``\\x1b``, ``\\n``), so a hostile trial name or path can neither move the
+    cursor, retitle the terminal nor split an ``error: PATH: reason`` line in two.
+    """
+    return _CONTROL.sub(lambda m: m.group(0).encode("unicode_escape").decode("ascii"),
+                        str(value))
+
+
+def excerpt(value: object, limit: int = 40) -> str:
+    """A short escaped excerpt of file content for a message (at most ``limit`` characters).
+
+    The rule for quoting a file that failed to parse: never more than this, control
+    characters escaped, the rest cut and marked with an ellipsis.
+    """
+    text = terminal_text(value)
+    return text if len(text) <= limit else text[: limit - 1] + "\u2026"

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ductam_logs.errors import terminal_text
+
 EXAMPLES = """\
 examples:
   ductam-report campaign lab/2026-12-14/ --out reports/
@@ -67,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     if result.errors:
         for o in result.outcomes:
             if not o.ok:
-                print(f"error: {o.path}: {o.error}", file=sys.stderr)
+                print(f"error: {terminal_text(o.path)}: {terminal_text(o.error)}",
+                      file=sys.stderr)
         return 2
     return 1 if result.failed_claims else 0

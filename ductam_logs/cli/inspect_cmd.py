@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ductam_logs.errors import DuctamError
+from ductam_logs.errors import DuctamError, terminal_text
 
 if TYPE_CHECKING:  # the model pulls in numpy, pandas and scipy: only when the command runs
     from ductam_logs.model.trial import Stream, Trial
@@ -151,25 +151,33 @@ def _rate_text(s: dict[str, Any]) -> str:
     return text
 
 
-def _print_segments(src: dict[str, Any]) -> None:
+def _segment_lines(src: dict[str, Any]) -> list[str]:
     seg = src["segments"]
+    out: list[str] = []
     by_kind: dict[str, list[str]] = {}
     for i in seg["intervals"]:
         by_kind.setdefault(i["kind"], []).append(
             f"{i['value']} {i['t_start_s']:.2f} .. {i['t_end_s']:.2f}")
     for kind, parts in by_kind.items():
         shown = ", ".join(parts[:6]) + (f", ... ({len(parts)} in all)" if len(parts) > 6 else "")
-        print(f"  {kind}: {shown} s")
+        out.append(f"  {kind}: {shown} s")
     for a in seg["aborts"]:
-        print(f"  abort: {a['kind']} at {a['t_s']:.3f} s ({a['reason']}; {a['topic']})")
+        out.append(f"  abort: {a['kind']} at {a['t_s']:.3f} s ({a['reason']}; {a['topic']})")
+    return out
 
 
 def _print_text(sources: list[dict[str, Any]]) -> None:
+    for line in _text_lines(sources):
+        print(terminal_text(line))
+
+
+def _text_lines(sources: list[dict[str, Any]]) -> list[str]:
+    lines: list[str] = []
     for src in sources:
-        print(f"{src['path']}  [{src['format']}]  clock {src['clock']['source_clock']} "
-              f"offset {src['clock']['offset_s']:+.6f} s")
+        lines.append(f"{src['path']}  [{src['format']}]  clock {src['clock']['source_clock']} "
+                     f"offset {src['clock']['offset_s']:+.6f} s")
         if not src["streams"]:
-            print("  (no streams)")
+            lines.append("  (no streams)")
         seen = [(s["name"], s["body"]) for s in src["streams"]]
         for s in src["streams"]:
             # two streams of one kind and body (/odom and /tf, Motive's two marker sets): the
@@ -177,10 +185,10 @@ def _print_text(sources: list[dict[str, Any]]) -> None:
             twice = seen.count((s["name"], s["body"])) > 1
             inner = ", ".join(x for x in (s["body"], s["topic"] if twice else "") if x)
             label = s["name"] + (f" ({inner})" if inner else "")
-            print(f"  {label:<36} {s['samples']:>8} samples  "
-                  f"{_fmt(s['t_start_s'])} .. {_fmt(s['t_end_s'])} s  "
-                  f"{_rate_text(s):>7} Hz  {s['topic']}")
-        _print_segments(src)
+            lines.append(f"  {label:<36} {s['samples']:>8} samples  "
+                         f"{_fmt(s['t_start_s'])} .. {_fmt(s['t_end_s'])} s  "
+                         f"{_rate_text(s):>7} Hz  {s['topic']}")
+        lines.extend(_segment_lines(src))
         params = src["parameters"]
         if params:
             changed = ", ".join(f"{c['name']}={c['value']} at "
@@ -189,13 +197,14 @@ def _print_text(sources: list[dict[str, Any]]) -> None:
                                 for c in params["changed"][:8])
             default = (f"{len(params['non_default'])} differ from their logged default"
                        if params["defaults_logged"] else "no defaults logged")
-            print(f"  parameters: {params['count']} ({default}); "
-                  f"{len(params['changed'])} changed during the log" + (f" ({changed})"
-                                                                       if changed else ""))
+            lines.append(f"  parameters: {params['count']} ({default}); "
+                         f"{len(params['changed'])} changed during the log"
+                         + (f" ({changed})" if changed else ""))
         for fact in src["info"]:
-            print(f"  info: {fact}")
+            lines.append(f"  info: {fact}")
         for w in src["warnings"]:
-            print(f"  warning: {w['kind']}: {w['message']}")
+            lines.append(f"  warning: {w['kind']}: {w['message']}")
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -207,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             trial = load(Path(raw), format=args.fmt)
         except DuctamError as err:
-            print(f"error: {err}", file=sys.stderr)
+            print(f"error: {terminal_text(err)}", file=sys.stderr)
             failed += 1
             continue
         sources.extend(summarize(trial))

@@ -2,8 +2,10 @@
 
 Each subcommand lives in its own module of this package and provides ``add_parser(subparsers)``
 (which registers its arguments and sets ``func``) and the function it sets, ``run(args) -> int``.
-Known errors (:class:`~ductam_logs.errors.DuctamError`) become one line ``error: WHERE: reason``
-on stderr and their exit code (2 bad input, 1 check failed); unknown ones show a traceback.
+Known errors (:class:`~ductam_logs.errors.DuctamError`) and operating-system errors on the
+files a command reads or writes (:class:`OSError`, exit 2) become one line ``error: WHERE: reason``
+on stderr (control characters escaped) and their exit code (2 bad input, 1 check failed);
+unknown ones show a traceback.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from ductam_logs import __version__
-from ductam_logs.errors import DuctamError
+from ductam_logs.errors import DuctamError, terminal_text
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ("inspect", "simulate", "calibrate", "metrics", "check", "report", "campaign",
@@ -47,8 +49,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except DuctamError as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {terminal_text(err)}", file=sys.stderr)
         return err.exit_code
+    except OSError as err:
+        # an output or input the command could not create / open (read-only or full disk,
+        # a file where a directory should be): one line, exit 2, no traceback
+        where = err.filename if err.filename is not None else "output"
+        print(f"error: {terminal_text(where)}: {terminal_text(err.strerror or err)}",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130

@@ -10,6 +10,8 @@ if TYPE_CHECKING:
     from ductam_logs.metrics.summary import MetricOptions
     from ductam_logs.model.trial import Trial
 
+from ductam_logs.errors import terminal_text
+
 EXAMPLES = """\
 examples:
   ductam-report metrics trials/figure8-duct-s0
@@ -95,5 +97,6 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"schema": SCHEMA, "trials": entries}, indent=1, allow_nan=False))
     else:
-        print("\n\n".join(_text(e) for e in entries))
+        text = "\n\n".join(_text(e) for e in entries)
+        print("\n".join(terminal_text(line) for line in text.split("\n")))
     return 0

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ductam_logs.errors import UsageError
+from ductam_logs.errors import UsageError, terminal_text
 
 EXAMPLES = """\
 examples:
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         bar.step("comparison", "ok")
     bar.close()
     for path in written:
-        print(path)
+        print(terminal_text(path))
     failed_claims = sum(d.report.verdicts[1] for d in done)
     if failed_claims:
         print(f"{failed_claims} paper claim(s) failed; see the reports", file=sys.stderr)

@@ -11,16 +11,19 @@ import html
 import re
 from pathlib import Path
 
-from ductam_logs.errors import ReportError
+from ductam_logs.errors import ReportError, excerpt, terminal_text
 
-__all__ = ["esc", "inside", "mpl_text", "safe_name"]
+__all__ = ["esc", "excerpt", "inside", "mpl_text", "safe_name", "terminal_text"]
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+#: Control characters other than tab / LF / CR: never put into a page (NUL, ESC, C1 codes).
+_HTML_CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
 
 
 def esc(value: object) -> str:
     """``str(value)`` escaped for HTML text and double- or single-quoted attributes."""
-    return html.escape(str(value), quote=True)
+    text = _HTML_CONTROL.sub(lambda m: f"\\x{ord(m.group(0)):02x}", str(value))
+    return html.escape(text, quote=True)
 
 
 def mpl_text(value: object, limit: int = 80) -> str:

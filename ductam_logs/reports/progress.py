@@ -10,6 +10,8 @@ import sys
 import time
 from typing import TextIO
 
+from ductam_logs.errors import terminal_text
+
 __all__ = ["Progress"]
 
 
@@ -48,9 +50,10 @@ class Progress:
             return
         self._clear_bar()
         width = len(str(self.total))
-        self.stream.write(f"[{self.done:>{width}}/{self.total}] {name} {status}\n")
+        self.stream.write(f"[{self.done:>{width}}/{self.total}] {terminal_text(name)} "
+                          f"{terminal_text(status)}\n")
         if self.verbose and detail:
-            self.stream.write(f"    {detail}\n")
+            self.stream.write(f"    {terminal_text(detail)}\n")
         if self._tty and self.done < self.total:
             frac = self.done / self.total if self.total else 1.0
             filled = round(30 * frac)
@@ -65,7 +68,7 @@ class Progress:
         if self.quiet:
             return
         self._clear_bar()
-        self.stream.write(text + "\n")
+        self.stream.write(terminal_text(text) + "\n")
         self.stream.flush()
 
     def close(self) -> None:
