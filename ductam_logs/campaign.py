@@ -202,9 +202,47 @@ def _sniffs(path: Path) -> bool:
     return True
 
 
+def _walk(root: Path) -> Iterator[tuple[Path, list[str], list[str]]]:
+    """Top-down ``(directory, subdirectories, files)`` like :func:`os.walk`, without recursion.
+
+    ``os.walk`` and ``Path.rglob`` recurse in Python 3.11 and raise RecursionError on a tree
+    about 1000 levels deep; this walks with an explicit stack, so depth costs only memory. The
+    caller may prune ``subdirectories`` in place. Symbolic links to directories are not followed
+    (no loops); only regular files are listed (a FIFO or device would block or never end).
+    """
+    stack = [root]
+    while stack:
+        here = stack.pop()
+        dirs: list[str] = []
+        files: list[str] = []
+        try:
+            with os.scandir(here) as it:
+                for entry in it:
+                    try:
+                        if entry.is_dir(follow_symlinks=False):
+                            dirs.append(entry.name)
+                        elif entry.is_file():
+                            files.append(entry.name)
+                    except OSError:
+                        continue
+        except OSError:
+            continue
+        yield here, dirs, files
+        stack.extend(here / d for d in sorted(dirs, reverse=True))
+
+
+def _inode(path: Path) -> tuple[int, int] | None:
+    """(device, inode) of a directory: one ``stat`` (``resolve`` costs one per path component)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino
+
+
 def _files_under(directory: Path) -> tuple[Path, ...]:
-    return tuple(sorted(p for p in directory.rglob("*") if p.is_file()
-                        and not p.name.startswith(".")))
+    return tuple(sorted(here / f for here, dirs, files in _walk(directory) for f in files
+                        if not f.startswith(".")))
 
 
 def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
@@ -219,11 +257,10 @@ def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
     """
     if not root.is_dir():
         raise UsageError(root, "campaign input is not a directory")
-    skip = {p.resolve() for p in exclude}
+    skip = {_inode(p) for p in exclude} - {None}
     found: list[tuple[Path, tuple[Path, ...]]] = []
-    for current, dirs, files in os.walk(root):
-        here = Path(current)
-        if here.resolve() in skip:
+    for here, dirs, files in _walk(root):
+        if skip and _inode(here) in skip:
             dirs[:] = []
             continue
         dirs[:] = sorted(d for d in dirs if not d.startswith("."))

@@ -11,7 +11,7 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.segments import merge_segments
 from ductam_logs.model.trial import Mode, SourceData, Trial, TrialMeta
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.registry import detect, get_parser
+from ductam_logs.parsers.registry import check_readable, detect, get_parser
 
 __all__ = ["find_manifest", "load", "load_source", "mode_from_events"]
 
@@ -30,6 +30,7 @@ def load_source(path: Path, options: ParseOptions | None = None,
     """Parse one file (or bag directory) with the named or detected parser."""
     if not path.exists():
         raise ParseError(path, "no such file or directory")
+    check_readable(path)
     if not format and path.is_dir() and not any(p.is_file() for p in path.rglob("*")):
         raise ParseError(path, f"no log files in {path}")
     parser = get_parser(format) if format else detect(path)

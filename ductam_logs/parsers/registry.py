@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
@@ -16,7 +17,7 @@ from ductam_logs.parsers.ros.bag import RosbagParser
 from ductam_logs.parsers.ros.mcap_json import McapJsonParser
 from ductam_logs.parsers.ulog.parser import ULogParser
 
-__all__ = ["PARSERS", "detect", "get_parser"]
+__all__ = ["PARSERS", "check_readable", "detect", "get_parser"]
 
 
 def _registry(*parsers: Parser) -> Mapping[str, Parser]:
@@ -42,14 +43,35 @@ def get_parser(name: str) -> Parser:
         raise ParseError(name, f"unknown format; known: {', '.join(PARSERS)}") from err
 
 
+def check_readable(path: Path) -> None:
+    """Refuse what is not a regular file or a directory before anything opens it.
+
+    A FIFO blocks the reader forever, a socket cannot be read, ``/dev/zero`` never ends: none
+    is a log. Symbolic links are followed (their target is checked).
+
+    Raises:
+        ParseError: the path does not exist or is a FIFO, socket or device.
+    """
+    try:
+        mode = path.stat().st_mode
+    except OSError as err:
+        if isinstance(err, FileNotFoundError):
+            raise ParseError(path, "no such file or directory") from err
+        raise ParseError(path, f"cannot read: {err.strerror or err}") from err
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+                else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "special")
+        raise ParseError(path, f"is {kind}, not a regular file or directory; not read")
+
+
 def detect(path: Path) -> Parser:
     """The parser whose ``sniff`` accepts ``path``.
 
     Raises:
-        ParseError: the path does not exist, is empty, or no parser recognises it.
+        ParseError: the path does not exist, is not a regular file or directory, is empty, or
+            no parser recognises it.
     """
-    if not path.exists():
-        raise ParseError(path, "no such file or directory")
+    check_readable(path)
     if path.is_file() and path.stat().st_size == 0:
         raise ParseError(path, "file is empty")
     for parser in PARSERS.values():
