@@ -5,6 +5,10 @@ renamed onto the target with :func:`os.replace`, so a reader (a browser, the nex
 loader) sees the old file or the complete new one, never half of one. On any failure, the
 temporary file (or directory) is removed and the target is left untouched.
 
+Temporary names are ``.NAME.HOST-PID.RANDOM.tmp`` (:func:`temp_prefix`), so a later run can tell
+the leftovers of a killed process (its PID gone on this host) from a live writer's and remove
+them (``campaign.remove_stale_temp_files``); a normal failure removes its own temporary at once.
+
 The error raised for an ``OSError`` is the caller's choice (the simulator passes ``SimError``);
 the default is :class:`~ductam_logs.errors.OutputError`. Exceptions other than ``OSError`` (a bug
 in a write callback) propagate unchanged after the clean-up.
@@ -15,16 +19,29 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import socket
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from ductam_logs.errors import DuctamError, OutputError
 
-__all__ = ["atomic_dir", "atomic_path", "write_atomic", "write_bytes_atomic", "write_text_atomic"]
+__all__ = ["atomic_dir", "atomic_path", "temp_host", "temp_prefix", "write_atomic",
+           "write_bytes_atomic", "write_text_atomic"]
 
 #: Mode of written files: ``mkstemp`` makes 0600 files; outputs are meant to be shared.
 FILE_MODE = 0o644
+
+
+def temp_host() -> str:
+    """This host's name as it appears in temporary file names (letters, digits, ``_``)."""
+    return "".join(c if c.isascii() and c.isalnum() else "_" for c in socket.gethostname()
+                   ) or "host"
+
+
+def temp_prefix(name: str) -> str:
+    """Prefix of the temporary file or directory for output ``name``: ``.NAME.HOST-PID.``."""
+    return f".{name}.{temp_host()}-{os.getpid()}."
 
 
 def _fsync(path: Path) -> None:
@@ -52,7 +69,7 @@ def atomic_path(target: str | os.PathLike[str],
     target = Path(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
+        fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=temp_prefix(target.name),
                                         suffix=".tmp")
         os.close(fd)
     except OSError as err:
@@ -83,7 +100,8 @@ def atomic_dir(target: str | os.PathLike[str],
     target = Path(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
+        tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=temp_prefix(target.name),
+                                    suffix=".tmp"))
     except OSError as err:
         raise error(target, f"cannot create output: {_reason(err)}") from err
     try:

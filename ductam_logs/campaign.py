@@ -29,16 +29,18 @@ import hashlib
 import json
 import math
 import os
+import re
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ductam_logs import __version__
-from ductam_logs.atomic import write_text_atomic
+from ductam_logs.atomic import temp_host, write_text_atomic
 from ductam_logs.errors import DuctamError, ReportError, UsageError
 from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
@@ -415,6 +417,77 @@ def _warm_imports() -> None:
     import ductam_logs.reports.html  # noqa: F401
 
 
+#: How long connecting to a Dask scheduler may take (connect, then its first handshake), s.
+SCHEDULER_TIMEOUT_S = 10.0
+#: Largest first handshake message a Dask scheduler sends (its real one is under 100 bytes).
+_HANDSHAKE_MAX_BYTES = 1 << 20
+
+
+def scheduler_address(text: str) -> str:
+    """A Dask scheduler address: ``tcp://HOST:PORT`` (``HOST:PORT`` gets ``tcp://``).
+
+    Other Dask schemes (``tls://``, ``ucx://``, ``inproc://``) are passed on unchanged.
+
+    Raises:
+        UsageError: no host or no numeric port (``notaurl``, ``tcp://host``).
+    """
+    from urllib.parse import urlsplit
+
+    address = text.strip()
+    if "://" not in address:
+        address = f"tcp://{address}"
+    parts = urlsplit(address)
+    if parts.scheme != "tcp":
+        return address
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if not parts.hostname or port is None or parts.path not in ("", "/"):
+        raise UsageError("--scheduler", f"expected tcp://HOST:PORT, got {text!r}")
+    return address
+
+
+def probe_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Check that a ``tcp://`` address is a Dask scheduler before :class:`distributed.Client`.
+
+    A Dask comm sends a handshake as soon as a connection opens: an 8-byte little-endian
+    length, then the message. The client library waits on that read without a time limit (a
+    listener that never answers hangs it) and trusts the length (an HTTP server's reply asks
+    for exabytes). Here both are bounded: ``timeout_s`` for connect and first bytes, and a
+    length between 1 and 1 MiB.
+
+    Raises:
+        ReportError: nothing listens, no answer within ``timeout_s``, or not a Dask scheduler.
+    """
+    import socket
+    import struct
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address)
+    host, port = parts.hostname or "", parts.port or 0
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s) as sock:
+            sock.settimeout(timeout_s)
+            head = b""
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except TimeoutError as err:
+        raise ReportError(address, f"the Dask scheduler did not answer within {timeout_s:g} s"
+                          ) from err
+    except OSError as err:
+        raise ReportError(address, f"cannot reach the Dask scheduler: {err.strerror or err}"
+                          ) from err
+    if len(head) < 8:
+        raise ReportError(address, "not a Dask scheduler (it closed the connection)")
+    (length,) = struct.unpack("<Q", head)
+    if not 0 < length <= _HANDSHAKE_MAX_BYTES:
+        raise ReportError(address, f"not a Dask scheduler (it answered {head!r})")
+
+
 def run_parallel(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: int,
              scheduler: str | None) -> Iterator[tuple[int, Any]]:
     """Run ``fn(*args)`` for every call; yields (index, result or exception) as they finish."""
@@ -427,10 +500,14 @@ def run_parallel(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jo
         except ImportError as err:
             raise ReportError("--scheduler", "dask.distributed is not installed; install "
                               "`pip install ductam-logs[dask]`") from err
+        address = scheduler_address(scheduler)
+        if address.startswith("tcp://"):
+            probe_scheduler(address)
         try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as err:
-            raise ReportError(scheduler, f"cannot reach the Dask scheduler: {err}") from err
+            client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:.0f}s")
+        except Exception as err:  # distributed raises OSError, TimeoutError, ValueError, ...
+            raise ReportError(scheduler, f"cannot reach the Dask scheduler: "
+                              f"{type(err).__name__}: {err}") from err
         try:
             futures = [client.submit(fn, *args, pure=False) for fn, args in calls]
             index = {f.key: i for i, f in enumerate(futures)}
@@ -450,14 +527,79 @@ def run_parallel(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jo
                 yield i, err
         return
     _warm_imports()
-    with ProcessPoolExecutor(max_workers=min(jobs, len(calls)), mp_context=_pool_context()) as ex:
-        pending: dict[Future[Any], int] = {ex.submit(fn, *args): i
-                                           for i, (fn, args) in enumerate(calls)}
+    broken: list[int] = []
+    yield from _pool_round(calls, range(len(calls)), jobs, broken)
+    # A worker died (killed, out of memory, a crash in native code): the pool is broken and
+    # every call not finished in it failed with BrokenProcessPool. Each of those is retried
+    # alone in its own one-worker pool, ``jobs`` at a time, so a call that kills its worker
+    # again fails by itself and no other call is lost.
+    for start in range(0, len(broken), jobs):
+        batch = broken[start:start + jobs]
+        pools = [ProcessPoolExecutor(max_workers=1, mp_context=_pool_context(),
+                                     initializer=_worker_init) for _ in batch]
+        try:
+            pending = {pool.submit(calls[i][0], *calls[i][1]): i
+                       for pool, i in zip(pools, batch, strict=True)}
+            for fut in as_completed(pending):
+                try:
+                    yield pending[fut], fut.result()
+                except BrokenProcessPool as err:
+                    yield pending[fut], ReportError(
+                        "worker", f"the worker process died (killed or crashed), twice: {err}")
+                except Exception as err:
+                    yield pending[fut], err
+        finally:
+            for pool in pools:
+                pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _pool_round(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]],
+                indices: Iterable[int], jobs: int, broken: list[int]
+                ) -> Iterator[tuple[int, Any]]:
+    """Run the calls in one pool; the indices of those lost to a dead worker go to ``broken``."""
+    wanted = list(indices)
+    with ProcessPoolExecutor(max_workers=min(jobs, len(wanted)), mp_context=_pool_context(),
+                             initializer=_worker_init) as ex:
+        pending: dict[Future[Any], int] = {ex.submit(calls[i][0], *calls[i][1]): i
+                                           for i in wanted}
         for fut in as_completed(pending):
             try:
                 yield pending[fut], fut.result()
+            except BrokenProcessPool:
+                broken.append(pending[fut])
             except Exception as err:
                 yield pending[fut], err
+    broken.sort()
+
+
+def _worker_init() -> None:
+    """In each pool worker: die with the parent (SIGKILL of the campaign leaves no orphans).
+
+    Linux: the kernel sends SIGKILL when the parent exits (``PR_SET_PDEATHSIG``). Elsewhere a
+    daemon thread checks every second that the parent is still the same process.
+    """
+    import signal
+    import sys
+
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0:  # 1 = PR_SET_PDEATHSIG
+                if os.getppid() != parent:  # the parent died before prctl took effect
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="ductam-parent-watch", daemon=True).start()
 
 
 # --------------------------------------------------------------------------- state
@@ -479,6 +621,48 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
         except TypeError:
             continue
     return out
+
+
+#: At most this often (s) the state file is rewritten while trials finish (and at the end).
+STATE_SAVE_INTERVAL_S = 1.0
+#: ``.NAME.HOST-PID.RANDOM.tmp``: a temporary output (ductam_logs.atomic.temp_prefix).
+_TEMP_NAME = re.compile(r"^\..+\.(?P<host>[A-Za-z0-9_]+)-(?P<pid>\d+)\.[^./]+\.tmp$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # PermissionError: it exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_temp_files(out_dir: Path) -> int:
+    """Delete the temporary outputs a killed run left in ``out_dir``; returns how many.
+
+    Only files named by :func:`ductam_logs.atomic.temp_prefix` whose writer (host and
+    PID in the name) is this host and no longer running are removed: a campaign running beside
+    this one on the same ``--out``, or a Dask worker on another host, keeps its files.
+    """
+    host = temp_host()
+    removed = 0
+    try:
+        entries = list(os.scandir(out_dir))
+    except OSError:
+        return 0
+    for entry in entries:
+        m = _TEMP_NAME.match(entry.name)
+        if m is None or m["host"] != host or _alive(int(m["pid"])):
+            continue
+        try:
+            if entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+                removed += 1
+        except OSError:
+            continue
+    return removed
 
 
 def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
@@ -547,6 +731,7 @@ def run_campaign(root: Path, options: CampaignOptions,
     except OSError as err:
         raise ReportError(out, f"cannot create output directory: {err.strerror}") from err
     trials = discover(root, exclude=[out])
+    remove_stale_temp_files(out)
     state = {} if options.force else _load_state(out)
     outcomes: dict[str, TrialOutcome] = {}
     digests = {t.key: input_hash(t, options.formats) for t in trials}
@@ -581,10 +766,17 @@ def run_campaign(root: Path, options: CampaignOptions,
     singles = [t for t in trials if t.key in redo and t.key not in in_groups]
     calls += [(process_trial, (t, str(out), options.formats, digests[t.key])) for t in singles]
 
+    saved = time.monotonic()
+
     def record(result: TrialOutcome) -> None:
+        nonlocal saved
         outcomes[result.key] = result
         status = "ok" if result.ok else f"error: {result.error}"
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
+        if time.monotonic() - saved >= STATE_SAVE_INTERVAL_S:
+            # progress saved as trials finish: a re-run after a kill redoes only the rest
+            _save_state(out, outcomes.values())
+            saved = time.monotonic()
 
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
         if i < n_compare:
