@@ -508,14 +508,31 @@ def run_parallel(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jo
         except Exception as err:  # distributed raises OSError, TimeoutError, ValueError, ...
             raise ReportError(scheduler, f"cannot reach the Dask scheduler: "
                               f"{type(err).__name__}: {err}") from err
+        from distributed import KilledWorker
+
         try:
             futures = [client.submit(fn, *args, pure=False) for fn, args in calls]
             index = {f.key: i for i, f in enumerate(futures)}
+            killed: list[int] = []
             for fut in dask_completed(futures):
                 try:
                     yield index[fut.key], fut.result()
+                except KilledWorker:
+                    killed.append(index[fut.key])
                 except Exception as err:
                     yield index[fut.key], err
+            # Tasks that were on a worker when it died: retried one at a time, so that a task
+            # which kills its worker again fails alone (Dask counts every task on the dead
+            # worker as suspicious, the innocent ones too).
+            for i in sorted(killed):
+                fn, args = calls[i]
+                try:
+                    yield i, client.submit(fn, *args, pure=False).result()
+                except KilledWorker as err:
+                    yield i, ReportError("worker", "the Dask worker running it died (killed or "
+                                         f"crashed), twice: {err}")
+                except Exception as err:
+                    yield i, err
         finally:
             client.close()
         return

@@ -1,0 +1,177 @@
+"""The Dask path against a real cluster and against things that are not one (issue 12 items
+5 and 11, and "Beyond"): a scheduler and two workers started as separate processes on loopback.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import report_trials as rt
+
+from ductam_logs.campaign import (
+    CampaignOptions,
+    probe_scheduler,
+    run_campaign,
+    run_parallel,
+    scheduler_address,
+)
+from ductam_logs.cli.main import main
+from ductam_logs.errors import ReportError, UsageError
+from ductam_logs.model.trial import Mode
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class _Listener:
+    """A TCP listener on loopback that accepts and then stays silent or answers like HTTP."""
+
+    def __init__(self, answer: bytes | None) -> None:
+        self.sock = socket.create_server(("127.0.0.1", 0))
+        self.address = f"tcp://127.0.0.1:{self.sock.getsockname()[1]}"
+        self.answer = answer
+        self.conns: list[socket.socket] = []
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.conns.append(conn)
+            if self.answer is not None:
+                conn.sendall(self.answer)
+
+    def close(self) -> None:
+        for c in self.conns:
+            c.close()
+        self.sock.close()
+
+
+def test_scheduler_addresses_are_validated() -> None:
+    assert scheduler_address("127.0.0.1:8786") == "tcp://127.0.0.1:8786"
+    assert scheduler_address("tls://h:1") == "tls://h:1"
+    for bad in ("notaurl", "tcp://host", "tcp://host:port", "tcp://:8786"):
+        with pytest.raises(UsageError, match="HOST:PORT"):
+            scheduler_address(bad)
+
+
+@pytest.mark.parametrize("answer", [None, b"HTTP/1.1 200 OK\r\nContent-Length: 2\r\n\r\nhi"])
+def test_a_listener_that_is_not_a_scheduler_is_a_clear_error(answer: bytes | None) -> None:
+    listener = _Listener(answer)
+    try:
+        with pytest.raises(ReportError, match=r"did not answer|not a Dask scheduler"):
+            probe_scheduler(listener.address, timeout_s=1.0)
+    finally:
+        listener.close()
+
+
+def test_campaign_at_a_silent_listener_exits_with_one_line(tmp_path: Path) -> None:
+    listener = _Listener(None)
+    rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), tmp_path / "lab" / "f8")
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "ductam_logs.cli.main", "campaign", str(tmp_path / "lab"),
+             "--out", str(tmp_path / "out"), "--scheduler", listener.address],
+            capture_output=True, text=True, timeout=120, check=False,
+            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    finally:
+        listener.close()
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1
+    assert main(["campaign", str(tmp_path / "lab"), "--out", str(tmp_path / "o2"),
+                 "--scheduler", "notaurl"]) == 2
+
+
+def _free_port() -> int:
+    with socket.create_server(("127.0.0.1", 0)) as s:
+        return int(s.getsockname()[1])
+
+
+def _wait_for_workers(address: str, n: int, timeout_s: float) -> None:
+    from distributed import Client
+
+    with Client(address, timeout="30s") as client:
+        client.wait_for_workers(n, timeout=timeout_s)
+
+
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; stopped afterwards."""
+    pytest.importorskip("distributed", reason="dask.distributed not installed")
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent))
+    if dask is None:
+        pytest.skip("the `dask` command is not installed beside this Python")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    logs = tmp_path_factory.mktemp("dask-logs")
+    env = {**os.environ, "PYTHONPATH": str(ROOT),
+           # a task whose worker dies fails at once (the default retries it 3 times)
+           "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=(logs / "scheduler.log").open("w"))]
+    try:
+        for i in range(2):
+            procs.append(subprocess.Popen(
+                [dask, "worker", address, "--nthreads", "1", "--nworkers", "1",
+                 "--no-dashboard", "--host", "127.0.0.1", "--name", f"w{i}"],
+                env=env, stdout=subprocess.DEVNULL, stderr=(logs / f"w{i}.log").open("w")))
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                probe_scheduler(address, timeout_s=2.0)
+                break
+            except ReportError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+        _wait_for_workers(address, 2, 120)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        deadline = time.monotonic() + 10
+        for p in procs:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()      # a nanny still shutting down its worker after 10 s
+                p.wait(timeout=30)
+
+
+def test_real_cluster_gives_the_pool_outputs_and_survives_a_killed_worker(
+        dask_cluster: str, tmp_path: Path) -> None:
+    root = tmp_path / "lab"
+    rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), root / "f8-duct")
+    rt.write_trial_dir(rt.figure8(Mode.QUAD, laps=1, offset_m=0.07), root / "f8-quad")
+    (root / "broken").mkdir()
+    (root / "broken" / "trial.toml").write_text('name = "b"\n[[sources]]\npath = "no.ulg"\n',
+                                                encoding="utf-8")
+    dask = run_campaign(root, CampaignOptions(tmp_path / "dask", ("html",),
+                                              scheduler=dask_cluster))
+    pool = run_campaign(root, CampaignOptions(tmp_path / "pool", ("html",), jobs=2))
+    assert [(o.key, o.ok, o.error) for o in dask.outcomes] == \
+        [(o.key, o.ok, o.error) for o in pool.outcomes]
+    assert [p.name for p in dask.comparisons] == [p.name for p in pool.comparisons] != []
+    pd.testing.assert_frame_equal(pd.read_parquet(dask.parquet).drop(columns=["path"]),
+                                  pd.read_parquet(pool.parquet).drop(columns=["path"]))
+    assert sorted(p.name for p in (tmp_path / "dask").glob("*.html")) == \
+        sorted(p.name for p in (tmp_path / "pool").glob("*.html"))
+    # a worker process killed mid-task: that task fails, the others are not lost
+    calls = [(abs, (-i,)) for i in range(5)]
+    calls[1] = (os._exit, (9,))  # type: ignore[assignment]
+    results = dict(run_parallel(calls, jobs=1, scheduler=dask_cluster))
+    assert sorted(results) == list(range(5))
+    assert isinstance(results[1], ReportError) and "died" in str(results[1])
+    assert {i: r for i, r in results.items() if i != 1} == {0: 0, 2: 2, 3: 3, 4: 4}
