@@ -46,10 +46,9 @@ from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
 from ductam_logs.model.manifest import MANIFEST_NAME
 from ductam_logs.reports.content import missing_streams
-from ductam_logs.reports.escape import safe_name
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
 from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observations_for
-from ductam_logs.reports.names import comparison_file
+from ductam_logs.reports.names import comparison_file, unique_stems
 from ductam_logs.reports.pipeline import ReportedTrial, report_trial, write_comparison
 from ductam_logs.reports.progress import Progress
 
@@ -280,17 +279,11 @@ def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
                 continue
             if _sniffs(p):
                 found.append((p, (p,)))
-    out: list[TrialInput] = []
-    seen: set[str] = set()
-    for path, inputs in sorted(found):
-        rel = path.relative_to(root).as_posix() or path.name
-        stem = safe_name(rel.replace("/", "-"))
-        key, n = stem, 2
-        while key in seen:
-            key, n = f"{stem}-{n}", n + 1
-        seen.add(key)
-        out.append(TrialInput(key, path, inputs))
-    return out
+    found.sort()
+    rels = [(path.relative_to(root).as_posix() or path.name).replace("/", "-")
+            for path, _ in found]
+    return [TrialInput(key, path, inputs)
+            for key, (path, inputs) in zip(unique_stems(rels), found, strict=True)]
 
 
 def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
