@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from ductam_logs.model.trial import Trial
     from ductam_logs.parsers.base import ParseOptions
 
@@ -20,7 +22,8 @@ __all__ = ["__version__", "load"]
 
 
 def load(path: str | os.PathLike[str], *, format: str | None = None,
-         options: ParseOptions | None = None) -> Trial:
+         options: ParseOptions | None = None,
+         allow_roots: Sequence[str | os.PathLike[str]] = ()) -> Trial:
     """Load one trial: a directory with ``trial.toml``, a ``trial.toml``, or a bare log file
     (or ROS 2 bag directory), which becomes a trial of one source.
 
@@ -30,6 +33,8 @@ def load(path: str | os.PathLike[str], *, format: str | None = None,
             sniffed when None. A manifest names each source's format itself.
         options: :class:`~ductam_logs.parsers.base.ParseOptions` for a bare file (frame, body
             names, vehicle channels, clock offset); a manifest carries its own per source.
+        allow_roots: directories outside the trial directory that a manifest's sources may be
+            in (``--allow-root``); by default every source must be inside it (docs/manifest.md).
 
     Raises:
         ParseError: the path, the manifest or a source cannot be read at all (one line naming
@@ -37,4 +42,4 @@ def load(path: str | os.PathLike[str], *, format: str | None = None,
     """
     from ductam_logs.parsers.loader import load as _load
 
-    return _load(path, options=options, format=format)
+    return _load(path, options=options, format=format, allow_roots=allow_roots)

@@ -155,6 +155,8 @@ class CampaignOptions:
         force: redo every trial even when its inputs did not change.
         setup: set-up values of the experiments by task (``{"cart": {"payload_kg": 3.87}}``)
             for the paper check, where the trials' manifests do not record them.
+        allow_roots: directories outside a trial's directory its manifest's sources may be in
+            (``--allow-root``; :func:`ductam_logs.parsers.loader.check_confined`).
     """
 
     out_dir: Path
@@ -164,6 +166,7 @@ class CampaignOptions:
     compare: bool = True
     force: bool = False
     setup: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    allow_roots: tuple[Path, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -246,6 +249,28 @@ def _files_under(directory: Path) -> tuple[Path, ...]:
                         if not f.startswith(".")))
 
 
+def _manifest_inputs(directory: Path) -> tuple[Path, ...]:
+    """Every file under a trial directory, and every source its manifest names elsewhere.
+
+    A source given by an absolute path (or ``../``, inside an allowed root) is outside the
+    directory; without it in the hash, replacing it would leave the old report "unchanged".
+    A manifest that cannot be read adds nothing here (loading the trial reports why).
+    """
+    files = set(_files_under(directory))
+    try:
+        from ductam_logs.model.manifest import read_manifest
+
+        sources = [e.path for e in read_manifest(directory / MANIFEST).sources]
+    except Exception:  # any failure is reported when the trial is loaded
+        sources = []
+    for src in sources:
+        if src.is_dir():
+            files.update(_files_under(src))
+        elif src.is_file() or not src.exists():
+            files.add(src)  # a missing one is hashed as unreadable: its appearance is a change
+    return tuple(sorted(files))
+
+
 def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
     """Every trial under ``root``, sorted by path.
 
@@ -266,7 +291,7 @@ def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
             continue
         dirs[:] = sorted(d for d in dirs if not d.startswith("."))
         if (here / MANIFEST).is_file():
-            found.append((here, _files_under(here)))
+            found.append((here, _manifest_inputs(here)))
             dirs[:] = []
             continue
         if here != root and _sniffs(here):
@@ -294,9 +319,11 @@ def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
         try:
             rel = f.relative_to(trial.path).as_posix() if f != trial.path else f.name
         except ValueError:
-            rel = f.name
+            rel = str(f)   # a source outside the trial directory: its full path
         h.update(rel.encode() + b"\0")
         try:
+            if f.exists() and not f.is_file():
+                raise OSError(f"{f} is not a regular file")  # a FIFO would block the read
             with f.open("rb") as fh:
                 while block := fh.read(1 << 20):
                     h.update(block)
@@ -316,14 +343,14 @@ class _Done:
 
 
 def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
-               digest: str) -> _Done:
+               digest: str, allow_roots: tuple[str, ...] = ()) -> _Done:
     """Load ``trial`` and run the per-trial pipeline on it; errors become the outcome."""
     started = time.perf_counter()
     base = TrialOutcome(key=trial.key, path=str(trial.path), ok=False, input_hash=digest)
     try:
         import ductam_logs
 
-        loaded = ductam_logs.load(trial.path)
+        loaded = ductam_logs.load(trial.path, allow_roots=allow_roots)
         done = report_trial(loaded, Path(out_dir), trial.key, formats, back_link="index.html")
         report = done.report
         a, b = report.trial.time_span()
@@ -344,12 +371,12 @@ def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
 
 
 def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
-                  digest: str = "") -> TrialOutcome:
+                  digest: str = "", allow_roots: tuple[str, ...] = ()) -> TrialOutcome:
     """Load, measure and report one trial; never raises (errors become the outcome).
 
     Top-level and picklable so that process pools and Dask workers can run it.
     """
-    return _run_trial(trial, out_dir, formats, digest).outcome
+    return _run_trial(trial, out_dir, formats, digest, allow_roots).outcome
 
 
 @dataclass(frozen=True)
@@ -373,11 +400,13 @@ class ComparisonOutcome:
 
 
 def process_comparison(members: tuple[ComparisonMember, ...], out_dir: str,
-                       formats: tuple[str, ...]) -> ComparisonOutcome:
+                       formats: tuple[str, ...],
+                       allow_roots: tuple[str, ...] = ()) -> ComparisonOutcome:
     """Run the pipeline on the trials of one comparison and write the page from their reports
     (each trial measured once); never raises. Top-level and picklable, like
     :func:`process_trial`."""
-    done = [_run_trial(m.trial, out_dir, formats if m.write else (), m.digest) for m in members]
+    done = [_run_trial(m.trial, out_dir, formats if m.write else (), m.digest, allow_roots)
+            for m in members]
     name = comparison_file([m.trial.key for m in members])
     outcomes = tuple(d.outcome for d, m in zip(done, members, strict=True) if m.write)
     reported = [d.reported for d in done if d.reported is not None]
@@ -753,6 +782,7 @@ def run_campaign(root: Path, options: CampaignOptions,
             outcomes[trial.key] = replace(old, cached=True)
         else:
             redo.add(trial.key)
+    roots = tuple(str(r) for r in options.allow_roots)
     bar = progress or Progress(len(trials), "campaign", quiet=True)
     for o in outcomes.values():
         bar.step(o.key, "unchanged")
@@ -770,11 +800,13 @@ def run_campaign(root: Path, options: CampaignOptions,
             if not page_path.is_file() or any(k in redo for k in keys):
                 members = tuple(ComparisonMember(t, digests[t.key], t.key in redo)
                                 for t in pair)
-                calls.append((process_comparison, (members, str(out), options.formats)))
+                calls.append((process_comparison,
+                              (members, str(out), options.formats, roots)))
                 in_groups.update(k for k in keys if k in redo)
     n_compare = len(calls)
     singles = [t for t in trials if t.key in redo and t.key not in in_groups]
-    calls += [(process_trial, (t, str(out), options.formats, digests[t.key])) for t in singles]
+    calls += [(process_trial, (t, str(out), options.formats, digests[t.key], roots))
+              for t in singles]
 
     saved = time.monotonic()
 

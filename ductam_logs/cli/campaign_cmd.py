@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ductam_logs.cli.allow_root import add_allow_root
 from ductam_logs.errors import terminal_text
 
 EXAMPLES = """\
@@ -46,6 +47,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--force", action="store_true", help="redo every trial, changed or not")
     p.add_argument("--no-compare", dest="compare", action="store_false",
                    help="do not write duct-vs-quad comparison pages")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -59,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     total = len(discover(args.root, exclude=[args.out]))
     bar = Progress(total, "campaign", quiet=quiet, verbose=verbose)
     options = CampaignOptions(out_dir=args.out, formats=formats, jobs=args.jobs,
-                              scheduler=args.scheduler, compare=args.compare, force=args.force)
+                              scheduler=args.scheduler, compare=args.compare, force=args.force,
+                              allow_roots=tuple(args.allow_root))
     result = run_campaign(args.root, options, bar)
     print(f"{len(result.outcomes)} trials ({result.redone} processed, {result.reused} unchanged, "
           f"{result.errors} failed) in {result.seconds:.1f} s")

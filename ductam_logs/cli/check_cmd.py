@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ductam_logs.cli.allow_root import add_allow_root
+
 EXAMPLES = """\
 examples:
   ductam-report check                    # every experiment, seeds 0-2: check all claims
@@ -52,6 +54,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="keep the simulated trials in this directory (default: temporary)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -176,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
     errors: list[str] = []
     if args.paths:
         for path in _trial_paths(args.paths):
-            trial = ductam_logs.load(path)
+            trial = ductam_logs.load(path, allow_roots=args.allow_root)
             m = compute_metrics(trial)
             mode = trial.meta.mode.value if trial.meta.mode.value != "unknown" else m.mode.value
             obs.extend(observations_from_metrics(m.to_json_dict(), trial.meta.task.value, mode,

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ductam_logs.cli.allow_root import add_allow_root
 from ductam_logs.errors import DuctamError, terminal_text
 
 if TYPE_CHECKING:  # the model pulls in numpy, pandas and scipy: only when the command runs
@@ -38,6 +39,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--format", dest="fmt", default=None,
                    help="force a parser for bare files (default: detect)")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -214,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     for raw in args.paths:
         try:
-            trial = load(Path(raw), format=args.fmt)
+            trial = load(Path(raw), format=args.fmt, allow_roots=args.allow_root)
         except DuctamError as err:
             print(f"error: {terminal_text(err)}", file=sys.stderr)
             failed += 1

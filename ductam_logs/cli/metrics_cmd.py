@@ -10,6 +10,7 @@ if TYPE_CHECKING:
     from ductam_logs.metrics.summary import MetricOptions
     from ductam_logs.model.trial import Trial
 
+from ductam_logs.cli.allow_root import add_allow_root
 from ductam_logs.errors import terminal_text
 
 EXAMPLES = """\
@@ -46,6 +47,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--position", choices=("auto", "mocap", "flight_log", "onboard"),
                    default="auto", help="vehicle position stream for tracking (default: auto)")
     p.add_argument("--no-align", action="store_true", help="do not align the sources' clocks")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -93,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
 
     options = MetricOptions(align=not args.no_align, position=PositionPreference(args.position))
     window = (float(args.window[0]), float(args.window[1])) if args.window else None
-    entries = [trial_entry(ductam_logs.load(path), window, options) for path in args.trials]
+    entries = [trial_entry(ductam_logs.load(path, allow_roots=args.allow_root), window, options)
+               for path in args.trials]
     if args.json:
         print(json.dumps({"schema": SCHEMA, "trials": entries}, indent=1, allow_nan=False))
     else:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ductam_logs.cli.allow_root import add_allow_root
 from ductam_logs.errors import UsageError, terminal_text
 
 EXAMPLES = """\
@@ -55,6 +56,7 @@ def add_parser(sub: Any) -> None:
                    help="comma-separated outputs: html, rerun (default: html,rerun)")
     p.add_argument("--compare", action="store_true",
                    help="also write a comparison page of all TRIALs (two or more)")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -68,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     if args.compare and len(args.trials) < 2:
         raise UsageError("--compare", f"needs two or more trials, got {len(args.trials)}")
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
-    trials = [ductam_logs.load(Path(p)) for p in args.trials]   # bad input: exit 2, no output
+    # bad input: exit 2, no output
+    trials = [ductam_logs.load(Path(p), allow_roots=args.allow_root) for p in args.trials]
     stems = unique_stems([t.meta.name for t in trials])
     steps = len(trials) + (1 if args.compare else 0)
     bar = Progress(steps, "report", quiet=quiet, verbose=verbose)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from ductam_logs.errors import ParseError
@@ -13,7 +14,7 @@ from ductam_logs.model.trial import Mode, SourceData, Trial, TrialMeta
 from ductam_logs.parsers.base import ParseOptions
 from ductam_logs.parsers.registry import check_readable, detect, get_parser
 
-__all__ = ["find_manifest", "load", "load_source", "mode_from_events"]
+__all__ = ["check_confined", "find_manifest", "load", "load_source", "mode_from_events"]
 
 
 def find_manifest(path: Path) -> Path | None:
@@ -81,8 +82,30 @@ def _assemble(meta: TrialMeta, sources: list[SourceData]) -> Trial:
     )
 
 
+def check_confined(manifest: Path, source: Path,
+                   allow_roots: Sequence[str | os.PathLike[str]] = ()) -> None:
+    """Refuse a manifest source outside the trial directory and outside every allowed root.
+
+    The rule (docs/manifest.md, "Where sources may be"): a source named by a ``trial.toml``
+    must resolve (``..``, absolute paths and symbolic links followed) to a path inside the
+    directory of that ``trial.toml``, or inside one of ``allow_roots`` (``--allow-root DIR``
+    on the command line). A manifest from elsewhere cannot make the tool read, and quote into
+    its reports, ``/etc/shadow`` or another user's files.
+
+    Raises:
+        ParseError: naming the manifest, the source as written and the trial directory.
+    """
+    target = source.resolve()
+    roots = [manifest.parent.resolve(), *(Path(r).resolve() for r in allow_roots)]
+    if any(target == r or r in target.parents for r in roots):
+        return
+    raise ParseError(manifest, f"source {str(source)!r} is outside the trial directory "
+                     f"{str(roots[0])!r}; allow its root with --allow-root DIR")
+
+
 def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
-         format: str | None = None) -> Trial:
+         format: str | None = None,
+         allow_roots: Sequence[str | os.PathLike[str]] = ()) -> Trial:
     """Load one trial.
 
     Args:
@@ -91,6 +114,8 @@ def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
         options: parse options for a bare file (a manifest carries its own per source).
         format: parser name for a bare file (``ductam-report inspect`` lists them); sniffed
             when None.
+        allow_roots: directories outside the trial directory a manifest's sources may be in
+            (:func:`check_confined`).
 
     Raises:
         ParseError: the path, the manifest or a source cannot be read at all (one line naming
@@ -104,6 +129,8 @@ def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
                          mode=mode_from_events([data]), vehicle=(options or ParseOptions()).vehicle)
         return _assemble(meta, [data])
     manifest = read_manifest(manifest_path)
+    for entry in manifest.sources:
+        check_confined(manifest_path, entry.path, allow_roots)
     sources = [load_source(e.path, _options(e, manifest), e.format) for e in manifest.sources]
     meta = TrialMeta(
         name=manifest.name, task=manifest.task,

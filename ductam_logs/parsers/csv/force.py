@@ -46,7 +46,7 @@ from typing import Final
 
 import numpy as np
 
-from ductam_logs.errors import ParseError
+from ductam_logs.errors import ParseError, excerpt
 from ductam_logs.model.schema import StreamKind, make_frame
 from ductam_logs.model.trial import (
     Clock,
@@ -165,7 +165,7 @@ class ForceCsvParser:
         cells, sep = _header(header_line)
         lay = layout(cells)
         if lay is None:
-            raise ParseError(path, f"header {header_line[:80]!r} has no time column (time_s, "
+            raise ParseError(path, f"header '{excerpt(header_line)}' has no time column (time_s, "
                                    "Time (s), time_ms) and force column (force_g, force_N, "
                                    "Thrust (kgf|gf|N))")
         body_text = text[end + 1:] if end < len(text) else ""
