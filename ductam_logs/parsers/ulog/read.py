@@ -13,8 +13,9 @@ import contextlib
 import hashlib
 import io
 import struct
+import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -28,9 +29,11 @@ ULOG_MAGIC: Final = b"ULog\x01\x12\x35"
 #: Header length: magic, version byte, uint64 start timestamp (us).
 HEADER_BYTES: Final = 16
 
-#: pyulog prints to stdout; its output is captured by swapping ``sys.stdout``, which is
-#: process-wide, so parses in several threads take turns (pyulog holds the GIL anyway).
+#: pyulog prints to stdout; its output is captured by swapping ``sys.stdout`` for a proxy that
+#: keeps the parsing thread's writes and passes every other thread's on; parses take turns.
 _PYULOG_LOCK: Final = threading.Lock()
+#: Message types of the definitions section (before the first data-section message).
+_DEFINITION_TYPES: Final = frozenset(b"BFIMPQ")
 #: ULog message types of the specification (B, F, I, M, P, Q, A, R, D, L, C, S, O).
 _KNOWN_TYPES: Final = frozenset(b"BFIMPQARDLCSO")
 _SYNC_MAGIC: Final = b"\x2f\x73\x13\x20\x25\x0c\xbb\x12"
@@ -181,6 +184,63 @@ def find_tail(buf: bytes, data_msg_ids: Sequence[int]) -> TailCheck:
     return TailCheck(True, walked[0], n, walked[2])
 
 
+def definitions_end(buf: bytes) -> int | None:
+    """Byte offset where the definitions section stops being well-formed, or None when it is.
+
+    pyulog's definition reader resynchronises byte by byte over junk (about 1 s per MB: a
+    1 GB file of zeros after the magic takes 20 minutes), so the section is walked here first
+    (a few microseconds per message) and pyulog is given only the bytes before the first header
+    with an unknown type or zero size. None: the walk reached a data-section message (the
+    section is fine) or the end of the file.
+    """
+    n = len(buf)
+    pos = HEADER_BYTES
+    unpack = _HEADER.unpack_from
+    while pos + 3 <= n:
+        size, msg_type = unpack(buf, pos)
+        if msg_type not in _KNOWN_TYPES or size == 0:
+            return pos
+        if msg_type not in _DEFINITION_TYPES:
+            return None
+        pos += 3 + size
+    return None
+
+
+class _ThreadStdout:
+    """``sys.stdout`` while pyulog parses: the parsing thread's writes go to ``capture``, every
+    other thread's to the real stdout (nothing another thread prints is swallowed)."""
+
+    def __init__(self, real: Any, capture: io.StringIO) -> None:
+        self._real = real
+        self._capture = capture
+        self._owner = threading.get_ident()
+
+    def write(self, text: str) -> int:
+        if threading.get_ident() == self._owner:
+            return self._capture.write(text)
+        return int(self._real.write(text))
+
+    def flush(self) -> None:
+        if threading.get_ident() != self._owner:
+            self._real.flush()
+
+    def isatty(self) -> bool:
+        return bool(self._real.isatty())
+
+    def __getattr__(self, name: str) -> Any:  # encoding, fileno, ... of the real stdout
+        return getattr(self._real, name)
+
+
+@contextlib.contextmanager
+def _stdout_of_this_thread(capture: io.StringIO) -> Iterator[None]:
+    real = sys.stdout
+    sys.stdout = _ThreadStdout(real, capture)
+    try:
+        yield
+    finally:
+        sys.stdout = real
+
+
 def _one_line(err: BaseException) -> str:
     return " ".join(str(err).split())[:300]
 
@@ -220,9 +280,10 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     if len(buf) < HEADER_BYTES:
         raise ParseError(path, f"ULog header cut short ({len(buf)} of {HEADER_BYTES} bytes)")
     out = _Capture()
-    handle = _TrackedBytes(buf)
+    junk_at = definitions_end(buf)
+    handle = _TrackedBytes(buf if junk_at is None else buf[:junk_at])
     try:
-        with _PYULOG_LOCK, contextlib.redirect_stdout(out):
+        with _PYULOG_LOCK, _stdout_of_this_thread(out):
             ulog = ULog(handle, message_name_filter_list=list(topics),
                         disable_str_exceptions=True)
     except ULogException as err:
@@ -238,5 +299,9 @@ def read_ulog(path: Path, topics: Sequence[str]) -> ULogRead:
     lines = tuple(dict.fromkeys(line.strip() for line in out.getvalue().splitlines()
                                 if line.strip()))
     stopped = handle.stopped_at if handle.stopped_at >= 0 else len(buf)
+    if junk_at is not None:
+        stopped = min(stopped, junk_at)
+        lines = (*lines, f"definitions section: no valid message header at byte {junk_at}; "
+                 f"the {len(buf) - junk_at} bytes from there are not read")
     return ULogRead(ulog, len(buf), hashlib.sha256(buf).hexdigest(), tail, lines,
                     stopped)
