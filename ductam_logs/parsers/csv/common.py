@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import os
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -67,6 +68,10 @@ LENGTH_TO_M: Final = {
 _EXTRA_NA: Final = ["1.#QNAN", "-1.#QNAN", "1.#IND", "-1.#IND", "nan(ind)", "-nan(ind)"]
 
 _SNIFF_BYTES: Final = 4096
+#: Largest CSV file read (MiB) unless ``DUCTAM_MAX_CSV_MB`` says otherwise. A CSV is read
+#: whole: peak memory is about 9 times the file (bytes, text, parsed block), so this bounds a
+#: CSV read to about 4.5 GiB (docs/bounds.md).
+MAX_CSV_MB: Final = 512
 
 
 def is_binary(head: bytes) -> bool:
@@ -142,7 +147,13 @@ def read_text(path: Path, what: str) -> TextFile:
         ParseError: missing, unreadable, empty, only whitespace, or binary (naming ``what``,
             the format the caller expected).
     """
+    limit = max_csv_bytes()
     try:
+        size = path.stat().st_size
+        if size > limit:
+            raise ParseError(path, f"{what} file is {size / 2**20:.0f} MiB, above the "
+                             f"{limit / 2**20:.0f} MiB limit for text logs (read whole: about "
+                             "9x its size in memory); set DUCTAM_MAX_CSV_MB to raise it")
         raw = path.read_bytes()
     except OSError as err:
         raise ParseError(path, f"cannot read file: {err.strerror or err}") from err
@@ -156,6 +167,16 @@ def read_text(path: Path, what: str) -> TextFile:
     if is_binary(raw[:_SNIFF_BYTES]):
         raise ParseError(path, f"binary data, not a {what} text file")
     return TextFile(_decode(raw), len(raw), hashlib.sha256(raw).hexdigest())
+
+
+def max_csv_bytes() -> int:
+    """The CSV size limit in bytes: ``DUCTAM_MAX_CSV_MB`` (MiB) when set, else MAX_CSV_MB."""
+    text = os.environ.get("DUCTAM_MAX_CSV_MB", "")
+    try:
+        mb = float(text) if text else float(MAX_CSV_MB)
+    except ValueError:
+        mb = float(MAX_CSV_MB)
+    return int(max(mb, 0.0) * 2**20)
 
 
 def line_cells(line: str, sep: str = ",") -> list[str]:
