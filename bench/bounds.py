@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT.parent / "shared" / "data" / "ulog" / "pyulog_sample.ulg"
 sys.path.insert(0, str(ROOT))
 
-from ductam_logs.parsers.ulog_read import HEADER_BYTES  # noqa: E402
+from ductam_logs.parsers.ulog.read import HEADER_BYTES  # noqa: E402
 
 HEADER = ("Objects\n100\n,,Global Angle DuctAM:DuctAM,,,,,,Global Angle cart:cart,,,,,,\n"
           "Frame,Sub Frame,RX,RY,RZ,TX,TY,TZ,RX,RY,RZ,TX,TY,TZ\n"

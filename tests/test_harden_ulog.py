@@ -11,7 +11,7 @@ import pytest
 
 from ductam_logs.model.trial import IssueKind
 from ductam_logs.parsers.loader import load
-from ductam_logs.parsers.ulog_read import HEADER_BYTES, ULOG_MAGIC, definitions_end
+from ductam_logs.parsers.ulog.read import HEADER_BYTES, ULOG_MAGIC, definitions_end
 
 
 def test_zeros_after_the_magic_are_reported_not_crawled(tmp_path: Path) -> None:
