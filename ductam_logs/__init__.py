@@ -8,13 +8,12 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
-
     from ductam_logs.model.trial import Trial
     from ductam_logs.parsers.base import ParseOptions
 

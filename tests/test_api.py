@@ -1,4 +1,4 @@
-"""The typed front door: ``ductam_logs.load(path, *, format=..., options=...) -> Trial``."""
+"""The typed front door: ``ductam_logs.load(path, *, format=, options=, allow_roots=) -> Trial``."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ def test_load_has_a_real_signature() -> None:
     kinds = {name: p.kind for name, p in sig.parameters.items()}
     assert kinds == {"path": inspect.Parameter.POSITIONAL_OR_KEYWORD,
                      "format": inspect.Parameter.KEYWORD_ONLY,
-                     "options": inspect.Parameter.KEYWORD_ONLY}
+                     "options": inspect.Parameter.KEYWORD_ONLY,
+                     "allow_roots": inspect.Parameter.KEYWORD_ONLY}
     names = {"Trial": Trial, "ParseOptions": ParseOptions}
     hints = typing.get_type_hints(ductam_logs.load, localns=names)
     assert hints["return"] is Trial

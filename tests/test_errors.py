@@ -19,7 +19,9 @@ def _all_subclasses(cls: type[DuctamError]) -> list[type[DuctamError]]:
 
 
 def test_the_loop_below_sees_the_whole_hierarchy() -> None:
-    exported = {getattr(errors, n) for n in errors.__all__}
+    # errors.py also exports its text helpers (terminal_text, excerpt): only its classes here
+    exported = {obj for obj in (getattr(errors, n) for n in errors.__all__)
+                if isinstance(obj, type)}
     assert set(_all_subclasses(DuctamError)) == exported
     assert len(exported) == 9
 

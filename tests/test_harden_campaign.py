@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 import report_trials as rt
 
+from ductam_logs.atomic import temp_prefix
 from ductam_logs.campaign import (
     STATE_FILE,
     CampaignOptions,
@@ -27,7 +28,6 @@ from ductam_logs.campaign import (
 )
 from ductam_logs.errors import ReportError
 from ductam_logs.model.trial import Mode
-from ductam_logs.atomic import temp_prefix
 
 ROOT = Path(__file__).resolve().parents[1]
 
