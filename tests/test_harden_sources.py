@@ -84,3 +84,22 @@ def test_a_source_outside_the_trial_is_in_the_hash(tmp_path: Path) -> None:
     second = run_campaign(lab, opts)
     assert second.redone == 1 and not second.outcomes[0].ok
     assert trial.is_dir()
+
+
+def test_export_and_calibrate_follow_the_same_rule(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    store = tmp_path / "store"
+    rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), store)
+    trial = _manifest(tmp_path / "lab" / "t", str(store / "flight.ulg"), fmt="ulog")
+    exp, params = tmp_path / "exp", tmp_path / "params.toml"
+    assert main(["export", str(trial), "--to", "tum", "--out", str(exp)]) == 2
+    assert main(["calibrate", str(trial), "--out", str(params)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("outside the trial directory") == 2 and "--allow-root" in err
+    assert not params.exists() and not any(exp.glob("*.tum"))
+    # allowed: export reads the source and writes its files; calibrate gets past the rule
+    assert main(["export", str(trial), "--to", "tum", "--out", str(exp),
+                 "--allow-root", str(store)]) == 0
+    assert any(exp.glob("*.tum"))
+    main(["calibrate", str(trial), "--out", str(params), "--allow-root", str(store)])
+    assert "outside the trial directory" not in capsys.readouterr().err

@@ -48,10 +48,13 @@ def test_hostile_trial_name_is_escaped_in_terminal_and_pages(
     assert main(["-v", "report", str(trial), "--out", str(out), "--format", "html"]) in (0, 1)
     assert main(["metrics", str(trial)]) == 0
     assert main(["inspect", str(trial)]) == 0
+    assert main(["export", str(trial), "--to", "tum", "--out", str(tmp_path / "exp")]) == 0
     captured = capsys.readouterr()
     for stream in (captured.out, captured.err):
         assert not any(c in stream for c in "\x1b\x07\x00\x9b"), repr(stream[:300])
     assert "evil\\x1b]0;owned" in captured.out       # the metrics text names the trial, escaped
+    assert any(ln.startswith("evil\\x1b]0;owned") and "file(s)" in ln    # export's summary
+               for ln in captured.out.splitlines())
     pages = list(out.glob("*.html"))
     assert pages
     for page in pages:

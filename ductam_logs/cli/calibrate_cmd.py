@@ -6,6 +6,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ductam_logs.cli.allow_root import add_allow_root
+from ductam_logs.errors import terminal_text
+
 EXAMPLES = """\
 examples:
   ductam-report calibrate rig-stand/ rig-scale/ hover-1/ --out PARAMS.toml
@@ -37,6 +40,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--bootstrap", type=int, default=200, metavar="N",
                    help="bootstrap replicates per fit (default 200)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -54,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise UsageError(f"--{name.replace('_', '-')}", f"must be > 0, got {value}")
-    inputs = [CalibrationInput(str(p), load(p)) for p in args.trials]
+    inputs = [CalibrationInput(str(p), load(p, allow_roots=args.allow_root)) for p in args.trials]
     cal = calibrate(inputs, mass_kg=args.mass_kg, rotor_k_n_per_rpm2=args.rotor_k,
                     replicates=args.bootstrap, seed=args.seed)
     write_text_atomic(args.out, to_toml(cal, __version__, [str(p) for p in args.trials]))
@@ -64,8 +68,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"{e.name} = {e.value:.6g} {e.unit} (95 % {lo:.6g} .. {hi:.6g}, "
                   f"{e.samples} samples)")
         for e in cal.assumed:
-            print(f"{e.name} = {e.value:.6g} {e.unit} (assumed: {e.sources[0]})")
+            print(f"{e.name} = {e.value:.6g} {e.unit} (assumed: {terminal_text(e.sources[0])})")
         for w in cal.warnings:
-            print(f"warning: {w}")
-        print(f"{args.out}: written")
+            print(f"warning: {terminal_text(w)}")
+        print(f"{terminal_text(args.out)}: written")
     return 0

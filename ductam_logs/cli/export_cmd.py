@@ -6,6 +6,9 @@ import argparse
 import sys
 from typing import Any
 
+from ductam_logs.cli.allow_root import add_allow_root
+from ductam_logs.errors import terminal_text
+
 EXAMPLES = """\
 examples:
   ductam-report export trials/figure8-duct-s0 --to tum --out exports/
@@ -44,6 +47,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--position", choices=("auto", "mocap", "flight_log", "onboard"),
                    default="auto", help="vehicle position stream of the pose (default: auto)")
     p.add_argument("--no-align", action="store_true", help="do not align the sources' clocks")
+    add_allow_root(p)
     p.set_defaults(func=run)
 
 
@@ -59,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     for path in args.trials:     # one trial in memory at a time; a bad one does not stop the rest
         try:
-            trial = ductam_logs.load(path)
+            trial = ductam_logs.load(path, allow_roots=args.allow_root)
             if trial.meta.name in seen:
                 raise UsageError(path, f"trial name {trial.meta.name!r} is also the name of "
                                  f"{seen[trial.meta.name]}: not exported (its files would "
@@ -67,12 +71,13 @@ def run(args: argparse.Namespace) -> int:
             seen[trial.meta.name] = path
             result = export_trial(trial, formats, args.out, options)
         except DuctamError as err:
-            print(f"error: {err}", file=sys.stderr)
+            print(f"error: {terminal_text(err)}", file=sys.stderr)
             failed += 1
             continue
         for line in result.warnings:
-            print(f"warning: {line}", file=sys.stderr)
+            print(f"warning: {terminal_text(line)}", file=sys.stderr)
         if not args.quiet:
-            print(f"{result.trial}: {len(result.files)} file(s) "
-                  f"({', '.join(f.format.value for f in result.formats)}) in {args.out}")
+            print(f"{terminal_text(result.trial)}: {len(result.files)} file(s) "
+                  f"({', '.join(f.format.value for f in result.formats)}) in "
+                  f"{terminal_text(args.out)}")
     return 2 if failed else 0
