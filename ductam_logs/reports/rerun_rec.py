@@ -16,6 +16,15 @@ trial clock):
   ``/plots/force/{fx,fy,fz}`` (N), ``/plots/tracking/error_xy`` (m): scalars.
 
 The blueprint puts the 3-D view on the left and the plots and text log on the right.
+
+Writing: the recording goes to an in-memory binary stream of the SDK, read once at the end
+(waiting at most :data:`FLUSH_TIMEOUT_S`) and written to the file by this module, so the
+encoded recording is held in memory once (docs/bounds.md). The SDK's own file sink is not
+used: on a full disk its writer thread dies, ``flush`` then waits out its timeout and dropping
+the stream blocks forever (the process never exits); here a full disk is an ``OSError`` of an
+ordinary Python write, i.e. one ``error: PATH: reason`` line and exit 2, the temporary file
+removed.
+
 rerun-sdk is an optional extra (``pip install ductam-logs[rerun]``), imported only here.
 """
 
@@ -46,6 +55,8 @@ ARROW_M_PER_N = 0.1
 #: Positions of the two ducted fans in the body frame (FLU, m): side by side, 1 cm above the CoM.
 DUCT_OFFSETS_B = ((0.0, 0.045, 0.01), (0.0, -0.045, 0.01))
 OBJECT_BOX_HALF_M = 0.15
+#: Longest wait (s) for the SDK to hand over the encoded recording at the end.
+FLUSH_TIMEOUT_S = 10.0
 _MODE_RGB = {"duct": (31, 95, 191), "quad": (200, 50, 30)}
 
 FloatArray = npt.NDArray[np.float64]
@@ -242,6 +253,22 @@ def _blueprint(rrb: Any, groups: Sequence[str], has_events: bool) -> Any:
                                         column_shares=[3, 2]), collapse_panels=True)
 
 
+class _Drain:
+    """Moves what the SDK encoded from its in-memory stream into ``fh`` (bounded wait)."""
+
+    def __init__(self, stream: Any, fh: Any) -> None:
+        self.stream, self.fh = stream, fh
+
+    def __call__(self) -> None:
+        try:
+            data = self.stream.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
+        except Exception as err:  # the SDK raises RuntimeError on a timed-out flush
+            raise OSError(f"rerun did not finish encoding within {FLUSH_TIMEOUT_S:g} s: "
+                          f"{err}") from err
+        if data:
+            self.fh.write(data)
+
+
 def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
     trial = report.trial
     rec = rr.RecordingStream("ductam-logs", recording_id=safe_name(trial.meta.name))
@@ -249,7 +276,18 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
     rec.set_log_tick_enabled(False)
     trial_groups = _plots_dry(trial)
     has_events = bool(report.contacts) or any(s.samples for s in trial.find(StreamKind.EVENTS))
-    rec.save(str(path), default_blueprint=_blueprint(rrb, trial_groups, has_events))
+    stream = rec.binary_stream()
+    rec.send_blueprint(_blueprint(rrb, trial_groups, has_events), make_active=False,
+                       make_default=True)
+    _log_world(rec, rr, trial)
+    _markers(rec, rr, trial)
+    _events(rec, rr, trial, report.contacts)
+    _plots(rec, rr, trial)
+    with path.open("wb") as fh:
+        _Drain(stream, fh)()
+
+
+def _log_world(rec: Any, rr: Any, trial: Trial) -> None:
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     veh = trial.meta.vehicle
     colour = _MODE_RGB.get(trial.meta.mode.value, (90, 90, 90))
@@ -268,6 +306,10 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
                 [_strip(good[["x", "y", "z"]].to_numpy(np.float64))], colors=[(20, 20, 20)],
                 radii=[0.003]), static=True)
     _ducts(rec, rr, trial)
+    _objects(rec, rr, trial)
+
+
+def _objects(rec: Any, rr: Any, trial: Trial) -> None:
     for body in trial.bodies(StreamKind.POSITION):
         if body == trial.meta.vehicle_body:
             continue
@@ -278,11 +320,6 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
         if obj_xyz is not None:
             rec.log(f"world/trails/{_entity(rr, body)}",
                     rr.LineStrips3D([_strip(obj_xyz)], colors=[(120, 120, 120)]), static=True)
-    _markers(rec, rr, trial)
-    _events(rec, rr, trial, report.contacts)
-    _plots(rec, rr, trial)
-    rec.flush(timeout_sec=60.0)
-    rec.disconnect()
 
 
 def _plots_dry(trial: Trial) -> list[str]:
