@@ -105,7 +105,9 @@ def test_trial_without_force_source_is_one_line_error(
     bad.mkdir()
     (bad / "trial.toml").write_text(head.replace('path = "', f'path = "{stand}/'))
     capsys.readouterr()
-    assert main(["calibrate", str(bad), "--out", str(tmp_path / "x.toml")]) == 2
+    # its sources live in the stand trial's directory: allowed explicitly (docs/manifest.md)
+    assert main(["calibrate", str(bad), "--out", str(tmp_path / "x.toml"),
+                 "--allow-root", str(stand)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {bad}: ") and "force source" in err[0]
     assert not (tmp_path / "x.toml").exists()
