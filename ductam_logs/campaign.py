@@ -10,12 +10,16 @@ process pool (``jobs``) or on a Dask cluster (``scheduler``), then has
 * ``index.html``: a sortable table of all trials with key metrics, verdicts and links;
 * ``metrics.csv`` and ``metrics.parquet``: one row per trial, every scalar metric a column;
 * ``check.json``: every paper claim evaluated over all the trials (the paper check);
+* ``groups.csv``, ``comparisons.csv``, ``parameters.csv``, ``tables/results.md`` / ``.tex`` and
+  ``figures/``: the statistics by group (:mod:`ductam_logs.reports.campaign_report`);
 
 and writes itself
 
 * ``<trial>.html`` / ``<trial>.rrd`` per trial (the per-trial pipeline of
   :mod:`ductam_logs.reports.pipeline`), and ``compare-*.html`` for each task flown in both
   modes (duct against quad), drawn from the reports of its trials (each measured once);
+* ``export/``: with ``export`` formats, every trial through :func:`ductam_logs.export.export_trial`
+  inside its per-trial work (the trial's key as its name, one dataset for the campaign);
 * ``.ductam-campaign.json``: the state that makes a second run redo only the trials whose inputs
   changed (SHA-256 of every input file's bytes, the tool version and the formats).
 
@@ -45,6 +49,9 @@ from ductam_logs.errors import DuctamError, ReportError, UsageError
 from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
 from ductam_logs.model.manifest import MANIFEST_NAME
+from ductam_logs.model.trial import Trial
+from ductam_logs.reports.campaign_report import DEFAULT_GROUPING, write_campaign_stats
+from ductam_logs.reports.campaign_stats import CampaignStats
 from ductam_logs.reports.content import missing_streams
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
 from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observations_for
@@ -68,10 +75,13 @@ __all__ = [
     "process_trial",
     "run_campaign",
     "run_parallel",
+    "trial_parameters",
 ]
 
 STATE_FILE = ".ductam-campaign.json"
 MANIFEST = MANIFEST_NAME
+#: Sub-directory of the output that ``--export`` writes to.
+EXPORT_DIR = "export"
 _SKIP_SUFFIXES = {".md", ".txt", ".json", ".html", ".rrd", ".png", ".svg", ".pdf", ".parquet",
                   ".toml", ".yaml", ".yml", ".py", ".log", ".tmp"}
 
@@ -109,6 +119,11 @@ class TrialOutcome:
         missing: stream kinds the task needs that the trial lacks.
         variant / seed / setup: the trial's labels for the paper check.
         values: the trial's metrics JSON (``catalog.metrics_json``), for the paper check.
+        tags: the manifest's free tags (``[setup]``: payload, pilot, day, firmware, pair, ...),
+            read from the manifest for a trial that failed, so its group can count it.
+        parameters: flight-controller parameters, name -> value as text
+            (:func:`trial_parameters`).
+        warnings: export warnings (one line each).
     """
 
     key: str
@@ -131,6 +146,9 @@ class TrialOutcome:
     seed: int | None = None
     setup: tuple[tuple[str, float], ...] = ()
     values: Mapping[str, Any] = field(default_factory=dict)
+    tags: Mapping[str, str] = field(default_factory=dict)
+    parameters: Mapping[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
     @property
     def verdict(self) -> str:
@@ -157,6 +175,11 @@ class CampaignOptions:
             for the paper check, where the trials' manifests do not record them.
         allow_roots: directories outside a trial's directory its manifest's sources may be in
             (``--allow-root``; :func:`ductam_logs.parsers.loader.check_confined`).
+        group_by: the grouping of the statistics besides task x mode (keys: ``task``,
+            ``mode``, tag names).
+        compare_groups: pairs of group names to compare besides duct against quad.
+        export: formats of :func:`ductam_logs.export.export_trial` written for every trial
+            into ``out_dir/export`` (``()``: none).
     """
 
     out_dir: Path
@@ -167,6 +190,9 @@ class CampaignOptions:
     force: bool = False
     setup: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     allow_roots: tuple[Path, ...] = ()
+    group_by: tuple[str, ...] = DEFAULT_GROUPING
+    compare_groups: tuple[tuple[str, str], ...] = ()
+    export: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -183,6 +209,7 @@ class CampaignResult:
     seconds: float
     check_passed: int = 0
     check_failed: int = 0
+    stats: CampaignStats | None = None
 
     @property
     def errors(self) -> int:
@@ -312,7 +339,8 @@ def discover(root: Path, exclude: Sequence[Path] = ()) -> list[TrialInput]:
 
 
 def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
-    """SHA-256 over the tool version, the formats, and every input file's name and bytes."""
+    """SHA-256 over the tool version, the formats (report and ``export:`` ones), and every input
+    file's name and bytes."""
     h = hashlib.sha256()
     h.update(f"ductam-logs {__version__}\0{','.join(sorted(formats))}\0".encode())
     for f in trial.files:
@@ -342,9 +370,61 @@ class _Done:
     reported: ReportedTrial | None = None
 
 
+def trial_parameters(trial: Trial) -> dict[str, str]:
+    """The trial's flight-controller parameters, name -> value as text (the parameter
+    differences of the campaign are computed over this mapping).
+
+    The model of this version holds no parameters, so this is empty. With
+    ``Trial.parameters`` (``model/parameters.py``) this becomes
+    ``return {p.name: str(p.value) for s in trial.parameters for p in s.parameters}``.
+    """
+    return {}
+
+
+def _export(trial: Trial, key: str, out_dir: Path, formats: tuple[str, ...]
+            ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Export ``trial`` (named ``key``) into ``out_dir/export``: (files relative to
+    ``out_dir``, warnings)."""
+    from ductam_logs.export import export_trial
+
+    named = replace(trial, meta=replace(trial.meta, name=key))
+    result = export_trial(named, formats, out_dir / EXPORT_DIR)
+    files = tuple(f.relative_to(out_dir).as_posix() if f.is_relative_to(out_dir) else str(f)
+                  for f in result.files)
+    return files, result.warnings
+
+
+@dataclass(frozen=True)
+class _Labels:
+    """task, mode and ``[setup]`` tags as a manifest states them ("" / {} when it does not)."""
+
+    task: str = ""
+    mode: str = ""
+    tags: Mapping[str, str] = field(default_factory=dict)
+
+
+def _raw_labels(trial: TrialInput) -> _Labels:
+    """The labels of a trial whose loading failed, read from its TOML as is (no validation:
+    the manifest may be what failed), so that its group counts it."""
+    manifest = trial.path / MANIFEST if trial.path.is_dir() else trial.path
+    if manifest.name != MANIFEST or not manifest.is_file():
+        return _Labels()
+    import tomllib
+
+    try:
+        doc = tomllib.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return _Labels()
+    setup = doc.get("setup")
+    return _Labels(str(doc.get("task", "")), str(doc.get("mode", "")),
+                   {str(k): str(v) for k, v in setup.items()} if isinstance(setup, dict) else {})
+
+
 def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
-               digest: str, allow_roots: tuple[str, ...] = ()) -> _Done:
-    """Load ``trial`` and run the per-trial pipeline on it; errors become the outcome."""
+               digest: str, allow_roots: tuple[str, ...] = (),
+               export: tuple[str, ...] = ()) -> _Done:
+    """Load ``trial`` and run the per-trial pipeline on it (and the exports); errors become
+    the outcome."""
     started = time.perf_counter()
     base = TrialOutcome(key=trial.key, path=str(trial.path), ok=False, input_hash=digest)
     try:
@@ -352,6 +432,8 @@ def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
 
         loaded = ductam_logs.load(trial.path, allow_roots=allow_roots)
         done = report_trial(loaded, Path(out_dir), trial.key, formats, back_link="index.html")
+        exported, warnings = (_export(loaded, trial.key, Path(out_dir), export) if export
+                              else ((), ()))
         report = done.report
         a, b = report.trial.time_span()
         passed, failed = report.verdicts
@@ -360,23 +442,29 @@ def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
             base, ok=True, name=loaded.meta.name, task=loaded.meta.task.value,
             mode=loaded.meta.mode.value, duration_s=float(b - a) if math.isfinite(a) else None,
             passed=passed, failed=failed, metrics=table_row(report.metrics_json),
-            outputs=tuple(p.name for p in done.outputs), seconds=time.perf_counter() - started,
+            outputs=tuple(p.name for p in done.outputs) + exported,
+            seconds=time.perf_counter() - started,
             missing=tuple(k.value for k in missing_streams(report.trial)),
             variant=labels.variant, seed=labels.seed, setup=labels.setup,
-            values=dict(report.metrics_json)), done)
+            values=dict(report.metrics_json), tags=dict(loaded.meta.extra),
+            parameters=trial_parameters(loaded), warnings=warnings), done)
     except Exception as err:
         text = str(err) if isinstance(err, DuctamError) else f"{type(err).__name__}: {err}"
+        raw = _raw_labels(trial)
         return _Done(replace(base, error=text.splitlines()[0] if text else type(err).__name__,
-                             seconds=time.perf_counter() - started))
+                             seconds=time.perf_counter() - started, task=raw.task,
+                             mode=raw.mode, tags=raw.tags))
 
 
 def process_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
-                  digest: str = "", allow_roots: tuple[str, ...] = ()) -> TrialOutcome:
-    """Load, measure and report one trial; never raises (errors become the outcome).
+                  digest: str = "", allow_roots: tuple[str, ...] = (),
+                  export: tuple[str, ...] = ()) -> TrialOutcome:
+    """Load, measure, report (and export, in ``export`` formats) one trial; never raises
+    (errors become the outcome).
 
     Top-level and picklable so that process pools and Dask workers can run it.
     """
-    return _run_trial(trial, out_dir, formats, digest, allow_roots).outcome
+    return _run_trial(trial, out_dir, formats, digest, allow_roots, export).outcome
 
 
 @dataclass(frozen=True)
@@ -400,13 +488,13 @@ class ComparisonOutcome:
 
 
 def process_comparison(members: tuple[ComparisonMember, ...], out_dir: str,
-                       formats: tuple[str, ...],
-                       allow_roots: tuple[str, ...] = ()) -> ComparisonOutcome:
+                       formats: tuple[str, ...], allow_roots: tuple[str, ...] = (),
+                       export: tuple[str, ...] = ()) -> ComparisonOutcome:
     """Run the pipeline on the trials of one comparison and write the page from their reports
     (each trial measured once); never raises. Top-level and picklable, like
     :func:`process_trial`."""
-    done = [_run_trial(m.trial, out_dir, formats if m.write else (), m.digest, allow_roots)
-            for m in members]
+    done = [_run_trial(m.trial, out_dir, formats if m.write else (), m.digest, allow_roots,
+                       export if m.write else ()) for m in members]
     name = comparison_file([m.trial.key for m in members])
     outcomes = tuple(d.outcome for d, m in zip(done, members, strict=True) if m.write)
     reported = [d.reported for d in done if d.reported is not None]
@@ -656,6 +744,7 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
             out[key] = TrialOutcome(**{
                 **item, "outputs": tuple(item.get("outputs", ())),
                 "missing": tuple(item.get("missing", ())),
+                "warnings": tuple(item.get("warnings", ())),
                 "setup": tuple((str(k), float(v)) for k, v in item.get("setup", ()))})
         except TypeError:
             continue
@@ -707,6 +796,7 @@ def remove_stale_temp_files(out_dir: Path) -> int:
 def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
     doc = {"tool_version": __version__,
            "trials": {o.key: {**asdict(o), "metrics": dict(o.metrics), "values": dict(o.values),
+                              "tags": dict(o.tags), "parameters": dict(o.parameters),
                               "cached": False} for o in outcomes}}
     write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
 
@@ -773,7 +863,9 @@ def run_campaign(root: Path, options: CampaignOptions,
     remove_stale_temp_files(out)
     state = {} if options.force else _load_state(out)
     outcomes: dict[str, TrialOutcome] = {}
-    digests = {t.key: input_hash(t, options.formats) for t in trials}
+    export = _export_formats(options.export)
+    digests = {t.key: input_hash(t, (*options.formats, *(f"export:{f}" for f in export)))
+               for t in trials}
     redo: set[str] = set()
     for trial in trials:
         old = state.get(trial.key)
@@ -801,11 +893,11 @@ def run_campaign(root: Path, options: CampaignOptions,
                 members = tuple(ComparisonMember(t, digests[t.key], t.key in redo)
                                 for t in pair)
                 calls.append((process_comparison,
-                              (members, str(out), options.formats, roots)))
+                              (members, str(out), options.formats, roots, export)))
                 in_groups.update(k for k in keys if k in redo)
     n_compare = len(calls)
     singles = [t for t in trials if t.key in redo and t.key not in in_groups]
-    calls += [(process_trial, (t, str(out), options.formats, digests[t.key], roots))
+    calls += [(process_trial, (t, str(out), options.formats, digests[t.key], roots, export))
               for t in singles]
 
     saved = time.monotonic()
@@ -814,6 +906,8 @@ def run_campaign(root: Path, options: CampaignOptions,
         nonlocal saved
         outcomes[result.key] = result
         status = "ok" if result.ok else f"error: {result.error}"
+        for w in result.warnings:
+            bar.message(f"{result.key}: {w}")
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
         if time.monotonic() - saved >= STATE_SAVE_INTERVAL_S:
             # progress saved as trials finish: a re-run after a kill redoes only the rest
@@ -847,10 +941,25 @@ def run_campaign(root: Path, options: CampaignOptions,
     existing = [p for p in comparisons if p.is_file()]
     check = campaign_check(ordered, options.setup)
     write_check_json(out, check)
-    index = write_index(out, ordered, existing, check=check)
+    stats = write_campaign_stats(out, ordered, options.group_by, options.compare_groups)
+    for w in stats.warnings:
+        bar.message(w)
+    index = write_index(out, ordered, existing, check=check, stats=stats)
     _save_state(out, ordered)
     bar.close()
     return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),
                           redone=len(redo), reused=len(trials) - len(redo),
                           seconds=time.perf_counter() - started,
-                          check_passed=check.passed, check_failed=check.failed)
+                          check_passed=check.passed, check_failed=check.failed, stats=stats)
+
+
+def _export_formats(formats: Sequence[str]) -> tuple[str, ...]:
+    """The export formats checked up front (an unknown one is a usage error before any work)."""
+    if not formats:
+        return ()
+    from ductam_logs.export import parse_formats
+
+    try:
+        return tuple(f.value for f in parse_formats(formats))
+    except UsageError as err:
+        raise UsageError("--export", err.reason) from err

@@ -16,6 +16,8 @@ examples:
   ductam-report campaign lab/ --out reports/ --jobs 2 --format html
   ductam-report campaign lab/ --out reports/ --scheduler tcp://127.0.0.1:8786
   ductam-report campaign lab/ --out reports/ --force       # redo every trial
+  ductam-report campaign lab/ --out reports/ --group-by task,mode,payload \
+      --compare cart/duct/payload=3.87 cart/duct/payload=0 --export tum,csv,mcap,parquet
 
 Finds every trial under DIR (directories with trial.toml, bare logs, ROS 2 bag directories),
 reports each one (on --jobs local processes, or on a Dask cluster with --scheduler; needs the
@@ -23,6 +25,13 @@ extra: pip install ductam-logs[dask]), and writes DIR/index.html (sortable table
 links to each report and recording), metrics.csv and metrics.parquet. A trial that fails is
 listed with its error; the others go on. A second run redoes only the trials whose input files
 changed (content hash kept in --out/.ductam-campaign.json).
+
+Statistics (docs/campaign.md): groups.csv (per group and numeric metric: n, mean, median, std,
+95 % Student t interval, min, max; groups by task x mode and by --group-by), comparisons.csv
+(duct vs quad per task and every --compare A B: difference, Hedges' g, Welch t test, paired t
+when the manifests' [setup] pair tags pair the trials), parameters.csv, tables/results.md and
+.tex (booktabs), figures/*.pdf and .svg. Failed trials are left out and counted. --export
+writes every trial with `ductam-report export` into --out/export/.
 
 exit codes: 0 every trial reported; 1 a paper claim failed on some trial; 2 bad input (DIR
 missing, bad options) or some trial could not be read (listed in the index).
@@ -48,25 +57,44 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--no-compare", dest="compare", action="store_false",
                    help="do not write duct-vs-quad comparison pages")
     add_allow_root(p)
+    p.add_argument("--group-by", default="task,mode", metavar="KEY,...",
+                   help="grouping of the statistics besides task x mode: task, mode and/or "
+                        "manifest [setup] tags (e.g. task,mode,payload)")
+    p.add_argument("--compare", dest="compare_groups", nargs=2, action="append", default=[],
+                   metavar=("A", "B"), help="also compare group A with group B (names as in "
+                                            "groups.csv, e.g. cart/duct/pilot=anna); repeatable")
+    p.add_argument("--export", default="", metavar="LIST",
+                   help="also export every trial: comma-separated tum, csv, mcap, parquet "
+                        "(into --out/export/)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ductam_logs.campaign import CampaignOptions, discover, run_campaign
     from ductam_logs.cli.report_cmd import parse_formats
+    from ductam_logs.errors import UsageError
     from ductam_logs.reports.progress import Progress
 
     formats = parse_formats(args.formats)
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
     total = len(discover(args.root, exclude=[args.out]))
     bar = Progress(total, "campaign", quiet=quiet, verbose=verbose)
+    group_by = tuple(k.strip() for k in args.group_by.split(",") if k.strip())
+    if not group_by:
+        raise UsageError("--group-by", "no key given (task, mode or a [setup] tag)")
     options = CampaignOptions(out_dir=args.out, formats=formats, jobs=args.jobs,
                               scheduler=args.scheduler, compare=args.compare, force=args.force,
-                              allow_roots=tuple(args.allow_root))
+                              allow_roots=tuple(args.allow_root),
+                              group_by=group_by,
+                              compare_groups=tuple((a, b) for a, b in args.compare_groups),
+                              export=tuple(f for f in args.export.split(",") if f.strip()))
     result = run_campaign(args.root, options, bar)
     print(f"{len(result.outcomes)} trials ({result.redone} processed, {result.reused} unchanged, "
           f"{result.errors} failed) in {result.seconds:.1f} s")
     print(f"index: {result.index}")
+    if result.stats is not None:
+        print(f"statistics: {result.stats.note} {args.out / 'groups.csv'}, "
+              f"{args.out / 'comparisons.csv'}, {args.out / 'tables' / 'results.md'}")
     if verbose:
         print(f"metrics: {result.csv} {result.parquet}")
     if result.errors:

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from ductam_logs.metrics.check import CheckReport
+    from ductam_logs.reports.campaign_stats import CampaignStats
 
 __all__ = [
     "INDEX_METRICS",
@@ -163,8 +164,10 @@ def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
 
 
 def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Sequence[Path],
-                title: str = "DuctAM campaign", check: CheckReport | None = None) -> Path:
-    """The index page: a sortable table of every trial with links and verdicts."""
+                title: str = "DuctAM campaign", check: CheckReport | None = None,
+                stats: CampaignStats | None = None) -> Path:
+    """The index page: a sortable table of every trial with links and verdicts; with
+    ``stats``, the groups, comparisons and parameter differences too."""
     rows = []
     for o in sorted(entries, key=lambda x: x.key):
         html_out = next((x for x in o.outputs if x.endswith(".html")), None)
@@ -207,7 +210,7 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
             "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a>, "
             "<a href=\"metrics.parquet\">metrics.parquet</a> and <a href=\"check.json\">"
             f"check.json</a></p>{summary}<h2>Trials</h2>{grid}{comp}"
-            f"{_check_section(check)}")
+            f"{_stats_sections(stats)}{_check_section(check)}")
     return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
 
 
@@ -225,3 +228,108 @@ def _check_section(check: CheckReport | None) -> str:
             f"{check.not_evaluated} not evaluated (no matching trial).</p>"
             + table(["claim", "section", "quantity", "paper", "measured", "runs", "verdict",
                      "note"], body, numeric=(4, 5), table_id="check"))
+
+
+# --------------------------------------------------------------------------- statistics
+def _num(value: Any, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return '<span class="na">-</span>'
+    return esc(f"{float(value):{fmt}}")
+
+
+def _groups_section(stats: CampaignStats) -> str:
+    from ductam_logs.metrics.catalog import metric
+    from ductam_logs.reports.campaign_tables import KEY_METRICS
+    from ductam_logs.reports.stats import CI_METHOD
+
+    g = stats.groups
+    out = []
+    for grouping in stats.groupings:
+        rows_g = g[g["grouping"] == ",".join(grouping)]
+        shown = [d for d in KEY_METRICS if (rows_g[rows_g["metric"] == d.name]["n"] > 0).any()]
+        body = []
+        for name in sorted(set(rows_g["group"])):
+            mine = rows_g[rows_g["group"] == name]
+            first = mine.iloc[0]
+            cells = [esc(name), esc(int(first["trials"])), esc(int(first["failed"]))]
+            for d in shown:
+                hit = mine[mine["metric"] == d.name]
+                r = hit.iloc[0] if not hit.empty else None
+                if r is None or int(r["n"]) == 0:
+                    cells.append('<span class="na">-</span>')
+                    continue
+                text = (f"{_num(r['mean'], d.fmt)} &plusmn; {_num(r['std'], d.fmt)} "
+                        f"(n={int(r['n'])})")
+                if r["ci95_t_low"] == r["ci95_t_low"] and r["ci95_t_low"] is not None:
+                    text += (f'<br><span class="na">[{_num(r["ci95_t_low"], d.fmt)}, '
+                             f'{_num(r["ci95_t_high"], d.fmt)}]</span>')
+                elif r["note"]:
+                    text += f'<br><span class="na">{esc(r["note"])}</span>'
+                cells.append(text)
+            body.append(cells)
+        header = ["group", "trials", "failed",
+                  *[f"{metric(d.name).label} ({d.unit})" if d.unit else d.label for d in shown]]
+        out.append(f"<h3>By {esc(' x '.join(grouping))}</h3>"
+                   + table(header, body, numeric=tuple(range(1, len(header))),
+                           table_id="groups-" + "-".join(grouping)))
+    return (f"<h2>Groups</h2><p>{esc(stats.note)} Mean &plusmn; std (n), {esc(CI_METHOD)} "
+            'below; every numeric metric in <a href="groups.csv">groups.csv</a>, the paper '
+            'table in <a href="tables/results.md">tables/results.md</a> / '
+            '<a href="tables/results.tex">.tex</a>, figures in figures/.</p>' + "".join(out))
+
+
+def _comparisons_section(stats: CampaignStats) -> str:
+    from ductam_logs.metrics.catalog import metric
+    from ductam_logs.reports.campaign_tables import KEY_METRICS
+
+    c = stats.comparisons
+    keys = {d.name for d in KEY_METRICS}
+    rows = []
+    for _, r in c[c["metric"].isin(keys)].iterrows():
+        d = metric(str(r["metric"]))
+        diff = _num(r["difference"], d.fmt)
+        if r["diff_ci95_t_low"] == r["diff_ci95_t_low"] and r["diff_ci95_t_low"] is not None:
+            diff += (f' <span class="na">[{_num(r["diff_ci95_t_low"], d.fmt)}, '
+                     f'{_num(r["diff_ci95_t_high"], d.fmt)}]</span>')
+        rows.append([esc(f"{r['a']} vs {r['b']}"), esc(d.label), esc(d.unit),
+                     f"{int(r['n_a'])} / {int(r['n_b'])}", _num(r["mean_a"], d.fmt),
+                     _num(r["mean_b"], d.fmt), diff, _num(r["hedges_g"], ".2f"),
+                     esc(r["test"]), _num(r["p_value"], ".3g"),
+                     f'<span class="na">{esc(r["note"] or "")}</span>'])
+    warn = "".join(f'<p class="error">{esc(w)}</p>' for w in stats.warnings)
+    if not rows:
+        return (f"<h2>Group comparisons</h2>{warn}<p class=\"na\">No two groups to compare "
+                "(no task flown in both modes, no --compare).</p>")
+    return ("<h2>Group comparisons</h2><p>Difference a &minus; b [95 % t interval], Hedges' g "
+            "(pooled std), Welch's t test, or the paired t test when the trials carry matching "
+            '<code>pair</code> tags; every numeric metric in <a href="comparisons.csv">'
+            f"comparisons.csv</a>.</p>{warn}"
+            + table(["groups", "metric", "unit", "n a / b", "mean a", "mean b",
+                     "difference a - b", "Hedges' g", "test", "p", "note"], rows,
+                    numeric=(3, 4, 5, 6, 7, 9), table_id="comparisons"))
+
+
+def _parameters_section(stats: CampaignStats) -> str:
+    p = stats.parameters
+    if stats.with_parameters == 0:
+        return ('<h2>Parameters</h2><p class="na" id="parameters">No parameters in these '
+                "logs.</p>")
+    if p.empty:
+        return ('<h2>Parameters</h2><p class="na" id="parameters">Every parameter has the same '
+                f"value in the {stats.with_parameters} trials that log parameters.</p>")
+    rows = []
+    for name, sub in p.groupby("parameter", sort=True):
+        per_group = []
+        for group, gsub in sub.groupby("group", sort=True):
+            values = sorted(set(gsub["value"]))
+            per_group.append(f"{esc(group)}: {esc(', '.join(values))}")
+        rows.append([esc(name), "<br>".join(per_group)])
+    return ("<h2>Parameters</h2><p>Flight-controller parameters whose values differ between "
+            'trials (per group; per trial in <a href="parameters.csv">parameters.csv</a>).</p>'
+            + table(["parameter", "values by group"], rows, table_id="parameters"))
+
+
+def _stats_sections(stats: CampaignStats | None) -> str:
+    if stats is None:
+        return ""
+    return _groups_section(stats) + _comparisons_section(stats) + _parameters_section(stats)

@@ -1,0 +1,108 @@
+"""A campaign's statistics outputs, written from the trials' outcomes.
+
+:func:`write_campaign_stats` takes one :class:`StatsEntry` per trial (the campaign's
+``TrialOutcome`` satisfies it) and writes into ``out_dir``:
+
+* ``groups.csv``: per group and numeric metric n, mean, median, std, 95 % t interval, min, max
+  (:mod:`.campaign_stats`; every grouping asked for: task x mode always, ``--group-by``);
+* ``comparisons.csv``: duct against quad for each task flown in both modes, and every pair of
+  groups asked for (``--compare A B``): difference, Hedges' g, Welch or paired t test;
+* ``parameters.csv``: the flight-controller parameters that differ between trials;
+* ``tables/results.md`` and ``tables/results.tex``: the results table (:mod:`.campaign_tables`);
+* ``figures/<metric>.pdf`` / ``.svg``: the key metrics by group (:mod:`.campaign_figures`).
+
+Failed trials are left out of every statistic; ``note`` says how many.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
+
+from ductam_logs.atomic import write_text_atomic
+from ductam_logs.reports.campaign_figures import write_metric_figures
+from ductam_logs.reports.campaign_stats import (
+    CampaignStats,
+    GroupedTable,
+    compare_groups,
+    group_stats,
+    group_table,
+    parameter_diff,
+)
+from ductam_logs.reports.campaign_tables import KEY_METRICS, write_results
+from ductam_logs.reports.index import IndexEntry, metric_table
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["DEFAULT_GROUPING", "StatsEntry", "stats_table", "write_campaign_stats"]
+
+#: The grouping every campaign gets (the duct-vs-quad comparisons are made on it).
+DEFAULT_GROUPING = ("task", "mode")
+
+
+class StatsEntry(IndexEntry, Protocol):
+    """A trial as the statistics read it: the index entry plus its manifest tags and its
+    flight-controller parameters (name -> value as text; empty when the logs hold none)."""
+
+    @property
+    def tags(self) -> Mapping[str, str]: ...
+    @property
+    def parameters(self) -> Mapping[str, str]: ...
+
+
+def stats_table(entries: Sequence[StatsEntry]) -> pd.DataFrame:
+    """The per-trial metric table with one ``tag.<name>`` column per tag any trial has."""
+    frame = metric_table(entries)
+    names = sorted({k for e in entries for k in e.tags})
+    for n in names:
+        frame[f"tag.{n}"] = [e.tags.get(n) for e in entries]
+    return frame
+
+
+def _duct_vs_quad(g: GroupedTable) -> list[tuple[str, str, str]]:
+    have = set(g.groups)
+    tasks = sorted({n.split("/")[0] for n in have})
+    return [(f"{t}/duct", f"{t}/quad", "duct vs quad") for t in tasks
+            if f"{t}/duct" in have and f"{t}/quad" in have]
+
+
+def write_campaign_stats(out_dir: Path, entries: Sequence[StatsEntry],
+                         group_by: Sequence[str] = DEFAULT_GROUPING,
+                         compare: Sequence[tuple[str, str]] = ()) -> CampaignStats:
+    """Compute the campaign's statistics and write the files listed in the module docstring."""
+    import pandas as pd
+
+    table = stats_table(entries)
+    groupings: list[tuple[str, ...]] = [DEFAULT_GROUPING]
+    if tuple(group_by) not in groupings:
+        groupings.append(tuple(group_by))
+    grouped = [group_table(table, g) for g in groupings]
+    groups = group_stats(grouped)
+    pairs_frames = [compare_groups(grouped[0], _duct_vs_quad(grouped[0]))]
+    warnings = []
+    for a, b in compare:
+        home = next((g for g in grouped if a in g.groups and b in g.groups), None)
+        if home is None:
+            known = sorted({n for g in grouped for n in g.groups})
+            warnings.append(f"--compare {a} {b}: no grouping has both groups; groups: "
+                            + ", ".join(known))
+            continue
+        pairs_frames.append(compare_groups(home, [(a, b, "--compare")]))
+    comparisons = pd.concat(pairs_frames, ignore_index=True)
+    main = grouped[-1] if len(grouped) > 1 else grouped[0]
+    key_group = dict(zip(table["key"], main.names, strict=True))
+    params = parameter_diff({e.key: e.parameters for e in entries if e.ok}, key_group)
+    used = sum(e.ok for e in entries)
+    result = CampaignStats(tuple(groupings), groups, comparisons, params, (), used,
+                           len(entries) - used, tuple(warnings),
+                           sum(bool(e.parameters) for e in entries if e.ok))
+    files = [write_text_atomic(out_dir / "groups.csv", groups.to_csv(index=False)),
+             write_text_atomic(out_dir / "comparisons.csv", comparisons.to_csv(index=False)),
+             write_text_atomic(out_dir / "parameters.csv", params.to_csv(index=False))]
+    tables = write_results(out_dir, groups, ",".join(main.grouping), result.note)
+    files += [tables.markdown, tables.latex]
+    files += write_metric_figures(out_dir, main, KEY_METRICS)
+    return replace(result, files=tuple(files))
