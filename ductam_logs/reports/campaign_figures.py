@@ -68,7 +68,7 @@ def _saver(fig: Any, fmt: str) -> Callable[[Path], None]:
     meta = {"CreationDate": None} if fmt == "pdf" else {"Date": None}
 
     def save(tmp: Path) -> None:
-        fig.savefig(tmp, format=fmt, metadata=meta)
+        fig.savefig(tmp, format=fmt, metadata=meta, bbox_inches="tight")
     return save
 
 

@@ -129,6 +129,17 @@ def group_table(table: pd.DataFrame, grouping: Sequence[str]) -> GroupedTable:
     return GroupedTable(keys, tuple(names), table)
 
 
+def _numbers(rows: pd.DataFrame, name: str) -> np.ndarray:
+    """Column ``m.<name>`` of ``rows`` as floats (NaN where not a number; all NaN when the
+    table has no such column)."""
+    import pandas as pd
+
+    col = f"m.{name}"
+    if col not in rows.columns:
+        return np.full(len(rows), np.nan)
+    return pd.to_numeric(rows[col], errors="coerce").to_numpy(float)
+
+
 def group_stats(grouped: Sequence[GroupedTable]) -> pd.DataFrame:
     """``groups.csv``: per grouping, group and numeric metric, :class:`~.stats.Summary` with
     ``trials`` (reported trials in the group) and ``failed`` (trials of the group that failed)."""
@@ -144,10 +155,7 @@ def group_stats(grouped: Sequence[GroupedTable]) -> pd.DataFrame:
             if ok.empty:
                 continue
             for d in metrics:
-                col = f"m.{d.name}"
-                values = (pd.to_numeric(ok[col], errors="coerce").to_numpy(float)
-                          if col in ok.columns else np.empty(0))
-                s = stats.summarize(values)
+                s = stats.summarize(_numbers(ok, d.name))
                 note = s.note
                 if s.n == 0:
                     note = "no values: the metric does not apply to these trials"
@@ -187,9 +195,7 @@ def compare_groups(grouped: GroupedTable, pairs: Sequence[tuple[str, str, str]]
         a, b = grouped.members(a_name), grouped.members(b_name)
         matched = _pairs(a, b)
         for d in numeric_metrics():
-            col = f"m.{d.name}"
-            xa = pd.to_numeric(a[col], errors="coerce").to_numpy(float)
-            xb = pd.to_numeric(b[col], errors="coerce").to_numpy(float)
+            xa, xb = _numbers(a, d.name), _numbers(b, d.name)
             if matched is not None:
                 r = stats.paired([xa[i] for i, _ in matched], [xb[j] for _, j in matched])
             else:

@@ -258,8 +258,8 @@ def _groups_section(stats: CampaignStats) -> str:
                 if r is None or int(r["n"]) == 0:
                     cells.append('<span class="na">-</span>')
                     continue
-                text = (f"{_num(r['mean'], d.fmt)} &plusmn; {_num(r['std'], d.fmt)} "
-                        f"(n={int(r['n'])})")
+                spread = ("" if int(r["n"]) < 2 else f" &plusmn; {_num(r['std'], d.fmt)}")
+                text = f"{_num(r['mean'], d.fmt)}{spread} (n={int(r['n'])})"
                 if r["ci95_t_low"] == r["ci95_t_low"] and r["ci95_t_low"] is not None:
                     text += (f'<br><span class="na">[{_num(r["ci95_t_low"], d.fmt)}, '
                              f'{_num(r["ci95_t_high"], d.fmt)}]</span>')
