@@ -1,9 +1,10 @@
 """Paper-style figures of a campaign: one per key metric, the trials' values by group.
 
-Each figure is a box plot per group (median, quartiles, whiskers at 1.5 IQR) with every trial's
-value drawn over it as a jittered point (deterministic jitter), in the catalog unit with the
-catalog label; written as ``figures/<metric>.pdf`` and ``.svg`` (vector, fonts as text in the
-SVG). Groups without a value are left out; a metric no group has is not drawn. matplotlib is
+Each figure is a horizontal box plot per group (median, quartiles, whiskers at 1.5 IQR) with
+every trial's value drawn over it as a jittered point (deterministic jitter; duct groups blue,
+the others orange), in the catalog unit with the
+catalog label; written as ``figures/<metric>.pdf`` and ``.svg`` (vector; text as text in the SVG,
+matplotlib's Type 3 fonts in the PDF). Groups without a value are left out; a metric no group has is not drawn. matplotlib is
 used through :class:`matplotlib.figure.Figure` (no pyplot, no global state).
 """
 
@@ -29,15 +30,12 @@ FORMATS = ("pdf", "svg")
 
 
 def _values(grouped: GroupedTable, d: MetricDef) -> list[tuple[str, np.ndarray]]:
-    import pandas as pd
+    from ductam_logs.reports.campaign_stats import numeric_metrics
 
+    j = [m.name for m in numeric_metrics()].index(d.name)
     out = []
     for name in grouped.groups:
-        rows = grouped.members(name)
-        col = f"m.{d.name}"
-        if rows.empty or col not in rows.columns:
-            continue
-        v = pd.to_numeric(rows[col], errors="coerce").to_numpy(float)
+        v = grouped.values[grouped.rows(name), j]
         v = v[np.isfinite(v)]
         if v.size:
             out.append((name, v))
@@ -45,21 +43,30 @@ def _values(grouped: GroupedTable, d: MetricDef) -> list[tuple[str, np.ndarray]]
 
 
 def _draw(d: MetricDef, data: Sequence[tuple[str, np.ndarray]]) -> Any:
+    """Horizontal box plots, one row per group (top to bottom in name order), the trials as
+    points over them; margins sized from the longest group name (no tight-bbox second pass)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(max(3.4, 0.75 * len(data) + 1.2), 2.8), dpi=100)
+    labels = [mpl_text(n, 40) for n, _ in data]
+    left_in = 0.25 + 0.075 * max(len(x) for x in labels)
+    width_in, height_in = left_in + 3.6, 0.9 + 0.32 * len(data)
+    fig = Figure(figsize=(width_in, height_in), dpi=100)
+    fig.subplots_adjust(left=left_in / width_in, right=1 - 0.15 / width_in,
+                        top=1 - 0.15 / height_in, bottom=0.55 / height_in)
     ax = fig.add_subplot(1, 1, 1)
-    ax.boxplot([v for _, v in data], widths=0.5, showfliers=False,
-               medianprops={"color": "black"})
+    pos = np.arange(len(data), 0, -1)
+    ax.boxplot([v for _, v in data], positions=pos, widths=0.55, showfliers=False,
+               orientation="horizontal", medianprops={"color": "black"})
     rng = np.random.default_rng(0)
-    for i, (_, v) in enumerate(data, start=1):
-        ax.plot(i + rng.uniform(-0.12, 0.12, v.size), v, "o", ms=3.5, alpha=0.75,
-                color="tab:blue" if "duct" in data[i - 1][0] else "tab:orange")
-    ax.set_xticks(range(1, len(data) + 1), [mpl_text(n, 40) for n, _ in data],
-                  rotation=20 if len(data) > 3 else 0, ha="right" if len(data) > 3 else "center")
-    ax.set_ylabel(mpl_text(f"{d.label} ({d.unit})" if d.unit else d.label))
-    ax.grid(axis="y", alpha=0.3)
-    fig.subplots_adjust(left=0.18, right=0.97, top=0.95, bottom=0.22 if len(data) > 3 else 0.14)
+    xs = np.concatenate([v for _, v in data])
+    ys = np.concatenate([p + rng.uniform(-0.15, 0.15, v.size) for p, (_, v) in zip(pos, data,
+                                                                                     strict=True)])
+    colors = np.concatenate([np.full(v.size, "tab:blue" if "duct" in n else "tab:orange")
+                             for n, v in data])
+    ax.scatter(xs, ys, s=10, c=colors, alpha=0.75, linewidths=0, zorder=3)
+    ax.set_yticks(pos, labels)
+    ax.set_xlabel(mpl_text(f"{d.label} ({d.unit})" if d.unit else d.label))
+    ax.grid(axis="x", alpha=0.3)
     return fig
 
 
@@ -68,7 +75,12 @@ def _saver(fig: Any, fmt: str) -> Callable[[Path], None]:
     meta = {"CreationDate": None} if fmt == "pdf" else {"Date": None}
 
     def save(tmp: Path) -> None:
-        fig.savefig(tmp, format=fmt, metadata=meta, bbox_inches="tight")
+        import matplotlib
+
+        # SVG text as text (editable, and cheaper to write than glyph paths); the PDF keeps
+        # matplotlib's Type 3 fonts (embedding TrueType, pdf.fonttype 42, took 3x as long)
+        with matplotlib.rc_context({"svg.fonttype": "none"}):
+            fig.savefig(tmp, format=fmt, metadata=meta)
     return save
 
 

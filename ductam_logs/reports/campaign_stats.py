@@ -99,18 +99,31 @@ def _value_name(key: str, value: Any) -> str:
     return f"{key}={text or '-'}"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class GroupedTable:
-    """The per-trial table with each trial's group name under one grouping."""
+    """The per-trial table with each trial's group name under one grouping.
+
+    Attributes:
+        grouping: the keys.
+        names: the group of each row of ``table`` (row order).
+        table: the per-trial table.
+        values: every numeric catalog metric of every row as floats (rows x
+            :func:`numeric_metrics`; NaN where none), converted once.
+    """
 
     grouping: tuple[str, ...]
-    names: tuple[str, ...]           #: group of each row of ``table`` (row order)
+    names: tuple[str, ...]
     table: pd.DataFrame
+    values: np.ndarray
+
+    def rows(self, name: str, ok_only: bool = True) -> np.ndarray:
+        """Row positions of group ``name`` (only the reported trials with ``ok_only``)."""
+        ok = self.table["status"].to_numpy() == "ok" if ok_only else True
+        return np.flatnonzero((np.asarray(self.names, dtype=object) == name) & ok)
 
     def members(self, name: str, ok_only: bool = True) -> pd.DataFrame:
-        mask = [n == name for n in self.names]
-        rows = self.table[mask]
-        return rows[rows["status"] == "ok"] if ok_only else rows
+        """The table's rows of group ``name``."""
+        return self.table.iloc[self.rows(name, ok_only)]
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -118,26 +131,29 @@ class GroupedTable:
         return tuple(sorted(set(self.names)))
 
 
+def _matrix(table: pd.DataFrame) -> np.ndarray:
+    """Columns ``m.<metric>`` of :func:`numeric_metrics` as a float matrix (NaN where not a
+    number; a column the table lacks is all NaN)."""
+    import pandas as pd
+
+    cols = []
+    for d in numeric_metrics():
+        col = f"m.{d.name}"
+        cols.append(pd.to_numeric(table[col], errors="coerce").to_numpy(float)
+                    if col in table.columns else np.full(len(table), np.nan))
+    return np.column_stack(cols) if cols else np.empty((len(table), 0))
+
+
 def group_table(table: pd.DataFrame, grouping: Sequence[str]) -> GroupedTable:
     """Assign every row of ``table`` its group under ``grouping`` (keys: task, mode, tags)."""
     keys = tuple(grouping)
-    cols = [(k, _column(k)) for k in keys]
-    names = []
-    for _, row in table.iterrows():
-        parts = [_value_name(k, row[c] if c in table.columns else None) for k, c in cols]
-        names.append("/".join(parts))
-    return GroupedTable(keys, tuple(names), table)
-
-
-def _numbers(rows: pd.DataFrame, name: str) -> np.ndarray:
-    """Column ``m.<name>`` of ``rows`` as floats (NaN where not a number; all NaN when the
-    table has no such column)."""
-    import pandas as pd
-
-    col = f"m.{name}"
-    if col not in rows.columns:
-        return np.full(len(rows), np.nan)
-    return pd.to_numeric(rows[col], errors="coerce").to_numpy(float)
+    parts = []
+    for k in keys:
+        c = _column(k)
+        column = table[c].tolist() if c in table.columns else [None] * len(table)
+        parts.append([_value_name(k, v) for v in column])
+    names = tuple("/".join(p) for p in zip(*parts, strict=True)) if parts else ()
+    return GroupedTable(keys, names, table.reset_index(drop=True), _matrix(table))
 
 
 def group_stats(grouped: Sequence[GroupedTable]) -> pd.DataFrame:
@@ -149,13 +165,13 @@ def group_stats(grouped: Sequence[GroupedTable]) -> pd.DataFrame:
     metrics = numeric_metrics()
     for g in grouped:
         for name in g.groups:
-            all_rows = g.members(name, ok_only=False)
-            ok = all_rows[all_rows["status"] == "ok"]
-            failed = len(all_rows) - len(ok)
-            if ok.empty:
+            ok = g.rows(name)
+            failed = len(g.rows(name, ok_only=False)) - len(ok)
+            if not len(ok):
                 continue
-            for d in metrics:
-                s = stats.summarize(_numbers(ok, d.name))
+            block = g.values[ok]
+            for j, d in enumerate(metrics):
+                s = stats.summarize(block[:, j])
                 note = s.note
                 if s.n == 0:
                     note = "no values: the metric does not apply to these trials"
@@ -194,8 +210,9 @@ def compare_groups(grouped: GroupedTable, pairs: Sequence[tuple[str, str, str]]
     for a_name, b_name, why in pairs:
         a, b = grouped.members(a_name), grouped.members(b_name)
         matched = _pairs(a, b)
-        for d in numeric_metrics():
-            xa, xb = _numbers(a, d.name), _numbers(b, d.name)
+        va, vb = grouped.values[grouped.rows(a_name)], grouped.values[grouped.rows(b_name)]
+        for j, d in enumerate(numeric_metrics()):
+            xa, xb = va[:, j], vb[:, j]
             if matched is not None:
                 r = stats.paired([xa[i] for i, _ in matched], [xb[j] for _, j in matched])
             else:

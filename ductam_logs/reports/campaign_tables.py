@@ -55,22 +55,20 @@ class ResultTables:
 
 def results_cells(groups: pd.DataFrame, grouping: str) -> ResultCells:
     """The cells of the results table from ``groups.csv``'s frame, for one ``grouping``."""
-    rows = groups[groups["grouping"] == grouping]
-    names = tuple(sorted(set(rows["group"])))
-    metrics = []
-    for d in KEY_METRICS:
-        sub = rows[rows["metric"] == d.name]
-        if (sub["n"] > 0).any():
-            metrics.append(d)
+    rows = groups[(groups["grouping"] == grouping) & (groups["n"] > 0)]
+    keys = {d.name for d in KEY_METRICS}
+    found = {(str(r["group"]), str(r["metric"])): r for r in rows.to_dict("records")
+             if r["metric"] in keys}
+    names = tuple(sorted(set(groups[groups["grouping"] == grouping]["group"])))
+    metrics = [d for d in KEY_METRICS if any(m == d.name for _, m in found)]
     cells = []
     for name in names:
         line: list[Cell | None] = []
         for d in metrics:
-            hit = rows[(rows["group"] == name) & (rows["metric"] == d.name)]
-            if hit.empty or int(hit["n"].iloc[0]) == 0:
+            r = found.get((name, d.name))
+            if r is None:
                 line.append(None)
                 continue
-            r = hit.iloc[0]
             std = "" if r["std"] is None or r["std"] != r["std"] else f"{float(r['std']):{d.fmt}}"
             line.append(Cell(f"{float(r['mean']):{d.fmt}}", std, int(r["n"])))
         cells.append(tuple(line))

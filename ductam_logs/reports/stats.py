@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TypeAlias
 
 import numpy as np
@@ -46,6 +47,13 @@ CI_METHOD = "95 % Student t interval of the mean"
 def _none(spread: float, *means: float) -> bool:
     """Whether ``spread`` is zero up to rounding of values of size ``means``."""
     return spread <= 1e-12 * max(1e-300, *(abs(m) for m in means))
+
+
+@lru_cache(maxsize=512)
+def _t975(df: float) -> float:
+    """The 0.975 quantile of Student's t with ``df`` degrees of freedom (memoized: a campaign
+    asks for the same few df thousands of times)."""
+    return float(st.t.ppf(0.975, df))
 
 
 def _finite(values: Values) -> np.ndarray:
@@ -83,7 +91,7 @@ def summarize(values: Values) -> Summary:
         return Summary(1, mean, med, None, None, None, lo, hi,
                        note="n = 1: no standard deviation or interval")
     std = float(a.std(ddof=1))
-    half = float(st.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
+    half = _t975(float(n - 1)) * std / math.sqrt(n)
     return Summary(n, mean, med, std, mean - half, mean + half, lo, hi)
 
 
@@ -130,7 +138,7 @@ def _mean(a: np.ndarray) -> float | None:
 def _t_result(diff: float, se: float, df: float) -> tuple[float, float, float, float]:
     """(t, p two-sided, ci low, ci high) of a difference with standard error ``se``."""
     t = diff / se
-    half = float(st.t.ppf(0.975, df)) * se
+    half = _t975(df) * se
     return t, float(2.0 * st.t.sf(abs(t), df)), diff - half, diff + half
 
 
