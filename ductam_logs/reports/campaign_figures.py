@@ -2,10 +2,10 @@
 
 Each figure is a horizontal box plot per group (median, quartiles, whiskers at 1.5 IQR) with
 every trial's value drawn over it as a jittered point (deterministic jitter; duct groups blue,
-the others orange), in the catalog unit with the
-catalog label; written as ``figures/<metric>.pdf`` and ``.svg`` (vector; text as text in the SVG,
-matplotlib's Type 3 fonts in the PDF). Groups without a value are left out; a metric no group has is not drawn. matplotlib is
-used through :class:`matplotlib.figure.Figure` (no pyplot, no global state).
+the others orange), in the catalog unit with the catalog label; written as
+``figures/<metric>.pdf`` and ``.svg`` (vector; text as text in the SVG, matplotlib's Type 3
+fonts in the PDF). Groups without a value are left out; a metric no group has is not drawn.
+matplotlib is used through :class:`matplotlib.figure.Figure` (no pyplot, no global state).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ductam_logs.metrics.catalog import MetricDef
 from ductam_logs.atomic import write_atomic
+from ductam_logs.metrics.catalog import MetricDef
 from ductam_logs.reports.escape import mpl_text
 
 if TYPE_CHECKING:

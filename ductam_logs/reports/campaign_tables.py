@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ductam_logs.metrics.catalog import MetricDef, View, viewed
 from ductam_logs.atomic import write_text_atomic
+from ductam_logs.metrics.catalog import MetricDef, View, viewed
 from ductam_logs.reports.stats import CI_METHOD
 
 if TYPE_CHECKING:
