@@ -740,6 +740,8 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
         return {}
     out = {}
     for key, item in doc.get("trials", {}).items():
+        if "tags" not in item:       # a state from before the statistics: redo the trial
+            continue
         try:
             out[key] = TrialOutcome(**{
                 **item, "outputs": tuple(item.get("outputs", ())),
