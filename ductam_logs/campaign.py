@@ -374,11 +374,14 @@ def trial_parameters(trial: Trial) -> dict[str, str]:
     """The trial's flight-controller parameters, name -> value as text (the parameter
     differences of the campaign are computed over this mapping).
 
-    The model of this version holds no parameters, so this is empty. With
-    ``Trial.parameters`` (``model/parameters.py``) this becomes
-    ``return {p.name: str(p.value) for s in trial.parameters for p in s.parameters}``.
+    Read from ``Trial.parameters`` (:mod:`ductam_logs.model.parameters`): the values at the
+    start of each source's log (a name two sources log: the first source's value).
     """
-    return {}
+    out: dict[str, str] = {}
+    for s in trial.parameters:
+        for p in s.parameters:
+            out.setdefault(p.name, str(p.value))
+    return out
 
 
 def _export(trial: Trial, key: str, out_dir: Path, formats: tuple[str, ...]

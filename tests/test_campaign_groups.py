@@ -176,9 +176,13 @@ def test_figures_are_pdf_and_svg_per_key_metric(run: CampaignResult) -> None:
 def test_index_shows_groups_comparisons_and_parameters(run: CampaignResult) -> None:
     html = run.index.read_text(encoding="utf-8")
     for text in ("<h2>Groups</h2>", "<h2>Group comparisons</h2>", "<h2>Parameters</h2>",
-                 "figure8/duct/pilot=anna", "paired_t", "No parameters in these logs",
+                 "figure8/duct/pilot=anna", "paired_t",
+                 "Every parameter has the same value in the 6 trials",
                  "1 failed trial left out", "groups.csv", "comparisons.csv", "nope"):
         assert text in html, text
+    # the simulated ULogs log the same parameters in every trial: nothing differs
+    assert run.stats is not None and run.stats.with_parameters == 6
+    assert run.stats.parameters.empty
 
 
 def test_exports_run_inside_the_per_trial_work(run: CampaignResult) -> None:
