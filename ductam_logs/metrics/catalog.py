@@ -29,6 +29,7 @@ from ductam_logs.metrics.alignment import AlignmentReport
 from ductam_logs.metrics.attitude import AttitudeResult
 from ductam_logs.metrics.base import NotApplicable, Window
 from ductam_logs.metrics.contact import ContactResult
+from ductam_logs.metrics.contact_force import ContactForces
 from ductam_logs.metrics.force_rig import RigForces
 from ductam_logs.metrics.modes import ModeSegmentation
 from ductam_logs.metrics.outcomes import ObjectMotion, Outcomes, ReleaseStability
@@ -124,6 +125,8 @@ class MetricSource(Protocol):
     def rigs(self) -> tuple[RigForces, ...] | NotApplicable: ...
     @property
     def outcomes(self) -> Outcomes: ...
+    @property
+    def contact_forces(self) -> ContactForces | NotApplicable: ...
     @property
     def issues(self) -> int: ...
     @property
@@ -329,6 +332,14 @@ _TILT = "force_rig.equivalent_tilt: atan(F / (m g)) of the largest force"
 _THRUST = "force_rig.equivalent_tilt: sqrt(F^2 + (m g)^2) of the largest force"
 
 
+_CF = "contact_force.contact_forces: the measured force stream over the contact intervals"
+_TARE = "0.5 s window ending 0.05 s"
+
+
+def _cf(f: Callable[[ContactForces], Any]) -> Getter:
+    return _part(lambda m: m.contact_forces, f)
+
+
 def _d(name: str, kind: Kind, group: Group, unit: str, label: str, description: str,
        computed: str, get: Getter, **more: Any) -> MetricDef:
     return MetricDef(name, kind, group, unit, label, description, computed, get, **more)
@@ -513,6 +524,24 @@ CATALOG: tuple[MetricDef, ...] = (
     _d("notes", Kind.TEXTS, Group.TRIAL, "", "notes",
        "sentences on choices the metrics made (window, fallbacks)", "summary.compute_metrics",
        lambda m: list(m.notes)),
+    # ---- contact force (contact_force.contact_forces): impulse, tare, force tracking
+    _d("contact_impulse_ns", _N, _CON, "N s", "impulse (all contacts)",
+       "sum over the contacts of the integral of the tare-corrected measured |F|", _CF,
+       _cf(lambda c: _some(c.total_impulse_ns, "fewer than 2 force samples in every contact"))),
+    _d("force_sensor_tare_n", _N, _CON, "N", "force tare before contact",
+       f"|mean F| of the measured force in the {_TARE} before the first contact", _CF,
+       _cf(lambda c: _some(c.first_tare_n, f"no force sample in the {_TARE} before a contact"))),
+    _d("force_tracking_rmse_n", _N, _CON, "N", "force-tracking RMSE",
+       "RMS of |F - F_tare| - |F_cmd| over the contacts, against a commanded or planned force "
+       "stream (topic naming a setpoint/command)", _CF,
+       _cf(lambda c: _some(c.tracking_rmse_n, c.command_reason
+                           or "the command does not overlap the contacts"))),
+    _d("contact_forces", _R, _CON, "", "force per contact",
+       "per contact: start_s, end_s, impulse_ns, tare_n, tare_xyz_n, tracking_rmse_n", _CF,
+       _cf(lambda c: [{"start_s": x.start_s, "end_s": x.end_s, "impulse_ns": _num(x.impulse_ns),
+                       "tare_n": _num(x.tare_n),
+                       "tare_xyz_n": None if x.tare_xyz_n is None else list(x.tare_xyz_n),
+                       "tracking_rmse_n": _num(x.tracking_rmse_n)} for x in c.contacts])),
 )
 
 _BY_NAME: Mapping[str, MetricDef] = MappingProxyType({d.name: d for d in CATALOG})

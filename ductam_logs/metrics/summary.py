@@ -51,6 +51,7 @@ from ductam_logs.metrics.contact import (
     contacts_from_force,
     contacts_from_object_motion,
 )
+from ductam_logs.metrics.contact_force import ContactForces, contact_forces
 from ductam_logs.metrics.force_rig import RigForces, rig_forces
 from ductam_logs.metrics.modes import ModeSegmentation, mode_segments, trial_mode
 from ductam_logs.metrics.outcomes import Outcomes, task_outcomes
@@ -124,6 +125,8 @@ class TrialMetrics:
     aligned: Trial
     issues: int = 0
     notes: tuple[str, ...] = field(default=())
+    contact_forces: ContactForces | NotApplicable = field(
+        default_factory=lambda: NotApplicable("not computed"))
 
     def to_json_dict(self) -> dict[str, Any]:
         """The metrics JSON (:func:`~ductam_logs.metrics.catalog.metrics_json`): ``schema``,
@@ -292,4 +295,7 @@ def compute_metrics(
         alignment=report, tracking=tracking, attitude=attitude, modes=modes, contacts=contacts,
         contacts_force_sensor=sensor, contacts_estimate=estimate, contacts_object=objc,
         rpm=rpm, rigs=rigs, outcomes=outcomes, aligned=tr, issues=len(tr.issues),
-        notes=tuple(notes))
+        notes=tuple(notes),
+        contact_forces=contact_forces(
+            tr, () if isinstance(contact_list, NotApplicable) else contact_list,
+            sensor.source if not isinstance(sensor, NotApplicable) else None))
