@@ -4,7 +4,9 @@ In page order: the x-y path; position and velocity per axis, every source of the
 against the setpoint; roll, pitch, yaw against the attitude setpoint; body rates; actuator
 outputs per channel (rotors 1-4, ducts 5-6); motor and duct speed; interaction force; raw
 acceleration, acceleration and angular-rate spectra and spectrograms (vibration); the other
-tracked bodies; mocap markers; logged messages. Flight-mode, disarmed and contact intervals shade
+tracked bodies; mocap markers; logged messages. DuctAM trials add, after the tracking panels,
+those of :mod:`.ductam` (tracking error, path coloured by error, object motion, contact force,
+duct speed against the push). Flight-mode, disarmed and contact intervals shade
 every time panel. A panel whose streams are absent is not drawn; for PX4 logs the panels Flight
 Review users expect but whose topics the parser does not read are listed as :class:`Omitted`.
 
@@ -20,6 +22,7 @@ import numpy.typing as npt
 
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Stream, Trial
+from ductam_logs.reports.panels.ductam import ductam_panels
 from ductam_logs.reports.panels.model import (
     Band,
     Image,
@@ -370,6 +373,10 @@ def build_panels(trial: Trial, contacts: Sequence[tuple[float, float]] = ()) -> 
                1.0, "Tracking", "pos", "Position")
     b.per_axis(StreamKind.POSITION, StreamKind.REFERENCE, ("vx", "vy", "vz"),
                ("vx", "vy", "vz"), "m/s", 1.0, "Tracking", "vel", "Velocity")
+    extra, left_out = ductam_panels(trial, b.bands, contacts)
+    for panel in extra:
+        b.add(panel)
+    b.omitted += left_out
     deg = float(np.degrees(1.0))
     b.per_axis(StreamKind.ATTITUDE, StreamKind.ATTITUDE_REFERENCE, ("roll", "pitch", "yaw"),
                ("roll", "pitch", "yaw"), "deg", deg, "Attitude", "att", "Attitude")

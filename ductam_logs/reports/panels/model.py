@@ -26,6 +26,7 @@ class PanelKind(StrEnum):
     XY = "xy"
     SPECTRUM = "spectrum"
     SPECTROGRAM = "spectrogram"
+    SCATTER = "scatter"          #: one quantity against another (own scales, not linked)
 
 
 @dataclass(frozen=True, eq=False)
