@@ -192,3 +192,75 @@ def test_markers_are_point_clouds_per_frame(tmp_path: Path) -> None:
     rows = [r for r in rows if r is not None]
     assert len(rows) == 50 and all(len(r) == 3 for r in rows)
     assert np.allclose(np.asarray(rows[10]), xyz[30:33])
+
+
+def _with_arming(trial: Any) -> Any:
+    from ductam_logs.model.schema import make_frame
+    from ductam_logs.model.trial import Stream
+
+    ev = Stream(StreamKind.EVENTS, "vehicle", make_frame(StreamKind.EVENTS, [0.5, 0.6, 11.0], {
+        "kind": ["info", "info", "info"], "level": ["info"] * 3,
+        "text": ["armed", "nav_state 14 (OFFBOARD)", "disarmed"]}), "flight.ulg",
+        "vehicle_status")
+    return trial.with_streams((*trial.streams, ev))
+
+
+def test_position_yaw_states_and_the_html_panels_on_one_timeline(tmp_path: Path) -> None:
+    from ductam_logs.reports.panels.build import build_panels
+    from ductam_logs.reports.panels.model import PanelKind
+
+    trial = _with_arming(rt.cart())
+    report = TrialReport(trial, contacts=(Interval(3.0, 9.2, "cart"),))
+    chunks = _chunks(write_recording(report, tmp_path))
+    pos = trial.frame(StreamKind.POSITION)
+    x = np.asarray(_column(chunks["/plots/position/x"], "Scalars:scalars")).ravel()
+    assert np.allclose(x, pos["x"].to_numpy())                           # full rate, as logged
+    t = _times(chunks["/plots/position/x"], "Scalars:scalars")
+    assert np.allclose(t, pos["t"].to_numpy(), atol=1e-9)
+    yaw = np.asarray(_column(chunks["/plots/attitude/yaw"], "Scalars:scalars")).ravel()
+    assert yaw.size == len(pos) and np.allclose(yaw, 0.0)
+    armed = _texts(chunks["/state/armed"], "StateChange:state")
+    assert armed == ["armed", "disarmed"]
+    assert np.allclose(_times(chunks["/state/armed"], "StateChange:state"), [0.5, 11.0])
+    assert _texts(chunks["/state/flight_mode"], "StateChange:state") == ["OFFBOARD"]
+    assert _texts(chunks["/state/duct_mode"], "StateChange:state") == ["duct"]
+    # every time panel of the HTML page is there, with its decimated series' finite rows
+    panels = [p for p in build_panels(trial, [(3.0, 9.2)]).panels if p.kind is PanelKind.TIME]
+    keys = {p.split("/")[2] for p in chunks if p.startswith("/panels/")}
+    assert keys == {p.key for p in panels}
+    travel = next(p for p in panels if p.key == "ductam-object-0")
+    got = np.asarray(_column(chunks["/panels/ductam-object-0/cart"], "Scalars:scalars")).ravel()
+    want = travel.tables[0].column("v")
+    assert np.allclose(got, want[np.isfinite(want)])
+
+
+def test_blueprint_opens_on_the_headline_tab(tmp_path: Path) -> None:
+    from rerun.chunk import RrdReader
+
+    path = write_recording(TrialReport(_with_arming(rt.cart())), tmp_path)
+    reader = RrdReader(path)
+    views: dict[str, str] = {}
+    names: list[str] = []
+    containers: dict[str, str] = {}
+    active: list[str] = []
+    for chunk in reader.stream(store=reader.blueprints()[0]):
+        batch = chunk.to_record_batch()
+        if "ContainerBlueprint:display_name" in batch.schema.names:
+            containers[str(np.asarray(batch.column("ContainerBlueprint:display_name")
+                                      .to_pylist()[0]).ravel()[0])] = chunk.entity_path
+        if "ContainerBlueprint:active_tab" in batch.schema.names:
+            active += [str(np.asarray(v).ravel()[0]) for v in
+                       batch.column("ContainerBlueprint:active_tab").to_pylist() if v]
+        if "ViewBlueprint:class_identifier" in batch.schema.names:
+            kind = batch.column("ViewBlueprint:class_identifier").to_pylist()[0]
+            origin = batch.column("ViewBlueprint:space_origin").to_pylist()[0]
+            views[str(np.asarray(origin).ravel()[0])] = str(np.asarray(kind).ravel()[0])
+        for col in batch.schema.names:
+            if col.endswith("display_name"):
+                names += [str(np.asarray(v).ravel()[0]) for v in batch.column(col).to_pylist()
+                          if v is not None]
+    assert views.get("/plots/position") == "TimeSeries"
+    assert views.get("/state") == "StateTimeline"
+    assert views.get("/panels/ductam-force") == "TimeSeries"
+    assert "headline" in names and "panels" in names
+    assert [f"/{a.lstrip('/')}" for a in active] == [containers["headline"]]  # the open tab

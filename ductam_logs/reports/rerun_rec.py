@@ -12,10 +12,18 @@ trial clock):
 * ``/world/objects/<body>``: every other tracked body (pose + 0.3 m box), and its path as
   ``/world/trails/<body>``.
 * ``/events/contacts`` (contact start / end) and ``/events/log`` (the logs' messages): text logs.
-* ``/plots/attitude/{pitch,roll}`` (deg), ``/plots/rpm/{rotor1..4,duct5,duct6}`` (rpm),
-  ``/plots/force/{fx,fy,fz}`` (N), ``/plots/tracking/error_xy`` (m): scalars.
+* ``/plots/position/{x,y,z}`` (m, world), ``/plots/attitude/{pitch,roll,yaw}`` (deg, yaw
+  unwrapped), ``/plots/rpm/{rotor1..4,duct5,duct6}`` (rpm), ``/plots/force/{fx,fy,fz}`` (N),
+  ``/plots/tracking/error_xy`` (m): scalars at the streams' full rate.
+* ``/state/{armed,flight_mode,duct_mode}``: ``StateChange`` at each change (from the events:
+  PX4 arming and navigation state, DuctAM's duct/quad switch).
+* ``/panels/<panel key>/<series>``: every time panel of the HTML report
+  (:func:`~.panels.build.build_panels`), the same decimated series on the same trial clock, in
+  the unit of the panel's y axis.
 
-The blueprint puts the 3-D view on the left and the plots and text log on the right.
+The blueprint puts the 3-D view on the left; on the right a "headline" tab (position, attitude,
+tracking, for interaction tasks the contact force and duct speed; the states; the text log) is
+open, and a "panels" tab holds one plot per HTML panel.
 
 Writing: the recording goes to an in-memory binary stream of the SDK, read once at the end
 (waiting at most :data:`FLUSH_TIMEOUT_S`) and written to the file by this module, so the
@@ -239,16 +247,81 @@ def _plots(rec: Any, rr: Any, trial: Trial) -> None:
         t = f["t"].to_numpy(np.float64)
         for axis in ("fx", "fy", "fz"):
             _scalars(rec, rr, f"plots/force/{axis}", t, f[axis].to_numpy(np.float64), f"{axis} (N)")
+    pos = trial.frame(StreamKind.POSITION)
+    if pos is not None and len(pos):
+        t = pos["t"].to_numpy(np.float64)
+        for axis, colour in zip("xyz", ((31, 119, 180), (44, 160, 44), (214, 39, 40)),
+                                strict=True):
+            _scalars(rec, rr, f"plots/position/{axis}", t, pos[axis].to_numpy(np.float64),
+                     f"{axis} (m)", colour)
+    if att is not None and len(att):
+        yaw = att["yaw"].to_numpy(np.float64).copy()
+        ok = np.isfinite(yaw)
+        yaw[ok] = np.unwrap(yaw[ok])
+        _scalars(rec, rr, "plots/attitude/yaw", att["t"].to_numpy(np.float64), np.degrees(yaw),
+                 "yaw (deg)", (214, 39, 40))
     err = _tracking_error(trial)
     if err is not None:
         _scalars(rec, rr, "plots/tracking/error_xy", err[0], err[1], "xy error (m)", (200, 50, 30))
 
 
-def _blueprint(rrb: Any, groups: Sequence[str], has_events: bool) -> Any:
-    plots = [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g) for g in groups]
+def _states(rec: Any, rr: Any, trial: Trial) -> bool:
+    """``/state/<kind>`` as ``StateChange`` rows at each change; True when any was logged."""
+    from ductam_logs.reports.panels.shading import state_changes
+
+    changes = state_changes(trial)
+    for kind in dict.fromkeys(c.kind for c in changes):
+        mine = [c for c in changes if c.kind == kind]
+        rec.send_columns(f"state/{kind}", indexes=_times(rr, [c.t_s for c in mine]),
+                         columns=rr.StateChange.columns(state=[c.state for c in mine]))
+    return bool(changes)
+
+
+def _panel_series(rec: Any, rr: Any, panels: Sequence[Any]) -> list[tuple[str, str]]:
+    """Every time panel's lines as ``/panels/<key>/<series>``; returns (path, title) per panel."""
+    from ductam_logs.reports.panels.model import PanelKind
+
+    out = []
+    for panel in panels:
+        if panel.kind is not PanelKind.TIME:
+            continue
+        base = f"panels/{_entity(rr, panel.key)}"
+        used: set[str] = set()
+        for line in panel.lines:
+            table = panel.tables[line.table]
+            name = _entity(rr, safe_name(line.label) or "series")
+            while name in used:
+                name += "_"
+            used.add(name)
+            hexc = line.colour.lstrip("#")
+            colour = ((int(hexc[0:2], 16), int(hexc[2:4], 16), int(hexc[4:6], 16))
+                      if len(hexc) == 6 else None)
+            _scalars(rec, rr, f"{base}/{name}", np.asarray(table.x, np.float64),
+                     np.asarray(table.column(line.column), np.float64),
+                     f"{line.label} ({panel.y_label})", colour)
+        out.append((f"/{base}", panel.title))
+    return out
+
+
+#: Views of the headline tab, in order, when their entities are logged.
+_HEADLINE = ("position", "attitude", "tracking", "force", "rpm")
+
+
+def _blueprint(rrb: Any, groups: Sequence[str], has_events: bool, has_states: bool = False,
+               panels: Sequence[tuple[str, str]] = ()) -> Any:
+    head = [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g) for g in _HEADLINE if g in groups]
+    head += [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g) for g in groups
+             if g not in _HEADLINE]
+    if has_states:
+        head.append(rrb.StateTimelineView(origin="/state", name="armed and modes"))
     if has_events:
-        plots.append(rrb.TextLogView(origin="/events", name="events"))
-    right = rrb.Vertical(*plots) if plots else rrb.TextLogView(origin="/events")
+        head.append(rrb.TextLogView(origin="/events", name="events"))
+    tabs = [rrb.Vertical(*head, name="headline")] if head else []
+    if panels:
+        tabs.append(rrb.Vertical(*[rrb.TimeSeriesView(origin=p, name=t) for p, t in panels],
+                                 name="panels"))
+    right = (rrb.Tabs(*tabs, active_tab=0) if tabs
+             else rrb.TextLogView(origin="/events"))
     return rrb.Blueprint(rrb.Horizontal(rrb.Spatial3DView(origin="/world", name="world"), right,
                                         column_shares=[3, 2]), collapse_panels=True)
 
@@ -274,15 +347,24 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path) -> None:
     rec = rr.RecordingStream("ductam-logs", recording_id=safe_name(trial.meta.name))
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
+    from ductam_logs.reports.panels.build import build_panels
+    from ductam_logs.reports.panels.model import PanelKind
+    from ductam_logs.reports.panels.shading import state_changes
+
     trial_groups = _plots_dry(trial)
     has_events = bool(report.contacts) or any(s.samples for s in trial.find(StreamKind.EVENTS))
+    panels = build_panels(trial, [(c.start_s, c.end_s) for c in report.contacts]).panels
+    panel_views = [(f"/panels/{_entity(rr, p.key)}", p.title) for p in panels
+                   if p.kind is PanelKind.TIME]
     stream = rec.binary_stream()
-    rec.send_blueprint(_blueprint(rrb, trial_groups, has_events), make_active=False,
-                       make_default=True)
+    rec.send_blueprint(_blueprint(rrb, trial_groups, has_events, bool(state_changes(trial)),
+                                  panel_views), make_active=False, make_default=True)
     _log_world(rec, rr, trial)
     _markers(rec, rr, trial)
     _events(rec, rr, trial, report.contacts)
     _plots(rec, rr, trial)
+    _states(rec, rr, trial)
+    _panel_series(rec, rr, panels)
     with path.open("wb") as fh:
         _Drain(stream, fh)()
 
@@ -325,6 +407,9 @@ def _objects(rec: Any, rr: Any, trial: Trial) -> None:
 def _plots_dry(trial: Trial) -> list[str]:
     """The plot groups :func:`_plots` will fill (for the blueprint, which is saved first)."""
     groups = []
+    pos = trial.frame(StreamKind.POSITION)
+    if pos is not None and len(pos):
+        groups.append("position")
     att = trial.frame(StreamKind.ATTITUDE)
     if att is not None and len(att):
         groups.append("attitude")

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Trial
 from ductam_logs.reports.panels.model import Band
 
-__all__ = ["CONTACT_COLOUR", "bands_for", "contact_bands"]
+__all__ = ["CONTACT_COLOUR", "StateChange", "bands_for", "contact_bands", "state_changes"]
 
 CONTACT_COLOUR = "#f2b134"
 DISARMED_COLOUR = "#7f7f7f"
@@ -31,6 +32,35 @@ def _states(times: Sequence[float], labels: Sequence[str], end_s: float
         if stop > t:
             out.append((t, stop, label))
     return out
+
+
+@dataclass(frozen=True)
+class StateChange:
+    """One change of a state at ``t_s`` (trial clock): ``kind`` is ``armed`` (``armed`` /
+    ``disarmed``), ``flight_mode`` (PX4 navigation state name) or ``duct_mode`` (``duct`` /
+    ``quad``)."""
+
+    kind: str
+    t_s: float
+    state: str
+
+
+def state_changes(trial: Trial) -> tuple[StateChange, ...]:
+    """Armed, PX4 flight-mode and DuctAM duct/quad changes from the events streams, by time."""
+    out: list[StateChange] = []
+    for stream in trial.find(StreamKind.EVENTS):
+        for t, kind, text in stream.data[["t", "kind", "text"]].itertuples(index=False):
+            text = str(text)
+            if not math.isfinite(float(t)):
+                continue
+            if kind == "info" and text.startswith("nav_state"):
+                name = text.split("(", 1)[-1].rstrip(")") if "(" in text else text
+                out.append(StateChange("flight_mode", float(t), name))
+            elif kind == "info" and text in ("armed", "disarmed"):
+                out.append(StateChange("armed", float(t), text))
+            elif kind == "mode" and text in _DUCT_MODES:
+                out.append(StateChange("duct_mode", float(t), text))
+    return tuple(sorted(out, key=lambda c: c.t_s))
 
 
 def bands_for(trial: Trial) -> tuple[Band, ...]:
