@@ -264,3 +264,20 @@ def test_blueprint_opens_on_the_headline_tab(tmp_path: Path) -> None:
     assert views.get("/panels/ductam-force") == "TimeSeries"
     assert "headline" in names and "panels" in names
     assert [f"/{a.lstrip('/')}" for a in active] == [containers["headline"]]  # the open tab
+
+
+def test_states_come_from_the_flight_segments_when_the_parser_read_them(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from ductam_logs.model.segments import FlightSegments, Interval, SegmentKind
+
+    seg = FlightSegments(intervals=(
+        Interval(SegmentKind.ARMING, "armed", 0.25, 8.0, "flight.ulg", "vehicle_status"),
+        Interval(SegmentKind.ARMING, "disarmed", 8.0, 12.0, "flight.ulg", "vehicle_status"),
+        Interval(SegmentKind.FLIGHT_MODE, "POSCTL", 0.25, 12.0, "flight.ulg", "vehicle_status")))
+    trial = replace(_with_arming(rt.cart()), segments=seg)     # segments win over the events
+    chunks = _chunks(write_recording(TrialReport(trial), tmp_path))
+    assert _texts(chunks["/state/armed"], "StateChange:state") == ["armed", "disarmed"]
+    assert np.allclose(_times(chunks["/state/armed"], "StateChange:state"), [0.25, 8.0])
+    assert _texts(chunks["/state/flight_mode"], "StateChange:state") == ["POSCTL"]
+    assert "/state/duct_mode" not in chunks

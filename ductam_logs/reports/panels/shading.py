@@ -45,9 +45,21 @@ class StateChange:
     state: str
 
 
+_SEGMENT_KINDS = {"arming": "armed", "flight_mode": "flight_mode", "ductam_mode": "duct_mode",
+                  "landed": "landed"}
+
+
 def state_changes(trial: Trial) -> tuple[StateChange, ...]:
-    """Armed, PX4 flight-mode and DuctAM duct/quad changes from the events streams, by time."""
+    """Armed, flight-mode, DuctAM duct/quad (and landed) changes, by time: from the trial's
+    flight segments (:mod:`ductam_logs.model.segments`, what the parser read) when it has any,
+    else from the events streams."""
     out: list[StateChange] = []
+    for interval in trial.segments.intervals:
+        kind = _SEGMENT_KINDS.get(interval.kind.value)
+        if kind is not None and math.isfinite(interval.t_start_s):
+            out.append(StateChange(kind, float(interval.t_start_s), interval.value))
+    if out:
+        return tuple(sorted(out, key=lambda c: c.t_s))
     for stream in trial.find(StreamKind.EVENTS):
         for t, kind, text in stream.data[["t", "kind", "text"]].itertuples(index=False):
             text = str(text)
