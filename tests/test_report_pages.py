@@ -263,3 +263,24 @@ def test_print_media_shows_the_static_svgs_instead_of_the_canvas(tmp_path: Path)
         browser.screenshot(page.with_suffix(".print.png"))
     total, visible, canvases = shown
     assert total == visible > 0 and canvases == 0
+
+
+def test_comparison_page_overlays_on_one_clock(tmp_path: Path) -> None:
+    from ductam_logs.reports.comparison import render_comparison_html
+
+    duct = assemble(rt.cart(name="cart-duct", contact=(3.0, 9.2)))
+    quad = assemble(rt.cart(Mode.QUAD, name="cart-quad", contact=(4.0, 10.0)))
+    page = tmp_path / "compare-cart.html"
+    page.write_text(render_comparison_html([duct, quad], align_at="first-contact"),
+                    encoding="utf-8")
+    plots = _check_page(page)
+    assert sum(p["kind"] == "time" for p in plots) >= 4 and plots[0]["kind"] == "xy"
+    with Browser(1400, 1000) as browser:        # both trials' first contacts start at t = 0
+        browser.open(page, READY)
+        starts = browser.eval(r"""(() => {
+          const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
+              v => v.el.closest("section.panel").dataset.kind === "time");
+          return v.model.renderers.filter(r => r.name && r.name.startsWith("contact"))
+              .map(r => r.data_source.data.x0[0]);
+        })()""")
+    assert starts == [0.0, 0.0]

@@ -1,4 +1,4 @@
-"""``ductam-report report TRIAL... --out DIR [--format html,rerun] [--compare]``."""
+"""``ductam-report report TRIAL... --out DIR [--format LIST] [--compare [--align-at EVENT]]``."""
 
 from __future__ import annotations
 
@@ -57,6 +57,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--compare", action="store_true",
                    help="also write a comparison page of all TRIALs (two or more)")
     add_allow_root(p)
+    p.add_argument("--align-at", dest="align_at", default="start",
+                   choices=["start", "takeoff", "lap-start", "first-contact"], metavar="EVENT",
+                   help="the comparison's overlays start their clock at this event of each "
+                        "trial: start, takeoff, lap-start, first-contact (default: start)")
     p.set_defaults(func=run)
 
 
@@ -85,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
         bar.step(trial.meta.name, f"ok ({passed} claims passed, {failed} failed)"
                  if passed or failed else "ok", "; ".join(one.report.notes))
     if args.compare:
-        written.append(write_comparison(done, args.out, link="html" in formats))
+        written.append(write_comparison(done, args.out, link="html" in formats,
+                                        align_at=args.align_at))
         bar.step("comparison", "ok")
     bar.close()
     for path in written:

@@ -1,13 +1,18 @@
 """A comparison report of two or more trials (duct mode against quad mode on one task).
 
-One self-contained HTML page: the trials side by side (task, mode, duration), their metrics in
-one table (one column per trial, the paper's value where a claim applies), and the overlaid
-figures of :func:`~.figures.overlay_figures` (paths, pitch, duct speed, force). Written by
-:func:`.pipeline.write_comparison` from the reports the per-trial pipeline already made.
+One self-contained HTML page: the trials side by side (task, mode, duration, where the chosen
+alignment event is on each), the paper's comparison claims on them, their metrics in one table
+(one column per trial, the difference to the first trial, the paper's value where a claim
+applies), a parameter diff (the flight controller's parameters where the logs hold them, and
+the vehicle parameters the metrics used), and the interactive overlays of
+:mod:`.panels.overlay` on one clock aligned at the event (``report --compare --align-at``);
+the static overlay figures of :func:`~.figures.overlay_figures` are folded below for print.
+Written by :func:`.pipeline.write_comparison` from the reports the per-trial pipeline made.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from ductam_logs.errors import ReportError
@@ -23,8 +28,10 @@ from ductam_logs.reports.metrics_bridge import (
     observations_for,
 )
 from ductam_logs.reports.page import page, table
+from ductam_logs.reports.panels.overlay import AlignEvent, align, overlay_panels
+from ductam_logs.reports.panels.section import panels_section
 
-__all__ = ["render_comparison_html"]
+__all__ = ["parameter_diff", "render_comparison_html"]
 
 
 def _cell(row: MetricRow | None) -> str:
@@ -54,9 +61,64 @@ def _paper_comparisons(reports: Sequence[TrialReport]) -> str:
                     table_id="comparisons"))
 
 
+def _difference(rows: Sequence[MetricRow | None]) -> list[str]:
+    """Cells of each later trial's value minus the first's (numbers only)."""
+    first = rows[0]
+    out = []
+    for row in rows[1:]:
+        if (first is None or row is None or not isinstance(first.value, float)
+                or not isinstance(row.value, float)):
+            out.append('<span class="na">-</span>')
+        else:
+            out.append(format_value(row.value - first.value))
+    return out
+
+
+def _vehicle_fields(report: TrialReport) -> dict[str, str]:
+    from dataclasses import fields
+
+    veh = report.trial.meta.vehicle
+    return {f"vehicle.{f.name}": str(getattr(veh, f.name)) for f in fields(veh)}
+
+
+def _fc_parameters(report: TrialReport) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for ps in report.trial.parameters:
+        for p in ps.parameters:
+            out.setdefault(p.name, f"{p.value:g}" if isinstance(p.value, float) else str(p.value))
+    return out
+
+
+def parameter_diff(reports: Sequence[TrialReport]) -> str:
+    """The parameters that differ between the trials: the flight controller's (PX4, from the
+    logs) and the vehicle parameters the metrics used; equal ones counted."""
+    names = [r.trial.meta.name for r in reports]
+    parts = []
+    for title, pick, empty in (
+            ("Flight-controller parameters (from the logs)", _fc_parameters,
+             "None of these trials logged flight-controller parameters."),
+            ("Vehicle parameters used by the metrics", _vehicle_fields, "")):
+        per = [pick(r) for r in reports]
+        keys = sorted(set().union(*per))
+        if not keys:
+            parts.append(f'<h3>{esc(title)}</h3><p class="na">{esc(empty)}</p>')
+            continue
+        differ = [k for k in keys if len({d.get(k) for d in per}) > 1]
+        rows = [[esc(k), *[esc(d[k]) if k in d else '<span class="na">absent</span>'
+                           for d in per]] for k in differ]
+        same = len(keys) - len(differ)
+        body = (table(["parameter", *names], rows, table_id=f"params-{len(parts)}")
+                if rows else '<p class="pass">No difference.</p>')
+        parts.append(f"<h3>{esc(title)}</h3>{body}"
+                     f'<p class="sub">{len(differ)} differ, {same} equal in every trial.</p>')
+    return "".join(parts)
+
+
 def render_comparison_html(reports: Sequence[TrialReport],
-                           links: Sequence[str | None] = (), back_link: str | None = None) -> str:
-    """The comparison page; ``links`` are optional relative links to each trial's own report.
+                           links: Sequence[str | None] = (), back_link: str | None = None,
+                           align_at: AlignEvent | str = AlignEvent.START) -> str:
+    """The comparison page; ``links`` are optional relative links to each trial's own report;
+    ``align_at``: the event the overlays' clocks start at (:class:`AlignEvent`).
 
     Raises:
         ReportError: fewer than two trials.
@@ -64,6 +126,13 @@ def render_comparison_html(reports: Sequence[TrialReport],
     if len(reports) < 2:
         raise ReportError("compare", f"a comparison needs two or more trials, got {len(reports)}")
     trials = [r.trial for r in reports]
+    try:
+        event = AlignEvent(align_at)
+    except ValueError as err:
+        raise ReportError("compare", f"unknown alignment event {align_at!r} (one of "
+                          f"{', '.join(e.value for e in AlignEvent)})") from err
+    contacts = [[(c.start_s, c.end_s) for c in r.contacts] for r in reports]
+    alignments = [align(t, c, event) for t, c in zip(trials, contacts, strict=True)]
     tasks = sorted({t.meta.task.value for t in trials})
     note = ""
     if len(tasks) > 1:
@@ -80,9 +149,9 @@ def render_comparison_html(reports: Sequence[TrialReport],
                           f'<span class="badge {esc(r.trial.meta.mode.value)}">'
                           f"{esc(r.trial.meta.mode.value)}</span>",
                           esc(f"{b - a:.2f}"), esc(len(r.contacts)),
-                          esc(f"{passed} / {failed}")])
-    summary = table(["trial", "task", "mode", "duration (s)", "contacts", "claims pass / fail"],
-                    head_rows, numeric=(3, 4), table_id="trials")
+                          esc(f"{passed} / {failed}"), _aligned_cell(alignments[i])])
+    summary = table(["trial", "task", "mode", "duration (s)", "contacts", "claims pass / fail",
+                     f"{event.value} at (s)"], head_rows, numeric=(3, 4), table_id="trials")
     names: list[str] = []
     by_trial: list[dict[str, MetricRow]] = []
     for r in reports:
@@ -94,7 +163,9 @@ def render_comparison_html(reports: Sequence[TrialReport],
         unit = first.unit if first else ""
         paper = " / ".join(dict.fromkeys(d[name].paper for d in by_trial
                                          if name in d and d[name].paper))
-        return [esc(name), esc(unit), esc(paper), *[_cell(d.get(name)) for d in by_trial]]
+        cells = [d.get(name) for d in by_trial]
+        return [esc(name), esc(unit), esc(paper), *[_cell(c) for c in cells],
+                *_difference(cells)]
 
     def is_claim(name: str) -> bool:
         return any(d[name].is_claim for d in by_trial if name in d)
@@ -102,8 +173,9 @@ def render_comparison_html(reports: Sequence[TrialReport],
     def all_absent(name: str) -> bool:
         return all(d[name].value is None for d in by_trial if name in d)
 
-    header = ["metric", "unit", "paper", *[t.meta.name for t in trials]]
-    numeric = tuple(range(3, 3 + len(trials)))
+    header = ["metric", "unit", "paper", *[t.meta.name for t in trials],
+              *[f"{t.meta.name} − {trials[0].meta.name}" for t in trials[1:]]]
+    numeric = tuple(range(3, 3 + 2 * len(trials) - 1))
     claim_names = [n for n in names if is_claim(n)]
     shown = [n for n in names if not is_claim(n) and not all_absent(n)]
     absent = [n for n in names if not is_claim(n) and all_absent(n)]
@@ -121,12 +193,36 @@ def render_comparison_html(reports: Sequence[TrialReport],
                      + "</details>")
     metrics = "".join(parts) if names else '<p class="na">No metrics computed.</p>'
     figs = overlay_figures(trials, [r.contacts for r in reports])
+    spans = [t.time_span() for t in trials]
+    lo = min((a - al.offset_s for (a, _), al in zip(spans, alignments, strict=True)
+              if math.isfinite(a)), default=math.nan)
+    hi = max((b - al.offset_s for (_, b), al in zip(spans, alignments, strict=True)
+              if math.isfinite(b)), default=math.nan)
+    section = panels_section(overlay_panels(trials, contacts, alignments),
+                             (lo, hi) if math.isfinite(lo) and hi > lo else None)
+    missing = [a for a in alignments if not a.found]
+    align_note = "".join(f'<div class="box warn">{esc(a.trial)}: no {esc(event.value)} '
+                         f"({esc(a.reason)}); its own clock is used.</div>" for a in missing)
     title = " vs ".join(t.meta.name for t in trials)
     back = (f'<p class="sub"><a href="{esc(back_link)}">&larr; campaign index</a></p>'
             if back_link else "")
     body = (f"{back}<h1>Comparison: {esc(title)}</h1>"
             f'<p class="sub">{len(trials)} trials, task {esc(", ".join(tasks))}</p>{note}'
-            f"<h2>Trials</h2>{summary}<h2>Metrics</h2>{metrics}"
-            f"<h2>Overlays</h2>{''.join(figure_html(f) for f in figs)}")
-    return page(f"Comparison: {title}", body)
+            f"<h2>Trials</h2>{summary}"
+            f'<h2 id="overlays-title">Overlays, aligned at {esc(event.value)}</h2>'
+            f"{align_note}{section.html}"
+            f"<h2>Metrics</h2>{metrics}<h2>Parameters</h2>{parameter_diff(reports)}"
+            "<details><summary>Static overlay figures (print)</summary>"
+            f"{''.join(figure_html(f) for f in figs)}</details>")
+    return page(f"Comparison: {title}", body, section.scripts,
+                data_blocks=(section.data_block,) if section.data_block else ())
+
+
+def _aligned_cell(a: object) -> str:
+    from ductam_logs.reports.panels.overlay import Alignment
+
+    assert isinstance(a, Alignment)
+    if not a.found:
+        return f'<span class="na">none ({esc(a.reason)})</span>'
+    return esc(f"{a.offset_s:.3f}")
 

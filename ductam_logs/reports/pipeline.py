@@ -54,11 +54,13 @@ def report_trial(trial: Trial, out_dir: Path, stem: str, formats: Sequence[Outpu
 
 
 def write_comparison(trials: Sequence[ReportedTrial], out_dir: Path, link: bool = True,
-                     back_link: str | None = None) -> Path:
+                     back_link: str | None = None, align_at: str = "start") -> Path:
     """``compare-<stems>.html`` of reported trials (their metrics reused, nothing recomputed);
-    ``link``: link each trial to its ``<stem>.html``."""
+    ``link``: link each trial to its ``<stem>.html``; ``align_at``: the overlays' t = 0
+    (``start``, ``takeoff``, ``lap-start``, ``first-contact``)."""
     stems = [t.stem for t in trials]
     links: list[str | None] = [trial_file(s, Output.HTML) for s in stems] if link else []
     path = inside(out_dir, comparison_file(stems))
     return write_text_atomic(path, render_comparison_html([t.report for t in trials], links,
-                                                          back_link=back_link))
+                                                          back_link=back_link,
+                                                          align_at=align_at))

@@ -19,7 +19,7 @@ from ductam_logs.reports.panels.build import build_panels
 from ductam_logs.reports.panels.model import PanelSet
 from ductam_logs.reports.panels.svg_view import panel_svg
 
-__all__ = ["FiguresSection", "figures_section"]
+__all__ = ["FiguresSection", "figures_section", "panels_section"]
 
 
 @dataclass(frozen=True)
@@ -42,12 +42,18 @@ def _omitted(panels: PanelSet) -> str:
 def figures_section(trial: Trial, contacts: Sequence[tuple[float, float]] = (),
                     print_svg: bool = True) -> FiguresSection:
     """The interactive figures of ``trial`` (see :func:`~.build.build_panels`)."""
-    panels = build_panels(trial, contacts)
+    a, b = trial.time_span()
+    return panels_section(build_panels(trial, contacts),
+                          (a, b) if math.isfinite(a) and b > a else None, print_svg)
+
+
+def panels_section(panels: PanelSet, t_range: tuple[float, float] | None,
+                   print_svg: bool = True) -> FiguresSection:
+    """The section of any :class:`PanelSet` (time panels linked over ``t_range``, s)."""
     if not panels.panels:
         return FiguresSection('<p class="na">No stream to plot.</p>' + _omitted(panels), "",
                               (), ())
-    a, b = trial.time_span()
-    embed = embed_panels(panels.panels, (a, b) if math.isfinite(a) and b > a else None)
+    embed = embed_panels(panels.panels, t_range)
     parts = []
     group = None
     for panel in panels.panels:
