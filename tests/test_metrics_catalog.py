@@ -38,7 +38,8 @@ def contact_metrics():  # type: ignore[no-untyped-def]
 
 def test_json_is_the_catalog_in_order_with_schema_and_reasons(contact_metrics) -> None:  # type: ignore[no-untyped-def]
     d = contact_metrics.to_json_dict()
-    assert list(d) == ["schema", *[m.name for m in CATALOG], "null_reasons"]
+    assert list(d) == ["schema", *[m.name for m in CATALOG], "null_reasons", "vehicle",
+                       "provenance"]
     assert d["schema"] == catalog.SCHEMA == "ductam-metrics/2"
     # every null of a result that does not apply carries its reason; non-null have none
     for m in CATALOG:

@@ -238,7 +238,7 @@ def test_metrics_command_json_shape(tmp_path) -> None:
     from ductam_logs.cli.metrics_cmd import trial_entry
 
     entry = trial_entry(trial_back)
-    assert set(entry) == {"trial", "task", "mode", "metrics"}
+    assert set(entry) == {"trial", "task", "mode", "mode_reason", "outcome", "vehicle", "metrics"}
     assert entry["mode"] == "duct" and entry["task"] == "figure8"
     json.dumps(entry, allow_nan=False)
 
@@ -251,7 +251,7 @@ def test_metrics_command_on_a_real_ulog(shared_data, capsys) -> None:
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     (entry,) = doc["trials"]
-    assert set(entry) == {"trial", "task", "mode", "metrics"}
+    assert set(entry) == {"trial", "task", "mode", "mode_reason", "outcome", "vehicle", "metrics"}
     assert entry["mode"] in ("duct", "quad", "mixed", None)
     met = entry["metrics"]
     assert isinstance(met["tracking_rmse_xy_m"], float) and met["tracking_rmse_xy_m"] > 0

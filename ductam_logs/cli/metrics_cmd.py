@@ -19,7 +19,9 @@ examples:
   ductam-report metrics flight.ulg --json
   ductam-report metrics trials/* --window 5 35 --position flight_log
 
-JSON: {"schema": "ductam-metrics/2", "trials": [{"trial", "task", "mode", "metrics": {...}}]};
+JSON: {"schema": "ductam-metrics/2", "trials": [{"trial", "task", "mode", "mode_reason",
+"outcome", "vehicle", "metrics": {...}}]}; metrics.provenance[name] says which streams, method
+and assumptions each value rests on;
 the metric names, units and meanings are the metric catalog's (docs/metrics.md):
 tracking_rmse_xy_m, mean_abs_pitch_deg, contact_duration_s, duct_rpm_mean, max_push_force_g, ...;
 a metric that does not apply is null and metrics.null_reasons[name] says why.
@@ -53,19 +55,33 @@ def add_parser(sub: Any) -> None:
 
 def trial_entry(trial: Trial, window: tuple[float, float] | None = None,
                 options: MetricOptions | None = None) -> dict[str, Any]:
-    """One entry of the ``trials`` list: trial, task, mode, metrics."""
+    """One entry of the ``trials`` list: trial, task, mode (null when unknown, and
+    ``mode_reason`` why), outcome, vehicle, metrics."""
     from ductam_logs.metrics.summary import compute_metrics
 
     m = compute_metrics(trial, window, options)
     mode = m.mode.value if m.mode.value in ("duct", "quad", "mixed") else None
-    return {"trial": m.trial, "task": m.task.value, "mode": mode, "metrics": m.to_json_dict()}
+    doc = m.to_json_dict()
+    return {"trial": m.trial, "task": m.task.value, "mode": mode,
+            "mode_reason": None if mode else m.mode_reason, "outcome": doc["outcome"],
+            "vehicle": doc["vehicle"], "metrics": doc}
 
 
 def _text(entry: dict[str, Any]) -> str:
     from ductam_logs.metrics.catalog import View, reason, scalar, viewed
 
     met = entry["metrics"]
-    lines = [f"{entry['trial']}  task={entry['task']}  mode={entry['mode']}"]
+    mode = (f"mode={entry['mode']}" if entry["mode"]
+            else f"mode unknown ({entry.get('mode_reason') or 'not stated'})")
+    lines = [f"{entry['trial']}  task={entry['task']}  {mode}"]
+    out = met.get("outcome") or {}
+    done = {True: "done", False: "NOT done", None: "unknown"}[out.get("task_done")]
+    lines.append(f"  outcome: task {done}" + (" (aborted)" if out.get("aborted") else "")
+                 + f": {out.get('reason', '')}")
+    veh = met.get("vehicle") or {}
+    if veh.get("from") != "manifest":
+        lines.append(f"  vehicle: assumed (DuctAM's defaults, mass {veh.get('mass_kg')} kg): "
+                     "the manifest states no vehicle")
     for src in met["alignment"]["sources"]:
         if src["offset_s"] is None:
             lines.append(f"  align {src['source']}: not aligned ({src['reason']})")
@@ -79,6 +95,8 @@ def _text(entry: dict[str, Any]) -> str:
             lines.append(f"  {d.label:24s} -   ({reason(met, d.name)})")
         elif isinstance(v, float):
             lines.append(f"  {d.label:24s} {d.text(v)}")
+        else:
+            lines.append(f"  {d.label:24s} {v}")
     contacts = met.get("contacts")
     if contacts:
         lines.append(f"  contacts ({met.get('contact_method')}):")

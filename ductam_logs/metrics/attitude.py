@@ -17,7 +17,7 @@ import pandas as pd
 from ductam_logs.metrics.base import MIN_SAMPLES, NotApplicable, Window
 from ductam_logs.model.frames import euler_zyx_from_quat
 
-__all__ = ["AttitudeResult", "attitude_angles", "attitude_stats"]
+__all__ = ["AttitudeResult", "attitude_angles", "attitude_stats", "tilt_free"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -80,3 +80,11 @@ def attitude_stats(
         min_pitch_deg=float(np.min(p)), max_pitch_deg=float(np.max(p)),
         mean_pitch_deg=float(np.mean(p)),
         samples=n, samples_excluded=int((~ok).sum()), window=win, source=source)
+
+
+def tilt_free(attitude: pd.DataFrame) -> bool:
+    """True when roll and pitch are exactly 0 in every finite sample (a planar odometry that
+    carries yaw only: it measures no tilt, so its mean |pitch| of 0 is not a measurement)."""
+    eul = attitude_angles(attitude)[:, :2]
+    ok = np.all(np.isfinite(eul), axis=1)
+    return bool(ok.any()) and bool(np.all(eul[ok] == 0.0))

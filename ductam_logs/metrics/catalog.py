@@ -33,12 +33,15 @@ from ductam_logs.metrics.contact_force import ContactForces
 from ductam_logs.metrics.force_rig import RigForces
 from ductam_logs.metrics.modes import ModeSegmentation
 from ductam_logs.metrics.outcomes import ObjectMotion, Outcomes, ReleaseStability
+from ductam_logs.metrics.provenance import Provenance, vehicle_assumptions, vehicle_json
 from ductam_logs.metrics.rpm import RpmProfiles
+from ductam_logs.metrics.task import TaskOutcome
 from ductam_logs.metrics.tracking import TrackingResult
-from ductam_logs.model.trial import Mode
+from ductam_logs.model.trial import Mode, Trial
 
 __all__ = [
     "CATALOG",
+    "GROUP_INPUT",
     "SCHEMA",
     "Group",
     "Kind",
@@ -50,6 +53,7 @@ __all__ = [
     "metric",
     "metrics_json",
     "number",
+    "provenance_json",
     "reason",
     "scalar",
     "scalars",
@@ -131,6 +135,12 @@ class MetricSource(Protocol):
     def issues(self) -> int: ...
     @property
     def notes(self) -> tuple[str, ...]: ...
+    @property
+    def outcome(self) -> TaskOutcome: ...
+    @property
+    def provenance(self) -> Mapping[str, Provenance]: ...
+    @property
+    def aligned(self) -> Trial: ...
 
 
 Getter = Callable[[MetricSource], Any]
@@ -154,6 +164,10 @@ class MetricDef:
         views: summaries that show it.
         index_unit / index_scale: the unit and factor of the index page's column (xy RMSE in
             cm there); ``""`` / 1.0: ``unit`` as is.
+        input: which recorded input (``TrialMetrics.provenance`` key) the value comes from;
+            ``""``: the group's (:data:`GROUP_INPUT`).
+        needs: vehicle settings (``VehicleParams`` fields) the value depends on besides the
+            input's; each one the manifest does not state is listed as an assumption.
     """
 
     name: str
@@ -169,6 +183,13 @@ class MetricDef:
     views: frozenset[View] = frozenset()
     index_unit: str = ""
     index_scale: float = 1.0
+    input: str = ""
+    needs: tuple[str, ...] = ()
+
+    @property
+    def source_input(self) -> str:
+        """The provenance key of the metric's input."""
+        return self.input or GROUP_INPUT[self.group]
 
     def text(self, value: float) -> str:
         """``value`` formatted with ``fmt`` and the unit (``0.0312 m``)."""
@@ -179,6 +200,13 @@ class MetricDef:
         """Column header of the index page (``xy RMSE (cm)``)."""
         unit = self.index_unit or self.unit
         return f"{self.label} ({unit})" if unit else self.label
+
+
+#: The provenance input of each group's metrics (a definition's ``input`` overrides it).
+GROUP_INPUT: Mapping[Group, str] = MappingProxyType({
+    Group.WINDOW: "window", Group.ALIGNMENT: "alignment", Group.TRACKING: "tracking",
+    Group.ATTITUDE: "attitude", Group.MODES: "modes", Group.CONTACTS: "contacts",
+    Group.OUTCOMES: "outcomes", Group.RPM: "rpm", Group.RIG: "rigs", Group.TRIAL: "trial"})
 
 
 # --------------------------------------------------------------------------- getters
@@ -300,6 +328,29 @@ def _fans(rp: RpmProfiles) -> Any:
              "sign": p.sign} for p in (*rp.ducts, *rp.rotors)]
 
 
+def _outcome(m: MetricSource) -> dict[str, Any]:
+    o = m.outcome
+    return {"task_done": o.task_done, "aborted": o.aborted, "abort_s": _num(o.abort_s),
+            "reason": o.reason}
+
+
+def _pull_g(rigs: tuple[RigForces, ...]) -> Any:
+    r = _pull(rigs)
+    return r.max_pull_g if r.max_pull_n > 0 else NotApplicable(
+        "the rig measured no pull (fx never below 0 N): a push-only rig (scale)")
+
+
+def _pull_n(rigs: tuple[RigForces, ...]) -> Any:
+    r = _pull(rigs)
+    return r.max_pull_n if r.max_pull_n > 0 else NotApplicable(
+        "the rig measured no pull (fx never below 0 N): a push-only rig (scale)")
+
+
+def _pull_or(rigs: tuple[RigForces, ...], f: Callable[[RigForces], Any]) -> Any:
+    got = _pull_n(rigs)
+    return got if isinstance(got, NotApplicable) else f(_pull(rigs))
+
+
 def _push(rigs: tuple[RigForces, ...]) -> RigForces:
     return max(rigs, key=lambda r: r.max_push_n)
 
@@ -330,6 +381,7 @@ _RPM = "rpm.rpm_profiles: the rpm stream in the window"
 _RIGF = "force_rig.rig_forces: the rig's fx (> 0 push) in the window; the largest over rigs"
 _TILT = "force_rig.equivalent_tilt: atan(F / (m g)) of the largest force"
 _THRUST = "force_rig.equivalent_tilt: sqrt(F^2 + (m g)^2) of the largest force"
+_MG = ("mass_kg", "gravity_m_s2")
 
 
 _CF = "contact_force.contact_forces: the measured force stream over the contact intervals"
@@ -409,20 +461,24 @@ CATALOG: tuple[MetricDef, ...] = (
        _md(lambda s: s.duration(Mode.QUAD))),
     _d("contacts", _R, _CON, "", "contacts",
        "start_s, end_s, duration_s, mean_force_n, peak_force_n of each contact",
-       "summary.compute_metrics: force sensor, else force estimate, else object motion",
+       "summary.compute_metrics: force sensor, else the log's contact messages, else force "
+       "estimate, else object motion",
        _contacts(lambda m: m.contacts)),
     _d("contact_method", _T, _CON, "", "contact method",
-       "which method found the contacts (force_sensor, external_force, object_motion)",
+       "which method found the contacts (force_sensor, log_events, external_force, "
+       "object_motion)",
        "summary.compute_metrics", _part(lambda m: m.contacts, lambda c: c.method.value)),
     _d("contacts_force_sensor", _R, _CON, "", "contacts (force sensor)",
        "contacts from a measured force (hysteresis on |F|)", "contact.contacts_from_force",
-       _contacts(lambda m: m.contacts_force_sensor)),
+       _contacts(lambda m: m.contacts_force_sensor), input="contacts_force_sensor"),
     _d("contacts_estimate", _R, _CON, "", "contacts (force estimate)",
        "contacts from the external-force estimate m a - (R F_b + m g)",
-       "contact.contacts_from_external_force", _contacts(lambda m: m.contacts_estimate)),
+       "contact.contacts_from_external_force", _contacts(lambda m: m.contacts_estimate),
+       input="contacts_estimate"),
     _d("contacts_object", _R, _CON, "", "contacts (object motion)",
        "contacts from a tracked object moving near the vehicle",
-       "contact.contacts_from_object_motion", _contacts(lambda m: m.contacts_object)),
+       "contact.contacts_from_object_motion", _contacts(lambda m: m.contacts_object),
+       input="contacts_object"),
     _d("contact_duration_s", _N, _OUT, "s", "longest contact",
        "duration of the longest contact", "outcomes.task_outcomes",
        lambda m: m.outcomes.contact_duration_s, fmt=".2f",
@@ -450,20 +506,20 @@ CATALOG: tuple[MetricDef, ...] = (
        "signed mean pitch over the contact intervals", _PITCH_C,
        _cp(lambda a: a.mean_pitch_deg)),
     _d("object", _T, _OUT, "", "object", "the tracked object's body name", _OBJ,
-       _ob(lambda o: o.body)),
+       _ob(lambda o: o.body), input="object"),
     _d("object_displacement_m", _N, _OUT, "m", "object displacement",
        "horizontal displacement of the object over the window", _OBJ,
        _ob(lambda o: o.displacement_m), fmt=".3f", paper="Sec. IV-D1 (cart), IV-D3 (drawer)",
-       views=_CLI),
+       views=_CLI, input="object"),
     _d("object_rotation_deg", _N, _OUT, "deg", "object rotation",
        "yaw rotation of the object over the window", _OBJ, _ob(lambda o: o.rotation_deg),
-       paper="Sec. IV-E (crate)"),
+       paper="Sec. IV-E (crate)", input="object"),
     _d("object_travel_time_s", _N, _OUT, "s", "object travel time",
        "first contact until 97 % of the final displacement", _OBJ,
-       _ob(lambda o: o.travel_time_s), paper="Sec. IV-D3 (drawer)"),
+       _ob(lambda o: o.travel_time_s), paper="Sec. IV-D3 (drawer)", input="object"),
     _d("object_turn_time_s", _N, _OUT, "s", "object turn time",
        "first contact until 97 % of the final rotation (door shut)", _OBJ,
-       _ob(lambda o: o.turn_time_s), paper="Sec. IV-D2 (door)"),
+       _ob(lambda o: o.turn_time_s), paper="Sec. IV-D2 (door)", input="object"),
     _d("release_s", _N, _OUT, "s", "release at", "end of the last contact (trial clock)",
        _REL, _rl(lambda r: r.release_s)),
     _d("release_peak_pitch_deg", _N, _OUT, "deg", "peak |pitch| after release",
@@ -474,47 +530,61 @@ CATALOG: tuple[MetricDef, ...] = (
        _rl(lambda r: r.position_deviation_m)),
     _d("settling_time_s", _N, _OUT, "s", "settling time",
        "release until |pitch| stays below 3 deg", _REL, _rl(lambda r: r.settling_time_s)),
-    _d("duct_rpm_mean", _N, Group.RPM, "rpm", "duct rpm mean",
-       "signed mean rpm of both ducts", _RPM,
+    _d("outcome", Kind.OBJECT, _OUT, "", "task outcome",
+       "task_done (true / false / null), aborted, abort_s, reason: from the trial's own data "
+       "(object moved / turned, rig force reached, lap completed; the log's abort)",
+       "task.task_outcome", _outcome, input="outcome"),
+    _d("task_outcome", _T, _OUT, "", "task",
+       "done / not done / aborted / unknown (the outcome's short form)", "task.task_outcome",
+       lambda m: m.outcome.label, views=_IDX, input="outcome"),
+    _d("duct_rpm_mean", _N, Group.RPM, "rpm", "duct speed mean",
+       "mean |rpm| of both ducts (the speed they ran at; the direction is duct_sign)", _RPM,
        _rp(lambda r: _some(r.duct_mean_rpm, _NO_DUCT)), fmt=".0f", views=_CLI),
     _d("duct_rpm_peak", _N, Group.RPM, "rpm", "duct rpm peak",
-       "signed value of the largest |duct rpm|", _RPM,
+       "push task: largest rpm during contact; pull task: most negative rpm during contact; "
+       "else (or without contact) the signed value of the largest |duct rpm|", _RPM,
        _rp(lambda r: _some(r.duct_peak_rpm, _NO_DUCT)), fmt=".0f", views=_IDX),
     _d("duct_rpm_contact_mean", _N, Group.RPM, "rpm", "duct rpm in contact",
        "signed mean duct rpm over the contacts", _RPM,
        _rp(lambda r: _some(r.duct_contact_mean_rpm,
                            _NO_DUCT if r.duct_mean_rpm is None else "no contact detected")),
        paper="Sec. IV-D3 (drawer)"),
-    _d("duct_sign", _T, Group.RPM, "", "duct direction", "push / pull / idle", _RPM,
-       _rp(lambda r: _some(r.duct_sign, _NO_DUCT))),
+    _d("duct_sign", _T, Group.RPM, "", "duct direction",
+       "push / pull (>= 80 % of the duct samples beyond idle turn that way), push+pull, idle; "
+       "over the contacts, else the window", _RPM,
+       _rp(lambda r: _some(r.duct_sign, _NO_DUCT)), needs=("max_duct_rpm",)),
     _d("rotor_rpm_mean", _N, Group.RPM, "rpm", "rotor rpm mean",
        "mean rpm over the four rotors", _RPM, _rp(_rotor_mean)),
     _d("rotor_rpm_peak", _N, Group.RPM, "rpm", "rotor rpm peak",
        "largest rpm of the four rotors", _RPM, _rp(_rotor_peak)),
     _d("fans", _R, Group.RPM, "", "fans",
        "per fan: channel, mean_rpm, mean_abs_rpm, peak_rpm, contact_mean_rpm, sign", _RPM,
-       _rp(_fans)),
+       _rp(_fans), needs=("max_duct_rpm", "max_rotor_rpm")),
     _d("max_push_force_g", _N, Group.RIG, "g-f", "max push", "largest push force", _RIGF,
        _rg(lambda r: _push(r).max_push_g), fmt=".1f", paper=_RIG, views=_IDX),
     _d("max_pull_force_g", _N, Group.RIG, "g-f", "max pull",
-       "largest pull force (positive)", _RIGF, _rg(lambda r: _pull(r).max_pull_g), fmt=".1f",
+       "largest pull force (positive); null when the rig measured none", _RIGF, _rg(_pull_g),
+       fmt=".1f",
        paper=_RIG, views=_IDX),
     _d("max_push_force_n", _N, Group.RIG, "N", "max push (N)", "largest push force", _RIGF,
        _rg(lambda r: _push(r).max_push_n)),
     _d("max_pull_force_n", _N, Group.RIG, "N", "max pull (N)",
-       "largest pull force (positive)", _RIGF, _rg(lambda r: _pull(r).max_pull_n)),
+       "largest pull force (positive); null when the rig measured none", _RIGF, _rg(_pull_n)),
     _d("equivalent_pitch_push_deg", _N, Group.RIG, "deg", "quad pitch for push",
        "pitch a quadrotor would need for the largest push", _TILT,
-       _rg(lambda r: _push(r).push_tilt.pitch_deg), fmt=".1f", paper=_RIG, views=_CLI),
+       _rg(lambda r: _push(r).push_tilt.pitch_deg), fmt=".1f", paper=_RIG,
+       views=_CLI, needs=_MG),
     _d("equivalent_pitch_pull_deg", _N, Group.RIG, "deg", "quad pitch for pull",
        "pitch a quadrotor would need for the largest pull", _TILT,
-       _rg(lambda r: _pull(r).pull_tilt.pitch_deg), fmt=".1f", paper=_RIG, views=_CLI),
+       _rg(lambda r: _pull_or(r, lambda p: p.pull_tilt.pitch_deg)), fmt=".1f", paper=_RIG,
+       views=_CLI, needs=_MG),
     _d("equivalent_thrust_push_g", _N, Group.RIG, "g-f", "quad thrust for push",
        "total thrust a quadrotor would need for the largest push", _THRUST,
-       _rg(lambda r: _push(r).push_tilt.thrust_g)),
+       _rg(lambda r: _push(r).push_tilt.thrust_g), needs=_MG),
     _d("equivalent_thrust_pull_g", _N, Group.RIG, "g-f", "quad thrust for pull",
        "total thrust a quadrotor would need for the largest pull", _THRUST,
-       _rg(lambda r: _pull(r).pull_tilt.thrust_g)),
+       _rg(lambda r: _pull_or(r, lambda p: p.pull_tilt.thrust_g)),
+       needs=_MG),
     _d("rigs", _R, Group.RIG, "", "rigs",
        "per rig source: source, max_push_force_g, max_pull_force_g, "
        "equivalent_pitch_push_deg, equivalent_pitch_pull_deg, samples", _RIGF,
@@ -590,7 +660,8 @@ def _json_value(value: Any) -> Any:
 
 
 def metrics_json(m: MetricSource) -> dict[str, Any]:
-    """The metrics JSON of one trial: ``schema``, every catalog entry, ``null_reasons``.
+    """The metrics JSON of one trial: ``schema``, every catalog entry, ``null_reasons``,
+    ``vehicle`` (where the vehicle settings come from) and ``provenance``.
 
     A value that does not apply is ``null``, its reason in ``null_reasons[name]``.
     """
@@ -604,7 +675,29 @@ def metrics_json(m: MetricSource) -> dict[str, Any]:
         else:
             values[d.name] = None if v is None else _json_value(v)
     values["null_reasons"] = reasons
+    meta = m.aligned.meta
+    values["vehicle"] = vehicle_json(meta.vehicle, meta.vehicle_stated)
+    values["provenance"] = provenance_json(m, values)
     return values
+
+
+def provenance_json(m: MetricSource, values: Mapping[str, Any]) -> dict[str, Any]:
+    """``{name: {"streams", "source", "window", "assumptions"}}`` of every metric of ``values``
+    (a metrics JSON) that has a value, from its input's recorded provenance and the vehicle
+    settings it needs that the manifest does not state."""
+    meta = m.aligned.meta
+    out: dict[str, Any] = {}
+    for d in CATALOG:
+        if values.get(d.name) is None:
+            continue
+        p = m.provenance.get(d.source_input)
+        if p is None:
+            continue
+        used = (*p.vehicle, *d.needs)
+        out[d.name] = {"streams": list(p.streams), "source": p.source, "window": p.window,
+                       "assumptions": [*p.assumptions, *vehicle_assumptions(
+                           meta.vehicle, meta.vehicle_stated, used)]}
+    return out
 
 
 def scalar(doc: Mapping[str, Any], name: str) -> float | str | None:

@@ -65,6 +65,7 @@ class ContactMethod(StrEnum):
     FORCE_SENSOR = "force_sensor"
     EXTERNAL_FORCE = "external_force"
     OBJECT_MOTION = "object_motion"
+    LOG_EVENTS = "log_events"       #: the flight log's own messages (contact_events.py)
 
 
 class ForceAxis(StrEnum):

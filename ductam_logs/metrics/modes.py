@@ -4,10 +4,15 @@ Preferred source: the logged mode events (``events`` rows with kind ``mode`` and
 ``quad``; the ULog parser makes them from the ``ductam_mode`` topic). A mode holds from its event
 until the next event of another mode, and the last one until the end of the trial.
 
-Fallback: duct activity. A stretch where either ducted fan turns faster than
-``activity_fraction`` of ``max_duct_rpm`` (or is commanded beyond ``activity_fraction`` when there
-is no RPM) is called duct mode, the rest quad mode; stretches shorter than ``min_segment_s`` are
-merged into their neighbours. This is a proxy: a duct-mode flight with idle ducts reads as quad.
+Fallback: duct activity, in armed flight only (:mod:`.flight`: the log's arming state; the
+whole window when the log does not say). A stretch where either ducted fan turns faster than
+``activity_fraction`` of ``max_duct_rpm`` (or, without RPM, is *commanded* beyond
+``activity_fraction``) is called duct mode, the rest of the armed time quad mode; stretches
+shorter than ``min_segment_s`` are merged into their neighbours. A duct channel counts as
+commanded only when its values are normalised commands (within -1..1: the disarmed 900 us PWM
+normalises to -1.2, a constant -3 is no command) and change within the window (a constant output
+is an unused or disarmed channel). A log that shows the vehicle never armed has no mode segments.
+This is a proxy: a duct-mode flight with idle ducts reads as quad.
 """
 
 from __future__ import annotations
@@ -19,10 +24,18 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.metrics.base import NotApplicable, Window
+from ductam_logs.metrics.flight import FlightState, flight_state
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Mode, Trial
 
-__all__ = ["ModeSegment", "ModeSegmentation", "SegmentationSource", "mode_segments", "trial_mode"]
+__all__ = [
+    "ModeSegment",
+    "ModeSegmentation",
+    "SegmentationSource",
+    "mode_reason",
+    "mode_segments",
+    "trial_mode",
+]
 
 
 class SegmentationSource(StrEnum):
@@ -107,14 +120,62 @@ def _runs(t: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
     return tuple(merged)
 
 
+#: Largest |normalised command| of a duct output (-1..1; beyond it is no command).
+COMMAND_LIMIT = 1.0 + 1e-6
+
+
+def _armed_runs(t: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
+                flight: FlightState, min_segment_s: float) -> tuple[ModeSegment, ...]:
+    """Mode runs inside each armed interval (the whole span when arming is unknown)."""
+    if not flight.arming_known:
+        return _runs(t, active, min_segment_s) if t.size >= 2 else ()
+    out: list[ModeSegment] = []
+    for a, b in flight.armed:
+        sel = (t >= a) & (t <= b)
+        if sel.sum() >= 2:
+            out.extend(_runs(t[sel], active[sel], min_segment_s))
+    return tuple(out)
+
+
+def _never_armed(flight: FlightState) -> NotApplicable | None:
+    if flight.arming_known and not flight.armed:
+        return NotApplicable(f"the log shows the vehicle never armed ({flight.arming_from}): "
+                             "no flight, no mode")
+    return None
+
+
+def _commanded(vals: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.bool_], str]:
+    """Per sample: a valid duct command (|u| <= 1) on a channel whose commands change; and why
+    not, when no channel qualifies."""
+    ok = np.zeros(vals.shape, dtype=bool)
+    why = []
+    for j, name in enumerate(("u5", "u6")):
+        v = vals[:, j]
+        valid = np.isfinite(v) & (np.abs(v) <= COMMAND_LIMIT)
+        if not valid.any():
+            fin = v[np.isfinite(v)]
+            why.append(f"{name} holds no normalised command (values {np.min(fin):.3g}.."
+                       f"{np.max(fin):.3g}, outside -1..1)" if fin.size else f"{name} is NaN")
+        elif np.ptp(v[valid]) <= 1e-6:
+            why.append(f"{name} is constant at {v[valid][0]:.3g} (not commanded)")
+        else:
+            ok[:, j] = valid
+    return ok, "; ".join(why)
+
+
 def mode_segments(
     trial: Trial,
     window: Window | None = None,
     activity_fraction: float = 0.05,
     min_segment_s: float = 0.5,
+    flight: FlightState | None = None,
 ) -> ModeSegmentation | NotApplicable:
-    """Segment the trial into quad / duct stretches (see the module docstring)."""
+    """Segment the trial into quad / duct stretches (see the module docstring).
+
+    ``flight``: the trial's flight state (:func:`~.flight.flight_state` when None).
+    """
     win = Window.of(window)
+    fl = flight_state(trial) if flight is None else flight
     _, end = trial.time_span()
     segs = _from_events(trial, float(end))
     if segs:
@@ -133,18 +194,39 @@ def mode_segments(
         vals = np.abs(part[["rpm5", "rpm6"]].to_numpy(np.float64))
         active = np.nanmax(np.nan_to_num(vals, nan=0.0), axis=1) > (
             activity_fraction * params.max_duct_rpm)
-        if part.shape[0] >= 2:
-            return ModeSegmentation(_runs(part["t"].to_numpy(np.float64), active, min_segment_s),
-                                    SegmentationSource.DUCT_RPM)
+        if (never := _never_armed(fl)) is not None:
+            return never
+        runs = _armed_runs(part["t"].to_numpy(np.float64), active, fl, min_segment_s)
+        if runs:
+            return ModeSegmentation(runs, SegmentationSource.DUCT_RPM)
     act = trial.frame(StreamKind.ACTUATORS)
     if act is not None and len(act) and np.isfinite(act[["u5", "u6"]].to_numpy()).any():
         part = win.clip(act)
-        vals = np.abs(part[["u5", "u6"]].to_numpy(np.float64))
-        active = np.nanmax(np.nan_to_num(vals, nan=0.0), axis=1) > activity_fraction
-        if part.shape[0] >= 2:
-            return ModeSegmentation(_runs(part["t"].to_numpy(np.float64), active, min_segment_s),
-                                    SegmentationSource.DUCT_COMMAND)
+        if (never := _never_armed(fl)) is not None:
+            return never
+        vals = part[["u5", "u6"]].to_numpy(np.float64)
+        ok, why = _commanded(vals)
+        if not ok.any():
+            return NotApplicable(f"no mode events, no duct RPM, and the duct outputs are not "
+                                 f"commanded: {why}")
+        active = np.any(ok & (np.abs(np.nan_to_num(vals, nan=0.0)) > activity_fraction), axis=1)
+        runs = _armed_runs(part["t"].to_numpy(np.float64), active, fl, min_segment_s)
+        if runs:
+            return ModeSegmentation(runs, SegmentationSource.DUCT_COMMAND)
+        return NotApplicable("fewer than 2 duct-command samples in armed flight in the window")
     return NotApplicable("no mode events, no duct RPM and no duct commands in the window")
+
+
+def mode_reason(trial: Trial, segmentation: ModeSegmentation | NotApplicable) -> str:
+    """Why :func:`trial_mode` is unknown (``""`` when it is known)."""
+    if trial_mode(trial, segmentation) is not Mode.UNKNOWN:
+        return ""
+    if isinstance(segmentation, NotApplicable):
+        return segmentation.reason
+    if segmentation.source is SegmentationSource.DUCT_COMMAND:
+        return ("the manifest states no mode and the log has no mode events and no duct RPM; "
+                "duct commands alone do not tell the mode")
+    return "no mode segments"
 
 
 def trial_mode(trial: Trial, segmentation: ModeSegmentation | NotApplicable) -> Mode:

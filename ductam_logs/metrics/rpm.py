@@ -4,6 +4,18 @@ Per fan, over the window: signed mean, mean |rpm|, peak (the signed value of the
 mean during contact (over the union of the contact intervals), and the sign of the effort
 (ducts ``push`` / ``pull`` / ``idle``, rotors ``spinning`` / ``idle``: the sign of the mean during
 contact, else of the peak; ``idle`` when below ``idle_fraction`` of the maximum speed).
+
+Both ducts together (the ``duct_*`` metrics):
+
+* ``duct_mean_rpm``: mean |rpm| of both ducts' samples: the speed the ducts ran at (a signed
+  mean of a push ramp and a pull ramp is 0 although the ducts ran at full speed both ways);
+* ``duct_peak_rpm``: the peak in the task's direction (``direction``: +1 push tasks, -1 pull
+  tasks) during contact: the largest signed rpm times ``direction`` over the contact samples
+  (a pull spike at the release of a push is not the push's peak); without a task direction or
+  without contact, the signed value of the largest |rpm| in the window;
+* ``duct_sign``: from the samples where a duct runs beyond the idle speed (during contact when
+  there is one, else in the window): ``push`` / ``pull`` when at least ``DOMINANT`` of them turn
+  one way, ``push+pull`` when both ways, ``idle`` when none runs.
 ``aligned`` is the RPM stream on a time axis
 relative to the first contact onset (``t_rel_s``; the paper's RPM figures start at contact).
 All values are in rpm (rev/min), on the stream's own samples.
@@ -24,6 +36,8 @@ from ductam_logs.model.trial import VehicleParams
 __all__ = ["FanProfile", "RpmProfiles", "rpm_profiles"]
 
 DUCTS = ("rpm5", "rpm6")
+#: Fraction of the active duct samples that makes one direction the duct sign.
+DOMINANT = 0.8
 ROTORS = ("rpm1", "rpm2", "rpm3", "rpm4")
 
 
@@ -44,8 +58,8 @@ class FanProfile:
 class RpmProfiles:
     """Fan speed statistics over a window and the profile aligned to contact onset.
 
-    ``duct_*`` combine both ducts (means of their samples together; peak = the signed value of
-    the largest |rpm| of either); ``None`` where the ducts have no finite samples.
+    ``duct_*`` combine both ducts (module docstring); ``None`` where the ducts have no finite
+    samples. ``duct_peak_rule`` says which peak rule applied (for provenance).
     """
 
     ducts: tuple[FanProfile, ...]
@@ -57,6 +71,7 @@ class RpmProfiles:
     onset_s: float | None
     aligned: pd.DataFrame | None
     window: Window
+    duct_peak_rule: str = ""
 
 
 def _sign(value: float, limit: float, rotor: bool = False) -> str:
@@ -97,8 +112,12 @@ def rpm_profiles(
     pre_s: float = 1.0,
     post_s: float = 5.0,
     idle_fraction: float = 0.05,
+    direction: int = 0,
 ) -> RpmProfiles | NotApplicable:
-    """Fan profiles of an RPM frame over ``window`` (see the module docstring)."""
+    """Fan profiles of an RPM frame over ``window`` (see the module docstring).
+
+    ``direction``: +1 a push task, -1 a pull task, 0 none (figure-8, rig, unknown).
+    """
     win = Window.of(window)
     part = win.clip(rpm)
     if len(part) < MIN_SAMPLES:
@@ -119,12 +138,21 @@ def rpm_profiles(
         dt = np.repeat(t[:, None], dv.shape[1], axis=1)
         ok = np.isfinite(dv)
         vals, times = dv[ok], dt[ok]
-        duct_mean = float(vals.mean())
-        duct_peak = float(vals[np.argmax(np.abs(vals))])
+        duct_mean = float(np.abs(vals).mean())
         cm = _in_contacts(times, contacts)
         duct_contact = float(vals[cm].mean()) if cm.any() else None
-        duct_sign = _sign(duct_contact if duct_contact is not None else duct_peak,
-                          idle_fraction * params.max_duct_rpm)
+        if direction and cm.any():
+            duct_peak = float(direction * np.max(direction * vals[cm]))
+            rule = (f"largest {'push (+)' if direction > 0 else 'pull (-)'} rpm during contact "
+                    "(the task's direction)")
+        else:
+            duct_peak = float(vals[np.argmax(np.abs(vals))])
+            rule = "signed value of the largest |rpm| in the window" + (
+                "" if direction else " (no task direction)")
+        duct_sign = _direction(vals[cm] if cm.any() else vals,
+                               idle_fraction * params.max_duct_rpm)
+    else:
+        rule = ""
     onset = min((c.start_s for c in contacts), default=None)
     aligned = None
     if onset is not None:
@@ -133,4 +161,18 @@ def rpm_profiles(
         aligned.insert(0, "t_rel_s", aligned["t"] - onset)
         aligned = aligned.reset_index(drop=True)
     return RpmProfiles(ducts, rotors, duct_mean, duct_peak, duct_contact, duct_sign, onset,
-                       aligned, win)
+                       aligned, win, rule)
+
+
+def _direction(vals: np.ndarray, idle: float) -> str:
+    """``push`` / ``pull`` / ``push+pull`` / ``idle`` of duct samples (module docstring)."""
+    push = int((vals > idle).sum())
+    pull = int((vals < -idle).sum())
+    active = push + pull
+    if active == 0:
+        return "idle"
+    if push >= DOMINANT * active:
+        return "push"
+    if pull >= DOMINANT * active:
+        return "pull"
+    return "push+pull"

@@ -25,14 +25,13 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-from ductam_logs.metrics.abort import find_abort
 from ductam_logs.metrics.alignment import (
     AlignmentReport,
     AlignmentSettings,
     EstimatorLag,
     align_trial,
 )
-from ductam_logs.metrics.attitude import AttitudeResult, attitude_stats
+from ductam_logs.metrics.attitude import AttitudeResult, attitude_stats, tilt_free
 from ductam_logs.metrics.base import (
     NotApplicable,
     PositionPreference,
@@ -52,10 +51,14 @@ from ductam_logs.metrics.contact import (
     contacts_from_object_motion,
 )
 from ductam_logs.metrics.contact_force import ContactForces, contact_forces
+from ductam_logs.metrics.contact_events import contacts_from_events
+from ductam_logs.metrics.flight import flight_state
 from ductam_logs.metrics.force_rig import RigForces, rig_forces
-from ductam_logs.metrics.modes import ModeSegmentation, mode_segments, trial_mode
+from ductam_logs.metrics.modes import ModeSegmentation, mode_reason, mode_segments, trial_mode
 from ductam_logs.metrics.outcomes import Outcomes, task_outcomes
+from ductam_logs.metrics.provenance import Provenance, stream_id
 from ductam_logs.metrics.rpm import RpmProfiles, rpm_profiles
+from ductam_logs.metrics.task import TaskOutcome, task_direction, task_outcome
 from ductam_logs.metrics.tracking import TrackingResult, active_reference_window, tracking_error
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Mode, Task, Trial
@@ -127,6 +130,10 @@ class TrialMetrics:
     notes: tuple[str, ...] = field(default=())
     contact_forces: ContactForces | NotApplicable = field(
         default_factory=lambda: NotApplicable("not computed"))
+    outcome: TaskOutcome = field(
+        default_factory=lambda: TaskOutcome(None, False, None, "not computed"))
+    provenance: Mapping[str, Provenance] = field(default_factory=dict)
+    mode_reason: str = ""
 
     def to_json_dict(self) -> dict[str, Any]:
         """The metrics JSON (:func:`~ductam_logs.metrics.catalog.metrics_json`): ``schema``,
@@ -169,20 +176,25 @@ def compute_metrics(
     lag = report.estimator_lag
     if isinstance(lag, EstimatorLag) and lag.flagged:
         notes.append(lag.describe())
+    flight = flight_state(tr)
     reference = select_stream(tr, StreamKind.REFERENCE, opt.reference_roles)
     win = Window.of(window)
     if window is None and tr.meta.task is Task.FIGURE8 and not isinstance(reference,
                                                                         NotApplicable):
         win = active_reference_window(reference.data)
         notes.append(f"window: reference in motion {win.describe()}")
-        segs = mode_segments(tr)
+        segs = mode_segments(tr, flight=flight)
         if (tr.meta.mode in (Mode.DUCT, Mode.QUAD) and not isinstance(segs, NotApplicable)
                 and tr.meta.mode in segs.modes() and len(segs.modes()) > 1):
             own = [sg for sg in segs.segments if sg.mode is tr.meta.mode]
             win = win.intersect(Window(own[0].start_s, own[-1].end_s))
             notes.append(f"window: limited to the {tr.meta.mode.value}-mode segments "
                          f"({segs.source.value}): {win.describe()}")
-    abort = find_abort(tr) if window is None else None
+    armed = flight.armed_window() if window is None else None
+    if armed is not None:  # flight metrics use armed flight only
+        win = win.intersect(armed)
+        notes.append(f"window: armed flight {armed.describe()} ({flight.arming_from})")
+    abort = flight.abort if window is None else None
     if abort is not None:  # the flight ends at the abort: what follows is the fall
         win = win.intersect(Window(None, abort.t_s))
         notes.append(f"window: ends at the abort logged by {abort.source} at "
@@ -197,24 +209,39 @@ def compute_metrics(
                 notes.append(f"tracking uses the flight log's position: {position.source} "
                              f"could not be aligned ({state.reason})")
                 position = fallback
-    # ---- tracking
+    # ---- tracking: over the offboard segment when the log has one (what the setpoint drives)
+    track_win = win
+    offboard = flight.offboard_window() if window is None else None
+    if offboard is not None and tr.meta.task is not Task.FIGURE8:
+        track_win = win.intersect(offboard)
+        notes.append(f"tracking window: the offboard segment {track_win.describe()} "
+                     f"({flight.offboard_from})")
     tracking: TrackingResult | NotApplicable
     if isinstance(reference, NotApplicable):
         tracking = NotApplicable(f"no reference trajectory: {reference.reason}")
     elif isinstance(position, NotApplicable):
         tracking = NotApplicable(f"no vehicle position: {position.reason}")
     else:
-        tracking = tracking_error(position.data, reference.data, win,
+        tracking = tracking_error(position.data, reference.data, track_win,
                                   position_source=position.source,
                                   reference_source=reference.source)
-    # ---- attitude
+    # ---- attitude: a stream with no tilt at all (planar odometry) only when nothing else
     att_stream = select_stream(tr, StreamKind.ATTITUDE, opt.attitude_roles)
+    att_rule = f"first vehicle attitude stream of the roles {list(opt.attitude_roles)}"
+    if not isinstance(att_stream, NotApplicable) and tilt_free(att_stream.data):
+        tilted = [s for s in tr.find(StreamKind.ATTITUDE, tr.meta.vehicle_body)
+                  if s.samples and not tilt_free(s.data)]
+        if tilted:
+            att_rule = (f"{stream_id(att_stream)} has roll = pitch = 0 in every sample (no "
+                        f"tilt: planar odometry); {stream_id(tilted[0])} measures tilt")
+            notes.append(f"attitude: {att_rule}")
+            att_stream = tilted[0]
     attitude: AttitudeResult | NotApplicable
     if isinstance(att_stream, NotApplicable):
         attitude = NotApplicable(f"no vehicle attitude: {att_stream.reason}")
     else:
         attitude = attitude_stats(att_stream.data, win, att_stream.source)
-    modes = mode_segments(tr, win)
+    modes = mode_segments(tr, win, flight=flight)
     # ---- contacts
     # force sensors: those whose clock is known to match the flight log's first (aligned, or
     # the flight log itself), then the rest in source order
@@ -229,6 +256,7 @@ def compute_metrics(
         sensor = contacts_from_force(fs, opt.sensor_contact, win)
         if not isinstance(sensor, NotApplicable):
             break
+    logged = contacts_from_events(tr, opt.sensor_contact, win)
     estimate = contacts_from_external_force(tr, opt.estimate_contact, win,
                                             axis=opt.estimate_axis)
     obj_body = tr.meta.objects[0] if tr.meta.objects else None
@@ -238,6 +266,8 @@ def compute_metrics(
     contacts: ContactResult | NotApplicable
     if not isinstance(sensor, NotApplicable):
         contacts = sensor
+    elif not isinstance(logged, NotApplicable):
+        contacts = logged
     elif not isinstance(estimate, NotApplicable):
         contacts = estimate
     elif not isinstance(objc, NotApplicable):
@@ -252,7 +282,8 @@ def compute_metrics(
         NotApplicable(f"no rpm stream: {rpm_stream.reason}")
         if isinstance(rpm_stream, NotApplicable)
         else rpm_profiles(rpm_stream.data, tr.meta.vehicle,
-                          () if isinstance(contact_list, NotApplicable) else contact_list, win))
+                          () if isinstance(contact_list, NotApplicable) else contact_list, win,
+                          direction=task_direction(tr.meta.task)))
     # ---- rigs
     rig_list = []
     rig_reasons = []
@@ -290,12 +321,85 @@ def compute_metrics(
         contact_list, None if isinstance(att_stream, NotApplicable) else att_stream.data,
         veh_pos, obj_pos, obj_att, obj_body, win, _origin(tr, report.reference_source),
         approach_start)
+    outcome = task_outcome(tr.meta.task, flight.abort, outcomes.object, rigs, tracking)
+    # ---- provenance of each input (catalog: MetricDef.input / needs)
+    def sid(x: Any) -> tuple[str, ...]:
+        return () if isinstance(x, NotApplicable) else (stream_id(x),)
+
+    wdesc = win.describe()
+    ab = () if abort is None else (f"window ends at the abort at {abort.t_s:.2f} s",)
+    est_vehicle = ("mass_kg", "rotor_thrust_n_per_rpm2", "duct_push_n_per_rpm2",
+                   "duct_pull_n_per_rpm2", "gravity_m_s2", "rotor_channels", "duct_channels")
+    est_streams = tuple(stream_id(x) for k in (StreamKind.RPM, StreamKind.ATTITUDE,
+                                               StreamKind.ACCELERATION)
+                        if (x := tr.stream(k)) is not None)
+    obj_streams = tuple(stream_id(x) for k in (StreamKind.POSITION, StreamKind.ATTITUDE)
+                        if obj_body and (x := tr.stream(k, obj_body)) is not None)
+
+    def contact_prov(c: ContactResult | NotApplicable) -> Provenance:
+        if isinstance(c, NotApplicable):
+            return Provenance((), "", wdesc)
+        if c.method.value == "force_sensor":
+            return Provenance(tuple(stream_id(f) for f in force_streams
+                                    if f.source == c.source)[:1],
+                              "contact.contacts_from_force: hysteresis on |F|", wdesc)
+        if c.method.value == "log_events":
+            return Provenance(tuple(stream_id(e) for e in tr.find(StreamKind.EVENTS,
+                                                                    source=c.source)),
+                              "contact_events.contacts_from_events: the log's own 'contact "
+                              "detected' / 'contact lost' messages", wdesc)
+        if c.method.value == "external_force":
+            return Provenance(est_streams, "contact.contacts_from_external_force: m a - "
+                              "(R F_b + m g) from the thrust model", wdesc,
+                              vehicle=est_vehicle)
+        return Provenance(obj_streams, "contact.contacts_from_object_motion", wdesc)
+
+    cprov = contact_prov(contacts)
+    att_p = Provenance(sid(att_stream), f"attitude.attitude_stats: {att_rule}", wdesc, ab)
+    mode_src = "" if isinstance(modes, NotApplicable) else modes.source.value
+    mode_streams = {"events": tr.find(StreamKind.EVENTS), "duct_rpm": tr.find(StreamKind.RPM),
+                    "duct_command": tr.find(StreamKind.ACTUATORS)}.get(mode_src, ())
+    prov = {
+        "window": Provenance((), "summary.compute_metrics: " + "; ".join(
+            n for n in notes if n.startswith("window")) if notes else "the whole trial", wdesc),
+        "alignment": Provenance(tuple(stream_id(x) for x in tr.streams
+                                      if x.kind is StreamKind.POSITION),
+                                "alignment.align_trial"),
+        "tracking": Provenance(sid(position) + sid(reference), "tracking.tracking_error: "
+                               "reference interpolated at the position's times",
+                               track_win.describe(), ab),
+        "attitude": att_p,
+        "modes": Provenance(tuple(stream_id(x) for x in mode_streams[:1]),
+                            f"modes.mode_segments: {mode_src}" + (
+                                f"; arming from {flight.arming_from}" if flight.arming_known
+                                else "; arming not logged"), wdesc,
+                            vehicle=("max_duct_rpm", "duct_channels") if mode_src == "duct_rpm"
+                            else ("duct_channels",) if mode_src == "duct_command" else ()),
+        "contacts": cprov,
+        "contacts_force_sensor": contact_prov(sensor),
+        "contacts_estimate": contact_prov(estimate),
+        "contacts_object": contact_prov(objc),
+        "outcomes": Provenance(cprov.streams + sid(att_stream), "outcomes.task_outcomes: "
+                               f"contacts ({cprov.source.split(':')[0]}) and the vehicle "
+                               "attitude", wdesc, ab, cprov.vehicle),
+        "object": Provenance(obj_streams, "outcomes.object_motion", wdesc, ab),
+        "rpm": Provenance(sid(rpm_stream), "rpm.rpm_profiles" + (
+            "" if isinstance(rpm, NotApplicable) else f": peak = {rpm.duct_peak_rule}"),
+            wdesc, ab, ("rotor_channels", "duct_channels")),
+        "rigs": Provenance(tuple(stream_id(f) for f in force_streams),
+                           "force_rig.rig_forces: fx > 0 push, fx < 0 pull", wdesc),
+        "trial": Provenance((), "the parsers' data-quality issues and the metrics' notes"),
+        "outcome": Provenance(cprov.streams + obj_streams, "task.task_outcome: "
+                              + outcome.reason, wdesc),
+    }
+    mode = trial_mode(tr, modes)
     return TrialMetrics(
-        trial=tr.meta.name, task=tr.meta.task, mode=trial_mode(tr, modes), window=win,
+        trial=tr.meta.name, task=tr.meta.task, mode=mode, window=win,
         alignment=report, tracking=tracking, attitude=attitude, modes=modes, contacts=contacts,
         contacts_force_sensor=sensor, contacts_estimate=estimate, contacts_object=objc,
         rpm=rpm, rigs=rigs, outcomes=outcomes, aligned=tr, issues=len(tr.issues),
-        notes=tuple(notes),
+        notes=tuple(notes), outcome=outcome, provenance=MappingProxyType(prov),
+        mode_reason=mode_reason(tr, modes),
         contact_forces=contact_forces(
             tr, () if isinstance(contact_list, NotApplicable) else contact_list,
             sensor.source if not isinstance(sensor, NotApplicable) else None))

@@ -67,6 +67,8 @@ class Manifest:
     Attributes:
         seed: the random seed of a simulated trial, None for a real flight.
         setup: what the lab noted (``[setup]``: strings and finite numbers, e.g. payload_kg).
+        vehicle_stated: the ``[vehicle]`` settings the manifest states (the others are
+            DuctAM's defaults, assumed); written back as given.
     """
 
     path: Path
@@ -80,6 +82,15 @@ class Manifest:
     sources: tuple[SourceEntry, ...] = ()
     setup: Mapping[str, str | int | float] = field(default_factory=dict)
     seed: int | None = None
+    vehicle_stated: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        # a setting that differs from the default is stated, whoever built the manifest
+        defaults = VehicleParams()
+        changed = {f.name for f in fields(VehicleParams)
+                   if getattr(self.vehicle, f.name) != getattr(defaults, f.name)}
+        object.__setattr__(self, "vehicle_stated",
+                           tuple(sorted(set(self.vehicle_stated) | changed)))
 
 
 # --------------------------------------------------------------------------- reading
@@ -271,6 +282,7 @@ def read_manifest(path: str | os.PathLike[str]) -> Manifest:
         sources=sources,
         setup=_setup(path, doc.get("setup", {})),
         seed=_seed(path, doc.get("seed")),
+        vehicle_stated=tuple(sorted(map(str, doc.get("vehicle", {})))),
     )
 
 
@@ -295,12 +307,12 @@ def _value(value: str | int | float) -> str:
     return str(int(value))
 
 
-def _vehicle_lines(vehicle: VehicleParams) -> list[str]:
+def _vehicle_lines(vehicle: VehicleParams, stated: tuple[str, ...] = ()) -> list[str]:
     defaults = VehicleParams()
     lines: list[str] = []
     for f in fields(VehicleParams):
         value = getattr(vehicle, f.name)
-        if value == getattr(defaults, f.name):
+        if value == getattr(defaults, f.name) and f.name not in stated:
             continue
         if isinstance(value, tuple):
             lines.append(f"{f.name} = [{', '.join(repr(v) for v in value)}]")
@@ -353,7 +365,7 @@ def manifest_text(manifest: Manifest, comments: Sequence[str] = ()) -> str:
         f"objects = [{', '.join(_s(o) for o in manifest.objects)}]",
         f"notes = {_s(manifest.notes)}",
         *([f"seed = {int(manifest.seed)}"] if manifest.seed is not None else []),
-        *_vehicle_lines(manifest.vehicle),
+        *_vehicle_lines(manifest.vehicle, manifest.vehicle_stated),
     ]
     if manifest.setup:
         lines += ["", "[setup]", *(f"{_key(k)} = {_value(v)}" for k, v in manifest.setup.items())]

@@ -114,6 +114,7 @@ def read_parquet(directory: str | os.PathLike[str]) -> Trial:
         name=m["name"], task=Task(m["task"]), mode=Mode(m["mode"]), vehicle=vehicle,
         vehicle_body=m["vehicle_body"], objects=tuple(m["objects"]), notes=m["notes"],
         extra=dict(m["extra"]), seed=m.get("seed"),
+        vehicle_stated=tuple(m.get("vehicle_stated", ())),
     )
     sources = tuple(
         SourceInfo(**{**s, "clock": Clock(**s["clock"]),

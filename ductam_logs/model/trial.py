@@ -166,6 +166,9 @@ class TrialMeta:
     Attributes:
         seed: the random seed of a simulated trial (``seed`` in ``trial.toml``, written by the
             simulator); None for a real flight. Never parsed from the trial's name.
+        vehicle_stated: the :class:`VehicleParams` fields the manifest states (or the log,
+            where it says so); every other field is DuctAM's default, an assumption the metrics
+            that use it say so.
     """
 
     name: str
@@ -177,6 +180,7 @@ class TrialMeta:
     notes: str = ""
     extra: Mapping[str, str] = field(default_factory=dict)
     seed: int | None = None
+    vehicle_stated: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "extra", {str(k): str(v) for k, v in self.extra.items()})

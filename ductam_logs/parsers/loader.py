@@ -137,7 +137,7 @@ def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
         mode=manifest.mode if manifest.mode is not None else mode_from_events(sources),
         vehicle=manifest.vehicle, vehicle_body=manifest.vehicle_body, objects=manifest.objects,
         notes=manifest.notes, extra={k: str(v) for k, v in manifest.setup.items()},
-        seed=manifest.seed,
+        seed=manifest.seed, vehicle_stated=manifest.vehicle_stated,
     )
     return _assemble(meta, sources)
 

@@ -11,6 +11,7 @@ in ``ground_truth.json`` only, so the metrics' time alignment is tested honestly
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import fields
 from pathlib import Path
 
 from ductam_logs import __version__
@@ -64,6 +65,8 @@ def manifest_of(result: SimResult, files: Sequence[WrittenFile], directory: Path
         notes=notes,
         sources=tuple(_source(f, Path(directory)) for f in files),
         setup=_setup(result), seed=result.seed,
+        # the simulator states the whole vehicle it simulated
+        vehicle_stated=tuple(f.name for f in fields(meta.vehicle)),
     )
 
 
