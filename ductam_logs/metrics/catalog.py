@@ -530,11 +530,11 @@ CATALOG: tuple[MetricDef, ...] = (
        _rl(lambda r: r.position_deviation_m)),
     _d("settling_time_s", _N, _OUT, "s", "settling time",
        "release until |pitch| stays below 3 deg", _REL, _rl(lambda r: r.settling_time_s)),
-    _d("outcome", Kind.OBJECT, _OUT, "", "task outcome",
+    _d("outcome", Kind.OBJECT, _OUT, "", "outcome",
        "task_done (true / false / null), aborted, abort_s, reason: from the trial's own data "
        "(object moved / turned, rig force reached, lap completed; the log's abort)",
        "task.task_outcome", _outcome, input="outcome"),
-    _d("task_outcome", _T, _OUT, "", "task",
+    _d("task_outcome", _T, _OUT, "", "task outcome",
        "done / not done / aborted / unknown (the outcome's short form)", "task.task_outcome",
        lambda m: m.outcome.label, views=_IDX, input="outcome"),
     _d("duct_rpm_mean", _N, Group.RPM, "rpm", "duct speed mean",

@@ -4,7 +4,7 @@ This module is the ONE place the metrics read them from. The primary source is t
 flight segments (``trial.segments``, filled by the parsers from the log's own topics:
 ``vehicle_status``, ``actuator_armed``, logged messages); when a trial has none, the ``events``
 streams are the fallback (``info`` rows ``armed`` / ``disarmed`` and ``nav_state N (NAME)``,
-and the abort rule of :mod:`.abort`). Nothing here is inferred from the motion.
+``flight_mode`` rows of a bag's mavros state, and the abort rule of :mod:`.abort`). Nothing here is inferred from the motion.
 
 Times are on the trial clock, s.
 """
@@ -113,13 +113,18 @@ def _from_events(trial: Trial) -> FlightState:
         d = s.data
         if not len(d):
             continue
-        info = d["kind"].astype(str).to_numpy() == "info"
+        kinds = d["kind"].astype(str).to_numpy()
+        info = kinds == "info"
         t = d["t"].to_numpy(np.float64)[info]
         text = d["text"].astype(str).str.strip().to_numpy()[info]
         arm = [(float(tt), x == "armed") for tt, x in zip(t, text, strict=True)
                if x in ("armed", "disarmed")]
         nav = [(float(tt), m.group(1).upper()) for tt, x in zip(t, text, strict=True)
                if (m := _NAV.match(x))]
+        fm = kinds == "flight_mode"       # mavros State.mode rows of a bag
+        nav += [(float(tt), str(x).strip().upper()) for tt, x in
+                zip(d["t"].to_numpy(np.float64)[fm], d["text"].astype(str).to_numpy()[fm],
+                    strict=True)]
         if not arm and not nav:
             continue
         armed = _runs(arm, True, float(end))

@@ -185,7 +185,10 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
             cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
         cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
         verdict = o.verdict
-        cells.append(f'<td><span class="{esc(verdict if verdict != "-" else "na")}">'
+        if verdict == "pass" and o.metrics.get("task_outcome") in ("not done", "aborted"):
+            verdict = "claims pass, task " + str(o.metrics.get("task_outcome"))
+        css = verdict if verdict in ("pass", "fail", "error") else "na"
+        cells.append(f'<td><span class="{esc(css)}">'
                      f"{esc(verdict)}</span></td>")
         detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
         cells.append(f'<td class="wrap"><span class="{"error" if o.error else "na"}">'
@@ -209,9 +212,17 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
     body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(entries)} trials &middot; click a "
             "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a>, "
             "<a href=\"metrics.parquet\">metrics.parquet</a> and <a href=\"check.json\">"
-            f"check.json</a></p>{summary}<h2>Trials</h2>{grid}{comp}"
+            f"check.json</a></p>{summary}{_COUNTS}<h2>Trials</h2>{grid}{comp}"
             f"{_stats_sections(stats)}{_check_section(check)}")
     return write_text_atomic(out_dir / "index.html", page(title, body, scripts=[SORT_SCRIPT]))
+
+
+_COUNTS = ("<p class=\"sub\">Trial claims passed / failed count every paper claim checked on "
+           "each trial, once per trial that matches it; the Paper check below counts each "
+           "claim once, over all its runs (a claim checked on no trial is not evaluated), so "
+           "the two totals differ. A claim passing does not mean the task was done: the task "
+           "column is the trial's own outcome (object moved or turned, rig force reached, lap "
+           "completed; aborted when the log records an abort or kill).</p>")
 
 
 def _check_section(check: CheckReport | None) -> str:
