@@ -4,7 +4,8 @@ This module is the ONE place the metrics read them from. The primary source is t
 flight segments (``trial.segments``, filled by the parsers from the log's own topics:
 ``vehicle_status``, ``actuator_armed``, logged messages); when a trial has none, the ``events``
 streams are the fallback (``info`` rows ``armed`` / ``disarmed`` and ``nav_state N (NAME)``,
-``flight_mode`` rows of a bag's mavros state, and the abort rule of :mod:`.abort`). Nothing here is inferred from the motion.
+``flight_mode`` rows of a bag's mavros state, and the abort rule of :mod:`.abort`). Nothing
+here is inferred from the motion.
 
 Times are on the trial clock, s.
 """
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +22,7 @@ import numpy.typing as npt
 from ductam_logs.metrics.abort import AbortEvent, find_abort
 from ductam_logs.metrics.base import SourceRole, Window, source_role
 from ductam_logs.model.schema import StreamKind
+from ductam_logs.model.segments import FlightSegments, SegmentKind
 from ductam_logs.model.trial import Trial
 
 __all__ = ["FlightState", "flight_state"]
@@ -75,10 +77,9 @@ class FlightState:
         return Window(a, b)
 
 
-def _segments(trial: Trial) -> Any:
-    """The trial's flight segments (model.segments.FlightSegments), None when it has none."""
-    segs = getattr(trial, "segments", None)
-    return None if segs is None or getattr(segs, "empty", True) else segs
+def _segments(trial: Trial) -> FlightSegments | None:
+    """The trial's flight segments, None when it has none."""
+    return None if trial.segments.empty else trial.segments
 
 
 def _merge(iv: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
@@ -91,10 +92,10 @@ def _merge(iv: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
     return tuple(out)
 
 
-def _from_segments(segs: Any) -> FlightState:
-    arming = segs.of("arming")
+def _from_segments(segs: FlightSegments) -> FlightState:
+    arming = segs.of(SegmentKind.ARMING)
     armed = _merge([(i.t_start_s, i.t_end_s) for i in arming if i.value == "armed"])
-    modes = segs.of("flight_mode")
+    modes = segs.of(SegmentKind.FLIGHT_MODE)
     off = _merge([(i.t_start_s, i.t_end_s) for i in modes if str(i.value).upper() == "OFFBOARD"])
     first = segs.first_abort()
     abort = None if first is None else AbortEvent(
