@@ -138,9 +138,9 @@ def test_task_outcome_from_the_object_and_unknown_without_one() -> None:
 
 
 def test_index_does_not_show_a_green_pass_for_a_task_not_done(tmp_path: Path) -> None:
-    from ductam_logs.reports.index import INDEX_METRICS, write_index
-
     from types import SimpleNamespace
+
+    from ductam_logs.reports.index import INDEX_METRICS, write_index
 
     entry = SimpleNamespace(key="cart-quad", path="cart-quad", name="cart-quad", ok=True,
                             task="cart", mode="quad", error="", duration_s=9.0, passed=3,
