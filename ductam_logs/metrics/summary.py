@@ -50,8 +50,8 @@ from ductam_logs.metrics.contact import (
     contacts_from_force,
     contacts_from_object_motion,
 )
-from ductam_logs.metrics.contact_force import ContactForces, contact_forces
 from ductam_logs.metrics.contact_events import contacts_from_events
+from ductam_logs.metrics.contact_force import ContactForces, contact_forces
 from ductam_logs.metrics.flight import flight_state
 from ductam_logs.metrics.force_rig import RigForces, rig_forces
 from ductam_logs.metrics.modes import ModeSegmentation, mode_reason, mode_segments, trial_mode
