@@ -32,6 +32,7 @@ from ductam_logs.model.trial import DataQualityIssue, IssueKind, SourceData, Sou
 from ductam_logs.parsers.base import ParseOptions, file_digest, source_id_for
 from ductam_logs.parsers.ros.bag_state import Conn, ReadState, wanted_topics
 from ductam_logs.parsers.ros.bodies import bodies_details
+from ductam_logs.parsers.ros.cdr_bulk import BulkRows
 from ductam_logs.parsers.ros.mcap_scan import (
     MCAP_MAGIC,
     McapScan,
@@ -189,17 +190,25 @@ class _Sink(Protocol):
     def fail(self, topic: str, msgtype: str, spec: MessageSpec, err: BaseException) -> None:
         ...
 
+    def add_rows(self, topic: str, msgtype: str, spec: MessageSpec, rows: BulkRows,
+                 log_ns: Any) -> None:
+        ...
+
 
 def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink,
                 state: ReadState) -> None:
-    """Deserialize and collect every message of ``selected`` connections."""
+    """Deserialize and collect every message of ``selected`` connections.
+
+    ROS 2: the messages are gathered per topic first; each topic's messages of a fixed layout
+    are decoded at once (:func:`~ductam_logs.parsers.ros.cdr_bulk.decode_topic`), the others
+    one by one."""
     ros1 = state.ros_version == 1
     own_deser = own.deserialize_ros1 if ros1 else own.deserialize_cdr
     use_own: dict[int, bool] = {}
-    for conn, log_ns, raw in reader.messages(connections=selected):
+
+    def one(conn: Any, log_ns: int, raw: Any) -> None:
         spec = spec_for(conn.msgtype)
         assert spec is not None
-        state.read[conn.topic] += 1
         key = id(conn)
         try:
             if use_own.get(key):
@@ -214,8 +223,57 @@ def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink
                     use_own[key] = True
         except Exception as err:  # rosbags raises several kinds on bad bytes / unknown types
             collector.fail(conn.topic, conn.msgtype, spec, err)
-            continue
+            return
         collector.add(conn.topic, conn.msgtype, spec, msg, int(log_ns))
+
+    if ros1:
+        for conn, log_ns, raw in reader.messages(connections=selected):
+            state.read[conn.topic] += 1
+            one(conn, log_ns, raw)
+        return
+    by_topic: dict[str, list[tuple[Any, int, Any]]] = {}
+    for conn, log_ns, raw in reader.messages(connections=selected):
+        by_topic.setdefault(conn.topic, []).append((conn, int(log_ns), raw))
+    for msgs in by_topic.values():
+        _decode_topic(msgs, reader, own, collector, state, one)
+
+
+def _decode_topic(msgs: Sequence[tuple[Any, int, Any]], reader: Any, own: Any,
+                  collector: _Sink, state: ReadState, one: Any) -> None:
+    """One topic's messages in order: fixed layouts in bulk, the rest through ``one``."""
+    import numpy as np
+
+    from ductam_logs.parsers.ros.cdr_bulk import decode_topic
+
+    conn = msgs[0][0]
+    store = reader.typestore if conn.msgtype in reader.typestore.fielddefs else own
+    bulk = None
+    if all(m[0].msgtype == conn.msgtype for m in msgs):
+        bulk = decode_topic([m[2] for m in msgs], conn.msgtype, store.fielddefs)
+    if bulk is None:
+        for m in msgs:
+            state.read[conn.topic] += 1
+            one(*m)
+        return
+    spec = spec_for(conn.msgtype)
+    assert spec is not None
+    logs = np.fromiter((m[1] for m in msgs), dtype=np.int64, count=len(msgs))
+    done = np.zeros(len(msgs), dtype=bool)
+    done[bulk.index] = True
+    if done.all():
+        state.read[conn.topic] += len(msgs)
+        collector.add_rows(conn.topic, conn.msgtype, spec, bulk, logs[bulk.index])
+        return
+    start = 0          # runs of bulk rows between the messages decoded one by one
+    for i in [*np.flatnonzero(~done).tolist(), len(msgs)]:
+        run = bulk.take(start, i)
+        if run is not None:
+            state.read[conn.topic] += len(run.values)
+            collector.add_rows(conn.topic, conn.msgtype, spec, run, logs[run.index])
+        if i < len(msgs):
+            state.read[conn.topic] += 1
+            one(*msgs[i])
+        start = i + 1
 
 
 def _merge_conns(conns: Iterable[Conn]) -> list[Conn]:
@@ -298,10 +356,10 @@ class _Rebase:
         self._state = state
         self._reset: set[str] = set()
 
-    def _start(self, topic: str) -> None:
+    def _start(self, topic: str, n: int = 1) -> None:
         if topic not in self._reset:
             self._c.drop_topic(topic)
-            self._state.read[topic] = 1
+            self._state.read[topic] = n
             self._reset.add(topic)
 
     def add(self, topic: str, msgtype: str, spec: MessageSpec, msg: Any, log_ns: int) -> None:
@@ -311,6 +369,11 @@ class _Rebase:
     def fail(self, topic: str, msgtype: str, spec: MessageSpec, err: BaseException) -> None:
         self._start(topic)
         self._c.fail(topic, msgtype, spec, err)
+
+    def add_rows(self, topic: str, msgtype: str, spec: MessageSpec, rows: BulkRows,
+                 log_ns: Any) -> None:
+        self._start(topic, len(rows.values))
+        self._c.add_rows(topic, msgtype, spec, rows, log_ns)
 
 
 def _storage_name(reader: Any, path: Path) -> str:

@@ -52,6 +52,7 @@ from ductam_logs.parsers.ros.bodies import (
     other_body_name,
     stream_rank,
 )
+from ductam_logs.parsers.ros.cdr_bulk import BulkRows
 from ductam_logs.parsers.ros.messages import (
     ConvertContext,
     MessageSpec,
@@ -161,6 +162,33 @@ class TopicCollector:
             g.header_ns.append(header_ns)
             g.log_ns.append(log_ns)
             g.values.append(values)
+
+    def add_rows(self, topic: str, msgtype: str, spec: MessageSpec, rows: BulkRows,
+                 log_ns: npt.NDArray[np.int64]) -> None:
+        """Add the rows of many messages decoded at once (:mod:`.cdr_bulk`), in their order;
+        ``log_ns``: the log time of each."""
+        entry = self._topics.get(topic)
+        if entry is None:
+            entry = self._topics[topic] = _Topic(topic, msgtype, spec)
+        entry.messages += len(rows.values)
+        keep_tf = self._tf_frames is not None and spec.role == "tf"
+        header = rows.header_ns.tolist()
+        logs = log_ns.tolist()
+        if not keep_tf and len(set(rows.groups)) == 1:
+            only = entry.groups.setdefault(rows.groups[0], _Group())
+            only.header_ns.extend(header)
+            only.log_ns.extend(logs)
+            only.values.extend(rows.values)
+            return
+        for i, group in enumerate(rows.groups):
+            if keep_tf and group not in (self._tf_frames or ()):
+                continue
+            g = entry.groups.get(group)
+            if g is None:
+                g = entry.groups[group] = _Group()
+            g.header_ns.append(header[i])
+            g.log_ns.append(logs[i])
+            g.values.append(rows.values[i])
 
     def reset(self) -> None:
         """Forget everything collected (the source is about to be read another way)."""

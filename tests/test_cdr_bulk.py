@@ -1,0 +1,201 @@
+"""Bulk CDR decoding (parsers/ros/cdr_bulk.py) against rosbags' and mcap_ros2's deserializers.
+
+Every message of every topic of the simulator's MCAP and of the real ROS 2 files in
+../shared/data is decoded by ``decode_topic`` and compared, row for row, with the type's
+``MessageSpec.rows`` applied to the same message deserialized by rosbags (and, for MCAP, by
+mcap_ros2's own decoder). A topic with sequences of varying length exercises the fallback, and
+the parser's output is compared with the per-message path.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from sim_writer_fixtures import synthetic_result
+
+from ductam_logs.parsers.base import ParseOptions
+from ductam_logs.parsers.ros import cdr_bulk
+from ductam_logs.parsers.ros.bag import RosbagParser
+from ductam_logs.parsers.ros.cdr_bulk import compile_layout, decode_topic
+from ductam_logs.parsers.ros.messages import spec_for
+from ductam_logs.parsers.ros.typesys import msgdef_text, typestore
+from ductam_logs.sim.writers.mcap_ros2 import write_onboard_mcap
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal values of the same Python type (NaN equal to NaN), tuples element by element."""
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if type(a) is not type(b):
+        return False
+    return bool(a == b) or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
+
+
+def _topics(path: Path) -> Iterator[tuple[str, str, list[bytes], Any, Any]]:
+    """(topic, msgtype, raw messages in log order, bag typestore, rosbags deserialize)."""
+    from rosbags.highlevel import AnyReader
+
+    own = typestore(2)
+    with AnyReader([path], default_typestore=own) as reader:
+        for conn in reader.connections:
+            if spec_for(conn.msgtype) is None:
+                continue
+            raws = [bytes(raw) for _, _, raw in reader.messages(connections=[conn])]
+            store = reader.typestore if conn.msgtype in reader.typestore.fielddefs else own
+            yield conn.topic, conn.msgtype, raws, store, store.deserialize_cdr
+
+
+def _check_against_rosbags(path: Path) -> dict[str, int]:
+    """Bulk rows == spec.rows(rosbags message) for every bulk-decoded message; counts."""
+    decoded: dict[str, int] = {}
+    for topic, msgtype, raws, store, deser in _topics(path):
+        spec = spec_for(msgtype)
+        assert spec is not None
+        bulk = decode_topic(raws, msgtype, store.fielddefs)
+        if bulk is None:
+            continue
+        decoded[topic] = len(bulk.index)
+        for k, i in enumerate(bulk.index.tolist()):
+            ((group, header, values),) = list(spec.rows(deser(raws[i], msgtype)))
+            assert bulk.groups[k] == group, (topic, i)
+            assert int(bulk.header_ns[k]) == header, (topic, i)
+            assert _same(bulk.values[k], values), (topic, i, bulk.values[k], values)
+    return decoded
+
+
+@pytest.fixture(scope="module")
+def sim_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from ductam_logs.sim import simulate
+
+    run = simulate("figure8", "duct", seed=0, duration_s=3.0)
+    return write_onboard_mcap(run, tmp_path_factory.mktemp("bulk") / "onboard.mcap").path
+
+
+def test_simulator_mcap_value_for_value_rosbags(sim_mcap: Path) -> None:
+    decoded = _check_against_rosbags(sim_mcap)
+    # poses, ESC status (a sequence of 6 items with headers), setpoints and IMU all in bulk
+    assert {"/mavros/esc_status/status", "/mavros/setpoint_raw/local",
+            "/mavros/imu/data"} <= set(decoded)
+    assert any(t.endswith("/pose") for t in decoded)
+    assert all(n > 0 for n in decoded.values())
+
+
+def test_simulator_mcap_value_for_value_mcap_ros2(sim_mcap: Path) -> None:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    store = typestore(2)
+    by_topic: dict[str, tuple[str, list[bytes], list[Any]]] = {}
+    with sim_mcap.open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+                log_time_order=True):
+            assert schema is not None
+            entry = by_topic.setdefault(channel.topic, (schema.name, [], []))
+            entry[1].append(message.data)
+            entry[2].append(decoded)
+    checked = 0
+    for typename, raws, msgs in by_topic.values():
+        spec = spec_for(typename)
+        assert spec is not None
+        bulk = decode_topic(raws, typename, store.fielddefs)
+        if bulk is None:
+            continue
+        for k, i in enumerate(bulk.index.tolist()):
+            ((group, header, values),) = list(spec.rows(msgs[i]))
+            assert bulk.groups[k] == group
+            assert int(bulk.header_ns[k]) == header
+            assert _same(bulk.values[k], values), (typename, i)
+            checked += 1
+    assert checked > 1000
+
+
+def test_shared_ros2_files_value_for_value(shared_data: Path) -> None:
+    evo = _check_against_rosbags(shared_data / "bags" / "evo_nav2_turtlebot.mcap")
+    assert evo.get("/odom") == 2639 and evo.get("/amcl_pose") == 135
+    px4 = _check_against_rosbags(shared_data / "aerial" / "ats_ros2bag_killed_on_contact")
+    assert any("vehicle_attitude" in t for t in px4)
+    assert any("vehicle_odometry" in t for t in px4)
+
+
+def _parse_both(path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Any, Any]:
+    bulk = RosbagParser().parse(path, ParseOptions())
+    with monkeypatch.context() as m:
+        m.setattr(cdr_bulk, "decode_topic", lambda *a, **k: None)
+        single = RosbagParser().parse(path, ParseOptions())
+    return bulk, single
+
+
+def _assert_same_source(a: Any, b: Any) -> None:
+    assert [(s.kind, s.body, s.topic) for s in a.streams] == \
+        [(s.kind, s.body, s.topic) for s in b.streams]
+    for x, y in zip(a.streams, b.streams, strict=True):
+        assert x.data.equals(y.data), (x.kind, x.topic)
+    assert [i.message for i in a.issues] == [i.message for i in b.issues]
+    assert dict(a.info.details) == dict(b.info.details)
+
+
+def test_parser_output_unchanged(sim_mcap: Path, shared_data: Path,
+                                 monkeypatch: pytest.MonkeyPatch,
+                                 tmp_path: Path) -> None:
+    rig = write_onboard_mcap(synthetic_result(with_rig="stand"), tmp_path / "rig.mcap").path
+    for path in (sim_mcap, rig, shared_data / "bags" / "evo_nav2_turtlebot.mcap",
+                 shared_data / "aerial" / "ats_ros2bag_killed_on_contact"):
+        a, b = _parse_both(path, monkeypatch)
+        assert a.streams
+        _assert_same_source(a, b)
+
+
+def _esc_mcap(path: Path, lengths: list[int]) -> Path:
+    """ESCStatus messages whose ``esc_status`` sequence has the given lengths."""
+    from mcap_ros2.writer import Writer
+
+    store = typestore(2)
+    with path.open("wb") as fh:
+        writer = Writer(fh)
+        schema = writer.register_msgdef("mavros_msgs/msg/ESCStatus",
+                                        msgdef_text("mavros_msgs/msg/ESCStatus", 2, store))
+        for i, n in enumerate(lengths):
+            head = {"stamp": {"sec": 10 + i // 100, "nanosec": (i % 100) * 10_000_000},
+                    "frame_id": ""}
+            items = [{"header": head, "rpm": 1000 + 10 * i + e, "voltage": 16.0,
+                      "current": 0.5 * e} for e in range(n)]
+            t = 10_000_000_000 + i * 10_000_000 + 1_000_000
+            writer.write_message("/mavros/esc_status/status", schema,
+                                 {"header": head, "esc_status": items}, log_time=t,
+                                 publish_time=t)
+        writer.finish()
+    return path
+
+
+def test_sequences_of_other_lengths_fall_back(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    # 6 items mostly; lengths 0..7 sprinkled in: more layouts than MAX_LAYOUTS
+    lengths = [6] * 200
+    for k, n in enumerate([0, 1, 2, 3, 4, 5, 7, 8]):
+        lengths[20 * k + 5] = n
+    path = _esc_mcap(tmp_path / "esc.mcap", lengths)
+    decoded = _check_against_rosbags(path)
+    n_bulk = decoded["/mavros/esc_status/status"]
+    assert 200 - len(set(lengths)) + cdr_bulk.MAX_LAYOUTS <= n_bulk < 200
+    a, b = _parse_both(path, monkeypatch)
+    _assert_same_source(a, b)
+    assert a.info.details["messages_read"] == "200"
+
+
+def test_layout_rejects_a_sample_that_does_not_fit() -> None:
+    store = typestore(2)
+    raw = store.serialize_cdr(store.types["geometry_msgs/msg/Vector3"](1.0, 2.0, 3.0),
+                              "geometry_msgs/msg/Vector3")
+    layout = compile_layout(bytes(raw), "geometry_msgs/msg/Vector3", store.fielddefs)
+    rec = np.frombuffer(bytes(raw), dtype=layout.dtype)
+    assert (float(rec["x"][0]), float(rec["z"][0])) == (1.0, 3.0)
+    with pytest.raises(cdr_bulk.LayoutError):
+        compile_layout(bytes(raw)[:-4], "geometry_msgs/msg/Vector3", store.fielddefs)
+    with pytest.raises(cdr_bulk.LayoutError):
+        compile_layout(bytes(raw) + b"\0" * 8, "geometry_msgs/msg/Vector3", store.fielddefs)
