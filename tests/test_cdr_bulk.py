@@ -19,7 +19,7 @@ import pytest
 from sim_writer_fixtures import synthetic_result
 
 from ductam_logs.parsers.base import ParseOptions
-from ductam_logs.parsers.ros import cdr_bulk
+from ductam_logs.parsers.ros import cdr_bulk, mcap_raw
 from ductam_logs.parsers.ros.bag import RosbagParser
 from ductam_logs.parsers.ros.cdr_bulk import compile_layout, decode_topic
 from ductam_logs.parsers.ros.messages import spec_for
@@ -123,10 +123,15 @@ def test_shared_ros2_files_value_for_value(shared_data: Path) -> None:
     assert any("vehicle_odometry" in t for t in px4)
 
 
+def _refuse(*args: Any, **kwargs: Any) -> Any:
+    raise mcap_raw.McapRawError("reference run: rosbags reads the file")
+
+
 def _parse_both(path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Any, Any]:
     bulk = RosbagParser().parse(path, ParseOptions())
     with monkeypatch.context() as m:
         m.setattr(cdr_bulk, "decode_topic", lambda *a, **k: None)
+        m.setattr(mcap_raw, "read_topics", _refuse)
         single = RosbagParser().parse(path, ParseOptions())
     return bulk, single
 

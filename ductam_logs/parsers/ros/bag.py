@@ -21,6 +21,7 @@ Nothing is lost silently:
 from __future__ import annotations
 
 import re
+import struct
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -172,7 +173,9 @@ def _read_with_rosbags(paths: Sequence[Path], options: ParseOptions, collector: 
         wanted = wanted_topics(conns, options, collector)
         selected = [c for c in reader.connections if c.topic in wanted]
         if selected:
-            _decode_all(reader, own, selected, collector, state)
+            bare_mcap = paths[0] if not is_dir and len(paths) == 1 and \
+                paths[0].suffix.lower() == ".mcap" else None
+            _decode_all(reader, own, selected, collector, state, bare_mcap)
     if is_dir:
         lost = {c.topic: c.announced - state.read[c.topic] for c in conns
                 if c.topic in wanted and state.read[c.topic] < c.announced}
@@ -196,12 +199,13 @@ class _Sink(Protocol):
 
 
 def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink,
-                state: ReadState) -> None:
+                state: ReadState, bare_mcap: Path | None = None) -> None:
     """Deserialize and collect every message of ``selected`` connections.
 
     ROS 2: the messages are gathered per topic first; each topic's messages of a fixed layout
     are decoded at once (:func:`~ductam_logs.parsers.ros.cdr_bulk.decode_topic`), the others
-    one by one."""
+    one by one. ``bare_mcap``: the messages of this intact MCAP file are read with
+    :func:`~ductam_logs.parsers.ros.mcap_raw.read_topics` (rosbags when that fails)."""
     ros1 = state.ros_version == 1
     own_deser = own.deserialize_ros1 if ros1 else own.deserialize_cdr
     use_own: dict[int, bool] = {}
@@ -231,48 +235,80 @@ def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink
             state.read[conn.topic] += 1
             one(conn, log_ns, raw)
         return
-    by_topic: dict[str, list[tuple[Any, int, Any]]] = {}
-    for conn, log_ns, raw in reader.messages(connections=selected):
-        by_topic.setdefault(conn.topic, []).append((conn, int(log_ns), raw))
+    by_topic = _raw_mcap(bare_mcap, selected) if bare_mcap is not None else None
+    if by_topic is None:
+        by_topic = {}
+        for conn, log_ns, raw in reader.messages(connections=selected):
+            entry = by_topic.setdefault(conn.topic, ([], [], []))
+            entry[0].append(conn)
+            entry[1].append(int(log_ns))
+            entry[2].append(raw)
     for msgs in by_topic.values():
         _decode_topic(msgs, reader, own, collector, state, one)
 
 
-def _decode_topic(msgs: Sequence[tuple[Any, int, Any]], reader: Any, own: Any,
-                  collector: _Sink, state: ReadState, one: Any) -> None:
+#: One topic's messages in order: (connection, log time ns, raw bytes) of each, as columns.
+_TopicMsgs = tuple[list[Any], list[int], list[Any]]
+
+
+def _raw_mcap(path: Path, selected: Sequence[Any]) -> dict[str, _TopicMsgs] | None:
+    """The selected topics' messages read from the MCAP directly, topics in the order of
+    their first message; None (read with rosbags) when a topic has several connections, the
+    file is not read cleanly, or a count differs from the connection's."""
+    from ductam_logs.parsers.ros.mcap_raw import McapRawError, read_topics
+
+    conns: dict[str, Any] = {}
+    for c in selected:
+        if c.topic in conns:
+            return None
+        conns[c.topic] = c
+    try:
+        found = read_topics(path, set(conns))
+    except (McapRawError, OSError, ValueError, struct.error):
+        return None
+    if any(len(found.get(t, ((), ()))[1]) != int(c.msgcount) for t, c in conns.items()):
+        return None
+    order = sorted((t for t in found if found[t][0]), key=lambda t: found[t][0][0])
+    return {t: ([conns[t]] * len(found[t][0]), found[t][0], found[t][1]) for t in order}
+
+
+def _decode_topic(msgs: _TopicMsgs, reader: Any, own: Any, collector: _Sink,
+                  state: ReadState, one: Any) -> None:
     """One topic's messages in order: fixed layouts in bulk, the rest through ``one``."""
     import numpy as np
 
     from ductam_logs.parsers.ros.cdr_bulk import decode_topic
 
-    conn = msgs[0][0]
+    conns, times, raws = msgs
+    conn = conns[0]
+    n = len(raws)
     store = reader.typestore if conn.msgtype in reader.typestore.fielddefs else own
     bulk = None
-    if all(m[0].msgtype == conn.msgtype for m in msgs):
-        bulk = decode_topic([m[2] for m in msgs], conn.msgtype, store.fielddefs)
+    if all(c.msgtype == conn.msgtype for c in {id(c): c for c in conns}.values()):
+        bulk = decode_topic(raws, conn.msgtype, store.fielddefs)
     if bulk is None:
-        for m in msgs:
+        for i in range(n):
             state.read[conn.topic] += 1
-            one(*m)
+            one(conns[i], times[i], raws[i])
         return
     spec = spec_for(conn.msgtype)
     assert spec is not None
-    logs = np.fromiter((m[1] for m in msgs), dtype=np.int64, count=len(msgs))
-    done = np.zeros(len(msgs), dtype=bool)
+    logs = np.asarray(times, dtype=np.int64)
+    done = np.zeros(n, dtype=bool)
     done[bulk.index] = True
     if done.all():
-        state.read[conn.topic] += len(msgs)
+        state.read[conn.topic] += n
         collector.add_rows(conn.topic, conn.msgtype, spec, bulk, logs[bulk.index])
         return
     start = 0          # runs of bulk rows between the messages decoded one by one
-    for i in [*np.flatnonzero(~done).tolist(), len(msgs)]:
+    for i in [*np.flatnonzero(~done).tolist(), n]:
         run = bulk.take(start, i)
         if run is not None:
             state.read[conn.topic] += len(run.values)
             collector.add_rows(conn.topic, conn.msgtype, spec, run, logs[run.index])
-        if i < len(msgs):
+        if i < n:
             state.read[conn.topic] += 1
-            one(*msgs[i])
+            one(conns[i], times[i], raws[i])
         start = i + 1
 
 
