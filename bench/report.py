@@ -17,7 +17,8 @@ average, since other processes on a shared machine take cores from the parallel 
 Usage::
 
     /work/venv/bin/python bench/report.py [--runs 3] [--work /tmp/ductam-bench-report]
-                                          [--skip-long] [--skip-campaign]
+                                          [--skip-long] [--skip-short] [--skip-campaign]
+                                          [--reference CHECKOUT]
 """
 
 from __future__ import annotations
@@ -115,6 +116,8 @@ def main() -> None:
     parser.add_argument("--skip-long", action="store_true")
     parser.add_argument("--skip-campaign", action="store_true")
     parser.add_argument("--skip-report", action="store_true", help="only the campaign part")
+    parser.add_argument("--skip-short", action="store_true",
+                        help="leave out the pyulog sample's report")
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout to time side by side (e.g. /work/main)")
     args = parser.parse_args()
@@ -122,7 +125,7 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}")
 
-    if not args.skip_report:
+    if not args.skip_report and not args.skip_short:
         out = work / "out-ulog"
         cmd = [*CLI, "report", str(ULOG), "--out", str(out), "--format", "html,rerun"]
         _timed(cmd)                                               # warm the page cache
