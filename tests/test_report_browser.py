@@ -43,7 +43,8 @@ class Visit:
 
 def _chromium() -> Path:
     if not CHROMIUM.is_file():
-        pytest.skip(f"{CHROMIUM} not found (Debian package 'chromium' is not installed)")
+        pytest.skip(f"{CHROMIUM} not found: the browser tests need Debian's chromium "
+                    "(run 'apt-get install chromium' as root, then re-run pytest)")
     return CHROMIUM
 
 

@@ -75,7 +75,8 @@ MEASURE = r"""
 
 def _chromium() -> None:
     if not CHROMIUM.is_file():
-        pytest.skip(f"{CHROMIUM} not found (Debian package 'chromium' is not installed)")
+        pytest.skip(f"{CHROMIUM} not found: the browser tests need Debian's chromium "
+                    "(run 'apt-get install chromium' as root, then re-run pytest)")
 
 
 def _overlap(a: list[float], b: list[float]) -> float:

@@ -1,6 +1,7 @@
 """``ductam-report demo [--out DIR] [--jobs N]``: the whole tool on the embedded simulator.
 
-Simulates every experiment of the paper in both modes, writes each run in every format (ULog,
+Simulates every experiment of the paper once (seed 0): the five flight tasks in both modes,
+the two force rigs in duct mode only (12 trials). Writes each run in every format (ULog,
 Vicon CSV, ROS 2 MCAP, rig CSV, manifest), ingests the files back, computes the metrics, runs the
 paper check and renders the reports, the recordings and the index (a campaign over the
 simulated trials). Prints where to open them.
@@ -30,9 +31,16 @@ examples:
   ductam-report demo --format html        # skip the Rerun recordings
   ductam-report demo --scenarios figure8   # just the figure-8 pair (quick)
 
-Then open DIR/reports/index.html in a browser (works offline), and a recording with
-'rerun DIR/reports/<trial>.rrd'. The simulated trials are in DIR/trials (real-format files:
-try 'ductam-report inspect DIR/trials/figure8-duct-s0').
+Then open DIR/reports/index.html in a browser (works offline), and a recording with the
+viewer that rerun-sdk installed next to this Python ('.venv/bin/rerun DIR/reports/<trial>.rrd':
+the viewer must be version 0.41 like the SDK; plain 'rerun' only with the venv activated).
+The simulated trials are in DIR/trials (real-format files: try
+'ductam-report inspect DIR/trials/figure8-duct-s0').
+
+What it runs: the figure-8, cart, door, drawer and crate in duct and quad mode and the two force
+rigs (thrust stand, scale) in duct mode only, one seed each: 12 trials. The index's paper check
+is over those 12 runs; 'ductam-report check' averages 3 seeds per experiment, so its numbers
+differ a little.
 
 exit codes: 0 every paper claim reproduced; 1 some claim failed (see the index's Paper check);
 2 bad options.
@@ -42,9 +50,10 @@ exit codes: 0 every paper claim reproduced; 1 some claim failed (see the index's
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "demo", help="simulate every paper experiment and report it all (the main demo)",
-        description="Simulate every experiment of the paper in duct and quad mode, write all "
-                    "log formats, read them back, compute metrics, check the paper's claims and "
-                    "write the reports, recordings and an index page.",
+        description="Simulate every experiment of the paper (the flight tasks in duct and "
+                    "quad mode, the force rigs in duct mode; 12 trials, one seed), write all "
+                    "log formats, read them back, compute metrics, check the paper's claims "
+                    "and write the reports, recordings and an index page.",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, default=Path("ductam-demo"), metavar="DIR",
@@ -58,6 +67,35 @@ def add_parser(sub: Any) -> None:
                    help="only these experiments, comma separated (e.g. figure8,cart); "
                         "default: all")
     p.set_defaults(func=run)
+
+
+def viewer_command(rrd: Path, python: str | None = None, cwd: Path | None = None) -> str:
+    """The shell command that opens ``rrd`` in the Rerun viewer of this installation.
+
+    rerun-sdk installs its viewer as ``rerun`` beside the Python that runs this (``.venv/bin``),
+    which is on PATH only in an activated venv; the command names it by path. Paths below
+    ``cwd`` are shown relative to it (``.venv/bin/rerun demo-out/reports/x.rrd``). Without a
+    viewer there, the command is plain ``rerun`` with a note. ``python`` defaults to
+    ``sys.executable``, ``cwd`` to the working directory.
+    """
+    import shlex
+    import sys
+
+    here = Path.cwd() if cwd is None else cwd
+    python = python or sys.executable
+    exe = Path(python).parent / "rerun"                  # not resolved: the venv's own bin
+
+    def shown(path: Path) -> str:
+        full = path if path.is_absolute() else here / path
+        try:
+            return shlex.quote(str(full.relative_to(here)))
+        except ValueError:
+            return shlex.quote(str(full))
+
+    if not exe.is_file():
+        return (f"rerun {shown(rrd)}  (no Rerun viewer beside {python}: install the extra "
+                "'rerun', rerun-sdk 0.41, whose viewer matches the recording)")
+    return f"{shown(exe)} {shown(rrd)}"
 
 
 def simulate_and_write(scenario: str, mode: str, seed: int, out_dir: str, name: str,
@@ -137,5 +175,5 @@ def run(args: argparse.Namespace) -> int:
     if "rerun" in formats:
         example = next((o for o in result.outcomes if o.ok and o.task == "figure8"), None)
         if example is not None:
-            print(f"recording: rerun {(reports_dir / (example.key + '.rrd')).resolve()}")
+            print(f"recording: {viewer_command(reports_dir / (example.key + '.rrd'))}")
     return 1 if (result.check_failed or result.errors) else 0
