@@ -155,7 +155,8 @@ def _truth(task: str, out: Mapping[str, Any]) -> str:
     if task in ("cart", "drawer", "crate"):
         parts.append(f"object moved {float(out['object_displacement_m']):.2f} m")
     if task in ("door", "crate"):
-        parts.append(f"object turned {math.degrees(float(out['object_rotation_rad'])):.0f} deg")
+        turned = abs(math.degrees(float(out["object_rotation_rad"])))
+        parts.append(f"object turned {turned:.0f} deg")
     if task == "door":
         parts.append(f"yaw change {math.degrees(float(out['vehicle_yaw_change_rad'])):.0f} deg")
     parts.append(f"max abs pitch {math.degrees(float(out['max_abs_pitch_rad'])):.1f} deg")

@@ -129,15 +129,16 @@ def test_outcomes_table_is_the_demos_trials(paper_results: tuple[Any, ...],
 def test_measured_agrees_with_the_truth_and_with_the_metrics_command(
         paper_results: tuple[Any, ...], script: ModuleType, capsys: pytest.CaptureFixture[str]
         ) -> None:
-    """The table's two columns tell one story: the tool's max |pitch| (its window ends at a
-    logged abort) is the simulator's within 1 deg on every trial, and the metrics command
-    prints the table's number."""
+    """The table's two columns tell one story: the tool's max |pitch| (from the logs: mocap and
+    estimate noise, about 1 deg on the rig's rail) is the simulator's within 2 deg on every
+    trial (a window that ran past the quad's kill in the cart trial would be 30 deg off), and
+    the metrics command prints the table's number."""
     from ductam_logs.cli.main import main
 
     for run in script.seed0_runs(paper_results):
         truth = json.loads((run.trial_dir / "ground_truth.json").read_text(encoding="utf-8"))
         true_deg = math.degrees(truth["outcome"]["max_abs_pitch_rad"])
-        assert run.metrics["max_abs_pitch_deg"] == pytest.approx(true_deg, abs=1.0), run.name
+        assert run.metrics["max_abs_pitch_deg"] == pytest.approx(true_deg, abs=2.0), run.name
     cart = next(r for r in script.seed0_runs(paper_results) if r.name == "cart-quad-s0")
     assert main(["metrics", str(cart.trial_dir)]) == 0
     printed = capsys.readouterr().out
@@ -150,3 +151,20 @@ def test_check_output_is_what_check_prints(paper_results: tuple[Any, ...],
                                            blocks: dict[str, str], script: ModuleType) -> None:
     assert blocks["check"] == script.check_block(paper_results)
     assert blocks["check"].startswith("```\n$ ductam-report check\nclaim ")
+
+
+def test_the_index_says_why_its_paper_check_differs_from_check() -> None:
+    """The index's check is over the campaign's trials (the demo: seed 0); ``check`` runs
+    ``--runs`` seeds: the page says so, with the command's real default."""
+    import argparse
+
+    from ductam_logs.cli import check_cmd
+    from ductam_logs.metrics.check import evaluate_claims
+    from ductam_logs.reports.index import _check_section
+
+    sub = argparse.ArgumentParser().add_subparsers()
+    check_cmd.add_parser(sub)
+    runs = sub.choices["check"].get_default("runs")
+    html = _check_section(evaluate_claims([]))
+    assert f"averages {runs} seeds per experiment" in html
+    assert f"averages seeds 0-{runs - 1}" in README.read_text(encoding="utf-8")

@@ -236,7 +236,9 @@ def _check_section(check: CheckReport | None) -> str:
                      esc(row.paper), format_value(row.value), esc(r.runs), verdict,
                      f'<span class="na">{esc(row.note)}</span>'])
     return (f"<h2>Paper check</h2><p>{check.passed} passed, {check.failed} failed, "
-            f"{check.not_evaluated} not evaluated (no matching trial).</p>"
+            f"{check.not_evaluated} not evaluated (no matching trial). Over these trials only "
+            "(the demo: one run per experiment); <code>ductam-report check</code> averages 3 "
+            "seeds per experiment, so its numbers differ a little.</p>"
             + table(["claim", "section", "quantity", "paper", "measured", "runs", "verdict",
                      "note"], body, numeric=(4, 5), table_id="check"))
 
