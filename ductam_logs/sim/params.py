@@ -312,6 +312,14 @@ class LoggingRates:
         attitude_setpoint_hz: ``vehicle_attitude_setpoint``, 100 Hz.
         angular_velocity_hz: ``vehicle_angular_velocity``, 250 Hz.
         actuator_outputs_hz: ``actuator_outputs``, 100 Hz.
+        actuator_outputs_slip_every: every this many writes of ``actuator_outputs`` the next
+            one comes one physics step late, 4 (mean interval 10.5 ms at 500 Hz, 95 Hz). PX4's
+            logger writes a topic once its interval has passed, at its own loop's wake-ups, so
+            its write instants are not locked to the position controller whose output (the
+            duct mixer's, held between its updates) the message carries; a writer locked to
+            that loop would always log the same instant of each held command and bias the
+            spool-up fit by up to half an outer-loop period (5 ms). 0 = locked (every
+            ``round(physics / rate)`` steps). The slip is a model choice, not a PX4 figure.
         esc_status_hz: ``esc_status`` (RPM), 50 Hz.
         acceleration_hz: ``sensor_combined`` accelerometer in the ULog, 100 Hz.
         rig_hz: force rig (scale / thrust stand) logger, 50 Hz.
@@ -326,6 +334,7 @@ class LoggingRates:
     attitude_setpoint_hz: float = 100.0
     angular_velocity_hz: float = 250.0
     actuator_outputs_hz: float = 100.0
+    actuator_outputs_slip_every: int = 4
     esc_status_hz: float = 50.0
     acceleration_hz: float = 100.0
     rig_hz: float = 50.0

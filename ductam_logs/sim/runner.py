@@ -88,22 +88,29 @@ class Channel:
     width: int
     n: int
     steps: int
+    slip_every: int = 0
     data: FloatArray = field(init=False)
     t: FloatArray = field(init=False)
     count: int = 0
+    _next: int = field(init=False)
 
     def __post_init__(self) -> None:
         samples = self.steps // self.decim
         self.data = np.empty((samples, self.n, self.width))
         self.t = np.full(samples, np.nan)
+        self._next = self.decim
 
     def due(self, k: int) -> bool:
-        return (k + 1) % self.decim == 0
+        if self.slip_every <= 0:
+            return (k + 1) % self.decim == 0
+        return k + 1 == self._next
 
     def put(self, t: float, value: FloatArray) -> None:
         self.data[self.count] = value.reshape(self.n, self.width)
         self.t[self.count] = t
         self.count += 1
+        if self.slip_every > 0:  # one step later every slip_every-th write
+            self._next += self.decim + (1 if self.count % self.slip_every == 0 else 0)
 
     def run(self, i: int) -> tuple[FloatArray, FloatArray]:
         """(t (samples,), data (samples, width)) of run ``i``, the samples recorded so far."""
@@ -217,9 +224,10 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     full = level is RecordLevel.FULL
     ch: dict[str, Channel] = {}
 
-    def add(name: str, rate_or_decim: float | int, width: int, decim: bool = False) -> None:
+    def add(name: str, rate_or_decim: float | int, width: int, decim: bool = False,
+            slip_every: int = 0) -> None:
         d = int(rate_or_decim) if decim else params.decimation(float(rate_or_decim))
-        ch[name] = Channel(decim=d, width=width, n=n, steps=steps)
+        ch[name] = Channel(decim=d, width=width, n=n, steps=steps, slip_every=slip_every)
 
     truth_hz = logr.truth_hz if full else logr.summary_hz
     add("truth", truth_hz, 21)       # p3 v3 R9 w3 specific force (body) 3
@@ -232,7 +240,9 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         add("ref", logr.trajectory_setpoint_hz, 11)
         add("att_sp", logr.attitude_setpoint_hz, 11)  # R_r 9, thrust_x, thrust_z
         add("gyro", logr.angular_velocity_hz, 3)
-        add("act", logr.actuator_outputs_hz, 6)
+        # the logger's writes of actuator_outputs are not locked to the outer loop that sets
+        # the duct command (LoggerParams.actuator_outputs_slip_every)
+        add("act", logr.actuator_outputs_hz, 6, slip_every=logr.actuator_outputs_slip_every)
         add("rpm", logr.esc_status_hz, 6)
         add("fcu_acc", logr.acceleration_hz, 3)
         add("imu", sens.imu_rate_hz, 6)
@@ -336,7 +346,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                 ch[f"obj{i}"].put(tk, obj_rows[i])
         if full:
             _record_fcu(ch, k, tk, n, estimator, rot_hat, sp, out, imu, actuators,
-                        t_max_total)
+                        t_max_total, dt)
             if mocap_due:
                 ch["mocap"].put(tk, np.concatenate([z, state.rot.reshape(n, 9)], axis=1))
                 for i in range(len(objects)):
@@ -371,7 +381,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
 
 def _record_fcu(ch: dict[str, Channel], k: int, tk: float, n: int, est: Estimator,
                 rot_hat: FloatArray, sp: Setpoint, out: ControlOutput, imu: ImuSample,
-                actuators: Actuators, t_max_total: float) -> None:
+                actuators: Actuators, t_max_total: float, dt: float) -> None:
     c = ch["est_att"]
     if c.due(k):
         c.put(tk, rot_hat)
@@ -390,8 +400,8 @@ def _record_fcu(ch: dict[str, Channel], k: int, tk: float, n: int, est: Estimato
     if c.due(k):
         c.put(tk, imu.gyro_b)
     c = ch["act"]
-    if c.due(k):
-        c.put(tk, out.command)
+    if c.due(k):  # stamped when sent to the ESCs (the step's start), as PX4 stamps its output
+        c.put(tk - dt, out.command)
     c = ch["rpm"]
     if c.due(k):
         c.put(tk, actuators.rpm)
