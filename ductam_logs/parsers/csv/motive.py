@@ -43,7 +43,7 @@ per body and marker; garbage cells, backwards frames and a truncated last row as
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Final
@@ -55,26 +55,20 @@ from scipy.spatial.transform import Rotation
 from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import (
     FrameConvention,
-    FrameConversion,
-    attitude_columns,
     conversion_for,
     normalize_quat,
 )
-from ductam_logs.model.schema import StreamKind, make_frame
 from ductam_logs.model.trial import (
-    VEHICLE,
     Clock,
     DataQualityIssue,
     IssueKind,
     SourceData,
     SourceInfo,
-    Stream,
 )
 from ductam_logs.parsers.base import ParseOptions, source_id_for
 from ductam_logs.parsers.csv.common import (
     NumericBlock,
     TextFile,
-    gap_issue,
     head_text,
     length_scale,
     line_cells,
@@ -82,6 +76,12 @@ from ductam_logs.parsers.csv.common import (
     read_numeric_block,
     read_text,
     stable_order,
+)
+from ductam_logs.parsers.csv.mocap import (
+    BodyNaming,
+    MocapBuild,
+    sole_pose_body,
+    unlabeled_body,
 )
 
 __all__ = ["MotiveCsvParser"]
@@ -94,7 +94,6 @@ _OWNED_MARKER_TYPES: Final = ("Rigid Body Marker", "Bone Marker")
 _ROW_LABELS: Final = ("Type", "Name", "ID", "Parent")
 _EULER_ORDERS: Final = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 _CLOCK: Final = "motive_seconds"
-_UNLABELED: Final = "unlabeled"
 _MAX_HEADER_ROWS: Final = 12
 
 
@@ -108,15 +107,12 @@ class _Column:
     axis: str
 
 
-@dataclass
-class _Build:
-    source: str
-    conv: FrameConversion
-    clock: Clock
+@dataclass(frozen=True)
+class _Rows:
+    """The data rows: trial times ``t`` (s) and the cell values (rows x columns)."""
+
     t: FloatArray
     values: FloatArray
-    streams: list[Stream] = field(default_factory=list)
-    issues: list[DataQualityIssue] = field(default_factory=list)
 
 
 def _metadata(line: str, sep: str) -> dict[str, str]:
@@ -269,7 +265,8 @@ class MotiveCsvParser:
         clock = Clock(_CLOCK, offset)
         conv = conversion_for(options.frame if options.frame is not None
                               else FrameConvention.Y_UP)
-        b = _Build(source, conv, clock, t_src + offset, values, issues=issues)
+        b = MocapBuild(source, conv, clock, issues=issues)
+        rows = _Rows(t_src + offset, values)
         units = meta.get("Length Units", "")
         scale = length_scale(units)
         if scale is None:
@@ -288,7 +285,7 @@ class MotiveCsvParser:
                     labels[i] if i < len(labels) else "")
             for i in range(2, len(labels))
         ]
-        skipped = self._streams(b, columns, meta, scale, options)
+        skipped = self._streams(b, rows, columns, meta, scale, options)
         if values.shape[0] == 0:
             b.issues.append(DataQualityIssue(IssueKind.NO_DATA, source, "no data rows"))
         details = {
@@ -310,8 +307,8 @@ class MotiveCsvParser:
         return SourceData(info, streams, tuple(b.issues))
 
     @staticmethod
-    def _streams(b: _Build, columns: list[_Column], meta: dict[str, str], scale: float,
-                 options: ParseOptions) -> str:
+    def _streams(b: MocapBuild, rows: _Rows, columns: list[_Column], meta: dict[str, str],
+                 scale: float, options: ParseOptions) -> str:
         """Add all streams; returns a summary of the skipped (quality) columns."""
         pose: dict[str, list[_Column]] = {}
         markers: dict[tuple[str, str], dict[str, list[_Column]]] = {}
@@ -338,13 +335,14 @@ class MotiveCsvParser:
                 markers.setdefault((c.type, owner), {}).setdefault(c.name, []).append(c)
             else:
                 other[c.type or "untyped"] = other.get(c.type or "untyped", 0) + 1
-        naming = _Naming.make(pose_names, options)
+        auto = pose_names[0] if sole_pose_body(pose_names, pose_names, options.bodies) else None
+        naming = BodyNaming(dict(options.bodies), auto)
         rot_type = meta.get("Rotation Type", "Quaternion")
         for name, cols in pose.items():
-            _pose_stream(b, name, naming.name(name), cols, scale, rot_type)
+            _pose_stream(b, rows, name, naming.name(name), cols, scale, rot_type)
         for (typ, owner), by_marker in markers.items():
-            _markers_stream(b, typ, naming.name(owner) if owner else
-                            options.bodies.get(_UNLABELED, _UNLABELED), by_marker, scale)
+            _markers_stream(b, rows, typ, naming.name(owner) if owner else
+                            unlabeled_body(options.bodies), by_marker, scale)
         if other:
             n = sum(other.values())
             b.issues.append(DataQualityIssue(
@@ -352,28 +350,6 @@ class MotiveCsvParser:
                 f"{n} column(s) of types not read skipped: "
                 + ", ".join(f"{k} ({v})" for k, v in other.items()), count=n))
         return ", ".join(f"{k}={v}" for k, v in skipped.items())
-
-
-@dataclass(frozen=True)
-class _Naming:
-    bodies: dict[str, str]
-    auto_vehicle: str | None
-
-    @staticmethod
-    def make(pose_names: list[str], options: ParseOptions) -> _Naming:
-        bodies = dict(options.bodies)
-        auto = None
-        if (len(pose_names) == 1 and pose_names[0] not in bodies
-                and VEHICLE not in bodies.values()):
-            auto = pose_names[0]
-        return _Naming(bodies, auto)
-
-    def name(self, raw: str) -> str:
-        if raw in self.bodies:
-            return self.bodies[raw]
-        if raw == self.auto_vehicle:
-            return VEHICLE
-        return raw
 
 
 def _rate(meta: dict[str, str]) -> float | None:
@@ -394,36 +370,19 @@ def _pick(cols: list[_Column], component: str, axes: str) -> list[int] | None:
     return None
 
 
-def _pose_stream(b: _Build, raw: str, body: str, cols: list[_Column], scale: float,
-                 rot_type: str) -> None:
-    v, t = b.values, b.t
-    missing = np.zeros(len(t), dtype=bool)
+def _pose_stream(b: MocapBuild, rows: _Rows, raw: str, body: str, cols: list[_Column],
+                 scale: float, rot_type: str) -> None:
+    v = rows.values
     pos_idx = _pick(cols, "Position", "XYZ")
-    if pos_idx is not None:
-        xyz = v[:, pos_idx] * scale
-        missing |= ~np.all(np.isfinite(xyz), axis=1)
-        xyz = b.conv.positions(xyz)
-        b.streams.append(Stream(
-            StreamKind.POSITION, body,
-            make_frame(StreamKind.POSITION, t, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}),
-            b.source, topic=cols[0].type, clock=b.clock))
-    q = _quaternions(b, raw, cols, rot_type)
-    if q is not None:
-        missing |= ~np.all(np.isfinite(q), axis=1)
-        q = b.conv.quaternions(q)
-        b.streams.append(Stream(
-            StreamKind.ATTITUDE, body,
-            make_frame(StreamKind.ATTITUDE, t, attitude_columns(q)),
-            b.source, topic=cols[0].type, clock=b.clock))
+    xyz = v[:, pos_idx] * scale if pos_idx is not None else None
+    q = _quaternions(b, v, raw, cols, rot_type)
     idx = [c.index for c in cols]
-    gap = gap_issue(b.source, f"position/{body}", f"{cols[0].type} {raw!r}", t, missing,
-                    cells=int(np.count_nonzero(~np.isfinite(v[:, idx]))))
-    if gap is not None:
-        b.issues.append(gap)
+    b.add_pose(body, cols[0].type, rows.t, xyz, q, label=f"{cols[0].type} {raw!r}",
+               cells=int(np.count_nonzero(~np.isfinite(v[:, idx]))))
 
 
-def _quaternions(b: _Build, raw: str, cols: list[_Column], rot_type: str) -> FloatArray | None:
-    v = b.values
+def _quaternions(b: MocapBuild, v: FloatArray, raw: str, cols: list[_Column],
+                 rot_type: str) -> FloatArray | None:
     quat_idx = _pick(cols, "Rotation", "XYZW")
     if quat_idx is not None:
         xyzw = v[:, quat_idx]
@@ -452,8 +411,8 @@ def _quaternions(b: _Build, raw: str, cols: list[_Column], rot_type: str) -> Flo
     return out
 
 
-def _markers_stream(b: _Build, typ: str, body: str, by_marker: dict[str, list[_Column]],
-                    scale: float) -> None:
+def _markers_stream(b: MocapBuild, rows: _Rows, typ: str, body: str,
+                    by_marker: dict[str, list[_Column]], scale: float) -> None:
     names: list[str] = []
     idx: list[int] = []
     for mk, cols in by_marker.items():
@@ -464,17 +423,6 @@ def _markers_stream(b: _Build, typ: str, body: str, by_marker: dict[str, list[_C
         idx += pick
     if not names:
         return
-    n, m = len(b.t), len(names)
-    xyz = (b.values[:, idx] * scale).reshape(n, m, 3)
-    flat = b.conv.positions(xyz.reshape(n * m, 3))
-    frame = make_frame(StreamKind.MARKERS, np.repeat(b.t, m), {
-        "marker": np.tile(np.array(names, dtype=object), n),
-        "x": flat[:, 0], "y": flat[:, 1], "z": flat[:, 2]})
-    b.streams.append(Stream(StreamKind.MARKERS, body, frame, b.source, topic=typ,
-                            clock=b.clock))
-    miss = ~np.isfinite(xyz)
-    for k, name in enumerate(names):
-        gap = gap_issue(b.source, f"markers/{body}", f"{typ} {name!r}", b.t,
-                        np.any(miss[:, k, :], axis=1), cells=int(miss[:, k, :].sum()))
-        if gap is not None:
-            b.issues.append(gap)
+    n, m = len(rows.t), len(names)
+    xyz = (rows.values[:, idx] * scale).reshape(n, m, 3)
+    b.add_markers(body, typ, rows.t, names, xyz, label=typ)

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Final
@@ -70,8 +70,6 @@ import numpy.typing as npt
 from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import (
     FrameConvention,
-    FrameConversion,
-    attitude_columns,
     conversion_for,
     normalize_quat,
     quat_from_euler_xyz,
@@ -79,7 +77,6 @@ from ductam_logs.model.frames import (
 )
 from ductam_logs.model.schema import StreamKind, make_frame
 from ductam_logs.model.trial import (
-    VEHICLE,
     Clock,
     DataQualityIssue,
     IssueKind,
@@ -98,6 +95,12 @@ from ductam_logs.parsers.csv.common import (
     read_numeric_block,
     read_text,
     stable_order,
+)
+from ductam_logs.parsers.csv.mocap import (
+    BodyNaming,
+    MocapBuild,
+    sole_pose_body,
+    unlabeled_body,
 )
 
 __all__ = ["SECTION_NAMES", "ViconCsvParser"]
@@ -121,7 +124,6 @@ _MOMENT_TO_NM: Final = {"n.mm": 1e-3, "nmm": 1e-3, "mm.n": 1e-3, "n·mm": 1e-3, 
                         "n.m": 1.0, "nm": 1.0, "m.n": 1.0, "n·m": 1.0, "n*m": 1.0,
                         "kn.m": 1e3, "kn.mm": 1.0}
 _CLOCK: Final = "vicon_frame"
-_UNLABELED: Final = "unlabeled"
 
 
 # --------------------------------------------------------------------------- header model
@@ -159,17 +161,6 @@ class _Section:
     sub_frame: FloatArray
     values: FloatArray
     issues: tuple[DataQualityIssue, ...]
-
-
-@dataclass
-class _Build:
-    """What the stream builders accumulate (local to one parse call)."""
-
-    source: str
-    conv: FrameConversion
-    clock: Clock
-    streams: list[Stream] = field(default_factory=list)
-    issues: list[DataQualityIssue] = field(default_factory=list)
 
 
 def _subject_item(raw: str) -> tuple[str, str]:
@@ -362,46 +353,42 @@ def _finish_section(source: str, name: str, line: int, rate: float, groups: tupl
 
 
 # --------------------------------------------------------------------------- naming
+def _spellings(raw: str) -> tuple[str, ...]:
+    """The names of a pose group looked up in ``options.bodies``, in order: the raw text,
+    without Tracker's prefix, the derived body name, the subject."""
+    subject, _ = _subject_item(raw)
+    return (raw.strip(), _PREFIX.sub("", raw.strip()), body_name(raw), subject)
+
+
 @dataclass(frozen=True)
 class _Naming:
-    """Source names to trial body names (see the module docstring)."""
+    """Source names to trial body names (see the module docstring): pose groups and marker
+    subjects, each with its sole-vehicle name."""
 
-    bodies: Mapping[str, str]
-    auto_vehicle: str | None  # derived name of the sole pose body mapped to the vehicle
-    auto_subject: str | None
+    poses: BodyNaming  # auto_vehicle: derived name of the sole pose body
+    subjects: BodyNaming  # auto_vehicle: that body's subject
+
+    @property
+    def bodies(self) -> Mapping[str, str]:
+        return self.poses.bodies
 
     def pose(self, raw: str) -> str:
-        subject, _ = _subject_item(raw)
-        derived = body_name(raw)
-        for key in (raw.strip(), _PREFIX.sub("", raw.strip()), derived, subject):
-            if key and key in self.bodies:
-                return self.bodies[key]
-        if self.auto_vehicle is not None and derived == self.auto_vehicle:
-            return VEHICLE
-        return derived
+        return self.poses.name(body_name(raw), _spellings(raw))
 
     def subject(self, subject: str) -> str:
         if not subject:
-            return self.bodies.get(_UNLABELED, _UNLABELED)
-        if subject in self.bodies:
-            return self.bodies[subject]
-        if self.auto_subject is not None and subject == self.auto_subject:
-            return VEHICLE
-        return subject
+            return unlabeled_body(self.bodies)
+        return self.subjects.name(subject)
 
 
 def _naming(sections: list[_Section], bodies: Mapping[str, str]) -> _Naming:
     pose_raw = [g.name for s in sections if s.name in _POSE_SECTIONS for g in s.groups
                 if g.column("TX") is not None or g.column("RX") is not None]
     derived = list(dict.fromkeys(body_name(r) for r in pose_raw))
-    if len(derived) != 1 or VEHICLE in bodies.values():
-        return _Naming(bodies, None, None)
-    raw = pose_raw[0]
-    subject, _ = _subject_item(raw)
-    keys = {raw.strip(), _PREFIX.sub("", raw.strip()), derived[0], subject}
-    if any(k in bodies for k in keys if k):
-        return _Naming(bodies, None, None)
-    return _Naming(bodies, derived[0], subject or derived[0])
+    if not sole_pose_body(derived, _spellings(pose_raw[0]) if pose_raw else (), bodies):
+        return _Naming(BodyNaming(bodies, None), BodyNaming(bodies, None))
+    subject, _ = _subject_item(pose_raw[0])
+    return _Naming(BodyNaming(bodies, derived[0]), BodyNaming(bodies, subject or derived[0]))
 
 
 def _wanted(topics: tuple[str, ...], section: str, raw: str, naming: _Naming) -> bool:
@@ -412,7 +399,7 @@ def _wanted(topics: tuple[str, ...], section: str, raw: str, naming: _Naming) ->
 
 
 # --------------------------------------------------------------------------- builders
-def _skipped(b: _Build, section: str, what: str, n: int, labels: list[str]) -> None:
+def _skipped(b: MocapBuild, section: str, what: str, n: int, labels: list[str]) -> None:
     if n:
         shown = ", ".join(dict.fromkeys(labels))[:120]
         b.issues.append(DataQualityIssue(
@@ -420,7 +407,7 @@ def _skipped(b: _Build, section: str, what: str, n: int, labels: list[str]) -> N
             stream=section, count=n))
 
 
-def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Naming,
+def _pose_group(b: MocapBuild, s: _Section, g: _Group, t: FloatArray, naming: _Naming,
                 rotation: str) -> list[str]:
     """Position and attitude streams of one group; returns the labels it did not use."""
     used: set[str] = set()
@@ -431,7 +418,7 @@ def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Namin
             f"{s.name} {g.name!r}: local (parent-relative) pose read as if in the world frame",
             stream=f"position/{body}"))
     v = s.values
-    missing = np.zeros(len(t), dtype=bool)
+    xyz: FloatArray | None = None
     tx = [g.column(a) for a in ("TX", "TY", "TZ")]
     if all(c is not None for c in tx):
         unit = g.unit("TX")
@@ -443,31 +430,17 @@ def _pose_group(b: _Build, s: _Section, g: _Group, t: FloatArray, naming: _Namin
                 f"{s.name} {g.name!r}: length unit {unit!r} unknown, assumed mm",
                 stream=f"position/{body}"))
         xyz = v[:, [c for c in tx if c is not None]] * scale
-        missing |= ~np.all(np.isfinite(xyz), axis=1)
-        xyz = b.conv.positions(xyz)
-        b.streams.append(Stream(
-            StreamKind.POSITION, body,
-            make_frame(StreamKind.POSITION, t, {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}),
-            b.source, topic=s.name, clock=b.clock))
         used |= {"TX", "TY", "TZ"}
     q = _rotation(b, s, g, body, rotation)
     if q is not None:
         used |= {"RX", "RY", "RZ", "RW"}
-        missing |= ~np.all(np.isfinite(q), axis=1)
-        q = b.conv.quaternions(q)
-        b.streams.append(Stream(
-            StreamKind.ATTITUDE, body,
-            make_frame(StreamKind.ATTITUDE, t, attitude_columns(q)),
-            b.source, topic=s.name, clock=b.clock))
     cols = [c for c in g.columns if c < v.shape[1]]
-    gap = gap_issue(b.source, f"position/{body}", f"{s.name} {body_name(g.name)!r}", t, missing,
-                    cells=int(np.count_nonzero(~np.isfinite(v[:, cols]))))
-    if gap is not None:
-        b.issues.append(gap)
+    b.add_pose(body, s.name, t, xyz, q, label=f"{s.name} {body_name(g.name)!r}",
+               cells=int(np.count_nonzero(~np.isfinite(v[:, cols]))))
     return [lab for lab in g.labels if lab.upper() not in used]
 
 
-def _rotation(b: _Build, s: _Section, g: _Group, body: str, rotation: str) -> FloatArray | None:
+def _rotation(b: MocapBuild, s: _Section, g: _Group, body: str, rotation: str) -> FloatArray | None:
     rc = [g.column(a) for a in ("RX", "RY", "RZ")]
     if not all(c is not None for c in rc):
         return None
@@ -491,25 +464,7 @@ def _rotation(b: _Build, s: _Section, g: _Group, body: str, rotation: str) -> Fl
     return quat_from_rotvec(angles)
 
 
-def _markers_stream(b: _Build, section: str, body: str, t: FloatArray, names: list[str],
-                    xyz: FloatArray) -> None:
-    """One long-format markers stream; ``xyz`` is (frames, markers, 3) in metres, source axes."""
-    n, m = xyz.shape[0], xyz.shape[1]
-    flat = b.conv.positions(xyz.reshape(n * m, 3))
-    frame = make_frame(StreamKind.MARKERS, np.repeat(t, m), {
-        "marker": np.tile(np.array(names, dtype=object), n),
-        "x": flat[:, 0], "y": flat[:, 1], "z": flat[:, 2]})
-    b.streams.append(Stream(StreamKind.MARKERS, body, frame, b.source, topic=section,
-                            clock=b.clock))
-    miss = ~np.isfinite(xyz)
-    for k, name in enumerate(names):
-        gap = gap_issue(b.source, f"markers/{body}", f"{section} marker {name!r}", t,
-                        np.any(miss[:, k, :], axis=1), cells=int(miss[:, k, :].sum()))
-        if gap is not None:
-            b.issues.append(gap)
-
-
-def _marker_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
+def _marker_groups(b: MocapBuild, s: _Section, t: FloatArray, naming: _Naming,
                    topics: tuple[str, ...]) -> None:
     by_subject: dict[str, list[tuple[str, list[int], float]]] = {}
     skipped: list[str] = []
@@ -529,7 +484,8 @@ def _marker_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
         idx = [c for _, cs, _ in markers for c in cs]
         scales = np.repeat(np.array([sc for _, _, sc in markers]), 3)
         xyz = (s.values[:, idx] * scales).reshape(len(t), len(markers), 3)
-        _markers_stream(b, s.name, naming.subject(subject), t, [mk for mk, _, _ in markers], xyz)
+        b.add_markers(naming.subject(subject), s.name, t, [mk for mk, _, _ in markers], xyz,
+                      label=f"{s.name} marker")
     what = "derivatives or non-length outputs" if s.name == "Trajectories" else "not positions"
     _skipped(b, s.name, what, len(skipped), skipped)
 
@@ -552,7 +508,7 @@ def _device_name(group: str) -> str:
     return group.strip() or "device"
 
 
-def _device_groups(b: _Build, s: _Section, t: FloatArray, naming: _Naming,
+def _device_groups(b: MocapBuild, s: _Section, t: FloatArray, naming: _Naming,
                    topics: tuple[str, ...]) -> None:
     devices: dict[str, list[_Group]] = {}
     for g in s.groups:
@@ -663,7 +619,7 @@ class ViconCsvParser:
         frame = options.frame if options.frame is not None else FrameConvention.ENU
         offset = options.clock_offset_s if options.clock_offset_s is not None else 0.0
         clock = Clock(_CLOCK, offset)
-        b = _Build(source, conversion_for(frame), clock)
+        b = MocapBuild(source, conversion_for(frame), clock)
         naming = _naming(sections, options.bodies)
         firsts = [float(np.min(s.frame)) for s in sections if s.frame.size]
         first = min(firsts) if firsts else 0.0
@@ -689,7 +645,7 @@ class ViconCsvParser:
         return SourceData(info, streams, tuple(b.issues))
 
     @staticmethod
-    def _section_streams(b: _Build, s: _Section, sections: list[_Section], first: float,
+    def _section_streams(b: MocapBuild, s: _Section, sections: list[_Section], first: float,
                          offset: float, naming: _Naming, options: ParseOptions) -> None:
         if not s.frame.size:
             return
