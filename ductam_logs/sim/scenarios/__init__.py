@@ -34,19 +34,13 @@ def get_scenario(name: str) -> ScenarioSpec:
     """The spec of scenario ``name``.
 
     Raises:
-        SimError: unknown name (the message lists the valid ones), or a scenario whose module
-            is not available.
+        SimError: unknown name (the message lists the valid ones), or a module without a
+            ``SPEC``.
     """
     if name not in SCENARIO_MODULES:
         raise SimError("scenario", f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}")
     modname = f"ductam_logs.sim.scenarios.{SCENARIO_MODULES[name]}"
-    try:
-        module = importlib.import_module(modname)
-    except ModuleNotFoundError as err:
-        if err.name != modname:
-            raise
-        raise SimError("scenario", f"scenario {name!r} is not implemented yet "
-                       f"(no module {modname})") from err
+    module = importlib.import_module(modname)
     spec = getattr(module, "SPEC", None)
     if not isinstance(spec, ScenarioSpec):
         raise SimError("scenario", f"{modname} has no SPEC ScenarioSpec")
