@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ductam_logs.atomic import write_text_atomic
-from ductam_logs.metrics.catalog import MetricDef, View, viewed
+from ductam_logs.metrics.catalog import Kind, MetricDef, View, viewed
 from ductam_logs.reports.stats import CI_METHOD
 
 if TYPE_CHECKING:
@@ -22,8 +22,10 @@ if TYPE_CHECKING:
 
 __all__ = ["KEY_METRICS", "ResultTables", "latex_escape", "results_cells", "write_results"]
 
-#: The metrics of the results table and the figures (the catalog's index view).
-KEY_METRICS: tuple[MetricDef, ...] = viewed(View.INDEX)
+#: The metrics of the results table and the figures: the numbers and counts of the catalog's
+#: index view (its text columns, such as the task outcome, have no statistics).
+KEY_METRICS: tuple[MetricDef, ...] = tuple(
+    d for d in viewed(View.INDEX) if d.kind in (Kind.NUMBER, Kind.COUNT))
 
 
 @dataclass(frozen=True)
