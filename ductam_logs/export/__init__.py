@@ -49,7 +49,8 @@ def export_trial(trial: Trial, formats: str | Iterable[str], out_dir: str | Path
 
     Raises:
         UsageError: an unknown format (the message lists the valid ones) or bad options.
-        ReportError: a file cannot be written, or the Foxglove SDK is missing for ``mcap``.
+        OutputError: a file cannot be written; ReportError: the Foxglove SDK is missing for
+            ``mcap``.
     """
     from ductam_logs.export.prepare import prepare
 

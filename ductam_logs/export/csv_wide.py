@@ -29,7 +29,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 
-from ductam_logs.export._atomic import write_atomic
+from ductam_logs.atomic import write_atomic
 from ductam_logs.export.base import ExportFormat, FormatResult, safe_name, stream_keys
 from ductam_logs.export.prepare import PreparedTrial
 from ductam_logs.export.resample import interp_angle, interp_gapped, slerp_gapped

@@ -31,8 +31,8 @@ import numpy as np
 import pandas as pd
 
 from ductam_logs import __version__
+from ductam_logs.atomic import write_atomic
 from ductam_logs.errors import ReportError
-from ductam_logs.export._atomic import write_atomic
 from ductam_logs.export.base import ExportFormat, FormatResult, safe_name, stream_keys
 from ductam_logs.export.poses import PoseTrack, body_poses, reference_poses
 from ductam_logs.export.prepare import PreparedTrial

@@ -26,7 +26,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ductam_logs import __version__
-from ductam_logs.export._atomic import write_atomic
+from ductam_logs.atomic import write_atomic
 from ductam_logs.export.base import ExportFormat, FormatResult, safe_name
 from ductam_logs.export.prepare import PreparedTrial
 from ductam_logs.model.schema import COLUMNS

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ductam_logs import __version__
-from ductam_logs.export._atomic import write_atomic
+from ductam_logs.atomic import write_atomic
 from ductam_logs.export.base import ExportFormat, FormatResult, safe_name
 from ductam_logs.export.poses import PoseTrack, body_poses, reference_poses
 from ductam_logs.export.prepare import PreparedTrial
