@@ -853,18 +853,20 @@ def run_campaign(root: Path, options: CampaignOptions,
     """Discover, process (in parallel, incrementally) and index every trial under ``root``.
 
     Raises:
-        UsageError: ``root`` is not a directory, or ``jobs`` < 1.
+        UsageError: ``root`` is not a directory or holds no trial, or ``jobs`` < 1.
         ReportError: the output directory cannot be written, or the scheduler is unreachable.
     """
     started = time.perf_counter()
     if options.jobs < 1:
         raise UsageError("--jobs", f"must be at least 1, got {options.jobs}")
     out = options.out_dir
+    trials = discover(root, exclude=[out])
+    if not trials:  # before the output directory is made: nothing written for nothing found
+        raise UsageError(root, "no trials found (looked for trial.toml, logs, bag directories)")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ReportError(out, f"cannot create output directory: {err.strerror}") from err
-    trials = discover(root, exclude=[out])
     remove_stale_temp_files(out)
     state = {} if options.force else _load_state(out)
     outcomes: dict[str, TrialOutcome] = {}

@@ -77,8 +77,13 @@ def test_thrust_model_matches_the_paper_and_the_metrics() -> None:
 
 
 def test_bad_parameters_scenarios_and_modes_are_sim_errors() -> None:
-    with pytest.raises(SimError, match=r"valid:.*gust_force_std_n"):
+    with pytest.raises(SimError, match=r"close: disturbances\.gust_force_std_n") as unknown:
+        with_overrides(DEFAULT_PARAMS, {"gust_force_std": 1.0})
+    # a few close names, not the whole list of parameters (issue 15 item 16)
+    assert len(str(unknown.value)) < 240 and "mass_kg" not in str(unknown.value)
+    with pytest.raises(SimError, match=r"no_such_knob: unknown simulator parameter \(") as far:
         with_overrides(DEFAULT_PARAMS, {"no_such_knob": 1.0})
+    assert "close:" not in str(far.value)
     with pytest.raises(SimError, match="expected a finite number"):
         with_overrides(DEFAULT_PARAMS, {"gust_force_std_n": -1.0})
     with pytest.raises(SimError, match="valid: figure8, force-rig") as err:

@@ -21,8 +21,9 @@ examples:
 
 Finds every trial under DIR (directories with trial.toml, bare logs, ROS 2 bag directories),
 reports each one (on --jobs local processes, or on a Dask cluster with --scheduler; needs the
-extra: pip install ductam-logs[dask]), and writes DIR/index.html (sortable table of all trials,
-links to each report and recording), metrics.csv and metrics.parquet. A trial that fails is
+extra: pip install ductam-logs[dask]), and writes into --out (never into DIR): index.html
+(sortable table of all trials, links to each report and recording), metrics.csv and
+metrics.parquet. A trial that fails is
 listed with its error; the others go on. A second run redoes only the trials whose input files
 changed (content hash kept in --out/.ductam-campaign.json).
 
@@ -34,7 +35,8 @@ when the manifests' [setup] pair tags pair the trials), parameters.csv, tables/r
 writes every trial with `ductam-report export` into --out/export/.
 
 exit codes: 0 every trial reported; 1 a paper claim failed on some trial; 2 bad input (DIR
-missing, bad options) or some trial could not be read (listed in the index).
+missing or without any trial, bad options) or some trial could not be read (listed in the
+index).
 """
 
 
@@ -42,11 +44,14 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "campaign", help="report every trial under a directory, in parallel, with an index",
         description="Report every trial under DIR in parallel and write an index page with a "
-                    "sortable table of key metrics and verdicts, plus metrics.csv / .parquet.",
+                    "sortable table of key metrics and verdicts, plus metrics.csv / .parquet, "
+                    "all into --out.",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("root", type=Path, metavar="DIR", help="directory searched for trials")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR",
+                   help="output directory: index.html, reports, metrics.csv (the input DIR is "
+                        "not written to)")
     p.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
                    help="local worker processes (default 1)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",

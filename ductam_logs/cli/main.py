@@ -14,6 +14,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from ductam_logs import __version__
 from ductam_logs.errors import DuctamError, terminal_text
@@ -23,8 +24,21 @@ COMMANDS = ("inspect", "simulate", "calibrate", "metrics", "check", "report", "c
             "export", "demo")
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose mistakes are one line ``error: ...`` and a hint, exit 2.
+
+    ``add_subparsers`` makes the subcommands' parsers of the same class, so this holds for
+    every subcommand; ``--help`` still prints the full usage.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        print(f"error: {self.prog}: {terminal_text(message)}\n"
+              f"(run '{self.prog} --help' for the options)", file=sys.stderr)
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ductam-report",
         description="DuctAM flight logs to the paper's numbers, figures and checks.",
         epilog="Run 'ductam-report COMMAND --help' for a command's options and examples.",

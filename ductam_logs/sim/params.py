@@ -23,6 +23,7 @@ field name that is unique over all sections (e.g. ``"gust_force_std_n"``).
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -387,13 +388,28 @@ def _resolve(name: str) -> tuple[str | None, str]:
         sec, _, fname = name.partition(".")
         if sec in _SECTIONS and fname in {f.name for f in fields(getattr(DEFAULT_PARAMS, sec))}:
             return sec, fname
-        raise SimError(name, f"unknown simulator parameter; valid: {', '.join(override_names())}")
+        raise SimError(name, _unknown("unknown", name))
     hits = [sec for sec in _SECTIONS
             if name in {f.name for f in fields(getattr(DEFAULT_PARAMS, sec))}]
     if len(hits) != 1:
-        why = "ambiguous" if hits else "unknown"
-        raise SimError(name, f"{why} simulator parameter; valid: {', '.join(override_names())}")
+        if hits:
+            raise SimError(name, "ambiguous simulator parameter; say which: "
+                                 + ", ".join(f"{sec}.{name}" for sec in hits))
+        raise SimError(name, _unknown("unknown", name))
     return hits[0], name
+
+
+def _unknown(why: str, name: str) -> str:
+    """A short reason for an unknown ``--set`` name: at most 3 close matches, not all names."""
+    names = override_names()
+    bare = {n.rpartition(".")[2]: n for n in names}
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
+    close += [bare[b] for b in difflib.get_close_matches(name.rpartition(".")[2], list(bare),
+                                                         n=3, cutoff=0.6)
+              if bare[b] not in close]
+    hint = f"; close: {', '.join(close[:3])}" if close else ""
+    return (f"{why} simulator parameter{hint} ({len(names)} names, SECTION.FIELD as in "
+            "ductam_logs/sim/params.py)")
 
 
 def _check_value(name: str, old: Any, value: Any) -> Any:
