@@ -32,7 +32,10 @@ FORMATS = ("pdf", "svg")
 def _values(grouped: GroupedTable, d: MetricDef) -> list[tuple[str, np.ndarray]]:
     from ductam_logs.reports.campaign_stats import numeric_metrics
 
-    j = [m.name for m in numeric_metrics()].index(d.name)
+    names = [m.name for m in numeric_metrics()]
+    if d.name not in names:  # a text column of the index (task outcome, duct sign): no figure
+        return []
+    j = names.index(d.name)
     out = []
     for name in grouped.groups:
         v = grouped.values[grouped.rows(name), j]
