@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -13,8 +14,8 @@ import report_trials as rt
 import ductam_logs
 from ductam_logs.cli.main import main
 from ductam_logs.errors import ReportError
-from ductam_logs.model.schema import StreamKind
-from ductam_logs.model.trial import Mode, Task, Trial, TrialMeta
+from ductam_logs.model.schema import StreamKind, make_frame
+from ductam_logs.model.trial import Mode, Stream, Task, Trial, TrialMeta
 from ductam_logs.reports.comparison import render_comparison_html
 from ductam_logs.reports.content import TrialReport, missing_streams
 from ductam_logs.reports.escape import esc, inside, safe_name
@@ -78,7 +79,8 @@ def test_figure8_report_has_summary_metrics_and_the_three_fig4_panels(fig8_html:
     text = " ".join(doc.text)
     assert "figure8" in text and "duct" in text
     # the analytic 5 cm offset shows as the RMSE in the metrics table
-    row = re.search(r"tracking_rmse_xy_m</td><td class=\"num\">([0-9.]+)</td>", fig8_html)
+    row = re.search(r"tracking_rmse_xy_m(?:</span>)?</td><td class=\"num\">([0-9.]+)</td>",
+                    fig8_html)
     assert row is not None and float(row.group(1)) == pytest.approx(0.05, rel=1e-3)
     assert "px4_boot_us" in text and "-12.500000" in text      # the source clock and offset
     _assert_offline(doc)
@@ -234,3 +236,75 @@ def test_every_subcommand_help_has_examples(capsys: pytest.CaptureFixture[str]) 
             main([cmd, "--help"])
         assert exit_info.value.code == 0
         assert "examples:" in capsys.readouterr().out
+
+
+def _rows(html: str, table_id: str) -> list[str]:
+    m = re.search(rf'<table[^>]*id="{table_id}".*?</table>', html, re.S)
+    assert m is not None, table_id
+    return [r for r in re.findall(r"<tr>(.*?)</tr>", m.group(0), re.S) if "<td" in r]
+
+
+def test_headline_states_the_task_outcome_and_where_the_vehicle_came_from() -> None:
+    """Issue 15 items 2 and 4: the outcome at the top; the vehicle labelled assumed or stated."""
+    report = assemble(rt.cart())
+    assert report.metrics is not None and report.metrics.outcome.task_done is True
+    html = render_trial_html(report)
+    head = html[html.index('id="headline"'):html.index('id="figures-title"')]
+    outcome = re.search(r'id="outcome"><b class="(\w+)">([^<]*)</b>', head)
+    assert outcome is not None and outcome.groups() == ("pass", "Task done")
+    assert esc(report.metrics.outcome.reason) in head
+    vehicle = re.search(r'id="vehicle">(.*?)</p>', head)
+    assert vehicle is not None and "987 g" in vehicle.group(1)
+    assert "assumed (paper&#x27;s DuctAM)" in vehicle.group(1)
+    assert "from manifest" not in vehicle.group(1)
+
+    trial = rt.cart()
+    stated = Trial(replace(trial.meta, vehicle_stated=("mass_kg",)), trial.sources,
+                   trial.streams, trial.issues)
+    vehicle = re.search(r'id="vehicle">(.*?)</p>', render_trial_html(assemble(stated)))
+    assert vehicle is not None and "from manifest" in vehicle.group(1)
+    assert "rotor_channels" in vehicle.group(1)          # the settings it does not state
+
+    # an object that does not move: the task is not done, said in red at the top
+    def _parked(s: Stream) -> Stream:
+        if s.body != "cart" or s.kind is not StreamKind.POSITION:
+            return s
+        return replace(s, data=s.data.assign(x=s.data["x"].iloc[0]))
+
+    still = trial.with_streams(tuple(_parked(s) for s in trial.streams))
+    html = render_trial_html(assemble(still))
+    outcome = re.search(r'id="outcome"><b class="(\w+)">([^<]*)</b>', html)
+    assert outcome is not None and outcome.groups() == ("fail", "Task not done")
+
+
+def test_each_metric_row_says_which_streams_method_and_assumptions_it_used() -> None:
+    report = assemble(rt.cart())
+    prov = report.metrics_json["provenance"]
+    html = render_trial_html(report)
+    rows = _rows(html, "metrics")
+    assert rows and len(rows) == sum(1 for r in report.rows
+                                     if not r.is_claim and r.value is not None)
+    pitch = next(r for r in rows if ">max_abs_pitch_deg<" in r)
+    p = prov["max_abs_pitch_deg"]
+    assert p["streams"] and all(esc(s) in pitch for s in p["streams"])
+    assert esc(p["source"]) in pitch and 'class="prov"' in pitch
+    assert 'title="streams: ' in pitch
+    # a metric that needs the vehicle lists the assumed setting (no vehicle in the manifest)
+    shown = [r.name for r in report.rows if not r.is_claim and r.value is not None]
+    assumed = [name for name in shown if prov.get(name, {}).get("assumptions")]
+    assert assumed
+    row = next(r for r in rows if f">{assumed[0]}<" in r)
+    assert esc(prov[assumed[0]]["assumptions"][0]) in row
+
+
+def test_events_table_is_sorted_by_time_across_sources() -> None:
+    """Issue 15 item 14: onboard rows at 0.4 s are not listed after the FCU's at 3 s."""
+    trial = rt.cart()
+    onboard = Stream(StreamKind.EVENTS, "vehicle", make_frame(StreamKind.EVENTS, [0.4, 5.0], {
+        "kind": ["log", "log"], "level": ["info", "info"], "text": ["onboard up", "onboard 5"]}),
+        "vicon.csv", "onboard/events")
+    html = render_trial_html(TrialReport(trial.with_streams((*trial.streams, onboard))))
+    times = [float(re.search(r'<td class="num">([0-9.]+)</td>', r).group(1))  # type: ignore[union-attr]
+             for r in _rows(html, "events")]
+    assert times == [0.4, 1.0, 3.0, 5.0]
+    assert "onboard up" in _rows(html, "events")[0] and "vicon.csv" in _rows(html, "events")[0]

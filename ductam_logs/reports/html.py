@@ -10,15 +10,15 @@ any fetch, so the page opens offline and requests nothing.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ductam_logs.atomic import write_text_atomic
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Trial
-from ductam_logs.model.vehicle import VehicleParams
 from ductam_logs.reports.content import MetricRow, TrialReport, missing_streams
 from ductam_logs.reports.escape import esc, inside
 from ductam_logs.reports.figures import RenderedFigure, figures_for
@@ -152,28 +152,66 @@ def _warnings(trial: Trial, report: TrialReport, not_drawn: Sequence[str]) -> st
     return "".join(parts)
 
 
-def _metric_table(rows: Sequence[MetricRow], table_id: str) -> str:
+def _provenance_text(p: Mapping[str, Any]) -> str:
+    """One metric's provenance (``metrics --json`` ``provenance[METRIC]``) as plain text."""
+    streams = ", ".join(str(x) for x in p.get("streams") or []) or "none recorded"
+    parts = [f"streams: {streams}", f"method: {p.get('source') or 'not recorded'}"]
+    if p.get("window"):
+        parts.append(f"window: {p['window']}")
+    assumptions = [str(a) for a in p.get("assumptions") or []]
+    parts.append("assumptions: " + ("; ".join(assumptions) if assumptions else "none"))
+    return "\n".join(parts)
+
+
+def _provenance_cell(p: Mapping[str, Any] | None) -> str:
+    """A folded cell: the streams read in the summary, method, window and assumptions inside."""
+    if not p:
+        return ""
+    streams = [str(x) for x in p.get("streams") or []]
+    n_assumed = len(p.get("assumptions") or [])
+    head = (streams[0] + (f" +{len(streams) - 1}" if len(streams) > 1 else "")
+            if streams else "no stream")
+    if n_assumed:
+        head += f", {n_assumed} assumption{'s' if n_assumed > 1 else ''}"
+    body = "<br>".join(esc(line) for line in _provenance_text(p).split("\n"))
+    return (f'<details class="prov"><summary>{esc(head)}</summary>'
+            f'<span class="wrap">{body}</span></details>')
+
+
+def _metric_table(rows: Sequence[MetricRow], table_id: str,
+                  provenance: Mapping[str, Any] | None = None) -> str:
+    prov = provenance or {}
     body = []
     for r in rows:
         verdict = (f'<span class="{esc(r.verdict)}">{esc(r.verdict.upper())}</span>'
                    if r.verdict else "")
-        body.append([esc(r.name), format_value(r.value), esc(r.unit), esc(r.paper), verdict,
-                     f'<span class="na">{esc(r.note)}</span>' if r.note else ""])
-    return table(["metric", "value", "unit", "paper", "verdict", "note"], body, numeric=(1,),
-                 table_id=table_id)
+        p = prov.get(r.name) if not r.is_claim else None
+        name = (f'<span title="{esc(_provenance_text(p))}">{esc(r.name)}</span>' if p
+                else esc(r.name))
+        row = [name, format_value(r.value), esc(r.unit), esc(r.paper), verdict,
+               f'<span class="na">{esc(r.note)}</span>' if r.note else ""]
+        if provenance is not None:
+            row.append(_provenance_cell(p))
+        body.append(row)
+    header = ["metric", "value", "unit", "paper", "verdict", "note"]
+    if provenance is not None:
+        header.append("from (streams, method, assumptions)")
+    return table(header, body, numeric=(1,), table_id=table_id)
 
 
-def metrics_section(rows: Sequence[MetricRow]) -> str:
-    """The metrics table (name, value, unit, paper value, verdict, note); the metrics that do
-    not apply to this trial folded away with their reasons. The paper claims are in the
-    headline (:func:`_headline`), not repeated here."""
+def metrics_section(rows: Sequence[MetricRow],
+                    provenance: Mapping[str, Any] | None = None) -> str:
+    """The metrics table (name, value, unit, paper value, verdict, note and, given the metrics
+    JSON's ``provenance``, where each value came from); the metrics that do not apply to this
+    trial folded away with their reasons. The paper claims are in the headline
+    (:func:`_headline`), not repeated here."""
     if not rows:
         return '<p class="na">No metrics computed.</p>'
     claims = [r for r in rows if r.is_claim]
     values = [r for r in rows if not r.is_claim and r.value is not None]
     absent = [r for r in rows if not r.is_claim and r.value is None]
     parts = [f'<p class="sub">{len(claims)} paper claims in the headline above.</p>'
-             if claims else "", _metric_table(values, "metrics")]
+             if claims else "", _metric_table(values, "metrics", provenance)]
     if absent:
         parts.append(f"<details><summary>{len(absent)} metrics do not apply to this trial "
                      "(reasons)</summary>" + _metric_table(absent, "metrics-na") + "</details>")
@@ -181,18 +219,17 @@ def metrics_section(rows: Sequence[MetricRow]) -> str:
 
 
 def _events(trial: Trial) -> str:
-    frames = [(s, s.data) for s in trial.find(StreamKind.EVENTS) if s.samples]
-    if not frames:
+    """Every source's events in one table sorted by time (:meth:`Trial.events`)."""
+    data = trial.events()
+    if data.empty:
         return '<p class="na">No events logged.</p>'
+    total = len(data)
     rows: list[list[str]] = []
-    total = 0
-    for s, data in frames:
-        total += len(data)
-        for t, kind, level, text in data[["t", "kind", "level", "text"]].head(
-                MAX_EVENTS - len(rows)).itertuples(index=False):
-            cls = "warn" if str(level) in ("warning", "error") else ""
-            rows.append([esc(f"{t:.3f}"), esc(s.source), esc(kind), f'<span class="{cls}">'
-                         f"{esc(level)}</span>", f'<span class="wrap">{esc(text)}</span>'])
+    for t, kind, level, text, source in data[["t", "kind", "level", "text", "source"]].head(
+            MAX_EVENTS).itertuples(index=False):
+        cls = "warn" if str(level) in ("warning", "error") else ""
+        rows.append([esc(f"{t:.3f}"), esc(source), esc(kind), f'<span class="{cls}">'
+                     f"{esc(level)}</span>", f'<span class="wrap">{esc(text)}</span>'])
     note = (f'<p class="na">{total - len(rows)} more events not shown.</p>'
             if total > len(rows) else "")
     return table(["t (s)", "source", "kind", "level", "message"], rows, numeric=(0,),
@@ -220,16 +257,39 @@ def _not_drawn(trial: Trial, figures: Sequence[RenderedFigure]) -> list[str]:
     return [text for key, text in wanted if key not in keys]
 
 
-def _vehicle_line(trial: Trial) -> str:
-    """The vehicle and where its parameters came from (the model records no provenance: a
-    vehicle equal to the defaults is the paper's DuctAM, assumed)."""
-    veh = trial.meta.vehicle
-    if veh == VehicleParams():
-        return ("parameters assumed (paper's DuctAM: "
-                f"{veh.mass_kg * 1000:.0f} g, rotors {veh.rotor_channels}, ducts "
-                f"{veh.duct_channels}); the log does not say which vehicle flew")
-    return (f"parameters set for this trial (not the paper's defaults): "
-            f"{veh.mass_kg * 1000:.0f} g, rotors {veh.rotor_channels}, ducts {veh.duct_channels}")
+def _vehicle_line(report: TrialReport) -> str:
+    """The vehicle and where its parameters came from: the metrics JSON's ``vehicle`` (``from``
+    manifest or assumed, and which settings the manifest does not state)."""
+    veh = report.trial.meta.vehicle
+    values = (f"{veh.mass_kg * 1000:.0f} g, rotors {veh.rotor_channels}, ducts "
+              f"{veh.duct_channels}")
+    info = report.metrics_json.get("vehicle")
+    if not isinstance(info, Mapping):
+        return f"{values}; where these come from is unknown (no metrics)"
+    if info.get("from") == "manifest":
+        assumed = [str(a) for a in info.get("assumed") or []]
+        rest = (f"; {len(assumed)} other settings assumed (paper's DuctAM): "
+                + ", ".join(assumed) if assumed else "")
+        return f"{values}, from manifest{rest}"
+    return (f"{values}, assumed (paper's DuctAM): the log and manifest do not say which "
+            "vehicle flew")
+
+
+def _outcome_line(report: TrialReport) -> str:
+    """The task outcome (``TrialMetrics.outcome``): done / not done / aborted at T s / unknown,
+    with the reason."""
+    m = report.metrics
+    if m is None:
+        return '<p class="outcome na">Task outcome unknown: the metrics failed.</p>'
+    o = m.outcome
+    if o.aborted:
+        when = f" at {o.abort_s:.2f} s" if o.abort_s is not None else ""
+        head, cls = f"Aborted{when}", "fail"
+    else:
+        head, cls = {True: ("Task done", "pass"), False: ("Task not done", "fail"),
+                     None: ("Task outcome unknown", "na")}[o.task_done]
+    return (f'<p class="outcome" id="outcome"><b class="{cls}">{esc(head)}</b>'
+            f'<span class="na"> &middot; {esc(o.reason)}</span></p>')
 
 
 def _quality_badge(trial: Trial, report: TrialReport) -> str:
@@ -260,14 +320,21 @@ def _headline(report: TrialReport) -> str:
         outcome = '<span class="na">no paper claim applies to this trial</span>'
     a, b = trial.time_span()
     span = esc(f"{b - a:.1f} s") if math.isfinite(a) else "n/a"
-    facts = (f'<p class="facts"><span class="badge">task {esc(meta.task.value)}</span>'
+    facts = (f'{_outcome_line(report)}'
+             f'<p class="facts"><span class="badge">task {esc(meta.task.value)}</span>'
              f'<span class="badge {esc(meta.mode.value)}">mode {esc(meta.mode.value)}</span>'
              f'<span class="badge">{span}</span>{_quality_badge(trial, report)} '
              f"&middot; {outcome}</p>"
-             f'<p class="sub">Vehicle {esc(meta.vehicle_body)}: {esc(_vehicle_line(trial))}.</p>')
+             f'<p class="sub" id="vehicle">Vehicle {esc(meta.vehicle_body)}: '
+             f"{esc(_vehicle_line(report))}.</p>")
     claims = [r for r in report.rows if r.is_claim]
     table_html = _metric_table(claims, "claims") if claims else ""
     return f'<div class="headline" id="headline">{facts}{table_html}</div>'
+
+
+def _metrics(report: TrialReport) -> str:
+    prov = report.metrics_json.get("provenance")
+    return metrics_section(report.rows, prov if isinstance(prov, Mapping) else {})
 
 
 def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | None = None,
@@ -301,7 +368,7 @@ def render_trial_html(report: TrialReport, figures: Sequence[RenderedFigure] | N
         f'<p class="sub">DuctAM trial report</p>{_headline(report)}'
         f'<h2 id="figures-title">Figures</h2>{paper}{panels.html}'
         f"<h2>Details</h2>"
-        f"<details open><summary>Metrics</summary>{metrics_section(report.rows)}{contacts}"
+        f"<details open><summary>Metrics</summary>{_metrics(report)}{contacts}"
         "</details>"
         f"<details open><summary>Summary</summary>{_summary(trial)}</details>"
         f"<details><summary>Sources and clock offsets ({len(trial.sources)})</summary>"
