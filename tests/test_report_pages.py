@@ -196,7 +196,8 @@ def test_real_px4_ulog_page(shared_data: Path, tmp_path: Path) -> None:
                 "accel-spectrogram", "gyro-psd"):
         assert f'id="panel-{key}"' in html
     assert "Estimator innovations" in html and "not read by the ULog parser" in html
-    assert "parameters assumed (paper&#x27;s DuctAM" in html
+    assert "not stated by the log or a manifest; the metrics that need a vehicle assume the " \
+           "paper&#x27;s DuctAM" in html
     assert len(plots) >= 15
     assert page.stat().st_size < 3_000_000
 

@@ -255,7 +255,8 @@ def test_headline_states_the_task_outcome_and_where_the_vehicle_came_from() -> N
     assert esc(report.metrics.outcome.reason) in head
     vehicle = re.search(r'id="vehicle">(.*?)</p>', head)
     assert vehicle is not None and "987 g" in vehicle.group(1)
-    assert "assumed (paper&#x27;s DuctAM)" in vehicle.group(1)
+    assert "assume the paper&#x27;s DuctAM" in vehicle.group(1)
+    assert vehicle.group(1).startswith("Vehicle: not stated")
     assert "from manifest" not in vehicle.group(1)
 
     trial = rt.cart()

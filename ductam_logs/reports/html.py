@@ -271,8 +271,8 @@ def _vehicle_line(report: TrialReport) -> str:
         rest = (f"; {len(assumed)} other settings assumed (paper's DuctAM): "
                 + ", ".join(assumed) if assumed else "")
         return f"{values}, from manifest{rest}"
-    return (f"{values}, assumed (paper's DuctAM): the log and manifest do not say which "
-            "vehicle flew")
+    return (f"not stated by the log or a manifest; the metrics that need a vehicle assume "
+            f"the paper's DuctAM ({values})")
 
 
 def _outcome_line(report: TrialReport) -> str:
@@ -320,13 +320,13 @@ def _headline(report: TrialReport) -> str:
         outcome = '<span class="na">no paper claim applies to this trial</span>'
     a, b = trial.time_span()
     span = esc(f"{b - a:.1f} s") if math.isfinite(a) else "n/a"
+    body = "" if meta.vehicle_body == "vehicle" else f" (body {meta.vehicle_body!r})"
     facts = (f'{_outcome_line(report)}'
              f'<p class="facts"><span class="badge">task {esc(meta.task.value)}</span>'
              f'<span class="badge {esc(meta.mode.value)}">mode {esc(meta.mode.value)}</span>'
              f'<span class="badge">{span}</span>{_quality_badge(trial, report)} '
              f"&middot; {outcome}</p>"
-             f'<p class="sub" id="vehicle">Vehicle {esc(meta.vehicle_body)}: '
-             f"{esc(_vehicle_line(report))}.</p>")
+             f'<p class="sub" id="vehicle">Vehicle{esc(body)}: {esc(_vehicle_line(report))}.</p>')
     claims = [r for r in report.rows if r.is_claim]
     table_html = _metric_table(claims, "claims") if claims else ""
     return f'<div class="headline" id="headline">{facts}{table_html}</div>'
