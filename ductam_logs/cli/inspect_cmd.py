@@ -84,6 +84,11 @@ class StreamSummary:
         )
 
 
+def _json_number(v: int | float | None) -> int | float | None:
+    """A parameter value for JSON: None for a value the log holds no number for (NaN)."""
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
 def _parameters(trial: Trial, source: str) -> dict[str, Any] | None:
     params = trial.parameters_of(source)
     if not params.count and not params.changes:
@@ -91,10 +96,11 @@ def _parameters(trial: Trial, source: str) -> dict[str, Any] | None:
     return {
         "count": params.count,
         "defaults_logged": params.has_defaults,
-        "non_default": [{"name": p.name, "value": p.value, "default": p.default}
+        "non_default": [{"name": p.name, "value": _json_number(p.value),
+                         "default": _json_number(p.default)}
                         for p in params.non_default()],
         "changed": [{"name": c.name, "t_s": c.t_s if math.isfinite(c.t_s) else None,
-                     "value": c.value} for c in params.changed_in_flight()],
+                     "value": _json_number(c.value)} for c in params.changed_in_flight()],
     }
 
 

@@ -16,14 +16,27 @@ import numpy as np
 from ductam_logs.model.parameters import Parameter, ParameterChange, ParameterSet
 from ductam_logs.parsers.ulog.topics import ULogContext
 
-__all__ = ["build_parameters"]
+__all__ = ["build_parameters", "unreadable_count"]
 
 _AIRFRAME_BIT = 1
 _SYSTEM_BIT = 0
 
 
 def _value(v: Any) -> int | float:
-    return int(v) if isinstance(v, int | np.integer) else float(v)
+    """A parameter value as a number; NaN when the log holds no number (damaged bytes): the
+    parameter is kept and counted by :func:`unreadable_count`."""
+    if isinstance(v, int | np.integer):
+        return int(v)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def unreadable_count(parameters: ParameterSet) -> int:
+    """How many parameters or changes hold no readable number (kept as NaN)."""
+    values = [p.value for p in parameters.parameters] + [c.value for c in parameters.changes]
+    return sum(1 for v in values if isinstance(v, float) and v != v)
 
 
 def build_parameters(ctx: ULogContext, ulog: Any) -> ParameterSet:

@@ -64,7 +64,7 @@ from ductam_logs.parsers.ulog.motion import (
     build_odometry,
     build_position,
 )
-from ductam_logs.parsers.ulog.params import build_parameters
+from ductam_logs.parsers.ulog.params import build_parameters, unreadable_count
 from ductam_logs.parsers.ulog.quality import duct_idle, file_issues
 from ductam_logs.parsers.ulog.read import ULogRead, has_ulog_magic, read_ulog
 from ductam_logs.parsers.ulog.setpoints import build_attitude_reference, build_reference
@@ -243,6 +243,12 @@ class ULogParser:
         if unknown:
             issues.append(ctx.issue(IssueKind.OTHER, f"topics {unknown} are not read by the "
                                     f"ULog parser (it reads {', '.join(ULOG_TOPICS)})"))
+        parameters = build_parameters(ctx, ulog)
+        bad_values = unreadable_count(parameters)
+        if bad_values:
+            issues.append(ctx.issue(IssueKind.CORRUPTION, f"{bad_values} parameter values are "
+                                    "not numbers (damaged bytes; kept as NaN)",
+                                    count=bad_values))
         kinds = {s.kind for s in built.streams}
         if StreamKind.POSITION not in kinds and StreamKind.ATTITUDE not in kinds:
             issues.append(ctx.issue(IssueKind.MISSING, "no vehicle position or attitude in "
@@ -254,7 +260,7 @@ class ULogParser:
         )
         return SourceData(info, built.streams, tuple(issues),
                           segments=segments,
-                          parameters=build_parameters(ctx, ulog))
+                          parameters=parameters)
 
 
 def _first(tables: Mapping[str, tuple[TopicTable, ...]], name: str) -> TopicTable | None:
