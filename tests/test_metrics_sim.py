@@ -86,7 +86,9 @@ def test_contacts_without_a_force_sensor_within_0_1s_of_the_truth(sim_trials, ke
     m = _metrics(trial_dir)
     assert isinstance(m.contacts_force_sensor, NotApplicable)   # these trials have no sensor
     assert not isinstance(m.contacts, NotApplicable)
-    assert m.contacts.method.value == "external_force"
+    # the flight log's own "contact detected" messages come first (metrics/contact_events.py);
+    # whichever source is chosen, its contacts must match the truth
+    assert m.contacts.method.value in ("log_events", "external_force")
     got = _merged([(c.start_s, c.end_s) for c in m.contacts.contacts])
     assert len(got) == len(truth), (got, truth)
     for (a, b), (ta, tb) in zip(got, truth, strict=True):
@@ -132,7 +134,8 @@ def test_metrics_command_json_on_sim_trials(sim_trials, capsys) -> None:
     doc = json.loads(capsys.readouterr().out)
     assert [t["task"] for t in doc["trials"]] == ["cart", "force-rig"]
     for entry in doc["trials"]:
-        assert set(entry) == {"trial", "task", "mode", "metrics"}
+        assert set(entry) == {"trial", "task", "mode", "mode_reason", "outcome", "vehicle",
+                              "metrics"}
         assert entry["mode"] == "duct"
     cart, stand = (t["metrics"] for t in doc["trials"])
     assert cart["contact_duration_s"] > 3 and cart["object_displacement_m"] > 1
