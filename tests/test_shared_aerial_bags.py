@@ -175,7 +175,7 @@ def test_frontal_manifest_can_name_another_vehicle(shared_data: Path, tmp_path: 
         'name = "frontal"\n[[sources]]\npath = "' + str(shared_data / FRONTAL) + '"\n'
         '[sources.bodies]\n"/neptune/mavros/vision_pose/pose" = "vehicle"\n'
         '"/neptune/neptune/vrpn_client/estimated_odometry" = "neptune"\n')
-    trial = load(toml)
+    trial = load(toml, allow_roots=(shared_data,))  # the sample lies outside the trial dir
     pos = trial.stream(StreamKind.POSITION)
     assert pos is not None and pos.topic == "/neptune/mavros/vision_pose/pose"
     assert {s.body for s in trial.streams
