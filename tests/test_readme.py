@@ -143,7 +143,8 @@ def test_measured_agrees_with_the_truth_and_with_the_metrics_command(
     assert main(["metrics", str(cart.trial_dir)]) == 0
     printed = capsys.readouterr().out
     shown = re.search(r"max \|pitch\|\s+(\S+ deg)", printed)
-    assert shown is not None and f"max |pitch| {shown.group(1)}" in script.outcomes_block([cart])
+    block = script.outcomes_block([cart]).replace("\\|", "|")  # markdown escapes '|' in cells
+    assert shown is not None and f"max |pitch| {shown.group(1)}" in block
 
 
 @pytest.mark.slow
