@@ -157,9 +157,9 @@ def test_metrics_command_json_on_sim_trials(sim_trials, capsys) -> None:
     doc = json.loads(capsys.readouterr().out)
     assert [t["task"] for t in doc["trials"]] == ["cart", "force-rig"]
     for entry in doc["trials"]:
-        assert set(entry) == {"trial", "task", "mode", "mode_reason", "outcome", "vehicle",
-                              "metrics"}
-        assert entry["mode"] == "duct"
+        assert set(entry) == {"trial", "task", "mode", "mode_reason", "mode_from", "outcome",
+                              "vehicle", "metrics"}
+        assert entry["mode"] == "duct" and entry["mode_from"] == "manifest"
     cart, stand = (t["metrics"] for t in doc["trials"])
     assert cart["contact_duration_s"] > 3 and cart["object_displacement_m"] > 1
     assert cart["max_push_force_g"] is None and cart["null_reasons"]["max_push_force_g"]

@@ -238,7 +238,8 @@ def test_metrics_command_json_shape(tmp_path) -> None:
     from ductam_logs.cli.metrics_cmd import trial_entry
 
     entry = trial_entry(trial_back)
-    assert set(entry) == {"trial", "task", "mode", "mode_reason", "outcome", "vehicle", "metrics"}
+    assert set(entry) == {"trial", "task", "mode", "mode_reason", "mode_from", "outcome",
+                          "vehicle", "metrics"}
     assert entry["mode"] == "duct" and entry["task"] == "figure8"
     json.dumps(entry, allow_nan=False)
 
@@ -251,11 +252,22 @@ def test_metrics_command_on_a_real_ulog(shared_data, capsys) -> None:
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     (entry,) = doc["trials"]
-    assert set(entry) == {"trial", "task", "mode", "mode_reason", "outcome", "vehicle", "metrics"}
-    assert entry["mode"] in ("duct", "quad", "mixed", None)
+    assert set(entry) == {"trial", "task", "mode", "mode_reason", "mode_from", "outcome",
+                          "vehicle", "metrics"}
+    # a bare log states no mode: the mode is derived (ESC 5-6 report 0 rpm in armed flight)
+    # and the entry says from what
+    assert entry["mode"] == "quad" and entry["mode_from"] == "duct_rpm"
     met = entry["metrics"]
     assert isinstance(met["tracking_rmse_xy_m"], float) and met["tracking_rmse_xy_m"] > 0
     assert met["max_push_force_g"] is None and met["null_reasons"]["max_push_force_g"]
+
+
+def test_metrics_text_says_a_derived_mode_is_derived(shared_data, capsys) -> None:
+    from ductam_logs.cli.main import main
+
+    assert main(["metrics", str(shared_data / "ulog" / "pyulog_sample_px4_events.ulg")]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "mode=quad (derived from the duct RPM (ESC 5-6), not stated)" in head
 
 
 def test_quaternion_only_attitude_metrics() -> None:

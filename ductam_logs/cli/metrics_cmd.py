@@ -21,8 +21,9 @@ examples:
   ductam-report metrics trials/* --window 5 35 --position flight_log
 
 JSON: {"schema": "ductam-metrics/2", "trials": [{"trial", "task", "mode", "mode_reason",
-"outcome", "vehicle", "metrics": {...}}]}; metrics.provenance[name] says which streams, method
-and assumptions each value rests on;
+"mode_from" (manifest, or the mode_source it was derived from), "outcome", "vehicle",
+"metrics": {...}}]}; metrics.provenance[name] says which streams, method and assumptions each
+value rests on;
 the metric names, units and meanings are the metric catalog's (docs/metrics.md):
 tracking_rmse_xy_m, mean_abs_pitch_deg, contact_duration_s, duct_rpm_mean, max_push_force_g, ...;
 a metric that does not apply is null and metrics.null_reasons[name] says why.
@@ -60,20 +61,36 @@ def trial_entry(trial: Trial, window: tuple[float, float] | None = None,
     """One entry of the ``trials`` list: trial, task, mode (null when unknown, and
     ``mode_reason`` why), outcome, vehicle, metrics."""
     from ductam_logs.metrics.summary import compute_metrics
+    from ductam_logs.model.trial import Mode
 
     m = compute_metrics(trial, window, options)
     mode = m.mode.value if m.mode.value in ("duct", "quad", "mixed") else None
     doc = m.to_json_dict()
+    stated = trial.meta.mode is not Mode.UNKNOWN
     return {"trial": m.trial, "task": m.task.value, "mode": mode,
-            "mode_reason": None if mode else m.mode_reason, "outcome": doc["outcome"],
+            "mode_reason": None if mode else m.mode_reason,
+            "mode_from": "manifest" if stated else doc.get("mode_source"),
+            "outcome": doc["outcome"],
             "vehicle": doc["vehicle"], "metrics": doc}
+
+
+#: How a mode the manifest does not state was derived (``mode_source`` values), for the header.
+_DERIVED_MODE = {"events": "the log's mode events", "duct_rpm": "the duct RPM (ESC 5-6)",
+                 "duct_command": "the duct commands (outputs 5-6)"}
+
+
+def _mode_basis(source: str | None) -> str:
+    """`` (derived from ...)`` after a mode the manifest does not state; empty when it does."""
+    if source == "manifest":
+        return ""
+    return f" (derived from {_DERIVED_MODE.get(str(source), str(source))}, not stated)"
 
 
 def _text(entry: dict[str, Any]) -> str:
     from ductam_logs.metrics.catalog import View, reason, scalar, viewed
 
     met = entry["metrics"]
-    mode = (f"mode={entry['mode']}" if entry["mode"]
+    mode = (f"mode={entry['mode']}{_mode_basis(entry.get('mode_from'))}" if entry["mode"]
             else f"mode unknown ({entry.get('mode_reason') or 'not stated'})")
     lines = [f"{entry['trial']}  task={entry['task']}  {mode}"]
     out = met.get("outcome") or {}
