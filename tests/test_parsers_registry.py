@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from ductam_logs.errors import ParseError
-from ductam_logs.parsers import PARSERS, ParseOptions, Parser, detect
+from ductam_logs.parsers import PARSERS, ParseOptions, Parser, detect, get_parser
 
 JUNK = bytes(range(256)) * 8
 
@@ -95,3 +95,29 @@ def test_cli_inspect_junk_exits_2_without_traceback(tmp_path: Path) -> None:
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
     assert proc.stderr.startswith(f"error: {junk}: ")
     assert "Traceback" not in proc.stderr
+
+
+def test_registry_is_read_only_and_in_detection_order() -> None:
+    assert list(PARSERS) == ["ulog", "rosbag", "mcap", "vicon-csv", "motive-csv", "force-csv"]
+    assert len(PARSERS) == 6 and "ulog" in PARSERS and "nope" not in PARSERS
+    with pytest.raises(TypeError):
+        PARSERS["ulog"] = PARSERS["rosbag"]  # type: ignore[index]
+    with pytest.raises(ParseError, match="unknown format; known: ulog, rosbag"):
+        get_parser("nope")
+
+
+def test_loading_a_ulog_imports_no_other_parser_family(shared_data: Path) -> None:
+    """The registry imports a parser's module when the entry is first read: detection stops
+    at the ULog parser, so neither the ROS (rosbags, mcap) nor the CSV parsers are imported."""
+    ulog = shared_data / "ulog" / "pyulog_sample_appended_multiple.ulg"
+    code = ("import sys, ductam_logs; t = ductam_logs.load(sys.argv[1]); "
+            "print(len(t.streams)); "
+            "print(sorted(m for m in sys.modules if m.startswith(('ductam_logs.parsers.', "
+            "'rosbags', 'mcap'))))")
+    proc = subprocess.run([sys.executable, "-c", code, str(ulog)], capture_output=True,
+                          text=True, check=True)
+    count, modules = proc.stdout.splitlines()
+    assert int(count) > 0
+    assert "'ductam_logs.parsers.ulog.parser'" in modules
+    for family in ("ductam_logs.parsers.ros", "ductam_logs.parsers.csv.", "rosbags", "mcap"):
+        assert f"'{family}" not in modules, (family, modules)

@@ -2,37 +2,56 @@
 
 from __future__ import annotations
 
+import importlib
 import stat
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from types import MappingProxyType
 from typing import Final
 
 from ductam_logs.errors import ParseError
 from ductam_logs.parsers.base import Parser
-from ductam_logs.parsers.csv.force import ForceCsvParser
-from ductam_logs.parsers.csv.motive import MotiveCsvParser
-from ductam_logs.parsers.csv.vicon import ViconCsvParser
-from ductam_logs.parsers.ros.bag import RosbagParser
-from ductam_logs.parsers.ros.mcap_json import McapJsonParser
-from ductam_logs.parsers.ulog.parser import ULogParser
 
 __all__ = ["PARSERS", "check_readable", "detect", "get_parser"]
 
 
-def _registry(*parsers: Parser) -> Mapping[str, Parser]:
-    return MappingProxyType({p.name: p for p in parsers})
+class _Registry(Mapping[str, Parser]):
+    """Read-only ``name -> Parser`` whose parser modules are imported on first use.
 
+    Each entry names the module and class of one parser; the module (and what it imports:
+    rosbags, the CSV readers...) is imported when the entry is first read, and every read
+    makes a parser (parsers hold no state). Loading a ULog thus never imports the ROS or CSV
+    parsers, since detection stops at the first parser that recognises the file. Iteration
+    order is the registration order (detection's order).
+    """
+
+    def __init__(self, entries: tuple[tuple[str, str, str], ...]) -> None:
+        self._entries = {name: (module, cls) for name, module, cls in entries}
+
+    def __getitem__(self, name: str) -> Parser:
+        module, cls = self._entries[name]  # KeyError for an unknown name
+        parser: Parser = getattr(importlib.import_module(module), cls)()
+        if parser.name != name:
+            raise TypeError(f"{module}.{cls} is named {parser.name!r}, registered as {name!r}")
+        return parser
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+_P = "ductam_logs.parsers."
 
 #: Every format ductam-logs reads, by name. Order matters for detection: first sniff wins.
-PARSERS: Final[Mapping[str, Parser]] = _registry(
-    ULogParser(),
-    RosbagParser(),
-    McapJsonParser(),
-    ViconCsvParser(),
-    MotiveCsvParser(),
-    ForceCsvParser(),
-)
+PARSERS: Final[Mapping[str, Parser]] = _Registry((
+    ("ulog", _P + "ulog.parser", "ULogParser"),
+    ("rosbag", _P + "ros.bag", "RosbagParser"),
+    ("mcap", _P + "ros.mcap_json", "McapJsonParser"),
+    ("vicon-csv", _P + "csv.vicon", "ViconCsvParser"),
+    ("motive-csv", _P + "csv.motive", "MotiveCsvParser"),
+    ("force-csv", _P + "csv.force", "ForceCsvParser"),
+))
 
 
 def get_parser(name: str) -> Parser:
