@@ -288,7 +288,8 @@ def _decode_topic(msgs: _TopicMsgs, reader: Any, own: Any, collector: _Sink,
     n = len(raws)
     store = reader.typestore if conn.msgtype in reader.typestore.fielddefs else own
     bulk = None
-    if all(c.msgtype == conn.msgtype for c in {id(c): c for c in conns}.values()):
+    distinct = dict(zip(map(id, conns), conns, strict=True)).values()  # one per object
+    if all(c.msgtype == conn.msgtype for c in distinct):
         bulk = decode_topic(raws, conn.msgtype, store.fielddefs)
     if bulk is None:
         for i in range(n):

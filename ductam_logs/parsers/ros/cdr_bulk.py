@@ -224,7 +224,7 @@ def decode_topic(raws: Sequence[bytes], typename: str,
     rows_fn = BULK_ROWS.get(_base(typename))
     if rows_fn is None or len(raws) < MIN_MESSAGES:
         return None
-    lengths = np.fromiter((len(r) for r in raws), dtype=np.intp, count=len(raws))
+    lengths = np.fromiter(map(len, raws), dtype=np.intp, count=len(raws))
     todo = np.ones(len(raws), dtype=bool)
     parts: list[tuple[npt.NDArray[np.intp], _Out]] = []
     for _ in range(MAX_LAYOUTS):
@@ -237,8 +237,9 @@ def decode_topic(raws: Sequence[bytes], typename: str,
         except LayoutError:
             break
         same = left[lengths[left] == layout.size]
-        block = np.frombuffer(b"".join([raws[i] for i in same]), np.uint8).reshape(
-            same.size, layout.size)
+        joined = (b"".join(raws) if same.size == len(raws)
+                  else b"".join([raws[i] for i in same.tolist()]))
+        block = np.frombuffer(joined, np.uint8).reshape(same.size, layout.size)
         ok = _matches(block, layout)
         take = same[ok]
         records = np.frombuffer(block[ok].tobytes(), dtype=layout.dtype)
@@ -251,6 +252,9 @@ def decode_topic(raws: Sequence[bytes], typename: str,
         parts.append((take, out))
     if not parts:
         return None
+    if len(parts) == 1:         # one layout: its rows are already in message order
+        take, out = parts[0]
+        return BulkRows(take, tuple(out.groups), out.header_ns, list(out.values))
     index = np.concatenate([p[0] for p in parts])
     order = np.argsort(index, kind="stable")
     groups = [g for _, o in parts for g in o.groups]
@@ -262,8 +266,11 @@ def decode_topic(raws: Sequence[bytes], typename: str,
 
 def _column(records: npt.NDArray[Any], name: str, layout: Layout) -> npt.NDArray[Any]:
     col = records[name]
-    if name in layout.strings:
-        return np.asarray([b.decode("utf-8", "replace") for b in col.tolist()], dtype=object)
+    if name in layout.strings:   # few distinct strings (frame ids): each decoded once
+        distinct, inverse = np.unique(col, return_inverse=True)
+        text = np.asarray([b.decode("utf-8", "replace") for b in distinct.tolist()],
+                          dtype=object)
+        return text[inverse.reshape(col.shape)]
     return np.asarray(col)
 
 

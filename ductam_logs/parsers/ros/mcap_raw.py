@@ -44,27 +44,34 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
     raise McapRawError(f"compression {compression!r} not handled")
 
 
+_RECORD = struct.Struct("<BQ")
+_MESSAGE = struct.Struct("<HxxxxQ")
+
+
 def _records(data: bytes, channels: dict[int, str], wanted: Collection[str],
              out: dict[str, tuple[list[int], list[bytes]]], top: bool) -> None:
     """Walk the records of ``data`` (the file after its magic, or a chunk's records)."""
     pos, end = 0, len(data)
     unpack = struct.unpack_from
+    record, message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    # per channel id: the (times, raws) lists of a wanted topic, None for another topic
+    sinks: dict[int, tuple[list[int], list[bytes]] | None] = {
+        cid: out.get(topic) for cid, topic in channels.items()}
     while pos < end:
         if pos + 9 > end:
             raise McapRawError(f"record header runs past the end at {pos}")
-        op = data[pos]
-        (length,) = unpack("<Q", data, pos + 1)
+        op, length = record(data, pos)
         body = pos + 9
         nxt = body + length
         if nxt > end:
             raise McapRawError(f"record of {length} bytes runs past the end at {pos}")
         if op == _OP_MESSAGE:
-            cid, _seq, log_t = unpack("<HIQ", data, body)
-            topic = channels.get(cid)
-            if topic is None:
-                raise McapRawError(f"message of unknown channel {cid}")
-            if topic in wanted:
-                entry = out[topic]
+            cid, log_t = message(data, body)
+            try:
+                entry = sinks[cid]
+            except KeyError:
+                raise McapRawError(f"message of unknown channel {cid}") from None
+            if entry is not None:
                 entry[0].append(log_t)
                 entry[1].append(data[body + 22:nxt])
         elif op == _OP_CHANNEL:
@@ -73,6 +80,7 @@ def _records(data: bytes, channels: dict[int, str], wanted: Collection[str],
             channels.setdefault(cid, topic)
             if topic in wanted:
                 out.setdefault(topic, ([], []))
+            sinks.setdefault(cid, out.get(channels[cid]))
         elif op == _OP_CHUNK and top:
             _s, _e, size, _crc, n = unpack("<QQQII", data, body)
             compression = data[body + 32:body + 32 + n].decode("utf-8")
@@ -82,6 +90,8 @@ def _records(data: bytes, channels: dict[int, str], wanted: Collection[str],
             if len(chunk) != size:
                 raise McapRawError(f"chunk at {pos}: {len(chunk)} bytes, announced {size}")
             _records(chunk, channels, wanted, out, top=False)
+            sinks.update((cid, out.get(topic)) for cid, topic in channels.items()
+                         if cid not in sinks)
         elif op in (_OP_DATA_END, _OP_FOOTER) and top:
             return
         pos = nxt
