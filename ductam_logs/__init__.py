@@ -22,7 +22,7 @@ __all__ = ["__version__", "load"]
 
 def load(path: str | os.PathLike[str], *, format: str | None = None,
          options: ParseOptions | None = None,
-         allow_roots: Sequence[str | os.PathLike[str]] = ()) -> Trial:
+         allow_roots: Sequence[str | os.PathLike[str]] = (), jobs: int = 1) -> Trial:
     """Load one trial: a directory with ``trial.toml``, a ``trial.toml``, or a bare log file
     (or ROS 2 bag directory), which becomes a trial of one source.
 
@@ -34,6 +34,8 @@ def load(path: str | os.PathLike[str], *, format: str | None = None,
             names, vehicle channels, clock offset); a manifest carries its own per source.
         allow_roots: directories outside the trial directory that a manifest's sources may be
             in (``--allow-root``); by default every source must be inside it (docs/manifest.md).
+        jobs: processes parsing a manifest's sources at once (forked; 1 = this process only).
+            The trial is the same either way.
 
     Raises:
         ParseError: the path, the manifest or a source cannot be read at all (one line naming
@@ -41,4 +43,4 @@ def load(path: str | os.PathLike[str], *, format: str | None = None,
     """
     from ductam_logs.parsers.loader import load as _load
 
-    return _load(path, options=options, format=format, allow_roots=allow_roots)
+    return _load(path, options=options, format=format, allow_roots=allow_roots, jobs=jobs)

@@ -63,6 +63,9 @@ def add_parser(sub: Any) -> None:
                    choices=["start", "takeoff", "lap-start", "first-contact"], metavar="EVENT",
                    help="the comparison's overlays start their clock at this event of each "
                         "trial: start, takeoff, lap-start, first-contact (default: start)")
+    p.add_argument("--jobs", "-j", type=int, default=2, metavar="N",
+                   help="processes that parse a trial's sources at the same time (default: 2; "
+                        "1: all in this process); the reports are the same either way")
     p.set_defaults(func=run)
 
 
@@ -75,9 +78,12 @@ def run(args: argparse.Namespace) -> int:
     formats = parse_formats(args.formats)
     if args.compare and len(args.trials) < 2:
         raise UsageError("--compare", f"needs two or more trials, got {len(args.trials)}")
+    if args.jobs < 1:
+        raise UsageError("--jobs", f"must be at least 1, got {args.jobs}")
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
     # bad input: exit 2, no output
-    trials = [with_vehicle(ductam_logs.load(Path(p), allow_roots=args.allow_root), args.vehicle, p)
+    trials = [with_vehicle(ductam_logs.load(Path(p), allow_roots=args.allow_root,
+                                            jobs=args.jobs), args.vehicle, p)
               for p in args.trials]
     stems = unique_stems([t.meta.name for t in trials])
     steps = len(trials) + (1 if args.compare else 0)

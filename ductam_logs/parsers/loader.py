@@ -104,9 +104,29 @@ def check_confined(manifest: Path, source: Path,
                      f"{str(roots[0])!r}; allow its root with --allow-root DIR")
 
 
+def _parse_sources(manifest: Manifest, jobs: int) -> list[SourceData]:
+    """The manifest's sources parsed in order; with ``jobs`` > 1 and several sources, the
+    second and later ones in ``jobs - 1`` forked worker processes while this process parses
+    the first (serially where ``fork`` is not available or threads are running)."""
+    import multiprocessing as mp
+    import threading
+
+    entries = [(e.path, _options(e, manifest), e.format) for e in manifest.sources]
+    if (jobs < 2 or len(entries) < 2 or "fork" not in mp.get_all_start_methods()
+            or threading.active_count() > 1):
+        return [load_source(*entry) for entry in entries]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(jobs - 1, len(entries) - 1),
+                             mp_context=mp.get_context("fork")) as pool:
+        rest = [pool.submit(load_source, *entry) for entry in entries[1:]]
+        first = load_source(*entries[0])
+        return [first, *(f.result() for f in rest)]
+
+
 def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
          format: str | None = None,
-         allow_roots: Sequence[str | os.PathLike[str]] = ()) -> Trial:
+         allow_roots: Sequence[str | os.PathLike[str]] = (), jobs: int = 1) -> Trial:
     """Load one trial.
 
     Args:
@@ -117,6 +137,8 @@ def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
             when None.
         allow_roots: directories outside the trial directory a manifest's sources may be in
             (:func:`check_confined`).
+        jobs: processes that parse a manifest's sources (1: this one only; the result is the
+            same, each source is parsed by one process either way).
 
     Raises:
         ParseError: the path, the manifest or a source cannot be read at all (one line naming
@@ -132,7 +154,7 @@ def load(path: str | os.PathLike[str], *, options: ParseOptions | None = None,
     manifest = read_manifest(manifest_path)
     for entry in manifest.sources:
         check_confined(manifest_path, entry.path, allow_roots)
-    sources = [load_source(e.path, _options(e, manifest), e.format) for e in manifest.sources]
+    sources = _parse_sources(manifest, jobs)
     meta = TrialMeta(
         name=manifest.name, task=manifest.task,
         mode=manifest.mode if manifest.mode is not None else mode_from_events(sources),
