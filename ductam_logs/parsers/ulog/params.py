@@ -25,6 +25,8 @@ _SYSTEM_BIT = 0
 def _value(v: Any) -> int | float:
     """A parameter value as a number; NaN when the log holds no number (damaged bytes): the
     parameter is kept and counted by :func:`unreadable_count`."""
+    if type(v) is float or type(v) is int:  # what pyulog gives: taken as they are
+        return v
     if isinstance(v, int | np.integer):
         return int(v)
     try:

@@ -122,7 +122,7 @@ def _frame(kind: StreamKind, t: FloatArray, columns: Mapping[str, npt.ArrayLike]
             if col.is_text:
                 text = np.full(n, "", dtype=object) if value is None else np.asarray(value,
                                                                                   dtype=object)
-                data[col.name] = pd.array(text, dtype="string")
+                data[col.name] = pd.array(text, dtype=pd.StringDtype())  # = "string"
             else:
                 data[col.name] = (np.full(n, np.nan) if value is None
                                   else np.asarray(value, dtype=np.float64))
