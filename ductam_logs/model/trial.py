@@ -282,11 +282,10 @@ class Trial:
 
     def time_span(self) -> tuple[float, float]:
         """(first, last) sample time over all streams, s; (nan, nan) for an empty trial."""
-        starts = [float(s.data["t"].iloc[0]) for s in self.streams if s.samples]
-        ends = [float(s.data["t"].iloc[-1]) for s in self.streams if s.samples]
-        if not starts:
+        times = [s.data["t"].to_numpy() for s in self.streams if s.samples]
+        if not times:
             return (float("nan"), float("nan"))
-        return (min(starts), max(ends))
+        return (min(float(t[0]) for t in times), max(float(t[-1]) for t in times))
 
     # ----------------------------------------------------------------- changes
     def with_source_offset(self, source_id: str, delta_s: float) -> Trial:
