@@ -281,3 +281,39 @@ def test_states_come_from_the_flight_segments_when_the_parser_read_them(tmp_path
     assert np.allclose(_times(chunks["/state/armed"], "StateChange:state"), [0.25, 8.0])
     assert _texts(chunks["/state/flight_mode"], "StateChange:state") == ["POSCTL"]
     assert "/state/duct_mode" not in chunks
+
+
+def test_recording_written_beside_the_page_by_a_child_is_the_same(tmp_path: Path) -> None:
+    """``report_trial(..., jobs=2)`` writes the .rrd in a forked process while it writes the
+    page: the same page byte for byte, and a recording with the same entities and values."""
+    from ductam_logs.reports.pipeline import report_trial
+
+    trial = rt.figure8(offset_m=0.05)
+    one = report_trial(trial, tmp_path / "one", "f8", ["html", "rerun"])
+    two = report_trial(trial, tmp_path / "two", "f8", ["html", "rerun"], jobs=2)
+    assert [p.name for p in two.outputs] == [p.name for p in one.outputs] == ["f8.html",
+                                                                             "f8.rrd"]
+    assert two.outputs[0].read_bytes() == one.outputs[0].read_bytes()
+    a, b = _chunks(one.outputs[1]), _chunks(two.outputs[1])
+    assert set(a) == set(b) and "/world/vehicle" in a
+    for entity in ("/world/vehicle", "/plots/attitude/pitch", "/plots/rpm/rotor1"):
+        for column in {n for c in a[entity] for n in c.to_record_batch().schema.names
+                       if not n.startswith(("log_", "rerun."))}:
+            assert _column(b[entity], column) == _column(a[entity], column), (entity, column)
+
+
+def test_error_of_the_recording_child_reaches_the_caller(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    import threading
+
+    from ductam_logs.reports import pipeline
+
+    def broken(*args: Any, **kwargs: Any) -> Path:
+        raise ReportError(tmp_path / "f8.rrd", "disk full (test)")
+
+    monkeypatch.setattr(pipeline, "write_recording", broken)
+    if threading.active_count() == 1:         # the child is forked only without threads
+        with pytest.raises(ReportError, match="disk full"):
+            pipeline.report_trial(rt.figure8(), tmp_path, "f8", ["html", "rerun"], jobs=2)
+        assert (tmp_path / "f8.html").is_file()   # the page is still written

@@ -64,8 +64,9 @@ def add_parser(sub: Any) -> None:
                    help="the comparison's overlays start their clock at this event of each "
                         "trial: start, takeoff, lap-start, first-contact (default: start)")
     p.add_argument("--jobs", "-j", type=int, default=2, metavar="N",
-                   help="processes that parse a trial's sources at the same time (default: 2; "
-                        "1: all in this process); the reports are the same either way")
+                   help="processes per trial: its sources are parsed, and its .rrd written "
+                        "beside the page, by up to N at once (default: 2; 1: all in this "
+                        "process); the reports are the same either way")
     p.set_defaults(func=run)
 
 
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     done = []
     written: list[Path] = []
     for trial, stem in zip(trials, stems, strict=True):
-        one = report_trial(trial, args.out, stem, formats)
+        one = report_trial(trial, args.out, stem, formats, jobs=args.jobs)
         done.append(one)
         written.extend(one.outputs)
         passed, failed = one.report.verdicts

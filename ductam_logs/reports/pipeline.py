@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 from ductam_logs.atomic import write_text_atomic
+from ductam_logs.errors import ReportError
 from ductam_logs.model.trial import Trial
 from ductam_logs.reports.comparison import render_comparison_html
 from ductam_logs.reports.content import TrialReport
@@ -22,6 +24,7 @@ from ductam_logs.reports.escape import inside
 from ductam_logs.reports.html import write_trial_html
 from ductam_logs.reports.metrics_bridge import assemble
 from ductam_logs.reports.names import Output, comparison_file, trial_file
+from ductam_logs.reports.panels.model import PanelSet
 from ductam_logs.reports.panels.paper import trial_panels
 from ductam_logs.reports.rerun_rec import write_recording
 
@@ -38,8 +41,11 @@ class ReportedTrial:
 
 
 def report_trial(trial: Trial, out_dir: Path, stem: str, formats: Sequence[Output | str],
-                 back_link: str | None = None) -> ReportedTrial:
+                 back_link: str | None = None, jobs: int = 1) -> ReportedTrial:
     """Measure ``trial`` and write ``<stem>.html`` and/or ``<stem>.rrd`` into ``out_dir``.
+
+    ``jobs`` > 1 with both outputs: the ``.rrd`` is written by a forked process while this one
+    writes the page (the same files; serially where ``fork`` is not available or threads run).
 
     Raises:
         ReportError: an output cannot be written (or rerun-sdk is missing for ``rerun``).
@@ -48,14 +54,79 @@ def report_trial(trial: Trial, out_dir: Path, stem: str, formats: Sequence[Outpu
     report = assemble(trial)
     panels = (trial_panels(report.trial, [(c.start_s, c.end_s) for c in report.contacts])
               if wanted & {Output.HTML, Output.RERUN} else None)
+    rrd_name = trial_file(stem, Output.RERUN)
+    if jobs > 1 and wanted >= {Output.HTML, Output.RERUN} and _can_fork():
+        with _BackgroundRecording(report, out_dir, rrd_name, panels) as rrd:
+            page = write_trial_html(report, out_dir, trial_file(stem, Output.HTML),
+                                    back_link=back_link, panels=panels)
+        return ReportedTrial(stem, report, (page, rrd.path()))
     outputs = []
     if Output.HTML in wanted:
         outputs.append(write_trial_html(report, out_dir, trial_file(stem, Output.HTML),
                                         back_link=back_link, panels=panels))
     if Output.RERUN in wanted:
-        outputs.append(write_recording(report, out_dir, trial_file(stem, Output.RERUN),
-                                       panels=panels))
+        outputs.append(write_recording(report, out_dir, rrd_name, panels=panels))
     return ReportedTrial(stem, report, tuple(outputs))
+
+
+def _can_fork() -> bool:
+    import multiprocessing as mp
+    import threading
+
+    return "fork" in mp.get_all_start_methods() and threading.active_count() == 1
+
+
+class _BackgroundRecording:
+    """``write_recording`` in a forked child (it inherits the report and panels: nothing is
+    pickled on the way in); the child sends back the path or the exception it raised."""
+
+    def __init__(self, report: TrialReport, out_dir: Path, name: str,
+                 panels: PanelSet | None) -> None:
+        self._args = (report, out_dir, name, panels)
+        self._result: tuple[str, object] | None = None
+
+    def __enter__(self) -> _BackgroundRecording:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        self._recv, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_record_child, args=(send, *self._args), daemon=True)
+        self._proc.start()
+        send.close()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            self._result = self._recv.recv()
+        except EOFError:
+            self._result = None
+        finally:
+            self._recv.close()
+            self._proc.join()
+
+    def path(self) -> Path:
+        """The ``.rrd`` written; raises what the child raised."""
+        if self._result is None:
+            raise ReportError(self._args[1] / self._args[2], "the recording process ended "
+                              f"without a result (exit code {self._proc.exitcode})")
+        kind, value = self._result
+        if kind == "error":
+            assert isinstance(value, BaseException)
+            raise value
+        return Path(str(value))
+
+
+def _record_child(send: Connection, report: TrialReport, out_dir: Path, name: str,
+                  panels: PanelSet | None) -> None:
+    try:
+        send.send(("ok", str(write_recording(report, out_dir, name, panels=panels))))
+    except Exception as err:  # handed to the parent, which raises it
+        try:
+            send.send(("error", err))
+        except Exception:       # not picklable: its text
+            send.send(("error", ReportError(out_dir / name, f"{type(err).__name__}: {err}")))
+    finally:
+        send.close()
 
 
 def write_comparison(trials: Sequence[ReportedTrial], out_dir: Path, link: bool = True,
