@@ -63,10 +63,10 @@ def add_parser(sub: Any) -> None:
                    choices=["start", "takeoff", "lap-start", "first-contact"], metavar="EVENT",
                    help="the comparison's overlays start their clock at this event of each "
                         "trial: start, takeoff, lap-start, first-contact (default: start)")
-    p.add_argument("--jobs", "-j", type=int, default=2, metavar="N",
-                   help="processes per trial: its sources are parsed, and its .rrd written "
-                        "beside the page, by up to N at once (default: 2; 1: all in this "
-                        "process); the reports are the same either way")
+    p.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                   help="processes per trial: with 2, its second and later sources are parsed "
+                        "and its .rrd written in a forked process beside this one (for a free "
+                        "second core; default: 1, all in this process); the same reports")
     p.set_defaults(func=run)
 
 
