@@ -32,7 +32,6 @@ from enum import StrEnum
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
-from scipy.spatial.transform import Rotation
 
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.base import NotApplicable, SourceRole, Window, select_stream
@@ -404,6 +403,7 @@ def contacts_from_object_motion(
     dt_s: float = 0.01,
 ) -> ContactResult | NotApplicable:
     """Contacts as the stretches where object ``body`` moves or turns with the vehicle near it."""
+    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     obj = select_stream(trial, StreamKind.POSITION, ("*",), body=body)
     if isinstance(obj, NotApplicable):
         return obj

@@ -13,7 +13,6 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
-from scipy.spatial.transform import Rotation, Slerp
 
 __all__ = [
     "interp_column_list",
@@ -134,6 +133,7 @@ def slerp_quat(
 
     NaN rows are skipped; queries outside the span (or in a gap > ``max_gap_s``) are NaN.
     """
+    from scipy.spatial.transform import Rotation, Slerp  # imported when used (~0.3 s)
     tq = np.asarray(t_query, dtype=np.float64).ravel()
     tt = np.asarray(t, dtype=np.float64).ravel()
     q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)

@@ -23,7 +23,6 @@ from enum import StrEnum
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial.transform import Rotation
 
 __all__ = [
     "ATTITUDE_COLUMNS",
@@ -196,12 +195,14 @@ def _valid(q: FloatArray) -> npt.NDArray[np.bool_]:
 
 def matrix_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
     """Rotation matrices (N, 3, 3) from (w, x, y, z) quaternions (need not be unit)."""
+    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
     return np.asarray(Rotation.from_quat(q, scalar_first=True).as_matrix(), dtype=np.float64)
 
 
 def quat_from_matrix(rot: npt.ArrayLike) -> FloatArray:
     """(w, x, y, z) unit quaternions with w >= 0 from rotation matrices (N, 3, 3)."""
+    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     r = np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
     q = np.asarray(Rotation.from_matrix(r).as_quat(scalar_first=True, canonical=True))
     return q.astype(np.float64)
@@ -226,6 +227,8 @@ def euler_zyx_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
     ])
     near_lock = np.abs(sin_pitch) > 0.9999
     if near_lock.any():
+        from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
+
         ypr = Rotation.from_quat(u[near_lock], scalar_first=True).as_euler("ZYX")
         rpy[near_lock] = ypr[:, ::-1]
     out[ok] = rpy
@@ -236,6 +239,7 @@ def quat_from_euler_zyx(
     roll: npt.ArrayLike, pitch: npt.ArrayLike, yaw: npt.ArrayLike
 ) -> FloatArray:
     """(w, x, y, z) from ZYX Euler angles in rad (arrays broadcast to N)."""
+    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     r, p, y = np.broadcast_arrays(
         np.asarray(roll, np.float64), np.asarray(pitch, np.float64), np.asarray(yaw, np.float64)
     )
@@ -245,6 +249,7 @@ def quat_from_euler_zyx(
 
 def quat_from_rotvec(rotvec: npt.ArrayLike) -> FloatArray:
     """(w, x, y, z) from rotation vectors (helical angles; axis * angle, rad), (N, 3)."""
+    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     rv = np.asarray(rotvec, dtype=np.float64).reshape(-1, 3)
     out = np.full((rv.shape[0], 4), np.nan)
     ok = np.all(np.isfinite(rv), axis=1)
@@ -255,6 +260,7 @@ def quat_from_rotvec(rotvec: npt.ArrayLike) -> FloatArray:
 
 def quat_from_euler_xyz(angles: npt.ArrayLike) -> FloatArray:
     """(w, x, y, z) from Vicon's Euler XYZ angles (rad, (N, 3); rotation R = Rx Ry Rz)."""
+    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     a = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
     out = np.full((a.shape[0], 4), np.nan)
     ok = np.all(np.isfinite(a), axis=1)
