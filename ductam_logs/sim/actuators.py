@@ -42,7 +42,9 @@ def duct_command(thrust_frac: FloatArray) -> FloatArray:
 def thrust_from_rpm(rpm: FloatArray, act: ActuatorParams) -> FloatArray:
     """Thrusts (n, 6) N from speeds (n, 6) rpm (ducts signed; reversed ducts pull)."""
     out = np.empty_like(rpm)
-    out[:, :4] = act.rotor_k_n_per_rpm2 * rpm[:, :4] ** 2
+    r = rpm[:, :4]
+    np.multiply(r, r, out=out[:, :4])
+    out[:, :4] *= act.rotor_k_n_per_rpm2
     d = rpm[:, 4:]
     out[:, 4:] = np.where(d >= 0.0, act.duct_push_k_n_per_rpm2, act.duct_pull_k_n_per_rpm2) \
         * d * np.abs(d)
@@ -65,6 +67,9 @@ class Actuators:
         self._alpha = np.empty(6)
         self._alpha[:4] = 1.0 - math.exp(-self.dt / self.params.rotor_tau_s)
         self._alpha[4:] = 1.0 - math.exp(-self.dt / self.params.duct_tau_s)
+        self._max_rpm = np.empty(6)
+        self._max_rpm[:4] = self.params.rotor_max_rpm
+        self._max_rpm[4:] = self.params.duct_max_rpm
 
     @classmethod
     def at_rest(cls, n: int, params: ActuatorParams, dt: float,
@@ -81,10 +86,17 @@ class Actuators:
         Args:
             noise_rel: (n, 6) relative thrust perturbation (0 = none).
         """
+        return self.step_gain(command, 1.0 + noise_rel)
+
+    def step_gain(self, command: FloatArray, gain: FloatArray) -> FloatArray:
+        """:meth:`step` with the thrust factor ``gain = 1 + noise_rel`` (n, 6) given (the loop
+        holds it between disturbance updates)."""
         p = self.params
-        target = np.empty_like(command)
-        target[:, :4] = command[:, :4] * p.rotor_max_rpm
+        target = command * self._max_rpm
         duct = command[:, 4:]
-        target[:, 4:] = np.where(np.abs(duct) < p.duct_deadband, 0.0, duct) * p.duct_max_rpm
-        self.rpm = self.rpm + (target - self.rpm) * self._alpha
-        return thrust_from_rpm(self.rpm, p) * (1.0 + noise_rel)
+        dead = np.abs(duct) < p.duct_deadband
+        if dead.any():
+            target[:, 4:][dead] = 0.0
+        rpm = self.rpm
+        self.rpm = rpm + (target - rpm) * self._alpha
+        return thrust_from_rpm(self.rpm, p) * gain

@@ -164,19 +164,19 @@ def attitude_error(rot_r: FloatArray, rot: FloatArray) -> FloatArray:
     return so3.vee(so3.mul_rot_t(rot_r, rot))
 
 
+#: Signs of tau_x / l, tau_y / l, tau_z / c_tau in T1..T4 (the inverse of Eq. 1/3).
+_MIX_SIGNS = np.array([[-1.0, 1.0, 1.0, -1.0],
+                       [-1.0, -1.0, 1.0, 1.0],
+                       [-1.0, 1.0, -1.0, 1.0]])
+
+
 def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> FloatArray:
     """Inverse of Eq. 1/3: rotor thrusts (n, 4) N for collective ``thrust_n`` (n,) and
-    torque (n, 3) N m (unsaturated)."""
+    torque (n, 3) N m (unsaturated): ``T_i = (((T +- tx) +- ty) +- tz) / 4``."""
     sl = SQRT_HALF * body.arm_length_m
-    tx = torque_b[:, 0] / sl
-    ty = torque_b[:, 1] / sl
-    tz = torque_b[:, 2] / body.drag_torque_m
-    out = np.empty((thrust_n.shape[0], 4))
-    out[:, 0] = (((thrust_n - tx) - ty) - tz) * 0.25
-    out[:, 1] = (((thrust_n + tx) - ty) + tz) * 0.25
-    out[:, 2] = (((thrust_n + tx) + ty) - tz) * 0.25
-    out[:, 3] = (((thrust_n - tx) + ty) + tz) * 0.25
-    return out
+    scaled = torque_b / np.array([sl, sl, body.drag_torque_m])  # tx, ty, tz
+    signed = scaled[:, :, None] * _MIX_SIGNS  # (n, 3, 4); adding -x is subtracting x
+    return (((thrust_n[:, None] + signed[:, 0]) + signed[:, 1]) + signed[:, 2]) * 0.25
 
 
 def duct_mixer(a_duct: FloatArray, ctl: ControllerParams) -> FloatArray:
@@ -230,7 +230,9 @@ class Controller:
         self._t_lim = (ctl.min_thrust_frac * t_max, ctl.max_thrust_frac * t_max)
         self._outer_decim = max(1, round(1.0 / (ctl.position_rate_hz * dt)))
         self._calls = 0
-        self._held: tuple[FloatArray, Decomposition, FloatArray, FloatArray] | None = None
+        self._neg_rate_lim = -self._rate_lim
+        self._held: tuple[FloatArray, Decomposition, FloatArray, FloatArray,
+                          FloatArray] | None = None
 
     def step(self, sp: Setpoint, p: FloatArray, v: FloatArray, rot: FloatArray, w: FloatArray,
              duct: BoolArray) -> ControlOutput:
@@ -242,7 +244,8 @@ class Controller:
         current z_B), attitude and rate loops run at every call.
         """
         body, ctl = self.body, self.ctl
-        if self._calls % self._outer_decim == 0 or self._held is None:
+        held = self._held
+        if held is None or self._calls % self._outer_decim == 0:
             a_d = position_pd(sp, p, v, ctl)
             a_c = a_d.copy()
             a_c[:, 2] += body.gravity_m_s2
@@ -256,9 +259,10 @@ class Controller:
             frac = np.minimum(np.maximum(
                 np.where(dec.a_duct >= 0.0, ctl.duct_gain_push, ctl.duct_gain_pull)
                 * dec.a_duct, -1.0), 1.0)  # duct_mixer (Eq. 16), one column since k5 = k6
-            self._held = (a_d, dec, rot_r, frac)
+            u_duct = duct_command(frac)  # the output stage of the held duct command
+            self._held = (a_d, dec, rot_r, frac, u_duct)
         else:
-            a_d, dec, rot_r, frac = self._held
+            a_d, dec, rot_r, frac, u_duct = held
         self._calls += 1
         thrust = np.minimum(np.maximum(collective_thrust(dec.a_quad, rot, body.mass_kg),
                                        self._t_lim[0]), self._t_lim[1])
@@ -266,10 +270,11 @@ class Controller:
         e_r = attitude_error(rot_r, rot)
         w_d = -self._kr * e_r
         w_d[:, 2] += sp.yaw_rate
-        w_d = np.minimum(np.maximum(w_d, -self._rate_lim), self._rate_lim)
+        w_d = np.minimum(np.maximum(w_d, self._neg_rate_lim, out=w_d), self._rate_lim, out=w_d)
         w_e = w_d - w
-        self.rate_int = np.minimum(np.maximum(self.rate_int + w_e * self.dt,
-                                              -ctl.rate_int_limit), ctl.rate_int_limit)
+        rate_int = self.rate_int + w_e * self.dt
+        self.rate_int = np.minimum(np.maximum(rate_int, -ctl.rate_int_limit, out=rate_int),
+                                   ctl.rate_int_limit, out=rate_int)
         d_raw = (w_e - self.prev_err) / self.dt
         self.prev_err = w_e
         self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha
@@ -277,8 +282,6 @@ class Controller:
         rotor_thrust = quad_mixer(thrust, torque, body)
         command = np.empty((p.shape[0], 6))
         command[:, :4] = rotor_command(rotor_thrust, self.act)
-        u_duct = duct_command(frac)
-        command[:, 4] = u_duct
-        command[:, 5] = u_duct
+        command[:, 4:] = u_duct[:, None]
         return ControlOutput(command=command, accel_d=a_d, rot_r=rot_r, thrust_n=thrust,
                              duct_frac=frac, a_duct=dec.a_duct)

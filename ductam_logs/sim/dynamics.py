@@ -41,19 +41,29 @@ class BodyWrench:
     torque_b: FloatArray
 
 
+#: Signs of T1..T4 in the sums of Eq. 1/3, rows: F_z, tau_x, tau_y, tau_z.
+_ROTOR_SIGNS = np.array([[1.0, 1.0, 1.0, 1.0],
+                         [-1.0, 1.0, 1.0, -1.0],
+                         [-1.0, -1.0, 1.0, 1.0],
+                         [-1.0, 1.0, -1.0, 1.0]])
+
+
 def body_wrench(thrust: FloatArray, body: BodyParams) -> BodyWrench:
-    """Eq. 1, 3, 4 from actuator thrusts ``thrust`` (n, 6) N = [T1..T4, T5, T6] (ducts signed)."""
-    t1, t2, t3, t4 = thrust[:, 0], thrust[:, 1], thrust[:, 2], thrust[:, 3]
-    fx_d = thrust[:, 4] + thrust[:, 5]
-    sl = SQRT_HALF * body.arm_length_m
+    """Eq. 1, 3, 4 from actuator thrusts ``thrust`` (n, 6) N = [T1..T4, T5, T6] (ducts signed).
+
+    Each sum is taken left to right, ``((+-T1 +- T2) +- T3) +- T4`` (a signed term is added,
+    which is the same IEEE operation as subtracting its magnitude).
+    """
     n = thrust.shape[0]
+    signed = thrust[:, None, 0:4] * _ROTOR_SIGNS  # (n, 4 sums, 4 rotors)
+    sums = ((signed[:, :, 0] + signed[:, :, 1]) + signed[:, :, 2]) + signed[:, :, 3]
+    fx_d = thrust[:, 4] + thrust[:, 5]
     force = np.zeros((n, 3))
     force[:, 0] = fx_d
-    force[:, 2] = ((t1 + t2) + t3) + t4
-    torque = np.empty((n, 3))
-    torque[:, 0] = sl * (((-t1 + t2) + t3) - t4)
-    torque[:, 1] = sl * (((-t1 - t2) + t3) + t4) + body.duct_height_m * fx_d
-    torque[:, 2] = body.drag_torque_m * (((-t1 + t2) - t3) + t4)
+    force[:, 2] = sums[:, 0]
+    sl = SQRT_HALF * body.arm_length_m
+    torque = sums[:, 1:4] * np.array([sl, sl, body.drag_torque_m])
+    torque[:, 1] += body.duct_height_m * fx_d
     return BodyWrench(force, torque)
 
 
@@ -74,20 +84,22 @@ def step_rigid_body(state: VehicleState, specific_w: FloatArray, torque_b: Float
         torque_b: total body torque (propulsion + external), N m.
         renormalize: apply the polar step to ``rot`` (the loop does it every 20 steps).
     """
-    acc = specific_w.copy()
-    acc[:, 2] -= body.gravity_m_s2
-    state.v += acc * dt
+    state.v += (specific_w - np.array([0.0, 0.0, body.gravity_m_s2])) * dt
     state.p += state.v * dt
     jx, jy, jz = body.inertia_kg_m2
     w = state.w
-    wdot = np.empty_like(w)
-    wdot[:, 0] = (torque_b[:, 0] - (jz - jy) * w[:, 1] * w[:, 2]) / jx
-    wdot[:, 1] = (torque_b[:, 1] - (jx - jz) * w[:, 2] * w[:, 0]) / jy
-    wdot[:, 2] = (torque_b[:, 2] - (jy - jx) * w[:, 0] * w[:, 1]) / jz
+    # Euler: wdot_i = (tau_i - (J_k - J_j) w_j w_k) / J_i for (i, j, k) = (0, 1, 2) cyclic
+    gyro = (np.array([jz - jy, jx - jz, jy - jx]) * w.take(_NEXT1, axis=1)) \
+        * w.take(_NEXT2, axis=1)
+    wdot = (torque_b - gyro) / np.array([jx, jy, jz])
     w_mid = w + 0.5 * wdot * dt
     rot = so3.mul_rot(state.rot, so3.expm_so3(w_mid * dt))
     state.rot = so3.orthonormalize(rot) if renormalize else rot
     state.w = w + wdot * dt
+
+
+_NEXT1 = np.array([1, 2, 0])
+_NEXT2 = np.array([2, 0, 1])
 
 
 def hover_state(n: int, position_m: tuple[float, float, float], yaw_rad: float) -> VehicleState:

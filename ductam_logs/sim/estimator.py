@@ -44,6 +44,7 @@ class Estimator:
         self.p = p0.copy()
         self.v = v0.copy()
         self._g = gravity_m_s2
+        self._g_vec = np.array([0.0, 0.0, gravity_m_s2])  # subtracting 0 leaves x, y as they are
         self._kp = pos_gain * mocap_dt
         self._kv = vel_gain * mocap_dt
         self._pending: deque[tuple[int, int, FloatArray]] = deque()
@@ -54,9 +55,7 @@ class Estimator:
     def predict(self, accel_b: FloatArray, rot_hat: FloatArray, dt: float) -> None:
         """Propagate by ``dt`` with the IMU specific force (n, 3) body and attitude estimate;
         the new estimate is kept as that of the next step."""
-        a = so3.matvec(rot_hat, accel_b)
-        a[:, 2] -= self._g
-        self.v += a * dt
+        self.v += (so3.matvec(rot_hat, accel_b) - self._g_vec) * dt
         self.p += self.v * dt
         self._step += 1
         self._hist[self._step % self._size] = self.p

@@ -268,7 +268,9 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                   yaw_rate=np.zeros(n), duct_force_n=np.full(n, np.nan))
     gust_force = gust_f.x
     gust_torque = gust_t.x
-    thrust_rel = thrust_noise.x
+    thrust_gain = 1.0 + thrust_noise.x
+    accel_noise = sens.accel_noise_m_s2 * imu_xi[:, :3]
+    gyro_noise = sens.gyro_noise_rad_s * imu_xi[:, 3:6]
     t_max_total = 4.0 * act.rotor_max_thrust_n
     duct_all = np.ones(n, dtype=bool)
     duct_none = np.zeros(n, dtype=bool)
@@ -294,14 +296,15 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         out = controller.step(sp, estimator.p, estimator.v, rot_hat, imu.gyro_b, duct)
         if k % dist_decim == 0 and k > 0:
             xd = dist_bank.draw()
-            thrust_rel = thrust_noise.step(xd[:, :6])
+            thrust_gain = 1.0 + thrust_noise.step(xd[:, :6])
             gust_force = gust_f.step(xd[:, 6:9])
             gust_torque = gust_t.step(xd[:, 9:12])
-        thrust = actuators.step(out.command, thrust_rel)
+        thrust = actuators.step_gain(out.command, thrust_gain)
         wrench = body_wrench(thrust, body)
-        f_ext = gust_force.copy()
+        f_ext = gust_force
         tau_ext = wrench.torque_b + gust_torque
         if objects:
+            f_ext = gust_force.copy()
             in_contact = np.zeros(n, dtype=bool)
             for i, obj in enumerate(objects):
                 w_obj = obj.step(t, dt, state)
@@ -322,7 +325,11 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
             err_m = Estimator.error_matrix(att_err.step(xs[:, 3:6]))
         if k % imu_decim == 0:  # IMU noise drawn at the IMU rate, held in between
             imu_xi = fast.draw()
-        imu = imu_sample(state.rot, specific_w, state.w, gyro_bias.x, imu_xi, sens)
+            accel_noise = sens.accel_noise_m_s2 * imu_xi[:, :3]
+            gyro_noise = sens.gyro_noise_rad_s * imu_xi[:, 3:6]
+        # imu_sample written out, the noise terms held with the draw
+        force_b = so3.mat_t_vec(state.rot, specific_w)  # specific force, body
+        imu = ImuSample(accel_b=force_b + accel_noise, gyro_b=(state.w + gyro_bias.x) + gyro_noise)
         estimator.predict(imu.accel_b, rot_hat, dt)
         mocap_due = (k + 1) % mocap_decim == 0
         if mocap_due:
@@ -338,7 +345,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         c = ch["truth"]
         if c.due(k):
             c.put(tk, np.concatenate([state.p, state.v, state.rot.reshape(n, 9), state.w,
-                                      so3.mat_t_vec(state.rot, specific_w)], axis=1))
+                                      force_b], axis=1))
             ch["truth_ref"].put(tk, np.concatenate(
                 [sp.p, sp.v, sp.a, sp.yaw[:, None], sp.yaw_rate[:, None],
                  duct[:, None].astype(np.float64)], axis=1))

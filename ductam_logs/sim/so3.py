@@ -89,11 +89,12 @@ def hat(v: FloatArray) -> FloatArray:
 
 def vee(m: FloatArray) -> FloatArray:
     """Inverse of :func:`hat` applied to the skew part: (n, 3, 3) -> (n, 3)."""
-    out = np.empty((m.shape[0], 3))
-    out[:, 0] = m[:, 2, 1] - m[:, 1, 2]
-    out[:, 1] = m[:, 0, 2] - m[:, 2, 0]
-    out[:, 2] = m[:, 1, 0] - m[:, 0, 1]
-    return out * 0.5
+    flat = m.reshape(m.shape[0], 9)  # [m21 - m12, m02 - m20, m10 - m01] / 2
+    return (flat.take(_VEE_PLUS, axis=1) - flat.take(_VEE_MINUS, axis=1)) * 0.5
+
+
+_VEE_PLUS = np.array([7, 2, 3])
+_VEE_MINUS = np.array([5, 6, 1])
 
 
 def expm_so3(phi: FloatArray) -> FloatArray:
@@ -109,23 +110,28 @@ def expm_so3(phi: FloatArray) -> FloatArray:
     if small.all():  # Taylor series, exact to double precision below 1e-4 rad
         a = 1.0 - theta2 / 6.0
         b = 0.5 - theta2 / 24.0
+    elif not small.any():  # the usual case: the general branch alone (same values)
+        theta = np.sqrt(theta2)
+        a = np.sin(theta) / theta
+        b = (1.0 - np.cos(theta)) / (theta * theta)
     else:
         theta = np.sqrt(theta2)
         safe = np.where(small, 1.0, theta)
         a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
         b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
     out = np.empty((phi.shape[0], 3, 3))
-    bx, by = b * x, b * y
+    flat = out.reshape(phi.shape[0], 9)
+    bxy, bxz, byz = (b * x) * y, (b * x) * z, (b * y) * z
     ax, ay, az = a * x, a * y, a * z
-    out[:, 0, 0] = 1.0 - b * (yy + zz)
-    out[:, 1, 1] = 1.0 - b * (xx + zz)
-    out[:, 2, 2] = 1.0 - b * (xx + yy)
-    out[:, 0, 1] = bx * y - az
-    out[:, 1, 0] = bx * y + az
-    out[:, 0, 2] = bx * z + ay
-    out[:, 2, 0] = bx * z - ay
-    out[:, 1, 2] = by * z - ax
-    out[:, 2, 1] = by * z + ax
+    flat[:, 0] = 1.0 - b * (yy + zz)
+    flat[:, 4] = 1.0 - b * (xx + zz)
+    flat[:, 8] = 1.0 - b * (xx + yy)
+    flat[:, 1] = bxy - az
+    flat[:, 3] = bxy + az
+    flat[:, 2] = bxz + ay
+    flat[:, 6] = bxz - ay
+    flat[:, 5] = byz - ax
+    flat[:, 7] = byz + ax
     return out
 
 
