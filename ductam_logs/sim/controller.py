@@ -230,7 +230,20 @@ class Controller:
         self._t_lim = (ctl.min_thrust_frac * t_max, ctl.max_thrust_frac * t_max)
         self._outer_decim = max(1, round(1.0 / (ctl.position_rate_hz * dt)))
         self._calls = 0
-        self._neg_rate_lim = -self._rate_lim
+        # the rate loop's constants as (n, 3) rows (same values; numpy's same-shape loops
+        # are the cheap ones for small n)
+        def rows(values: FloatArray) -> FloatArray:
+            return np.tile(values, (n, 1))
+
+        self._neg_kr_n = rows(-self._kr)
+        self._rate_lim_n = rows(self._rate_lim)
+        self._neg_rate_lim_n = rows(-self._rate_lim)
+        self._int_lim_n = np.full((n, 3), ctl.rate_int_limit)
+        self._neg_int_lim_n = np.full((n, 3), -ctl.rate_int_limit)
+        self._dt_n = np.full((n, 3), dt)
+        self._d_alpha_n = np.full((n, 3), self._d_alpha)
+        self._j_n, self._kp_n = rows(self._j), rows(self._kp)
+        self._ki_n, self._kd_n = rows(self._ki), rows(self._kd)
         self._held: tuple[FloatArray, Decomposition, FloatArray, FloatArray,
                           FloatArray] | None = None
 
@@ -268,17 +281,17 @@ class Controller:
                                        self._t_lim[0]), self._t_lim[1])
         # attitude (Eq. 10, 13) and rates (Eq. 14-15)
         e_r = attitude_error(rot_r, rot)
-        w_d = -self._kr * e_r
+        w_d = self._neg_kr_n * e_r
         w_d[:, 2] += sp.yaw_rate
-        w_d = np.minimum(np.maximum(w_d, self._neg_rate_lim, out=w_d), self._rate_lim, out=w_d)
-        w_e = w_d - w
-        rate_int = self.rate_int + w_e * self.dt
-        self.rate_int = np.minimum(np.maximum(rate_int, -ctl.rate_int_limit, out=rate_int),
-                                   ctl.rate_int_limit, out=rate_int)
-        d_raw = (w_e - self.prev_err) / self.dt
+        w_e = np.minimum(np.maximum(w_d, self._neg_rate_lim_n), self._rate_lim_n) - w
+        dt = self._dt_n
+        self.rate_int = np.minimum(np.maximum(self.rate_int + w_e * dt, self._neg_int_lim_n),
+                                   self._int_lim_n)
+        d_raw = (w_e - self.prev_err) / dt
         self.prev_err = w_e
-        self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha
-        torque = self._j * (self._kp * w_e + self._ki * self.rate_int + self._kd * self.d_filt)
+        self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha_n
+        torque = self._j_n * ((self._kp_n * w_e + self._ki_n * self.rate_int)
+                              + self._kd_n * self.d_filt)
         rotor_thrust = quad_mixer(thrust, torque, body)
         command = np.empty((p.shape[0], 6))
         command[:, :4] = rotor_command(rotor_thrust, self.act)

@@ -28,7 +28,7 @@ from ductam_logs.sim.params import BodyParams
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["BodyWrench", "body_wrench", "hover_state", "specific_force_world", "step_rigid_body"]
+__all__ = ["BodyWrench", "RigidBodyStepper", "body_wrench", "hover_state", "specific_force_world", "step_rigid_body"]
 
 SQRT_HALF = math.sqrt(0.5)
 
@@ -84,18 +84,39 @@ def step_rigid_body(state: VehicleState, specific_w: FloatArray, torque_b: Float
         torque_b: total body torque (propulsion + external), N m.
         renormalize: apply the polar step to ``rot`` (the loop does it every 20 steps).
     """
-    state.v += (specific_w - np.array([0.0, 0.0, body.gravity_m_s2])) * dt
-    state.p += state.v * dt
-    jx, jy, jz = body.inertia_kg_m2
-    w = state.w
-    # Euler: wdot_i = (tau_i - (J_k - J_j) w_j w_k) / J_i for (i, j, k) = (0, 1, 2) cyclic
-    gyro = (np.array([jz - jy, jx - jz, jy - jx]) * w.take(_NEXT1, axis=1)) \
-        * w.take(_NEXT2, axis=1)
-    wdot = (torque_b - gyro) / np.array([jx, jy, jz])
-    w_mid = w + 0.5 * wdot * dt
-    rot = so3.mul_rot(state.rot, so3.expm_so3(w_mid * dt))
-    state.rot = so3.orthonormalize(rot) if renormalize else rot
-    state.w = w + wdot * dt
+    RigidBodyStepper(state.p.shape[0], dt, body).step(state, specific_w, torque_b, renormalize)
+
+
+class RigidBodyStepper:
+    """:func:`step_rigid_body` for ``n`` runs with its constants laid out as (n, 3) arrays once
+    (numpy's same-shape loops are the cheap ones for small n; the arithmetic is the same)."""
+
+    def __init__(self, n: int, dt: float, body: BodyParams) -> None:
+        jx, jy, jz = body.inertia_kg_m2
+
+        def rows(values: tuple[float, float, float]) -> FloatArray:
+            return np.tile(np.asarray(values, dtype=np.float64), (n, 1))
+
+        self._gravity = rows((0.0, 0.0, body.gravity_m_s2))
+        self._dt = rows((dt, dt, dt))
+        self._half = rows((0.5, 0.5, 0.5))
+        self._gyro = rows((jz - jy, jx - jz, jy - jx))
+        self._inertia = rows((jx, jy, jz))
+
+    def step(self, state: VehicleState, specific_w: FloatArray, torque_b: FloatArray,
+             renormalize: bool = True) -> None:
+        """Advance ``state`` in place by one step (see :func:`step_rigid_body`)."""
+        dt = self._dt
+        state.v += (specific_w - self._gravity) * dt
+        state.p += state.v * dt
+        w = state.w
+        # Euler: wdot_i = (tau_i - (J_k - J_j) w_j w_k) / J_i for (i, j, k) = (0, 1, 2) cyclic
+        gyro = (self._gyro * w.take(_NEXT1, axis=1)) * w.take(_NEXT2, axis=1)
+        wdot = (torque_b - gyro) / self._inertia
+        w_mid = w + (self._half * wdot) * dt
+        rot = so3.mul_rot(state.rot, so3.expm_so3(w_mid * dt))
+        state.rot = so3.orthonormalize(rot) if renormalize else rot
+        state.w = w + wdot * dt
 
 
 _NEXT1 = np.array([1, 2, 0])

@@ -45,9 +45,9 @@ from ductam_logs.sim.controller import Controller, ControlOutput, Setpoint
 from ductam_logs.sim.disturbances import GaussMarkov, NoiseBank, Purpose
 from ductam_logs.sim.dynamics import (
     body_wrench,
+    RigidBodyStepper,
     hover_state,
     specific_force_world,
-    step_rigid_body,
 )
 from ductam_logs.sim.estimator import Estimator
 from ductam_logs.sim.interaction import Interaction
@@ -190,6 +190,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     hover_each = body.mass_kg * body.gravity_m_s2 / 4.0
     actuators = Actuators.at_rest(n, act, dt, hover_each)
     controller = Controller(n, body, act, ctl_p, dt)
+    rigid_body = RigidBodyStepper(n, dt, body)
     mocap_decim = params.decimation(sens.mocap_rate_hz)
     mocap_dt = mocap_decim * dt
     latency_steps = max(0, round(sens.mocap_latency_s / dt))
@@ -317,7 +318,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                 row[:, 13] = w_obj.in_contact
             contact_force = f_ext - gust_force
         specific_w = specific_force_world(state, wrench.force_b, f_ext, body)
-        step_rigid_body(state, specific_w, tau_ext, dt, body, renormalize=k % 20 == 19)
+        rigid_body.step(state, specific_w, tau_ext, renormalize=k % 20 == 19)
         # sensors and estimator
         if (k + 1) % slow_decim == 0:
             xs = slow.draw()

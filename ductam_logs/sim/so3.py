@@ -54,13 +54,15 @@ def normalize(a: FloatArray) -> FloatArray:
 
 
 def matvec(rot: FloatArray, v: FloatArray) -> FloatArray:
-    """``rot @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3)."""
-    return (rot[:, :, 0] * v[:, 0:1] + rot[:, :, 1] * v[:, 1:2]) + rot[:, :, 2] * v[:, 2:3]
+    """``rot @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3), summed left to right."""
+    prod = rot * v[:, None, :]  # prod[:, i, j] = rot_ij v_j
+    return (prod[:, :, 0] + prod[:, :, 1]) + prod[:, :, 2]
 
 
 def mat_t_vec(rot: FloatArray, v: FloatArray) -> FloatArray:
-    """``rot.T @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3)."""
-    return (rot[:, 0, :] * v[:, 0:1] + rot[:, 1, :] * v[:, 1:2]) + rot[:, 2, :] * v[:, 2:3]
+    """``rot.T @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3), summed left to right."""
+    prod = rot * v[:, :, None]  # prod[:, i, j] = rot_ij v_i
+    return (prod[:, 0, :] + prod[:, 1, :]) + prod[:, 2, :]
 
 
 def mul_rot(a: FloatArray, b: FloatArray) -> FloatArray:
