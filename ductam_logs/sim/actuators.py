@@ -95,7 +95,7 @@ class Actuators:
         target = command * self._max_rpm
         duct = command[:, 4:]
         dead = np.abs(duct) < p.duct_deadband
-        if dead.any():
+        if np.count_nonzero(dead):
             target[:, 4:][dead] = 0.0
         rpm = self.rpm
         self.rpm = rpm + (target - rpm) * self._alpha

@@ -28,7 +28,8 @@ from ductam_logs.sim.params import BodyParams
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["BodyWrench", "RigidBodyStepper", "body_wrench", "hover_state", "specific_force_world", "step_rigid_body"]
+__all__ = ["BodyWrench", "RigidBodyStepper", "body_wrench", "hover_state", "specific_force_world",
+           "step_rigid_body"]
 
 SQRT_HALF = math.sqrt(0.5)
 

@@ -44,7 +44,9 @@ class Estimator:
         self.p = p0.copy()
         self.v = v0.copy()
         self._g = gravity_m_s2
-        self._g_vec = np.array([0.0, 0.0, gravity_m_s2])  # subtracting 0 leaves x, y as they are
+        # (n, 3) rows: subtracting 0 leaves x, y as they are
+        self._g_vec = np.tile(np.array([0.0, 0.0, gravity_m_s2]), (self.p.shape[0], 1))
+        self._dt_n: FloatArray | None = None
         self._kp = pos_gain * mocap_dt
         self._kv = vel_gain * mocap_dt
         self._pending: deque[tuple[int, int, FloatArray]] = deque()
@@ -55,8 +57,11 @@ class Estimator:
     def predict(self, accel_b: FloatArray, rot_hat: FloatArray, dt: float) -> None:
         """Propagate by ``dt`` with the IMU specific force (n, 3) body and attitude estimate;
         the new estimate is kept as that of the next step."""
-        self.v += (so3.matvec(rot_hat, accel_b) - self._g_vec) * dt
-        self.p += self.v * dt
+        if self._dt_n is None or self._dt_n[0, 0] != dt:
+            self._dt_n = np.full(self.p.shape, dt)
+        dt_n = self._dt_n
+        self.v += (so3.matvec(rot_hat, accel_b) - self._g_vec) * dt_n
+        self.p += self.v * dt_n
         self._step += 1
         self._hist[self._step % self._size] = self.p
 

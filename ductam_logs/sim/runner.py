@@ -44,10 +44,9 @@ from ductam_logs.sim.actuators import Actuators
 from ductam_logs.sim.controller import Controller, ControlOutput, Setpoint
 from ductam_logs.sim.disturbances import GaussMarkov, NoiseBank, Purpose
 from ductam_logs.sim.dynamics import (
-    body_wrench,
     RigidBodyStepper,
+    body_wrench,
     hover_state,
-    specific_force_world,
 )
 from ductam_logs.sim.estimator import Estimator
 from ductam_logs.sim.interaction import Interaction
@@ -191,6 +190,8 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     actuators = Actuators.at_rest(n, act, dt, hover_each)
     controller = Controller(n, body, act, ctl_p, dt)
     rigid_body = RigidBodyStepper(n, dt, body)
+    drag_n = np.full((n, 3), body.linear_drag_n_per_m_s)
+    mass_n = np.full((n, 3), body.mass_kg)
     mocap_decim = params.decimation(sens.mocap_rate_hz)
     mocap_dt = mocap_decim * dt
     latency_steps = max(0, round(sens.mocap_latency_s / dt))
@@ -276,9 +277,10 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     duct_all = np.ones(n, dtype=bool)
     duct_none = np.zeros(n, dtype=bool)
     steps_run = steps
+    duct_steps = duct_table.tolist()
     for k in range(steps):
         t = k * dt
-        duct = duct_all if duct_table[k] else duct_none
+        duct = duct_all if duct_steps[k] else duct_none
         sp.p[:] = ref.p[k]
         sp.v[:] = ref.v[k]
         sp.a[:] = ref.a[k]
@@ -317,7 +319,9 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                 row[:, 10:13] = w_obj.torque_b
                 row[:, 13] = w_obj.in_contact
             contact_force = f_ext - gust_force
-        specific_w = specific_force_world(state, wrench.force_b, f_ext, body)
+        # specific_force_world written out with (n, 3) constants: (R F_b + F_ext - c_d v) / m
+        specific_w = ((so3.matvec(state.rot, wrench.force_b) + f_ext) - drag_n * state.v) \
+            / mass_n
         rigid_body.step(state, specific_w, tau_ext, renormalize=k % 20 == 19)
         # sensors and estimator
         if (k + 1) % slow_decim == 0:

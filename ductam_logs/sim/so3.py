@@ -109,10 +109,11 @@ def expm_so3(phi: FloatArray) -> FloatArray:
     xx, yy, zz = x * x, y * y, z * z
     theta2 = (xx + yy) + zz
     small = theta2 < 1e-8
-    if small.all():  # Taylor series, exact to double precision below 1e-4 rad
+    n_small = np.count_nonzero(small)  # (cheaper than .all() / .any() on small arrays)
+    if n_small == small.shape[0]:  # Taylor series, exact to double precision below 1e-4 rad
         a = 1.0 - theta2 / 6.0
         b = 0.5 - theta2 / 24.0
-    elif not small.any():  # the usual case: the general branch alone (same values)
+    elif n_small == 0:  # the usual case: the general branch alone (same values)
         theta = np.sqrt(theta2)
         a = np.sin(theta) / theta
         b = (1.0 - np.cos(theta)) / (theta * theta)
