@@ -44,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.sim import so3
-from ductam_logs.sim.actuators import duct_command, rotor_command
+from ductam_logs.sim.actuators import duct_command
 from ductam_logs.sim.params import ActuatorParams, BodyParams, ControllerParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -244,6 +244,14 @@ class Controller:
         self._d_alpha_n = np.full((n, 3), self._d_alpha)
         self._j_n, self._kp_n = rows(self._j), rows(self._kp)
         self._ki_n, self._kd_n = rows(self._ki), rows(self._kd)
+        self._mass_n = np.full(n, body.mass_kg)
+        self._t_lo_n = np.full(n, self._t_lim[0])
+        self._t_hi_n = np.full(n, self._t_lim[1])
+        # rotor_command's constants, (n, 4)
+        self._zero_n4 = np.zeros((n, 4))
+        self._k_n4 = np.full((n, 4), act.rotor_k_n_per_rpm2)
+        self._idle_n4 = np.full((n, 4), act.rotor_idle_rpm)
+        self._max_rpm_n4 = np.full((n, 4), act.rotor_max_rpm)
         self._held: tuple[FloatArray, Decomposition, FloatArray, FloatArray,
                           FloatArray] | None = None
 
@@ -277,8 +285,10 @@ class Controller:
         else:
             a_d, dec, rot_r, frac, u_duct = held
         self._calls += 1
-        thrust = np.minimum(np.maximum(collective_thrust(dec.a_quad, rot, body.mass_kg),
-                                       self._t_lim[0]), self._t_lim[1])
+        # collective_thrust (Eq. 8) written out: m (a . z_B), the dot product left to right
+        az = dec.a_quad * rot[:, :, 2]
+        thrust = np.minimum(np.maximum(self._mass_n * ((az[:, 0] + az[:, 1]) + az[:, 2]),
+                                       self._t_lo_n), self._t_hi_n)
         # attitude (Eq. 10, 13) and rates (Eq. 14-15)
         e_r = attitude_error(rot_r, rot)
         w_d = self._neg_kr_n * e_r
@@ -294,7 +304,10 @@ class Controller:
                               + self._kd_n * self.d_filt)
         rotor_thrust = quad_mixer(thrust, torque, body)
         command = np.empty((p.shape[0], 6))
-        command[:, :4] = rotor_command(rotor_thrust, self.act)
+        # rotor_command with (n, 4) constants: speed sqrt(T / k) within [idle, max], normalized
+        rpm = np.sqrt(np.maximum(rotor_thrust, self._zero_n4) / self._k_n4)
+        command[:, :4] = np.minimum(np.maximum(rpm, self._idle_n4), self._max_rpm_n4) \
+            / self._max_rpm_n4
         command[:, 4:] = u_duct[:, None]
         return ControlOutput(command=command, accel_d=a_d, rot_r=rot_r, thrust_n=thrust,
                              duct_frac=frac, a_duct=dec.a_duct)

@@ -103,11 +103,11 @@ def expm_so3(phi: FloatArray) -> FloatArray:
     """Rotation matrices ``exp(hat(phi))`` (Rodrigues) for rotation vectors (n, 3), rad.
 
     ``R = I + a K + b K^2`` with ``a = sin(t)/t``, ``b = (1 - cos(t))/t^2``, written out per
-    element (K^2 = phi phi^T - t^2 I).
+    element (K^2 = phi phi^T - t^2 I): diagonal ``1 - b (y^2 + z^2)`` etc., off-diagonal
+    ``(b x) y -+ a z`` etc. (computed as three columns each, then put in place).
     """
-    x, y, z = phi[:, 0], phi[:, 1], phi[:, 2]
-    xx, yy, zz = x * x, y * y, z * z
-    theta2 = (xx + yy) + zz
+    sq = phi * phi  # x^2, y^2, z^2
+    theta2 = (sq[:, 0] + sq[:, 1]) + sq[:, 2]
     small = theta2 < 1e-8
     n_small = np.count_nonzero(small)  # (cheaper than .all() / .any() on small arrays)
     if n_small == small.shape[0]:  # Taylor series, exact to double precision below 1e-4 rad
@@ -122,20 +122,22 @@ def expm_so3(phi: FloatArray) -> FloatArray:
         safe = np.where(small, 1.0, theta)
         a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
         b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    out = np.empty((phi.shape[0], 3, 3))
-    flat = out.reshape(phi.shape[0], 9)
-    bxy, bxz, byz = (b * x) * y, (b * x) * z, (b * y) * z
-    ax, ay, az = a * x, a * y, a * z
-    flat[:, 0] = 1.0 - b * (yy + zz)
-    flat[:, 4] = 1.0 - b * (xx + zz)
-    flat[:, 8] = 1.0 - b * (xx + yy)
-    flat[:, 1] = bxy - az
-    flat[:, 3] = bxy + az
-    flat[:, 2] = bxz + ay
-    flat[:, 6] = bxz - ay
-    flat[:, 5] = byz - ax
-    flat[:, 7] = byz + ax
-    return out
+    b1 = b[:, None]
+    diag = 1.0 - b1 * (sq.take(_PAIR_A, axis=1) + sq.take(_PAIR_B, axis=1))
+    prod = (b1 * phi).take(_B_ROW, axis=1) * phi.take(_B_COL, axis=1)  # bxy, bxz, byz
+    opp = (a[:, None] * phi).take(_A_OPP, axis=1)  # az, ay, ax
+    cols = np.concatenate([diag, prod + opp, prod - opp], axis=1)
+    return cols.take(_EXPM_PLACE, axis=1).reshape(phi.shape[0], 3, 3)
+
+
+_PAIR_A = np.array([1, 0, 0])  # diagonal i: the squares of the other two components
+_PAIR_B = np.array([2, 2, 1])
+_B_ROW = np.array([0, 0, 1])  # (b x) y, (b x) z, (b y) z
+_B_COL = np.array([1, 2, 2])
+_A_OPP = np.array([2, 1, 0])  # a z, a y, a x
+#: element p of the row-major 3x3 takes column _EXPM_PLACE[p] of
+#: [d0, d1, d2, bxy + az, bxz + ay, byz + ax, bxy - az, bxz - ay, byz - ax]
+_EXPM_PLACE = np.array([0, 6, 4, 3, 1, 8, 7, 5, 2])
 
 
 def orthonormalize(rot: FloatArray) -> FloatArray:
