@@ -67,9 +67,17 @@ class Actuators:
         self._alpha = np.empty(6)
         self._alpha[:4] = 1.0 - math.exp(-self.dt / self.params.rotor_tau_s)
         self._alpha[4:] = 1.0 - math.exp(-self.dt / self.params.duct_tau_s)
-        self._max_rpm = np.empty(6)
-        self._max_rpm[:4] = self.params.rotor_max_rpm
-        self._max_rpm[4:] = self.params.duct_max_rpm
+        max_rpm = np.empty(6)
+        max_rpm[:4] = self.params.rotor_max_rpm
+        max_rpm[4:] = self.params.duct_max_rpm
+        # the constants as (n, ...) rows (same values; same-shape loops are the cheap ones)
+        n = self.rpm.shape[0]
+        self._max_rpm = np.tile(max_rpm, (n, 1))
+        self._alpha_n = np.tile(self._alpha, (n, 1))
+        self._k_rotor_n = np.full((n, 4), self.params.rotor_k_n_per_rpm2)
+        self._k_push_n = np.full((n, 2), self.params.duct_push_k_n_per_rpm2)
+        self._k_pull_n = np.full((n, 2), self.params.duct_pull_k_n_per_rpm2)
+        self._zero_n2 = np.zeros((n, 2))
 
     @classmethod
     def at_rest(cls, n: int, params: ActuatorParams, dt: float,
@@ -98,5 +106,12 @@ class Actuators:
         if np.count_nonzero(dead):
             target[:, 4:][dead] = 0.0
         rpm = self.rpm
-        self.rpm = rpm + (target - rpm) * self._alpha
-        return thrust_from_rpm(self.rpm, p) * gain
+        rpm = self.rpm = rpm + (target - rpm) * self._alpha_n
+        # thrust_from_rpm with the (n, ...) constants
+        thrust = np.empty_like(rpm)
+        r = rpm[:, :4]
+        thrust[:, :4] = self._k_rotor_n * (r * r)
+        d = rpm[:, 4:]
+        thrust[:, 4:] = (np.where(d >= self._zero_n2, self._k_push_n, self._k_pull_n) * d) \
+            * np.abs(d)
+        return thrust * gain
