@@ -286,7 +286,8 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         sp.a[:] = ref.a[k]
         sp.yaw[:] = ref.yaw[k]
         sp.yaw_rate[:] = ref.yaw_rate[k]
-        sp.duct_force_n[:] = np.nan
+        if guidance is not None:  # (only a guidance writes the force setpoint)
+            sp.duct_force_n[:] = np.nan
         estimator.deliver(k)
         rot_hat = Estimator.attitude(state.rot, err_m)
         if guidance is not None:
