@@ -174,6 +174,16 @@ def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> 
     """Inverse of Eq. 1/3: rotor thrusts (n, 4) N for collective ``thrust_n`` (n,) and
     torque (n, 3) N m (unsaturated): ``T_i = (((T +- tx) +- ty) +- tz) / 4``."""
     sl = SQRT_HALF * body.arm_length_m
+    if thrust_n.shape[0] > so3.WIDE:  # column by column (the same sums; for many rows)
+        tx = torque_b[:, 0] / sl
+        ty = torque_b[:, 1] / sl
+        tz = torque_b[:, 2] / body.drag_torque_m
+        out = np.empty((thrust_n.shape[0], 4))
+        out[:, 0] = (((thrust_n - tx) - ty) - tz) * 0.25
+        out[:, 1] = (((thrust_n + tx) - ty) + tz) * 0.25
+        out[:, 2] = (((thrust_n + tx) + ty) - tz) * 0.25
+        out[:, 3] = (((thrust_n - tx) + ty) + tz) * 0.25
+        return out
     scaled = torque_b / np.array([sl, sl, body.drag_torque_m])  # tx, ty, tz
     signed = scaled[:, :, None] * _MIX_SIGNS  # (n, 3, 4); adding -x is subtracting x
     return (((thrust_n[:, None] + signed[:, 0]) + signed[:, 1]) + signed[:, 2]) * 0.25

@@ -56,6 +56,8 @@ def body_wrench(thrust: FloatArray, body: BodyParams) -> BodyWrench:
     which is the same IEEE operation as subtracting its magnitude).
     """
     n = thrust.shape[0]
+    if n > so3.WIDE:
+        return _body_wrench_wide(thrust, body)
     signed = thrust[:, None, 0:4] * _ROTOR_SIGNS  # (n, 4 sums, 4 rotors)
     sums = ((signed[:, :, 0] + signed[:, :, 1]) + signed[:, :, 2]) + signed[:, :, 3]
     fx_d = thrust[:, 4] + thrust[:, 5]
@@ -65,6 +67,22 @@ def body_wrench(thrust: FloatArray, body: BodyParams) -> BodyWrench:
     sl = SQRT_HALF * body.arm_length_m
     torque = sums[:, 1:4] * np.array([sl, sl, body.drag_torque_m])
     torque[:, 1] += body.duct_height_m * fx_d
+    return BodyWrench(force, torque)
+
+
+def _body_wrench_wide(thrust: FloatArray, body: BodyParams) -> BodyWrench:
+    """:func:`body_wrench` column by column (the same sums; for many rows)."""
+    t1, t2, t3, t4 = thrust[:, 0], thrust[:, 1], thrust[:, 2], thrust[:, 3]
+    fx_d = thrust[:, 4] + thrust[:, 5]
+    sl = SQRT_HALF * body.arm_length_m
+    n = thrust.shape[0]
+    force = np.zeros((n, 3))
+    force[:, 0] = fx_d
+    force[:, 2] = ((t1 + t2) + t3) + t4
+    torque = np.empty((n, 3))
+    torque[:, 0] = sl * (((-t1 + t2) + t3) - t4)
+    torque[:, 1] = sl * (((-t1 - t2) + t3) + t4) + body.duct_height_m * fx_d
+    torque[:, 2] = body.drag_torque_m * (((-t1 + t2) - t3) + t4)
     return BodyWrench(force, torque)
 
 

@@ -14,6 +14,10 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Above this many rows the element-by-element forms are used (the same arithmetic); at or
+#: below it the block forms, which make fewer numpy calls (call overhead dominates small n).
+WIDE = 32
+
 __all__ = [
     "cross",
     "dot",
@@ -55,12 +59,16 @@ def normalize(a: FloatArray) -> FloatArray:
 
 def matvec(rot: FloatArray, v: FloatArray) -> FloatArray:
     """``rot @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3), summed left to right."""
+    if rot.shape[0] > WIDE:  # column by column (the same sums; fewer temporaries for big n)
+        return (rot[:, :, 0] * v[:, 0:1] + rot[:, :, 1] * v[:, 1:2]) + rot[:, :, 2] * v[:, 2:3]
     prod = rot * v[:, None, :]  # prod[:, i, j] = rot_ij v_j
     return (prod[:, :, 0] + prod[:, :, 1]) + prod[:, :, 2]
 
 
 def mat_t_vec(rot: FloatArray, v: FloatArray) -> FloatArray:
     """``rot.T @ v`` row-wise: (n, 3, 3) x (n, 3) -> (n, 3), summed left to right."""
+    if rot.shape[0] > WIDE:
+        return (rot[:, 0, :] * v[:, 0:1] + rot[:, 1, :] * v[:, 1:2]) + rot[:, 2, :] * v[:, 2:3]
     prod = rot * v[:, :, None]  # prod[:, i, j] = rot_ij v_i
     return (prod[:, 0, :] + prod[:, 1, :]) + prod[:, 2, :]
 
@@ -122,12 +130,33 @@ def expm_so3(phi: FloatArray) -> FloatArray:
         safe = np.where(small, 1.0, theta)
         a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
         b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    if phi.shape[0] > WIDE:
+        return _expm_place(phi, sq, a, b)
     b1 = b[:, None]
     diag = 1.0 - b1 * (sq.take(_PAIR_A, axis=1) + sq.take(_PAIR_B, axis=1))
     prod = (b1 * phi).take(_B_ROW, axis=1) * phi.take(_B_COL, axis=1)  # bxy, bxz, byz
     opp = (a[:, None] * phi).take(_A_OPP, axis=1)  # az, ay, ax
     cols = np.concatenate([diag, prod + opp, prod - opp], axis=1)
     return cols.take(_EXPM_PLACE, axis=1).reshape(phi.shape[0], 3, 3)
+
+
+def _expm_place(phi: FloatArray, sq: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
+    """The elements of :func:`expm_so3` written one by one (for many rows)."""
+    x, y, z = phi[:, 0], phi[:, 1], phi[:, 2]
+    xx, yy, zz = sq[:, 0], sq[:, 1], sq[:, 2]
+    out = np.empty((phi.shape[0], 3, 3))
+    bx, by = b * x, b * y
+    ax, ay, az = a * x, a * y, a * z
+    out[:, 0, 0] = 1.0 - b * (yy + zz)
+    out[:, 1, 1] = 1.0 - b * (xx + zz)
+    out[:, 2, 2] = 1.0 - b * (xx + yy)
+    out[:, 0, 1] = bx * y - az
+    out[:, 1, 0] = bx * y + az
+    out[:, 0, 2] = bx * z + ay
+    out[:, 2, 0] = bx * z - ay
+    out[:, 1, 2] = by * z - ax
+    out[:, 2, 1] = by * z + ax
+    return out
 
 
 _PAIR_A = np.array([1, 0, 0])  # diagonal i: the squares of the other two components
