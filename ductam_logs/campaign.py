@@ -44,7 +44,7 @@ from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ductam_logs import __version__
 from ductam_logs.atomic import temp_host, write_text_atomic
@@ -53,8 +53,6 @@ from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, evaluate_claims
 from ductam_logs.model.manifest import MANIFEST_NAME
 from ductam_logs.model.trial import Trial
-from ductam_logs.reports.campaign_report import DEFAULT_GROUPING, write_campaign_stats
-from ductam_logs.reports.campaign_stats import CampaignStats
 from ductam_logs.reports.campaign_traces import trace_file, trace_of, write_trace
 from ductam_logs.reports.content import missing_streams
 from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
@@ -62,6 +60,9 @@ from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observat
 from ductam_logs.reports.names import comparison_file, unique_stems
 from ductam_logs.reports.pipeline import ReportedTrial, report_trial, write_comparison
 from ductam_logs.reports.progress import Progress
+
+if TYPE_CHECKING:
+    from ductam_logs.reports.campaign_stats import CampaignStats
 
 __all__ = [
     "STATE_FILE",
@@ -171,8 +172,9 @@ class CampaignOptions:
     Attributes:
         out_dir: where every output goes (created).
         formats: ``("html",)``, ``("rerun",)`` or both.
-        jobs: local worker processes (1 = in this process).
-        scheduler: Dask scheduler address (``tcp://host:8786``); overrides ``jobs``.
+        jobs: local worker processes (1 = in this process); with ``scheduler``, the local
+            processes that draw the statistics' figures.
+        scheduler: Dask scheduler address (``tcp://host:8786``): the trials run there.
         compare: also write duct-vs-quad comparison pages per task.
         force: redo every trial even when its inputs did not change.
         setup: set-up values of the experiments by task (``{"cart": {"payload_kg": 3.87}}``)
@@ -194,7 +196,7 @@ class CampaignOptions:
     force: bool = False
     setup: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     allow_roots: tuple[Path, ...] = ()
-    group_by: tuple[str, ...] = DEFAULT_GROUPING
+    group_by: tuple[str, ...] = ("task", "mode")  # = campaign_report.DEFAULT_GROUPING
     compare_groups: tuple[tuple[str, str], ...] = ()
     export: tuple[str, ...] = ()
 
@@ -365,6 +367,17 @@ def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
     return h.hexdigest()
 
 
+def _input_bytes(trial: TrialInput) -> int:
+    """Size of a trial's input files, bytes: the order of the tasks (largest first)."""
+    total = 0
+    for f in trial.files:
+        try:
+            total += f.stat().st_size
+        except OSError:
+            continue
+    return total
+
+
 # --------------------------------------------------------------------------- one trial
 @dataclass(frozen=True, eq=False)
 class _Done:
@@ -530,11 +543,24 @@ def _pool_context() -> Any:
 
 
 def _warm_imports() -> None:
-    """Import the heavy modules once in the parent, so forked workers share them."""
-    import matplotlib.figure  # noqa: F401
+    """Import the per-trial modules once in the parent, so forked workers share them.
 
+    Only what every trial uses: the readers' own libraries (pyulog, rosbags, rerun) are imported
+    by the workers that need them, in parallel; what only the campaign's end uses (statistics,
+    figures) is imported by :func:`_end_imports` while the last trials run.
+    """
     import ductam_logs.parsers.loader
     import ductam_logs.reports.html  # noqa: F401
+
+
+def _end_imports() -> None:
+    """Import what only the campaign's end uses (scipy.stats for the statistics, matplotlib for
+    the figures, which are drawn in processes forked from this one, pyarrow for
+    ``metrics.parquet``); cheap when done."""
+    import matplotlib.figure  # noqa: F401
+    import pyarrow.parquet  # noqa: F401
+
+    import ductam_logs.reports.campaign_report  # noqa: F401
 
 
 #: How long connecting to a Dask scheduler may take (connect, then its first handshake), s.
@@ -805,12 +831,45 @@ def remove_stale_temp_files(out_dir: Path) -> int:
     return removed
 
 
+def _state_entry(o: TrialOutcome) -> dict[str, Any]:
+    return {**asdict(o), "metrics": dict(o.metrics), "values": dict(o.values),
+            "tags": dict(o.tags), "parameters": dict(o.parameters), "cached": False}
+
+
 def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
     doc = {"tool_version": __version__,
-           "trials": {o.key: {**asdict(o), "metrics": dict(o.metrics), "values": dict(o.values),
-                              "tags": dict(o.tags), "parameters": dict(o.parameters),
-                              "cached": False} for o in outcomes}}
+           "trials": {o.key: _state_entry(o) for o in outcomes}}
     write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
+
+
+class _StateWriter:
+    """Writes the state file as :func:`_save_state` does (the same text), each outcome
+    serialized once: the saves while trials finish and the last one only join the texts."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = out_dir
+        self._texts: dict[str, tuple[TrialOutcome, str]] = {}
+
+    def add(self, o: TrialOutcome) -> None:
+        """Serialize ``o`` now (a later :meth:`save` with it only joins)."""
+        self._text(o)
+
+    def _text(self, o: TrialOutcome) -> str:
+        hit = self._texts.get(o.key)
+        if hit is not None and hit[0] is o:
+            return hit[1]
+        # the entry as json.dumps(indent=1) writes it two levels deep (doc -> trials -> key)
+        text = json.dumps(_state_entry(o), indent=1, sort_keys=True).replace("\n", "\n  ")
+        self._texts[o.key] = (o, text)
+        return text
+
+    def save(self, outcomes: Iterable[TrialOutcome]) -> None:
+        entries = {o.key: o for o in outcomes}
+        trials = ",\n".join(f"  {json.dumps(k)}: {self._text(entries[k])}"
+                            for k in sorted(entries))
+        body = f"{{\n{trials}\n }}" if trials else "{}"
+        write_text_atomic(self.out_dir / STATE_FILE,
+                          f'{{\n "tool_version": {json.dumps(__version__)},\n "trials": {body}\n}}')
 
 
 def _peek(trial: TrialInput) -> tuple[str, str]:
@@ -893,13 +952,15 @@ def run_campaign(root: Path, options: CampaignOptions,
     for o in outcomes.values():
         bar.step(o.key, "unchanged")
     # A comparison page runs the pipeline on its trials in one task (each measured once, the
-    # page drawn from those reports): the longest tasks, queued first in the same pool; the
-    # short per-trial tasks then fill the workers' tails.
+    # page drawn from those reports): the longest tasks, queued first in the same pool; then
+    # the per-trial tasks, largest inputs first (longest processing time first), so the short
+    # ones fill the workers' tails and the workers finish together.
     calls: list[tuple[Callable[..., Any], tuple[Any, ...]]] = []
     comparisons: list[Path] = []
     in_groups: set[str] = set()
     if options.compare and "html" in options.formats:
-        for pair in comparison_groups(trials):
+        pairs = comparison_groups(trials)
+        for pair in sorted(pairs, key=lambda pair: -sum(_input_bytes(t) for t in pair)):
             keys = [t.key for t in pair]
             page_path = out / comparison_file(keys)
             comparisons.append(page_path)
@@ -910,25 +971,33 @@ def run_campaign(root: Path, options: CampaignOptions,
                               (members, str(out), options.formats, roots, export)))
                 in_groups.update(k for k in keys if k in redo)
     n_compare = len(calls)
-    singles = [t for t in trials if t.key in redo and t.key not in in_groups]
+    singles = sorted((t for t in trials if t.key in redo and t.key not in in_groups),
+                     key=lambda t: -_input_bytes(t))
     calls += [(process_trial, (t, str(out), options.formats, digests[t.key], roots, export))
               for t in singles]
 
     saved = time.monotonic()
+    state_file = _StateWriter(out)
 
     def record(result: TrialOutcome) -> None:
         nonlocal saved
         outcomes[result.key] = result
+        state_file.add(result)  # serialized now, while the other trials run
         status = "ok" if result.ok else f"error: {result.error}"
         for w in result.warnings:
             bar.message(f"{result.key}: {w}")
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
         if time.monotonic() - saved >= STATE_SAVE_INTERVAL_S:
             # progress saved as trials finish: a re-run after a kill redoes only the rest
-            _save_state(out, outcomes.values())
+            state_file.save(outcomes.values())
             saved = time.monotonic()
 
+    # In parallel, the end's imports are done here while the workers run (with the first
+    # result: the workers are started); with one job they come after the trials.
+    parallel = options.scheduler is not None or options.jobs > 1
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
+        if parallel:
+            _end_imports()
         if i < n_compare:
             members = calls[i][1][0]
             if isinstance(result, BaseException):
@@ -950,17 +1019,20 @@ def run_campaign(root: Path, options: CampaignOptions,
                                   input_hash=digests[trial.key],
                                   error=f"worker failed: {type(result).__name__}: {result}")
         record(result)
+    _end_imports()
+    from ductam_logs.reports.campaign_report import write_campaign_stats
+
     ordered = tuple(outcomes[t.key] for t in trials)
     tables = write_metric_tables(out, ordered)
     existing = [p for p in comparisons if p.is_file()]
     check = campaign_check(ordered, options.setup)
     write_check_json(out, check)
     stats = write_campaign_stats(out, ordered, options.group_by, options.compare_groups,
-                                 workers=1 if options.scheduler else options.jobs)
+                                 workers=options.jobs)
     for w in stats.warnings:
         bar.message(w)
     index = write_index(out, ordered, existing, check=check, stats=stats)
-    _save_state(out, ordered)
+    state_file.save(ordered)
     bar.close()
     return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),
                           redone=len(redo), reused=len(trials) - len(redo),

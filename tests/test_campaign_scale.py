@@ -1,0 +1,92 @@
+"""The campaign's serial part kept small (issue 13): what the parent imports, the state file
+serialized as the trials finish, the largest trials first. Speed itself is measured in
+bench/campaign_scale.py, not here."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import report_trials as rt
+
+from ductam_logs.campaign import (
+    STATE_FILE,
+    CampaignOptions,
+    TrialOutcome,
+    _load_state,
+    _save_state,
+    _StateWriter,
+    discover,
+    run_campaign,
+)
+from ductam_logs.model.trial import Mode
+from ductam_logs.reports.campaign_report import DEFAULT_GROUPING
+from ductam_logs.reports.progress import Progress
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _outcome(key: str, n: float) -> TrialOutcome:
+    return TrialOutcome(
+        key=key, path=f"/lab/{key}", ok=n > 0, name=f"näme {key}", task="figure8", mode="duct",
+        error="" if n > 0 else "bad\u2028line", duration_s=n or None, passed=2, failed=1,
+        metrics={"rmse": n, "label": "x", "none": None}, outputs=(f"{key}.html", "traces/x.npz"),
+        seconds=n / 3, input_hash="ab" * 32, missing=("force",), variant="v", seed=3,
+        setup=(("payload_kg", 3.87),), values={"a": {"b": [1, 2.5, None, {"c": "d"}]}, "e": []},
+        tags={"pilot": "anna"}, parameters={"MPC_XY_VEL_MAX": "12.0"}, warnings=("w1",))
+
+
+def test_state_writer_writes_what_json_dumps_writes(tmp_path: Path) -> None:
+    outcomes = [_outcome(k, float(i)) for i, k in enumerate(["b-2", "a", "Z", "c\"q", "e"])]
+    (tmp_path / "ref").mkdir()
+    (tmp_path / "new").mkdir()
+    writer = _StateWriter(tmp_path / "new")
+    for ref_set in ([], outcomes[:2], outcomes):
+        for o in ref_set:
+            writer.add(o)
+        _save_state(tmp_path / "ref", ref_set)
+        writer.save(ref_set)
+        text = (tmp_path / "new" / STATE_FILE).read_text(encoding="utf-8")
+        assert text == (tmp_path / "ref" / STATE_FILE).read_text(encoding="utf-8")
+        json.loads(text)
+    # an outcome replaced by a new one for the same key is serialized again
+    changed = [*outcomes[:4], _outcome("e", 9.0)]
+    writer.save(changed)
+    _save_state(tmp_path / "ref", changed)
+    assert (tmp_path / "new" / STATE_FILE).read_bytes() == \
+        (tmp_path / "ref" / STATE_FILE).read_bytes()
+    assert _load_state(tmp_path / "new")["e"].duration_s == 9.0
+
+
+def test_the_campaign_module_leaves_the_statistics_and_figures_unimported() -> None:
+    code = ("import sys, ductam_logs.campaign, ductam_logs.cli.main; "
+            "print(sorted(m for m in ('matplotlib', 'scipy.stats', 'scipy.signal', "
+            "'ductam_logs.reports.campaign_report', 'ductam_logs.reports.campaign_figures') "
+            "if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.stdout.strip() == "[]"
+    assert CampaignOptions(Path("x")).group_by == DEFAULT_GROUPING
+
+
+def test_the_largest_trials_are_processed_first(tmp_path: Path) -> None:
+    root = tmp_path / "lab"
+    for name, laps in (("a-short", 1), ("b-long", 4), ("c-mid", 2)):
+        rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=laps), root / name, formats=("ulog",))
+    sizes = {t.key: sum(f.stat().st_size for f in t.files) for t in discover(root)}
+    assert sizes["b-long"] > sizes["c-mid"] > sizes["a-short"]
+    log = io.StringIO()
+    result = run_campaign(root, CampaignOptions(tmp_path / "out", ("html",), jobs=1,
+                                                compare=False),
+                          Progress(3, stream=log))
+    assert [o.ok for o in result.outcomes] == [True, True, True]
+    assert [o.key for o in result.outcomes] == ["a-short", "b-long", "c-mid"]  # index order
+    done_order = re.findall(r"^\[\d/3\] (\S+) ok$", log.getvalue(), flags=re.M)
+    assert done_order == ["b-long", "c-mid", "a-short"]
+    state = json.loads((tmp_path / "out" / STATE_FILE).read_text(encoding="utf-8"))
+    assert sorted(state["trials"]) == ["a-short", "b-long", "c-mid"]
