@@ -53,9 +53,11 @@ def add_parser(sub: Any) -> None:
                    help="output directory: index.html, reports, metrics.csv (the input DIR is "
                         "not written to)")
     p.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
-                   help="local worker processes (default 1)")
+                   help="local worker processes (default 1); with --scheduler, the local "
+                        "processes that draw the statistics' figures")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="Dask scheduler address (e.g. tcp://host:8786); overrides --jobs")
+                   help="Dask scheduler address (e.g. tcp://host:8786): the trials run on its "
+                        "workers instead of --jobs local processes")
     p.add_argument("--format", dest="formats", default="html,rerun", metavar="LIST",
                    help="comma-separated outputs: html, rerun (default: html,rerun)")
     p.add_argument("--force", action="store_true", help="redo every trial, changed or not")
