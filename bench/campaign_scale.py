@@ -1,0 +1,371 @@
+"""Campaign scaling benchmark (issue 13): ``--jobs 1`` against ``--jobs 2``, and Dask against
+the process pool.
+
+Three parts, all printed by one command (goals on 2 quiet cores in brackets):
+
+* **phases** (``--phases``, default on): one fresh child process runs the campaign over the
+  trials in-process (``jobs=1``) with a CPU timer (``time.process_time``, so the figures do not
+  depend on other processes on the machine) around each step: the imports the parent does, the
+  discovery and input hashing, every trial task, the metric tables, the paper check, the
+  statistics (their figures apart) and the index. From those CPU times it prints the bound
+  Amdahl's law gives for ``--jobs 2`` (the serial steps, plus the two workers' loads when the
+  tasks are dealt out in the campaign's order, each to the first free worker).
+* **wall** (``--runs N``, ``0`` to skip): fresh ``ductam-report campaign --force`` processes,
+  ``--jobs 1`` and ``--jobs 2`` interleaved, medians of wall time and of CPU (user + system of
+  the process and its children), the load average before each run [>= 1.85x].
+* **dask** (``--dask-trials N``, ``0`` to skip): a campaign of N trials (the simulated ones
+  hard-linked N / 20 times into separate directories) on a Dask cluster of separate worker
+  processes started here (``dask scheduler`` and two ``dask worker --nthreads 1`` processes on
+  loopback) against ``--jobs 2`` on the process pool, interleaved; trials per second of each
+  [Dask within 10 % of the pool].
+
+The trials (figure-8, duct and quad, seeds 0..N/2-1; about 5 MB each) are simulated once into
+``--work`` and reused.
+
+Usage::
+
+    PYTHONPATH=$PWD /work/main/.venv/bin/python bench/campaign_scale.py \
+        [--trials 20] [--runs 3] [--dask-trials 200] [--dask-runs 1] [--no-phases] \
+        [--work /tmp/ductam-bench-campaign]
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import json
+import os
+import resource
+import shutil
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
+
+
+def _env() -> dict[str, str]:
+    path = os.environ.get("PYTHONPATH", "")
+    return {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{path}" if path else str(ROOT)}
+
+
+# --------------------------------------------------------------------------- trials
+def simulated_trials(work: Path, count: int) -> Path:
+    """``count`` simulated figure-8 trials (half duct, half quad) under ``work``; cached."""
+    root = work / f"trials-{count}"
+    if root.is_dir() and len(list(root.glob("*/trial.toml"))) >= count:
+        return root
+    from ductam_logs.sim import simulate_batch
+    from ductam_logs.sim.writers import write_trial
+
+    print(f"simulating {count} trials into {root} (once; cached) ...", flush=True)
+    shutil.rmtree(root, ignore_errors=True)
+    tmp = root.with_name(root.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    half = count // 2
+    for mode in ("duct", "quad"):
+        batch = simulate_batch("figure8", mode, range(half))
+        for seed, result in zip(range(half), batch.results, strict=True):
+            write_trial(result, tmp / f"figure8-{mode}-s{seed}")
+    tmp.rename(root)
+    return root
+
+
+def replicated_trials(work: Path, source: Path, count: int) -> Path:
+    """``count`` trial directories: the ones of ``source`` hard-linked over and over (the same
+    bytes, separate trials to the campaign)."""
+    root = work / f"replicated-{count}"
+    if root.is_dir() and len(list(root.glob("*/trial.toml"))) == count:
+        return root
+    shutil.rmtree(root, ignore_errors=True)
+    tmp = root.with_name(root.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    originals = sorted(p.parent for p in source.glob("*/trial.toml"))
+    for i in range(count):
+        src = originals[i % len(originals)]
+        dst = tmp / f"r{i // len(originals):03d}-{src.name}"
+        shutil.copytree(src, dst, copy_function=os.link)
+    tmp.rename(root)
+    return root
+
+
+# --------------------------------------------------------------------------- phases
+def _phases_child(root: Path, out: Path) -> None:
+    """In a fresh process: the campaign in-process with a CPU timer around every step; prints
+    one JSON document."""
+    clock = time.process_time
+    t0 = clock()
+    import ductam_logs.cli.campaign_cmd
+    import ductam_logs.cli.main  # noqa: F401  (what ``ductam-report`` imports first)
+    cli_imports = clock() - t0
+    t0 = clock()
+    import ductam_logs.campaign as c
+    campaign_import = clock() - t0
+    t0 = clock()
+    c._warm_imports()
+    warm = clock() - t0
+    import ductam_logs.reports.campaign_report as cr
+
+    steps: dict[str, float] = {}
+    tasks: list[tuple[str, float]] = []
+
+    def timed(module: Any, name: str, label: str, per_call: bool = False) -> None:
+        fn = getattr(module, name)
+
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            start = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent = clock() - start
+                if per_call:
+                    tasks.append((label, spent))
+                else:
+                    steps[label] = steps.get(label, 0.0) + spent
+        setattr(module, name, wrapper)
+
+    timed(c, "discover", "discover")
+    timed(c, "input_hash", "input hashes")
+    timed(c, "process_trial", "trial", per_call=True)
+    timed(c, "process_comparison", "comparison (2 trials + page)", per_call=True)
+    timed(c, "_end_imports", "end imports (statistics, matplotlib)")
+    timed(c, "write_metric_tables", "metrics.csv / .parquet")
+    timed(c, "campaign_check", "paper check")
+    timed(c, "write_check_json", "check.json")
+    timed(c, "write_index", "index.html")
+    timed(c._StateWriter, "save", "state file (every save)")
+    timed(cr, "render", "statistics: figures")
+    timed(cr, "write_campaign_stats", "statistics (with figures)")
+    t0 = clock()
+    c.run_campaign(root, c.CampaignOptions(out_dir=out, jobs=1, force=True))
+    total = clock() - t0
+    steps["statistics (without figures)"] = (steps.pop("statistics (with figures)")
+                                             - steps["statistics: figures"])
+    print(json.dumps({"cli imports": cli_imports, "campaign imports": campaign_import,
+                      "warm imports": warm, "steps": steps, "tasks": tasks,
+                      "run_campaign": total}))
+
+
+def _lpt(loads: list[float], workers: int) -> list[float]:
+    """Each task (in the given order) to the first free worker: the workers' total loads."""
+    free = [(0.0, w) for w in range(workers)]
+    for x in loads:
+        t, w = heapq.heappop(free)
+        heapq.heappush(free, (t + x, w))
+    return sorted(t for t, _ in free)
+
+
+def phases(root: Path, work: Path) -> None:
+    out = work / "out-phases"
+    shutil.rmtree(out, ignore_errors=True)
+    done = subprocess.run([sys.executable, __file__, "--_phases-child", str(root), str(out)],
+                          capture_output=True, text=True, check=False, env=_env(), cwd=ROOT)
+    if done.returncode != 0:
+        raise SystemExit(f"phases child failed:\n{done.stderr[-3000:]}")
+    doc = json.loads(done.stdout.strip().splitlines()[-1])
+    steps: dict[str, float] = doc["steps"]
+    tasks: list[tuple[str, float]] = doc["tasks"]
+    before = ["discover", "input hashes"]
+    end_imports = steps.get("end imports (statistics, matplotlib)", 0.0)
+    figures = steps.get("statistics: figures", 0.0)
+    pre = doc["cli imports"] + doc["campaign imports"] + doc["warm imports"] + sum(
+        steps.get(k, 0.0) for k in before)
+    end = sum(v for k, v in steps.items()
+              if k not in before and k != "statistics: figures"
+              and not k.startswith("end imports"))
+    print(f"phases (CPU s of one in-process --jobs 1 campaign, load {os.getloadavg()[0]:.1f}):")
+    print(f"  before the trials (the parent, before the workers fork): imports: cli "
+          f"{doc['cli imports']:.3f}, ductam_logs.campaign {doc['campaign imports']:.3f}, "
+          f"warm-up for the workers {doc['warm imports']:.3f}; "
+          + ", ".join(f"{k} {steps.get(k, 0.0):.3f}" for k in before) + f"; total {pre:.3f}")
+    loads = [t for _, t in tasks]
+    trial_loads = sorted(t for k, t in tasks if k == "trial")
+    typical = statistics.median(trial_loads) if trial_loads else statistics.median(loads)
+    first_extra = max(0.0, loads[0] - (2 * typical if tasks[0][0] != "trial" else typical))
+    print(f"  tasks: {len(tasks)} ({sum(1 for k, _ in tasks if k != 'trial')} comparisons of 2 "
+          f"trials), sum {sum(loads):.3f}; a trial: median {typical:.3f}, min "
+          f"{min(trial_loads or loads):.3f}, max {max(trial_loads or loads):.3f}; the first "
+          f"task's extra (imports of the readers and rerun, paid by each worker) "
+          f"{first_extra:.3f}")
+    print(f"  after the trials: end imports {end_imports:.3f} (with --jobs 2 done while the "
+          f"trials run), figures {figures:.3f} (in 2 processes with --jobs 2), the rest "
+          f"{end:.3f}: " + ", ".join(f"{k} {v:.3f}" for k, v in steps.items()
+                                     if k not in before and k != "statistics: figures"
+                                     and not k.startswith("end imports")))
+    t1 = pre + sum(loads) + end_imports + figures + end
+    two = [first_extra + x for x in _lpt([loads[0] - first_extra, *loads[1:]], 2)]
+    # with --jobs 2 the parent does the end imports while both workers run: half of it counts
+    t2 = pre + two[1] + end_imports / 2 + figures / 2 + end
+    t2_serial_imports = pre + two[1] + end_imports + figures / 2 + end
+    print(f"  workers' loads with --jobs 2 (campaign order, each task to the first free "
+          f"worker, each worker paying the first task's extra): {two[0]:.3f} / {two[1]:.3f}")
+    print(f"  Amdahl bound from these CPU times: T1 = {t1:.2f} s, T2 = {t2:.2f} s, speed-up "
+          f"<= {t1 / t2:.2f}x (goal >= 1.85x); {t1 / t2_serial_imports:.2f}x if the end "
+          f"imports did not overlap the trials; serial fraction "
+          f"{(t1 - sum(loads)) / t1:.1%}")
+
+
+# --------------------------------------------------------------------------- wall clock
+def _timed(cmd: list[str]) -> tuple[float, float]:
+    """(wall s, CPU s of the process and its children) of ``cmd``."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(),
+                          cwd=ROOT)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 1):          # 1: a paper claim failed; the outputs are written
+        raise SystemExit(f"failed ({done.returncode}): {' '.join(cmd)}\n{done.stderr[-2000:]}")
+    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+
+
+def _summary(label: str, rows: list[tuple[float, float, float]]) -> float:
+    wall = statistics.median(r[0] for r in rows)
+    cpu = statistics.median(r[1] for r in rows)
+    runs = ", ".join(f"{w:.2f}/{c:.2f}@{ld:.1f}" for w, c, ld in rows)
+    print(f"  {label}: median wall {wall:.2f} s, CPU {cpu:.2f} s (wall/CPU@load: {runs})")
+    return wall
+
+
+def wall(root: Path, work: Path, runs: int, count: int) -> None:
+    base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
+    one: list[tuple[float, float, float]] = []
+    two: list[tuple[float, float, float]] = []
+    _timed([*base, "--out", str(work / "out-j2"), "--jobs", "2"])       # warm the page cache
+    for _ in range(runs):
+        for jobs, rows in (("1", one), ("2", two)):
+            load = os.getloadavg()[0]
+            rows.append((*_timed([*base, "--out", str(work / f"out-j{jobs}"), "--jobs", jobs]),
+                         load))
+    print(f"campaign of {count} trials, fresh processes, interleaved, {runs} runs each:")
+    m1 = _summary("--jobs 1", one)
+    m2 = _summary("--jobs 2", two)
+    best = min(r[0] for r in one) / min(r[0] for r in two)
+    print(f"  speed-up {m1 / m2:.2f}x (best-of-runs {best:.2f}x) goal >= 1.85x on 2 quiet "
+          f"cores; load now {os.getloadavg()[0]:.1f}")
+
+
+# --------------------------------------------------------------------------- dask
+def _free_port() -> int:
+    with socket.create_server(("127.0.0.1", 0)) as s:
+        return int(s.getsockname()[1])
+
+
+def _start_cluster(logs: Path) -> tuple[str, list[subprocess.Popen[bytes]]]:
+    """``dask scheduler`` and two ``dask worker --nthreads 1`` processes on loopback."""
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
+    if dask is None:
+        raise SystemExit("the `dask` command is not installed beside this Python")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = _env()
+    logs.mkdir(parents=True, exist_ok=True)
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=(logs / "scheduler.log").open("w"))]
+    for i in range(2):
+        procs.append(subprocess.Popen(
+            [dask, "worker", address, "--nthreads", "1", "--nworkers", "1", "--no-dashboard",
+             "--host", "127.0.0.1", "--name", f"w{i}"],
+            env=env, stdout=subprocess.DEVNULL, stderr=(logs / f"w{i}.log").open("w")))
+    from distributed import Client
+
+    deadline = time.monotonic() + 180
+    while True:
+        try:
+            with Client(address, timeout="10s") as client:
+                client.wait_for_workers(2, timeout=180)
+            break
+        except (OSError, TimeoutError):
+            if time.monotonic() > deadline:
+                _stop(procs)
+                raise
+            time.sleep(0.5)
+    return address, procs
+
+
+def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
+    for p in reversed(procs):
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=30)
+
+
+def _worker_cpu(procs: list[subprocess.Popen[bytes]]) -> float:
+    """CPU s so far of the worker processes (and their children: the nannies' workers)."""
+    total = 0.0
+    tick = os.sysconf("SC_CLK_TCK")
+    pids = {p.pid for p in procs[1:]}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        ppid = int(stat[1])
+        if int(entry.name) in pids or ppid in pids:
+            total += (int(stat[11]) + int(stat[12])) / tick
+    return total
+
+
+def dask_vs_pool(source: Path, work: Path, count: int, runs: int) -> None:
+    root = replicated_trials(work, source, count)
+    address, procs = _start_cluster(work / "dask-logs")
+    base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
+    pool: list[tuple[float, float, float]] = []
+    dask: list[tuple[float, float, float]] = []
+    try:
+        for _ in range(runs):
+            load = os.getloadavg()[0]
+            pool.append((*_timed([*base, "--out", str(work / "out-pool"), "--jobs", "2"]), load))
+            load = os.getloadavg()[0]
+            before = _worker_cpu(procs)
+            w, cpu = _timed([*base, "--out", str(work / "out-dask"), "--scheduler", address])
+            dask.append((w, cpu + _worker_cpu(procs) - before, load))
+    finally:
+        _stop(procs)
+    print(f"campaign of {count} trials, process pool (--jobs 2) vs Dask (scheduler + 2 worker "
+          f"processes x 1 thread), interleaved, {runs} run(s) each:")
+    mp = _summary("pool", pool)
+    md = _summary("dask (CPU includes the workers')", dask)
+    print(f"  throughput: pool {count / mp:.2f} trials/s, dask {count / md:.2f} trials/s, "
+          f"dask/pool {mp / md:.2f} (goal >= 0.90); load now {os.getloadavg()[0]:.1f}")
+
+
+def main() -> None:
+    if len(sys.argv) == 4 and sys.argv[1] == "--_phases-child":
+        _phases_child(Path(sys.argv[2]), Path(sys.argv[3]))
+        return
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--runs", type=int, default=3, help="wall-clock runs each (0: skip)")
+    parser.add_argument("--dask-trials", type=int, default=200, help="0: skip the Dask part")
+    parser.add_argument("--dask-runs", type=int, default=1)
+    parser.add_argument("--no-phases", dest="phases", action="store_false")
+    parser.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-campaign"))
+    args = parser.parse_args()
+    work: Path = args.work
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}", flush=True)
+    root = simulated_trials(work, args.trials)
+    if args.phases:
+        phases(root, work)
+    if args.runs:
+        wall(root, work, args.runs, args.trials)
+    if args.dask_trials:
+        dask_vs_pool(root, work, args.dask_trials, args.dask_runs)
+    print(f"load average at end: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
