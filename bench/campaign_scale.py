@@ -49,9 +49,17 @@ ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
 
 
-def _env() -> dict[str, str]:
-    path = os.environ.get("PYTHONPATH", "")
-    return {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{path}" if path else str(ROOT)}
+#: ``--bytecode DIR``: the children keep compiled modules in DIR (as an installed package has
+#: them) instead of compiling the project's modules in every run (PYTHONDONTWRITEBYTECODE).
+BYTECODE: list[str] = []
+
+
+def _env(tree: Path = ROOT) -> dict[str, str]:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    if BYTECODE:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = BYTECODE[0]
+    return env
 
 
 # --------------------------------------------------------------------------- trials
@@ -115,7 +123,9 @@ def _phases_child(root: Path, out: Path) -> None:
     tasks: list[tuple[str, float]] = []
 
     def timed(module: Any, name: str, label: str, per_call: bool = False) -> None:
-        fn = getattr(module, name)
+        fn = getattr(module, name, None)
+        if fn is None:          # a reference tree without this step
+            return
 
         def wrapper(*args: Any, **kwargs: Any) -> Any:
             start = clock()
@@ -138,9 +148,12 @@ def _phases_child(root: Path, out: Path) -> None:
     timed(c, "campaign_check", "paper check")
     timed(c, "write_check_json", "check.json")
     timed(c, "write_index", "index.html")
-    timed(c._StateWriter, "save", "state file (every save)")
+    timed(getattr(c, "_StateWriter", None), "save", "state file (every save)")
+    timed(c, "_save_state", "state file (every save)")
     timed(cr, "render", "statistics: figures")
     timed(cr, "write_campaign_stats", "statistics (with figures)")
+    if hasattr(c, "write_campaign_stats"):                     # imported at the top (before)
+        c.write_campaign_stats = cr.write_campaign_stats
     t0 = clock()
     c.run_campaign(root, c.CampaignOptions(out_dir=out, jobs=1, force=True))
     total = clock() - t0
@@ -160,11 +173,15 @@ def _lpt(loads: list[float], workers: int) -> list[float]:
     return sorted(t for t, _ in free)
 
 
-def phases(root: Path, work: Path) -> None:
+def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
+    """The per-step CPU times of the campaign of ``tree`` (this checkout or a reference)."""
     out = work / "out-phases"
     shutil.rmtree(out, ignore_errors=True)
-    done = subprocess.run([sys.executable, __file__, "--_phases-child", str(root), str(out)],
-                          capture_output=True, text=True, check=False, env=_env(), cwd=ROOT)
+    cmd = [sys.executable, __file__, "--_phases-child", str(root), str(out)]
+    if BYTECODE:          # a first run compiles the modules into the cache
+        subprocess.run(cmd, capture_output=True, check=False, env=_env(tree), cwd=tree)
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(tree),
+                          cwd=tree)
     if done.returncode != 0:
         raise SystemExit(f"phases child failed:\n{done.stderr[-3000:]}")
     doc = json.loads(done.stdout.strip().splitlines()[-1])
@@ -178,7 +195,8 @@ def phases(root: Path, work: Path) -> None:
     end = sum(v for k, v in steps.items()
               if k not in before and k != "statistics: figures"
               and not k.startswith("end imports"))
-    print(f"phases (CPU s of one in-process --jobs 1 campaign, load {os.getloadavg()[0]:.1f}):")
+    print(f"phases of {tree} (CPU s of one in-process --jobs 1 campaign, load "
+          f"{os.getloadavg()[0]:.1f}):")
     print(f"  before the trials (the parent, before the workers fork): imports: cli "
           f"{doc['cli imports']:.3f}, ductam_logs.campaign {doc['campaign imports']:.3f}, "
           f"warm-up for the workers {doc['warm imports']:.3f}; "
@@ -256,14 +274,18 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _start_cluster(logs: Path) -> tuple[str, list[subprocess.Popen[bytes]]]:
-    """``dask scheduler`` and two ``dask worker --nthreads 1`` processes on loopback."""
+def _start_cluster(logs: Path, profile: bool) -> tuple[str, list[subprocess.Popen[bytes]]]:
+    """``dask scheduler`` and two ``dask worker --nthreads 1`` processes on loopback; without
+    ``profile`` the workers' statistical profiler is off (it samples the running task's stack
+    every 10 ms: measured here +20-40 % CPU per trial, +10 % without it)."""
     dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
     if dask is None:
         raise SystemExit("the `dask` command is not installed beside this Python")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = _env()
+    if not profile:
+        env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
     logs.mkdir(parents=True, exist_ok=True)
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
@@ -301,10 +323,10 @@ def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
 
 
 def _worker_cpu(procs: list[subprocess.Popen[bytes]]) -> float:
-    """CPU s so far of the worker processes (and their children: the nannies' workers)."""
+    """CPU s so far of the cluster: the scheduler, the nannies and their worker processes."""
     total = 0.0
     tick = os.sysconf("SC_CLK_TCK")
-    pids = {p.pid for p in procs[1:]}
+    pids = {p.pid for p in procs}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
@@ -318,9 +340,9 @@ def _worker_cpu(procs: list[subprocess.Popen[bytes]]) -> float:
     return total
 
 
-def dask_vs_pool(source: Path, work: Path, count: int, runs: int) -> None:
+def dask_vs_pool(source: Path, work: Path, count: int, runs: int, profile: bool) -> None:
     root = replicated_trials(work, source, count)
-    address, procs = _start_cluster(work / "dask-logs")
+    address, procs = _start_cluster(work / "dask-logs", profile)
     base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
     pool: list[tuple[float, float, float]] = []
     dask: list[tuple[float, float, float]] = []
@@ -330,14 +352,16 @@ def dask_vs_pool(source: Path, work: Path, count: int, runs: int) -> None:
             pool.append((*_timed([*base, "--out", str(work / "out-pool"), "--jobs", "2"]), load))
             load = os.getloadavg()[0]
             before = _worker_cpu(procs)
-            w, cpu = _timed([*base, "--out", str(work / "out-dask"), "--scheduler", address])
+            w, cpu = _timed([*base, "--out", str(work / "out-dask"), "--scheduler", address,
+                             "--jobs", "2"])          # --jobs: the figures' processes
             dask.append((w, cpu + _worker_cpu(procs) - before, load))
     finally:
         _stop(procs)
     print(f"campaign of {count} trials, process pool (--jobs 2) vs Dask (scheduler + 2 worker "
-          f"processes x 1 thread), interleaved, {runs} run(s) each:")
+          f"processes x 1 thread, profiler {'on' if profile else 'off'}), interleaved, {runs} "
+          f"run(s) each:")
     mp = _summary("pool", pool)
-    md = _summary("dask (CPU includes the workers')", dask)
+    md = _summary("dask (CPU includes the cluster's processes)", dask)
     print(f"  throughput: pool {count / mp:.2f} trials/s, dask {count / md:.2f} trials/s, "
           f"dask/pool {mp / md:.2f} (goal >= 0.90); load now {os.getloadavg()[0]:.1f}")
 
@@ -351,19 +375,31 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3, help="wall-clock runs each (0: skip)")
     parser.add_argument("--dask-trials", type=int, default=200, help="0: skip the Dask part")
     parser.add_argument("--dask-runs", type=int, default=1)
+    parser.add_argument("--dask-profile", action="store_true",
+                        help="keep the Dask workers' statistical profiler on (default off)")
     parser.add_argument("--no-phases", dest="phases", action="store_false")
+    parser.add_argument("--reference", type=Path, default=None,
+                        help="a checkout whose phases are measured too (e.g. main before)")
     parser.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-campaign"))
+    parser.add_argument("--bytecode", type=Path, default=None, metavar="DIR",
+                        help="let the children cache compiled modules in DIR (as installed)")
     args = parser.parse_args()
+    if args.bytecode is not None:
+        BYTECODE.append(str(args.bytecode.resolve()))
     work: Path = args.work
     work.mkdir(parents=True, exist_ok=True)
-    print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}", flush=True)
+    print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}; bytecode "
+          f"cache: {BYTECODE[0] if BYTECODE else 'none (the modules compiled in every run)'}",
+          flush=True)
     root = simulated_trials(work, args.trials)
     if args.phases:
         phases(root, work)
+        if args.reference is not None:
+            phases(root, work, args.reference.resolve())
     if args.runs:
         wall(root, work, args.runs, args.trials)
     if args.dask_trials:
-        dask_vs_pool(root, work, args.dask_trials, args.dask_runs)
+        dask_vs_pool(root, work, args.dask_trials, args.dask_runs, args.dask_profile)
     print(f"load average at end: {os.getloadavg()}")
 
 
