@@ -547,7 +547,7 @@ def _warm_imports() -> None:
 
     Only what every trial uses: the readers' own libraries (pyulog, rosbags, rerun) are imported
     by the workers that need them, in parallel; what only the campaign's end uses (statistics,
-    figures) is imported by :func:`_end_imports` while the last trials run.
+    figures) is imported by :func:`_end_imports` while the trials run.
     """
     import ductam_logs.parsers.loader
     import ductam_logs.reports.html  # noqa: F401
@@ -832,19 +832,15 @@ def remove_stale_temp_files(out_dir: Path) -> int:
 
 
 def _state_entry(o: TrialOutcome) -> dict[str, Any]:
+    """One trial of the state file (``cached`` is a property of a run, not stored)."""
     return {**asdict(o), "metrics": dict(o.metrics), "values": dict(o.values),
             "tags": dict(o.tags), "parameters": dict(o.parameters), "cached": False}
 
 
-def _save_state(out_dir: Path, outcomes: Iterable[TrialOutcome]) -> None:
-    doc = {"tool_version": __version__,
-           "trials": {o.key: _state_entry(o) for o in outcomes}}
-    write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
-
-
 class _StateWriter:
-    """Writes the state file as :func:`_save_state` does (the same text), each outcome
-    serialized once: the saves while trials finish and the last one only join the texts."""
+    """Writes the state file, ``json.dumps(doc, indent=1, sort_keys=True)`` of ``{"tool_version":
+    ..., "trials": {key: entry}}`` byte for byte, each outcome serialized once: the saves while
+    trials finish and the last one only join the texts."""
 
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = out_dir

@@ -14,12 +14,14 @@ from pathlib import Path
 
 import report_trials as rt
 
+from ductam_logs import __version__
+from ductam_logs.atomic import write_text_atomic
 from ductam_logs.campaign import (
     STATE_FILE,
     CampaignOptions,
     TrialOutcome,
     _load_state,
-    _save_state,
+    _state_entry,
     _StateWriter,
     discover,
     run_campaign,
@@ -29,6 +31,12 @@ from ductam_logs.reports.campaign_report import DEFAULT_GROUPING
 from ductam_logs.reports.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _save_state(out_dir: Path, outcomes: list[TrialOutcome]) -> None:
+    """The state file as the campaign wrote it before it was serialized per outcome."""
+    doc = {"tool_version": __version__, "trials": {o.key: _state_entry(o) for o in outcomes}}
+    write_text_atomic(out_dir / STATE_FILE, json.dumps(doc, indent=1, sort_keys=True))
 
 
 def _outcome(key: str, n: float) -> TrialOutcome:
