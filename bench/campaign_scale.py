@@ -177,7 +177,7 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
     """The per-step CPU times of the campaign of ``tree`` (this checkout or a reference)."""
     out = work / "out-phases"
     shutil.rmtree(out, ignore_errors=True)
-    cmd = [sys.executable, __file__, "--_phases-child", str(root), str(out)]
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--_phases-child", str(root), str(out)]
     if BYTECODE:          # a first run compiles the modules into the cache
         subprocess.run(cmd, capture_output=True, check=False, env=_env(tree), cwd=tree)
     done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(tree),
