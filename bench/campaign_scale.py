@@ -180,6 +180,7 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--_phases-child", str(root), str(out)]
     if BYTECODE:          # a first run compiles the modules into the cache
         subprocess.run(cmd, capture_output=True, check=False, env=_env(tree), cwd=tree)
+        shutil.rmtree(out, ignore_errors=True)   # else its figures are current: not redrawn
     done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(tree),
                           cwd=tree)
     if done.returncode != 0:
