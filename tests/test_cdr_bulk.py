@@ -3,8 +3,10 @@
 Every message of every topic of the simulator's MCAP and of the real ROS 2 files in
 ../shared/data is decoded by ``decode_topic`` and compared, row for row, with the type's
 ``MessageSpec.rows`` applied to the same message deserialized by rosbags (and, for MCAP, by
-mcap_ros2's own decoder). A topic with sequences of varying length exercises the fallback, and
-the parser's output is compared with the per-message path.
+mcap_ros2's own decoder); fixed-width rows, which the decoder gives as one float64 block, are
+compared with ``np.asarray(rows, float64)``, what the type's builder reads. Topics with
+sequences or strings of varying length exercise the fallback (blocks and single messages
+interleaved), and the parser's output is compared with the per-message path.
 """
 
 from __future__ import annotations
@@ -25,6 +27,15 @@ from ductam_logs.parsers.ros.cdr_bulk import compile_layout, decode_topic
 from ductam_logs.parsers.ros.messages import spec_for
 from ductam_logs.parsers.ros.typesys import msgdef_text, typestore
 from ductam_logs.sim.writers.mcap_ros2 import write_onboard_mcap
+
+
+def _same_row(bulk: Any, values: tuple[Any, ...]) -> bool:
+    """A bulk row equals the spec's row: exactly (tuples), or as the builder reads it (a row
+    of a float64 block against ``np.asarray(values, float64)``, NaN equal to NaN)."""
+    if isinstance(bulk, np.ndarray):
+        want = np.asarray(values, dtype=np.float64)
+        return bulk.dtype == np.float64 and np.array_equal(bulk, want, equal_nan=True)
+    return _same(bulk, values)
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -64,7 +75,7 @@ def _check_against_rosbags(path: Path) -> dict[str, int]:
             ((group, header, values),) = list(spec.rows(deser(raws[i], msgtype)))
             assert bulk.groups[k] == group, (topic, i)
             assert int(bulk.header_ns[k]) == header, (topic, i)
-            assert _same(bulk.values[k], values), (topic, i, bulk.values[k], values)
+            assert _same_row(bulk.values[k], values), (topic, i, bulk.values[k], values)
     return decoded
 
 
@@ -110,7 +121,7 @@ def test_simulator_mcap_value_for_value_mcap_ros2(sim_mcap: Path) -> None:
             ((group, header, values),) = list(spec.rows(msgs[i]))
             assert bulk.groups[k] == group
             assert int(bulk.header_ns[k]) == header
-            assert _same(bulk.values[k], values), (typename, i)
+            assert _same_row(bulk.values[k], values), (typename, i)
             checked += 1
     assert checked > 1000
 
@@ -204,3 +215,53 @@ def test_layout_rejects_a_sample_that_does_not_fit() -> None:
         compile_layout(bytes(raw)[:-4], "geometry_msgs/msg/Vector3", store.fielddefs)
     with pytest.raises(cdr_bulk.LayoutError):
         compile_layout(bytes(raw) + b"\0" * 8, "geometry_msgs/msg/Vector3", store.fielddefs)
+
+
+def _pose_mcap(path: Path, frames: list[str]) -> Path:
+    """PoseStamped messages on one topic whose ``header.frame_id`` is ``frames[i]``."""
+    from mcap_ros2.writer import Writer
+
+    store = typestore(2)
+    with path.open("wb") as fh:
+        writer = Writer(fh)
+        schema = writer.register_msgdef("geometry_msgs/msg/PoseStamped",
+                                        msgdef_text("geometry_msgs/msg/PoseStamped", 2, store))
+        for i, frame in enumerate(frames):
+            head = {"stamp": {"sec": 10 + i // 100, "nanosec": (i % 100) * 10_000_000},
+                    "frame_id": frame}
+            a = 0.01 * i
+            pose = {"position": {"x": np.cos(a), "y": np.sin(a), "z": 1.0 + 0.001 * i},
+                    "orientation": {"w": np.cos(a / 2), "x": 0.0, "y": 0.0, "z": np.sin(a / 2)}}
+            t = 10_000_000_000 + i * 10_000_000 + 1_000_000
+            writer.write_message("/vrpn_client_node/DuctAM/pose", schema,
+                                 {"header": head, "pose": pose}, log_time=t, publish_time=t)
+        writer.finish()
+    return path
+
+
+def test_float_blocks_mixed_with_single_messages(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    # frame ids of 9 lengths: MAX_LAYOUTS of them in float64 blocks, the rest one by one,
+    # interleaved in the topic's order; the parsed streams equal the per-message path's
+    frames = ["world"] * 300
+    for k, name in enumerate(["w", "wo", "wor", "worl", "world1", "world12", "world123", "m"]):
+        for j in range(3):
+            frames[37 * k + 11 * j + 3] = name
+    path = _pose_mcap(tmp_path / "poses.mcap", frames)
+    decoded = _check_against_rosbags(path)
+    n_bulk = decoded["/vrpn_client_node/DuctAM/pose"]
+    assert 0 < n_bulk < 300
+    bulk = decode_topic([bytes(r) for _, _, r in _topics_raw(path)],
+                        "geometry_msgs/msg/PoseStamped", typestore(2).fielddefs)
+    assert bulk is not None and isinstance(bulk.values, np.ndarray)
+    assert bulk.values.shape == (n_bulk, 7)
+    a, b = _parse_both(path, monkeypatch)
+    _assert_same_source(a, b)
+    assert len(a.streams[0].data) == 300
+
+
+def _topics_raw(path: Path) -> list[tuple[Any, int, bytes]]:
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([path], default_typestore=typestore(2)) as reader:
+        return list(reader.messages())

@@ -247,8 +247,8 @@ def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink
             entry[0].append(conn)
             entry[1].append(int(log_ns))
             entry[2].append(raw)
-    for msgs in by_topic.values():
-        _decode_topic(msgs, reader, own, collector, state, one)
+    for topic in list(by_topic):   # each topic's raw messages freed once decoded
+        _decode_topic(by_topic.pop(topic), reader, own, collector, state, one)
 
 
 #: One topic's messages in order: (connection, log time ns, raw bytes) of each, as columns.

@@ -19,13 +19,19 @@ the rows the topic's :class:`~ductam_logs.parsers.ros.messages.MessageSpec` woul
 on the deserialized messages). Messages that match no layout (a string or sequence of another
 length after the first few layouts) are left to the caller's per-message decoder.
 
+Rows of a fixed width (every type but the ESC status ones, whose rows hold a tuple of rpm) are
+one 2-D float64 array, ``np.asarray(rows, float64)`` of the spec's rows: what the type's
+builder makes of them anyway (ints and bools as 1.0 / 0.0). 8 bytes a value instead of a
+Python float and its tuple slot (about 32 bytes): the rows of an hour's IMU topic are 130 MB
+instead of about 600.
+
 Nothing here is ROS-1: ROS 1 serialization has no alignment and is not handled.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -200,13 +206,14 @@ class BulkRows:
         index: positions (in the topic's message order) of the decoded messages.
         groups: each row's group ("" unless the type groups by a child frame).
         header_ns: header stamps, ns (-1 for types without a header).
-        values: each row's values, as the spec's ``rows`` gives them.
+        values: each row's values: as the spec's ``rows`` gives them, or (fixed-width types,
+            see the module docstring) one (rows, values) float64 array of them.
     """
 
     index: npt.NDArray[np.intp]
     groups: tuple[str, ...]
     header_ns: npt.NDArray[np.int64]
-    values: list[tuple[Any, ...]]
+    values: list[tuple[Any, ...]] | npt.NDArray[np.float64]
 
     def take(self, start: int, stop: int) -> BulkRows | None:
         """The rows of the messages at positions ``start <= i < stop`` (None if none)."""
@@ -242,8 +249,9 @@ def decode_topic(raws: Sequence[bytes], typename: str,
         block = np.frombuffer(joined, np.uint8).reshape(same.size, layout.size)
         ok = _matches(block, layout)
         take = same[ok]
-        records = np.frombuffer(block[ok].tobytes(), dtype=layout.dtype)
-        cols = {name: _column(records, name, layout) for name in layout.dtype.names or ()}
+        records = np.frombuffer(joined if ok.all() else block[ok].tobytes(), dtype=layout.dtype)
+        del block, joined
+        cols = _Columns(records, layout)
         try:
             out = rows_fn(cols, take.size)
         except KeyError:       # the bag's definition of the type lacks a field we read
@@ -254,24 +262,60 @@ def decode_topic(raws: Sequence[bytes], typename: str,
         return None
     if len(parts) == 1:         # one layout: its rows are already in message order
         take, out = parts[0]
-        return BulkRows(take, tuple(out.groups), out.header_ns, list(out.values))
+        return BulkRows(take, tuple(out.groups), out.header_ns,
+                        out.values if isinstance(out.values, np.ndarray) else list(out.values))
     index = np.concatenate([p[0] for p in parts])
     order = np.argsort(index, kind="stable")
     groups = [g for _, o in parts for g in o.groups]
-    values = [v for _, o in parts for v in o.values]
     header = np.concatenate([o.header_ns for _, o in parts])
-    return BulkRows(index[order], tuple(groups[i] for i in order), header[order],
-                    [values[i] for i in order])
+    blocks = [o.values for _, o in parts]
+    values: list[tuple[Any, ...]] | npt.NDArray[np.float64]
+    if len(blocks) == 1 and isinstance(blocks[0], np.ndarray):
+        values = blocks[0]             # one layout: its rows are in order already
+    elif all(isinstance(b, np.ndarray) for b in blocks):
+        values = np.concatenate(blocks)[order]
+    else:
+        rows = [v for b in blocks for v in _as_rows(b)]
+        values = [rows[i] for i in order]
+    return BulkRows(index[order], tuple(groups[i] for i in order), header[order], values)
 
 
-def _column(records: npt.NDArray[Any], name: str, layout: Layout) -> npt.NDArray[Any]:
-    col = records[name]
-    if name in layout.strings:   # few distinct strings (frame ids): each decoded once
-        distinct, inverse = np.unique(col, return_inverse=True)
-        text = np.asarray([b.decode("utf-8", "replace") for b in distinct.tolist()],
-                          dtype=object)
-        return text[inverse.reshape(col.shape)]
-    return np.asarray(col)
+def _as_rows(values: list[tuple[Any, ...]] | npt.NDArray[np.float64]) -> list[tuple[Any, ...]]:
+    return [tuple(r) for r in values.tolist()] if isinstance(values, np.ndarray) else values
+
+
+class _Columns(Mapping[str, npt.NDArray[Any]]):
+    """The fields of a layout group's records by path, made when first read (strings decoded
+    to ``str`` objects): a type's rows read a few of the fields, and a column of strings
+    (``header.frame_id``) costs a Python object per message."""
+
+    def __init__(self, records: npt.NDArray[Any], layout: Layout) -> None:
+        self._records = records
+        self._layout = layout
+        self._names = tuple(layout.dtype.names or ())
+        self._done: dict[str, npt.NDArray[Any]] = {}
+
+    def __getitem__(self, name: str) -> npt.NDArray[Any]:
+        if name not in self._done:
+            if name not in self._names:
+                raise KeyError(name)
+            col = self._records[name]
+            if name in self._layout.strings:   # few distinct strings (frame ids): each once
+                distinct, inverse = np.unique(col, return_inverse=True)
+                text = np.asarray([b.decode("utf-8", "replace") for b in distinct.tolist()],
+                                  dtype=object)
+                col = text[inverse.reshape(col.shape)]
+            self._done[name] = np.asarray(col)
+        return self._done[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
 
 
 def _base(typename: str) -> str:
@@ -287,7 +331,7 @@ def _base(typename: str) -> str:
 class _Out:
     groups: Sequence[str]
     header_ns: npt.NDArray[np.int64]
-    values: list[tuple[Any, ...]]
+    values: list[tuple[Any, ...]] | npt.NDArray[np.float64]
 
 
 _RowsFn = Callable[[Columns, int], _Out]
@@ -307,10 +351,13 @@ def _f(c: Columns, *names: str) -> list[npt.NDArray[np.float64]]:
     return out
 
 
-def _tuples(cols: Sequence[npt.NDArray[Any]]) -> list[tuple[Any, ...]]:
-    if not cols:
-        return []
-    return list(zip(*(col.tolist() for col in cols), strict=True))
+def _block(cols: Sequence[npt.NDArray[Any]], n: int) -> npt.NDArray[np.float64]:
+    """The columns side by side as one (n, len(cols)) float64 array (the rows as the type's
+    builder reads them: ``np.asarray(rows, float64)``)."""
+    out = np.empty((n, len(cols)), dtype=np.float64)
+    for j, col in enumerate(cols):
+        out[:, j] = col
+    return out
 
 
 def _xyz(p: str) -> tuple[str, str, str]:
@@ -324,7 +371,7 @@ def _wxyz(p: str) -> tuple[str, str, str, str]:
 def _plain(header: bool, names: Callable[[Columns], Sequence[str]]) -> _RowsFn:
     def rows(c: Columns, n: int) -> _Out:
         stamps = _stamp(c) if header else np.full(n, -1, np.int64)
-        return _Out([""] * n, stamps, _tuples(_f(c, *names(c))))
+        return _Out([""] * n, stamps, _block(_f(c, *names(c)), n))
     return rows
 
 
@@ -336,12 +383,12 @@ def _rows_imu(c: Columns, n: int) -> _Out:
     cols = _f(c, *_xyz("linear_acceleration"), *_xyz("angular_velocity"),
               *_wxyz("orientation"))
     cols.append(c["orientation_covariance"][:, 0].astype(np.float64))
-    return _Out([""] * n, _stamp(c), _tuples(cols))
+    return _Out([""] * n, _stamp(c), _block(cols, n))
 
 
 def _rows_odometry(c: Columns, n: int) -> _Out:
     cols = _f(c, *_pose("pose.pose"), *_xyz("twist.twist.linear"), *_xyz("twist.twist.angular"))
-    return _Out(list(c["child_frame_id"].tolist()), _stamp(c), _tuples(cols))
+    return _Out(list(c["child_frame_id"].tolist()), _stamp(c), _block(cols, n))
 
 
 _BODY_FRAME = re.compile(r"body|base_link|imu", re.IGNORECASE)
@@ -351,7 +398,7 @@ def _rows_twist(c: Columns, n: int) -> _Out:
     cols = _f(c, *_xyz("twist.linear"), *_xyz("twist.angular"))
     frames = c["header.frame_id"]
     cols.append(np.asarray([1.0 if _BODY_FRAME.search(str(f)) else 0.0 for f in frames]))
-    return _Out([""] * n, _stamp(c), _tuples(cols))
+    return _Out([""] * n, _stamp(c), _block(cols, n))
 
 
 def _seq_field(c: Columns, seq: str, field: str) -> list[npt.NDArray[np.float64]]:
@@ -383,13 +430,13 @@ def _rows_actuator_outputs(c: Columns, n: int) -> _Out:
     out = c["output"].astype(np.float64)
     noutputs = c["noutputs"].astype(np.int64)
     out = np.where(np.arange(out.shape[1])[None, :] < noutputs[:, None], out, np.nan)
-    return _Out([""] * n, np.full(n, -1, np.int64), _tuples(list(out.T)))
+    return _Out([""] * n, np.full(n, -1, np.int64), _block(list(out.T), n))
 
 
 def _rows_local_position(c: Columns, n: int) -> _Out:
     cols: list[npt.NDArray[Any]] = _f(c, "x", "y", "z", "vx", "vy", "vz")
     cols += [c[k].astype(bool) for k in ("xy_valid", "z_valid", "v_xy_valid", "v_z_valid")]
-    return _Out([""] * n, np.full(n, -1, np.int64), _tuples(cols))
+    return _Out([""] * n, np.full(n, -1, np.int64), _block(cols, n))
 
 
 def _ints(c: Columns, *names: str) -> list[npt.NDArray[np.int64]]:
@@ -400,19 +447,19 @@ def _rows_position_target(c: Columns, n: int) -> _Out:
     cols: list[npt.NDArray[Any]] = _f(c, *_xyz("position"), *_xyz("velocity"),
                                       *_xyz("acceleration_or_force"), "yaw", "yaw_rate")
     cols += _ints(c, "type_mask", "coordinate_frame")
-    return _Out([""] * n, _stamp(c), _tuples(cols))
+    return _Out([""] * n, _stamp(c), _block(cols, n))
 
 
 def _rows_attitude_target(c: Columns, n: int) -> _Out:
     cols: list[npt.NDArray[Any]] = _f(c, *_wxyz("orientation"), "thrust")
     cols += _ints(c, "type_mask")
-    return _Out([""] * n, _stamp(c), _tuples(cols))
+    return _Out([""] * n, _stamp(c), _block(cols, n))
 
 
 def _rows_vehicle_odometry(c: Columns, n: int) -> _Out:
     cols: list[npt.NDArray[Any]] = _f(c, "position", "q", "velocity", "angular_velocity")
     cols += _ints(c, "velocity_frame")
-    return _Out([""] * n, np.full(n, -1, np.int64), _tuples(cols))
+    return _Out([""] * n, np.full(n, -1, np.int64), _block(cols, n))
 
 
 #: Bulk rows per message type (normalized name): the same rows as the type's

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -37,6 +37,7 @@ from ductam_logs.parsers.ros.messages import (
     BuildResult,
     ConvertContext,
     MessageSpec,
+    RowValues,
     base_type,
     build_pose,
     spec_for,
@@ -119,7 +120,7 @@ def _rows_frame_transforms(msg: dict[str, Any]) -> Iterator[tuple[str, int, tupl
         yield _frame_transform(tf)
 
 
-def _build_pose(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def _build_pose(values: RowValues, ctx: ConvertContext, topic: str) -> BuildResult:
     return build_pose(values, ctx, topic)
 
 

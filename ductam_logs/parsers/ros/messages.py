@@ -82,6 +82,9 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 Row = tuple[str, int, tuple[Any, ...]]
+#: All rows' values of one group: the spec's tuples, or (bulk-decoded fixed-width types,
+#: :mod:`.cdr_bulk`) the same rows as one (rows, values) float64 array.
+RowValues = Sequence[tuple[Any, ...]] | FloatArray
 NAN = float("nan")
 
 #: What a spec's body is: a pose of a named body, an odometry (named body whose rows' group is
@@ -131,7 +134,7 @@ class BuildResult:
 
 
 RowsFn = Callable[[Any], Iterator[Row]]
-BuildFn = Callable[[Sequence[tuple[Any, ...]], ConvertContext, str], BuildResult]
+BuildFn = Callable[[RowValues, ConvertContext, str], BuildResult]
 
 
 @dataclass(frozen=True)
@@ -177,7 +180,7 @@ def _wxyz(q: Any) -> tuple[float, float, float, float]:
     return (float(q.w), float(q.x), float(q.y), float(q.z))
 
 
-def _arr(values: Sequence[tuple[Any, ...]], cols: slice | None = None) -> FloatArray:
+def _arr(values: RowValues, cols: slice | None = None) -> FloatArray:
     a = np.asarray(values, dtype=np.float64)
     if a.ndim == 1:
         a = a.reshape(len(values), -1)
@@ -259,7 +262,7 @@ def _rows_tf(msg: Any) -> Iterator[Row]:
         yield str(tf.child_frame_id), _hdr(tf), _transform_values(tf.transform)
 
 
-def build_pose(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def build_pose(values: RowValues, ctx: ConvertContext, topic: str) -> BuildResult:
     """Rows ``(x, y, z, qw, qx, qy, qz)`` (ENU/FLU) -> position + attitude."""
     a = _arr(values)
     return BuildResult((_position_part(a[:, 0:3]), _attitude_part(a[:, 3:7], ctx.enu)))
@@ -271,7 +274,7 @@ def _rows_odometry(msg: Any) -> Iterator[Row]:
                                                 *_xyz(tw.angular))
 
 
-def _build_odometry(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_odometry(values: RowValues, ctx: ConvertContext,
                     topic: str) -> BuildResult:
     a = _arr(values)
     att = _attitude_part(a[:, 3:7], ctx.enu)
@@ -287,7 +290,7 @@ def _rows_imu(msg: Any) -> Iterator[Row]:
                           *_wxyz(msg.orientation), cov0)
 
 
-def _build_imu(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def _build_imu(values: RowValues, ctx: ConvertContext, topic: str) -> BuildResult:
     a = _arr(values)
     parts = [_vec_part(StreamKind.ACCELERATION, ("ax", "ay", "az"), a[:, 0:3]),
              _rates_part(a[:, 3:6])]
@@ -308,7 +311,7 @@ def _rows_twist(msg: Any) -> Iterator[Row]:
     yield "", _hdr(msg), (*_xyz(tw.linear), *_xyz(tw.angular), body)
 
 
-def _build_twist(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def _build_twist(values: RowValues, ctx: ConvertContext, topic: str) -> BuildResult:
     a = _arr(values)
     body = bool(_BODY_FRAME.search(topic)) or bool(np.all(a[:, 6] == 1.0))
     n = len(a)
@@ -327,7 +330,7 @@ def _rows_wrench(msg: Any) -> Iterator[Row]:
     yield "", _hdr(msg), (*_xyz(w.force), *_xyz(w.torque))
 
 
-def _build_wrench(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_wrench(values: RowValues, ctx: ConvertContext,
                   topic: str) -> BuildResult:
     a = _arr(values)
     cols = dict(zip(("fx", "fy", "fz", "tx", "ty", "tz"), a.T, strict=True))
@@ -362,7 +365,7 @@ def _rows_mavros_esc_telemetry(msg: Any) -> Iterator[Row]:
     yield "", _hdr(msg), (tuple(float(e.rpm) for e in msg.esc_telemetry),)
 
 
-def _build_rpm(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def _build_rpm(values: RowValues, ctx: ConvertContext, topic: str) -> BuildResult:
     per = _padded([v[0] for v in values])
     cols = _channel_columns(per, ctx.vehicle, "rpm", rotor_abs=True)
     return BuildResult((PartData(StreamKind.RPM, _frame(StreamKind.RPM, len(per), cols)),))
@@ -373,7 +376,7 @@ def _rows_px4_esc(msg: Any) -> Iterator[Row]:
     yield "", -1, (tuple(float(e.esc_rpm) for e in list(msg.esc)[:count]),)
 
 
-def _build_px4_rpm(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_px4_rpm(values: RowValues, ctx: ConvertContext,
                    topic: str) -> BuildResult:
     empty = sum(1 for v in values if not v[0] or not any(v[0]))
     res = _build_rpm(values, ctx, topic)
@@ -387,7 +390,7 @@ def _rows_actuator_motors(msg: Any) -> Iterator[Row]:
     yield "", -1, tuple(float(c) for c in msg.control)
 
 
-def _build_actuator_motors(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_actuator_motors(values: RowValues, ctx: ConvertContext,
                            topic: str) -> BuildResult:
     cols = _channel_columns(_arr(values), ctx.vehicle, "u", rotor_abs=False)
     return BuildResult((PartData(StreamKind.ACTUATORS,
@@ -400,7 +403,7 @@ def _rows_actuator_outputs(msg: Any) -> Iterator[Row]:
     yield "", -1, tuple(o if i < n else NAN for i, o in enumerate(out))
 
 
-def _build_actuator_outputs(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_actuator_outputs(values: RowValues, ctx: ConvertContext,
                             topic: str) -> BuildResult:
     v = ctx.vehicle
     pwm = _arr(values)
@@ -424,7 +427,7 @@ def _rows_position_target(msg: Any) -> Iterator[Row]:
                           int(msg.type_mask), int(msg.coordinate_frame))
 
 
-def _build_position_target(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_position_target(values: RowValues, ctx: ConvertContext,
                            topic: str) -> BuildResult:
     a = _arr(values)
     mask = a[:, 11].astype(np.int64)
@@ -456,7 +459,7 @@ def _rows_trajectory_setpoint(msg: Any) -> Iterator[Row]:
                    *[float(x) for x in msg.acceleration], float(msg.yaw), float(msg.yawspeed))
 
 
-def _build_trajectory_setpoint(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_trajectory_setpoint(values: RowValues, ctx: ConvertContext,
                                topic: str) -> BuildResult:
     a = _arr(values)
     c = ctx.px4
@@ -481,7 +484,7 @@ def _rows_attitude_target(msg: Any) -> Iterator[Row]:
     yield "", _hdr(msg), (*_wxyz(msg.orientation), float(msg.thrust), int(msg.type_mask))
 
 
-def _build_attitude_target(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_attitude_target(values: RowValues, ctx: ConvertContext,
                            topic: str) -> BuildResult:
     a = _arr(values)
     mask = a[:, 5].astype(np.int64)
@@ -496,7 +499,7 @@ def _rows_vehicle_attitude_setpoint(msg: Any) -> Iterator[Row]:
     yield "", -1, (*[float(x) for x in msg.q_d], *[float(x) for x in msg.thrust_body])
 
 
-def _build_vehicle_attitude_setpoint(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_vehicle_attitude_setpoint(values: RowValues, ctx: ConvertContext,
                                      topic: str) -> BuildResult:
     a = _arr(values)
     q = ctx.px4.quaternions(normalize_quat(a[:, 0:4]))
@@ -510,7 +513,7 @@ def _rows_vehicle_odometry(msg: Any) -> Iterator[Row]:
                    int(msg.velocity_frame))
 
 
-def _build_vehicle_odometry(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_vehicle_odometry(values: RowValues, ctx: ConvertContext,
                             topic: str) -> BuildResult:
     a = _arr(values)
     c = ctx.px4
@@ -533,7 +536,7 @@ def _rows_vehicle_attitude(msg: Any) -> Iterator[Row]:
     yield "", -1, tuple(float(x) for x in msg.q)
 
 
-def _build_vehicle_attitude(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_vehicle_attitude(values: RowValues, ctx: ConvertContext,
                             topic: str) -> BuildResult:
     return BuildResult((_attitude_part(_arr(values), ctx.px4),))
 
@@ -544,7 +547,7 @@ def _rows_local_position(msg: Any) -> Iterator[Row]:
                    bool(msg.v_z_valid))
 
 
-def _build_local_position(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_local_position(values: RowValues, ctx: ConvertContext,
                           topic: str) -> BuildResult:
     a = _arr(values)
     pos, vel = a[:, 0:3].copy(), a[:, 3:6].copy()
@@ -563,7 +566,7 @@ def _rows_state(msg: Any) -> Iterator[Row]:
     yield "", _hdr(msg), (str(msg.mode), bool(msg.armed), bool(msg.connected))
 
 
-def _build_state(values: Sequence[tuple[Any, ...]], ctx: ConvertContext, topic: str) -> BuildResult:
+def _build_state(values: RowValues, ctx: ConvertContext, topic: str) -> BuildResult:
     idx: list[int] = []
     kinds: list[str] = []
     texts: list[str] = []
@@ -606,7 +609,7 @@ def _rows_vehicle_status(msg: Any) -> Iterator[Row]:
                    int(msg.latest_disarming_reason), bool(msg.failsafe))
 
 
-def _build_vehicle_status(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_vehicle_status(values: RowValues, ctx: ConvertContext,
                           topic: str) -> BuildResult:
     from ductam_logs.model.segments import NAV_STATE_NAMES
 
@@ -619,13 +622,13 @@ def _rows_land_detected(msg: Any) -> Iterator[Row]:
     yield "", -1, (bool(msg.landed),)
 
 
-def _build_nothing(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def _build_nothing(values: RowValues, ctx: ConvertContext,
                    topic: str) -> BuildResult:
     """Topics read for flight segments only (no stream)."""
     return BuildResult(())
 
 
-def build_pose_reference(values: Sequence[tuple[Any, ...]], ctx: ConvertContext,
+def build_pose_reference(values: RowValues, ctx: ConvertContext,
                          topic: str) -> BuildResult:
     """A pose setpoint (mavros ``setpoint_position/local``, PoseStamped, ENU) -> reference:
     x, y, z and the yaw of the orientation (NaN when the quaternion is zero: not given)."""

@@ -80,11 +80,69 @@ def context_for(options: ParseOptions) -> ConvertContext:
                           vehicle=options.vehicle)
 
 
+#: A group's rows: per-message tuples, or a bulk-decoded (rows, values) float64 block.
+_Values = list[tuple[Any, ...]] | npt.NDArray[np.float64]
+
+
+@dataclass
+class _Part:
+    header_ns: list[int] | npt.NDArray[np.int64]
+    log_ns: list[int] | npt.NDArray[np.int64]
+    values: _Values
+    single: bool = False        # a run of per-message rows (lists that grow)
+
+
 @dataclass
 class _Group:
-    header_ns: list[int] = field(default_factory=list)
-    log_ns: list[int] = field(default_factory=list)
-    values: list[tuple[Any, ...]] = field(default_factory=list)
+    """The rows of one topic group in message order: runs of per-message rows (lists) and
+    bulk-decoded blocks (arrays, :mod:`.cdr_bulk`), joined once by :meth:`values`."""
+
+    parts: list[_Part] = field(default_factory=list)
+
+    def add(self, header_ns: int, log_ns: int, values: tuple[Any, ...]) -> None:
+        last = self.parts[-1] if self.parts else None
+        if last is None or not last.single:
+            last = _Part([], [], [], single=True)
+            self.parts.append(last)
+        assert isinstance(last.header_ns, list) and isinstance(last.log_ns, list)
+        assert isinstance(last.values, list)
+        last.header_ns.append(header_ns)
+        last.log_ns.append(log_ns)
+        last.values.append(values)
+
+    def add_block(self, header_ns: npt.NDArray[np.int64], log_ns: npt.NDArray[np.int64],
+                  values: _Values) -> None:
+        self.parts.append(_Part(header_ns, log_ns, values))
+
+    def __len__(self) -> int:
+        return sum(len(p.values) for p in self.parts)
+
+    def header_ns(self) -> npt.NDArray[np.int64]:
+        return np.concatenate([np.asarray(p.header_ns, dtype=np.int64) for p in self.parts]
+                              or [np.zeros(0, np.int64)])
+
+    def log_ns(self) -> npt.NDArray[np.int64]:
+        return np.concatenate([np.asarray(p.log_ns, dtype=np.int64) for p in self.parts]
+                              or [np.zeros(0, np.int64)])
+
+    def values(self) -> _Values:
+        """All rows: one float64 array when every part is a block of one width, else a list
+        of tuples (blocks as their float rows)."""
+        blocks = [p.values for p in self.parts]
+        if blocks and all(isinstance(b, np.ndarray) for b in blocks) \
+                and len({b.shape[1] for b in blocks if isinstance(b, np.ndarray)}) == 1:
+            return blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+        return [v for b in blocks
+                for v in ([tuple(r) for r in b.tolist()] if isinstance(b, np.ndarray) else b)]
+
+    def rows(self) -> list[tuple[Any, ...]]:
+        """All rows as tuples (blocks as their float rows)."""
+        values = self.values()
+        return [tuple(r) for r in values.tolist()] if isinstance(values, np.ndarray) else values
+
+    def clear(self) -> None:
+        """Forget the rows (built already)."""
+        self.parts.clear()
 
 
 @dataclass
@@ -160,9 +218,7 @@ class TopicCollector:
             g = entry.groups.get(group)
             if g is None:
                 g = entry.groups[group] = _Group()
-            g.header_ns.append(header_ns)
-            g.log_ns.append(log_ns)
-            g.values.append(values)
+            g.add(header_ns, log_ns, values)
 
     def add_rows(self, topic: str, msgtype: str, spec: MessageSpec, rows: BulkRows,
                  log_ns: npt.NDArray[np.int64]) -> None:
@@ -173,23 +229,20 @@ class TopicCollector:
             entry = self._topics[topic] = _Topic(topic, msgtype, spec)
         entry.messages += len(rows.values)
         keep_tf = self._tf_frames is not None and spec.role == "tf"
-        header = rows.header_ns.tolist()
-        logs = log_ns.tolist()
-        if not keep_tf and len(set(rows.groups)) == 1:
-            only = entry.groups.setdefault(rows.groups[0], _Group())
-            only.header_ns.extend(header)
-            only.log_ns.extend(logs)
-            only.values.extend(rows.values)
+        header = np.asarray(rows.header_ns, dtype=np.int64)
+        logs = np.asarray(log_ns, dtype=np.int64)
+        names = set(rows.groups)
+        if not keep_tf and len(names) == 1:
+            entry.groups.setdefault(rows.groups[0], _Group()).add_block(header, logs, rows.values)
             return
-        for i, group in enumerate(rows.groups):
+        labels = np.asarray(rows.groups, dtype=object)
+        for group in dict.fromkeys(rows.groups):     # groups in the order of their first row
             if keep_tf and group not in (self._tf_frames or ()):
                 continue
-            g = entry.groups.get(group)
-            if g is None:
-                g = entry.groups[group] = _Group()
-            g.header_ns.append(header[i])
-            g.log_ns.append(logs[i])
-            g.values.append(rows.values[i])
+            idx = np.flatnonzero(labels == group)
+            values: _Values = (rows.values[idx] if isinstance(rows.values, np.ndarray)
+                               else [rows.values[i] for i in idx.tolist()])
+            entry.groups.setdefault(group, _Group()).add_block(header[idx], logs[idx], values)
 
     def reset(self) -> None:
         """Forget everything collected (the source is about to be read another way)."""
@@ -230,6 +283,8 @@ class TopicCollector:
                 if named_frames and entry.spec.role == "tf" and group not in named_frames:
                     continue
                 pending.extend(self._build(entry, group, g, issues))
+                if group or base_type(entry.spec.typename) not in SEGMENT_TYPES:
+                    g.clear()    # built: its rows are not needed again (peak memory)
         choices = self._body_names(pending)
         pending.sort(key=lambda p: stream_rank(p.role, p.topic))  # stable
         use_header, shift = self._log_to_header_shift(pending)
@@ -265,13 +320,13 @@ class TopicCollector:
                     IssueKind.NON_MONOTONIC, self._source,
                     f"{p.topic}: time goes backwards {back} times; rows sorted by time",
                     stream=p.kind.value, count=back))
-            data = data.copy()
+            data = data.copy(deep=False)      # copy-on-write: only t is new
             data["t"] = t
             streams.append(Stream(p.kind, choices[(p.role, p.name, p.topic)].body, data,
                                   self._source, topic=p.topic, clock=clock))
         status = [StatusRows(e.topic, e.msgtype, self._row_times(e.groups[""], use_header, shift,
                                                                  first, base_s),
-                             e.groups[""].values)
+                             e.groups[""].rows())
                   for e in self._topics.values()
                   if "" in e.groups and base_type(e.spec.typename) in SEGMENT_TYPES]
         seg = segments_from_status(status, self._source)
@@ -283,8 +338,7 @@ class TopicCollector:
     def _row_times(g: _Group, use_header: bool, shift: int, first: int,
                    base_s: float) -> npt.NDArray[np.float64]:
         """Trial times (s) of every row of a group, by the rules of :meth:`finish`."""
-        header = np.asarray(g.header_ns, dtype=np.int64)
-        log = np.asarray(g.log_ns, dtype=np.int64)
+        header, log = g.header_ns(), g.log_ns()
         if use_header:
             ns = np.where(header > 0, header, log + shift)
             stale = (header > 0) & (np.abs(header - (log + shift)) > STALE_S * 1e9)
@@ -337,20 +391,20 @@ class TopicCollector:
         build = entry.spec.build
         if entry.spec.role == "pose" and is_pose_setpoint(entry.topic):
             build = build_pose_reference
+        values = g.values()
         try:
-            result = build(g.values, self._ctx, entry.topic)
+            result = build(values, self._ctx, entry.topic)
         except (ValueError, TypeError, IndexError) as err:  # rows of unexpected shape
             label = entry.topic + (f" [{group}]" if group else "")
             issues.append(DataQualityIssue(
                 IssueKind.SAMPLES_LOST, self._source,
-                f"{label}: {len(g.values)} messages of {entry.msgtype} could not be converted "
-                f"({type(err).__name__}: {err})", stream=entry.topic, count=len(g.values)))
+                f"{label}: {len(values)} messages of {entry.msgtype} could not be converted "
+                f"({type(err).__name__}: {err})", stream=entry.topic, count=len(values)))
             return []
         for note in result.notes:
             issues.append(DataQualityIssue(IssueKind.OTHER, self._source, note,
                                            stream=entry.topic))
-        header = np.asarray(g.header_ns, dtype=np.int64)
-        log = np.asarray(g.log_ns, dtype=np.int64)
+        header, log = g.header_ns(), g.log_ns()
         role = entry.spec.role
         name = group if role == "tf" else topic_body_name(entry.topic)
         if role == "pose" and group:
