@@ -63,12 +63,16 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-hour"))
     ap.add_argument("--duration", type=float, default=3600.0)
     ap.add_argument("--physics-hz", type=float, default=200.0)
+    ap.add_argument("--sensor-combined-hz", type=float, default=200.0,
+                    help="logging.acceleration_hz: sensor_combined's rate (PX4 logs it at "
+                         "every publication, IMU_INTEG_RATE, 200 Hz by default)")
     args = ap.parse_args()
     trial = args.work / f"figure8-duct-{args.duration:g}s"
     print(f"load average at start: {os.getloadavg()[0]:.1f}")
     if not (trial / "trial.toml").is_file():
         gen = _measure([*CLI, "simulate", "figure8", "--mode", "duct", "--duration",
                         f"{args.duration:g}", "--set", f"physics_hz={args.physics_hz:g}",
+                        "--set", f"logging.acceleration_hz={args.sensor_combined_hz:g}",
                         "--out", str(trial)])
         print(f"simulate ({args.duration:g} s, physics {args.physics_hz:g} Hz, all formats): "
               f"wall {gen['wall']:.1f} s, CPU {gen['cpu']:.1f} s, peak RSS "
@@ -83,6 +87,8 @@ def main() -> None:
         print(f"  run {i + 1}: wall {rows[-1]['wall']:.1f} s, CPU {rows[-1]['cpu']:.1f} s, "
               f"peak RSS {rows[-1]['rss_mb']:.0f} MB ({time.perf_counter() - t0:.0f} s); "
               f"load {os.getloadavg()[0]:.1f}")
+    if not rows:
+        return
     print(f"report of the {args.duration:g} s flight (html+rerun): median wall "
           f"{statistics.median(r['wall'] for r in rows):.1f} s, CPU "
           f"{statistics.median(r['cpu'] for r in rows):.1f} s, peak RSS "
