@@ -265,3 +265,44 @@ def _topics_raw(path: Path) -> list[tuple[Any, int, bytes]]:
 
     with AnyReader([path], default_typestore=typestore(2)) as reader:
         return list(reader.messages())
+
+
+def test_packed_raw_messages_equal_mcap_readers(tmp_path: Path) -> None:
+    # poses written out of log-time order: read_topics sorts them (stable) and packs them;
+    # every message's log time and bytes equal the mcap library's, sorted the same way
+    from mcap.reader import make_reader
+
+    frames = ["world"] * 120
+    frames[7] = "w"                          # one message of another length
+    path = _pose_mcap(tmp_path / "poses.mcap", frames)
+    with path.open("rb") as fh:
+        want = [(m.log_time, bytes(m.data)) for _, _, m in make_reader(fh).iter_messages()]
+    shuffled = tmp_path / "shuffled.mcap"
+    _rewrite_in_order(path, shuffled, [*range(60, 120), *range(60)])
+    got_t, got = mcap_raw.read_topics(shuffled, {"/vrpn_client_node/DuctAM/pose"})[
+        "/vrpn_client_node/DuctAM/pose"]
+    assert got_t.tolist() == [t for t, _ in want]
+    assert [got[i] for i in range(len(got))] == [b for _, b in want]
+    same = np.flatnonzero(got.lengths == got.lengths[0])
+    block = got.block(same, int(got.lengths[0]))
+    assert [bytes(r) for r in block] == [want[i][1] for i in same.tolist()]
+
+
+def _rewrite_in_order(src: Path, dst: Path, order: list[int]) -> None:
+    """``src``'s messages written to ``dst`` in the file order ``order`` (same log times)."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with src.open("rb") as fh:
+        msgs = [(s, c, m) for s, c, m in make_reader(fh).iter_messages()]
+    with dst.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        schema, channel, _ = msgs[0]
+        assert schema is not None
+        sid = w.register_schema(schema.name, schema.encoding, schema.data)
+        cid = w.register_channel(channel.topic, channel.message_encoding, sid)
+        for i in order:
+            m = msgs[i][2]
+            w.add_message(cid, m.log_time, m.data, m.publish_time)
+        w.finish()

@@ -241,18 +241,20 @@ def _decode_all(reader: Any, own: Any, selected: Sequence[Any], collector: _Sink
         return
     by_topic = _raw_mcap(bare_mcap, selected) if bare_mcap is not None else None
     if by_topic is None:
-        by_topic = {}
+        lists: dict[str, tuple[list[Any], list[int], list[Any]]] = {}
         for conn, log_ns, raw in reader.messages(connections=selected):
-            entry = by_topic.setdefault(conn.topic, ([], [], []))
+            entry = lists.setdefault(conn.topic, ([], [], []))
             entry[0].append(conn)
             entry[1].append(int(log_ns))
             entry[2].append(raw)
+        by_topic = dict(lists)
+        del lists
     for topic in list(by_topic):   # each topic's raw messages freed once decoded
         _decode_topic(by_topic.pop(topic), reader, own, collector, state, one)
 
 
 #: One topic's messages in order: (connection, log time ns, raw bytes) of each, as columns.
-_TopicMsgs = tuple[list[Any], list[int], list[Any]]
+_TopicMsgs = tuple[Sequence[Any], Any, Sequence[Any]]
 
 
 def _raw_mcap(path: Path, selected: Sequence[Any]) -> dict[str, _TopicMsgs] | None:
@@ -272,7 +274,7 @@ def _raw_mcap(path: Path, selected: Sequence[Any]) -> dict[str, _TopicMsgs] | No
         return None
     if any(len(found.get(t, ((), ()))[1]) != int(c.msgcount) for t, c in conns.items()):
         return None
-    order = sorted((t for t in found if found[t][0]), key=lambda t: found[t][0][0])
+    order = sorted((t for t in found if len(found[t][0])), key=lambda t: int(found[t][0][0]))
     return {t: ([conns[t]] * len(found[t][0]), found[t][0], found[t][1]) for t in order}
 
 

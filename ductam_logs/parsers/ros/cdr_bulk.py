@@ -38,6 +38,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ductam_logs.parsers.ros.mcap_raw import PackedMessages
+
 __all__ = [
     "BULK_ROWS",
     "BulkRows",
@@ -231,7 +233,9 @@ def decode_topic(raws: Sequence[bytes], typename: str,
     rows_fn = BULK_ROWS.get(_base(typename))
     if rows_fn is None or len(raws) < MIN_MESSAGES:
         return None
-    lengths = np.fromiter(map(len, raws), dtype=np.intp, count=len(raws))
+    packed = raws if isinstance(raws, PackedMessages) else None
+    lengths = (packed.lengths if packed is not None
+               else np.fromiter(map(len, raws), dtype=np.intp, count=len(raws)))
     todo = np.ones(len(raws), dtype=bool)
     parts: list[tuple[npt.NDArray[np.intp], _Out]] = []
     for _ in range(MAX_LAYOUTS):
@@ -244,13 +248,17 @@ def decode_topic(raws: Sequence[bytes], typename: str,
         except LayoutError:
             break
         same = left[lengths[left] == layout.size]
-        joined = (b"".join(raws) if same.size == len(raws)
-                  else b"".join([raws[i] for i in same.tolist()]))
-        block = np.frombuffer(joined, np.uint8).reshape(same.size, layout.size)
+        if packed is not None:
+            block = packed.block(same, layout.size)
+        else:
+            joined = (b"".join(raws) if same.size == len(raws)
+                      else b"".join([raws[i] for i in same.tolist()]))
+            block = np.frombuffer(joined, np.uint8).reshape(same.size, layout.size)
         ok = _matches(block, layout)
         take = same[ok]
-        records = np.frombuffer(joined if ok.all() else block[ok].tobytes(), dtype=layout.dtype)
-        del block, joined
+        records = np.frombuffer(block if ok.all() else np.ascontiguousarray(block[ok]),
+                                dtype=layout.dtype)
+        del block
         cols = _Columns(records, layout)
         try:
             out = rows_fn(cols, take.size)

@@ -3,20 +3,26 @@
 For the bulk CDR decoder (:mod:`ductam_logs.parsers.ros.cdr_bulk`) only the bytes and the log
 time of each message are needed; this walks the file's records once (the whole file in memory,
 each chunk decompressed once) and returns them per topic in log-time order (stable: messages of
-equal log time keep their file order). Anything unexpected (a record running past the end, an
+equal log time keep their file order). A topic's messages are packed back to back in one
+buffer with their offsets (:class:`PackedMessages`: 8 + 8 bytes a message besides its bytes,
+where a ``bytes`` object each cost about 60 more), so messages of one length are one
+(messages, length) byte array without a copy. Anything unexpected (a record running past the end, an
 unknown compression, no DataEnd / footer) raises :class:`McapRawError`; the caller then reads
 the file with rosbags as before. Damaged files are :mod:`.mcap_scan`'s business.
 """
 
 from __future__ import annotations
 
+import array
 import struct
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
+from typing import overload
 
 import numpy as np
+import numpy.typing as npt
 
-__all__ = ["McapRawError", "TopicMessages", "read_topics"]
+__all__ = ["McapRawError", "PackedMessages", "TopicMessages", "read_topics"]
 
 _MAGIC = b"\x89MCAP0\r\n"
 _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_DATA_END, _OP_FOOTER = 0x04, 0x05, 0x06, 0x0F, 0x02
@@ -26,8 +32,82 @@ class McapRawError(ValueError):
     """The file is not an MCAP this fast path reads (the caller falls back)."""
 
 
+class PackedMessages(Sequence[bytes]):
+    """Messages stored back to back: ``self[i]`` is the bytes of message ``i``.
+
+    Attributes:
+        buffer: every message's bytes, in order.
+        offsets: where each message starts in ``buffer`` (int64).
+        lengths: each message's length in bytes (int64).
+    """
+
+    def __init__(self, buffer: bytes | bytearray, offsets: npt.NDArray[np.int64],
+                 lengths: npt.NDArray[np.int64]) -> None:
+        self.buffer = buffer
+        self.offsets = offsets
+        self.lengths = lengths
+
+    def __len__(self) -> int:
+        return int(self.offsets.size)
+
+    @overload
+    def __getitem__(self, i: int) -> bytes: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[bytes]: ...
+
+    def __getitem__(self, i: int | slice) -> bytes | list[bytes]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        start = int(self.offsets[i])
+        return bytes(self.buffer[start:start + int(self.lengths[i])])
+
+    def block(self, index: npt.NDArray[np.intp], size: int) -> npt.NDArray[np.uint8]:
+        """Messages ``index`` (each ``size`` bytes long) as a (len(index), size) uint8 array:
+        a view of the buffer when they are all of it, back to back, else a copy."""
+        buf = np.frombuffer(self.buffer, dtype=np.uint8)
+        n = index.size
+        if n == len(self) and n * size == buf.size and (n == 0 or (
+                int(self.offsets[0]) == 0 and bool(np.all(self.lengths == size)))):
+            return buf.reshape(n, size)
+        starts = self.offsets[index]
+        return buf[starts[:, None] + np.arange(size, dtype=np.int64)[None, :]]
+
+    def take(self, order: Sequence[int] | npt.NDArray[np.intp]) -> PackedMessages:
+        """The messages in the order ``order`` (a new buffer)."""
+        idx = np.asarray(order, dtype=np.intp)
+        buf = bytearray()
+        for i in idx.tolist():
+            start = int(self.offsets[i])
+            buf += memoryview(self.buffer)[start:start + int(self.lengths[i])]
+        lengths = self.lengths[idx]
+        offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        return PackedMessages(buf, offsets, lengths)
+
+
+class _Packing:
+    """A topic's messages as they are read: log times, offsets and lengths in C arrays."""
+
+    def __init__(self) -> None:
+        self.times = array.array("Q")
+        self.buffer = bytearray()
+        self.offsets = array.array("q")
+        self.lengths = array.array("q")
+
+    def add(self, log_t: int, data: memoryview) -> None:
+        self.times.append(log_t)
+        self.offsets.append(len(self.buffer))
+        self.lengths.append(len(data))
+        self.buffer += data
+
+    def packed(self) -> tuple[npt.NDArray[np.uint64], PackedMessages]:
+        return (np.frombuffer(self.times, dtype=np.uint64).copy(),
+                PackedMessages(self.buffer, np.frombuffer(self.offsets, dtype=np.int64).copy(),
+                               np.frombuffer(self.lengths, dtype=np.int64).copy()))
+
+
 #: Per topic: (log times ns, message bytes), in log-time order.
-TopicMessages = Mapping[str, tuple[list[int], list[bytes]]]
+TopicMessages = Mapping[str, tuple[npt.NDArray[np.uint64], PackedMessages]]
 
 
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
@@ -49,13 +129,14 @@ _MESSAGE = struct.Struct("<HxxxxQ")
 
 
 def _records(data: bytes, channels: dict[int, str], wanted: Collection[str],
-             out: dict[str, tuple[list[int], list[bytes]]], top: bool) -> None:
+             out: dict[str, _Packing], top: bool) -> None:
     """Walk the records of ``data`` (the file after its magic, or a chunk's records)."""
     pos, end = 0, len(data)
+    view = memoryview(data)
     unpack = struct.unpack_from
     record, message = _RECORD.unpack_from, _MESSAGE.unpack_from
-    # per channel id: the (times, raws) lists of a wanted topic, None for another topic
-    sinks: dict[int, tuple[list[int], list[bytes]] | None] = {
+    # per channel id: the packing of a wanted topic, None for another topic
+    sinks: dict[int, _Packing | None] = {
         cid: out.get(topic) for cid, topic in channels.items()}
     while pos < end:
         if pos + 9 > end:
@@ -72,14 +153,13 @@ def _records(data: bytes, channels: dict[int, str], wanted: Collection[str],
             except KeyError:
                 raise McapRawError(f"message of unknown channel {cid}") from None
             if entry is not None:
-                entry[0].append(log_t)
-                entry[1].append(data[body + 22:nxt])
+                entry.add(log_t, view[body + 22:nxt])
         elif op == _OP_CHANNEL:
             cid, _sid, n = unpack("<HHI", data, body)
             topic = data[body + 8:body + 8 + n].decode("utf-8")
             channels.setdefault(cid, topic)
             if topic in wanted:
-                out.setdefault(topic, ([], []))
+                out.setdefault(topic, _Packing())
             sinks.setdefault(cid, out.get(channels[cid]))
         elif op == _OP_CHUNK and top:
             _s, _e, size, _crc, n = unpack("<QQQII", data, body)
@@ -109,11 +189,14 @@ def read_topics(path: Path, wanted: Collection[str]) -> TopicMessages:
     data = Path(path).read_bytes()
     if not data.startswith(_MAGIC):
         raise McapRawError("no MCAP magic")
-    out: dict[str, tuple[list[int], list[bytes]]] = {}
-    _records(data[8:], {}, frozenset(wanted), out, top=True)
-    for topic, (times, raws) in out.items():
-        t = np.asarray(times, dtype=np.uint64)
+    reading: dict[str, _Packing] = {}
+    _records(data[8:], {}, frozenset(wanted), reading, top=True)
+    del data
+    out: dict[str, tuple[npt.NDArray[np.uint64], PackedMessages]] = {}
+    for topic in list(reading):
+        t, raws = reading.pop(topic).packed()
         if t.size > 1 and np.any(t[1:] < t[:-1]):
-            order = np.argsort(t, kind="stable").tolist()
-            out[topic] = ([times[i] for i in order], [raws[i] for i in order])
+            order = np.argsort(t, kind="stable")
+            t, raws = t[order], raws.take(order)
+        out[topic] = (t, raws)
     return out
