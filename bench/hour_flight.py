@@ -1,15 +1,17 @@
 """A 1-hour flight: written by the simulator's writers, then ``report`` of it, with peak memory.
 
 The flight is ``simulate figure8 --mode duct --duration 3600`` (two laps of the figure-8, then
-hover to the hour) with every format: the PX4 ULog at the simulator's PX4 logger rates
-(``sensor_combined`` and ``vehicle_angular_velocity`` at their recorded rates, attitude and
-setpoints at 100 Hz, local position 50 Hz, actuator outputs, ESC status, mode, logged
-messages), the onboard ROS 2 MCAP (IMU, Vicon poses 100 Hz, ESC status, setpoints, state)
-and the Vicon CSV (100 Hz). It is generated once into ``--work`` (a fresh ``ductam-report
-simulate`` process; wall, CPU and peak RSS printed) with ``--physics-hz`` (default 200, 2.5x
-less simulation than the 500 Hz default; the streams recorded at 250 Hz, IMU and angular
-velocity, are then at 200 Hz, every other at its own rate; the physics rate must give whole
-steps per 10 ms Vicon frame, so 250 Hz does not work). Then it is reported ``--runs`` times,
+hover to the hour) with every format: the PX4 ULog (``sensor_combined`` at
+``--sensor-combined-hz``, default 200 Hz: PX4 logs it at every publication, i.e. at
+``IMU_INTEG_RATE``, 200 Hz by default; ``vehicle_angular_velocity`` 200 Hz, attitude and
+attitude setpoint 100 Hz, local position, trajectory setpoint and ESC status 50 Hz, actuator
+outputs ~89 Hz, mode and status topics, logged messages), the onboard ROS 2 MCAP (IMU 200 Hz,
+Vicon poses 100 Hz, ESC status, setpoints, state) and the Vicon CSV (100 Hz). It is generated
+once into ``--work`` (a fresh ``ductam-report simulate`` process; wall, CPU and peak RSS
+printed) with ``--physics-hz`` (default 200, 2.5x less simulation than the 500 Hz default;
+the streams recorded at 250 Hz, IMU and angular velocity, are then at 200 Hz, every other at
+its own rate; the physics rate must give whole steps per 10 ms Vicon frame, so 250 Hz does
+not work). Then it is reported ``--runs`` times,
 each a fresh ``ductam-report report DIR --format html,rerun`` process: wall, CPU (user +
 system) and the peak resident set size of that process (``ru_maxrss`` of the child),
 medians, load printed.

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import threading
 import time
@@ -97,8 +98,10 @@ def main() -> None:
     if not samples:
         raise SystemExit("no samples (the report ended before the first one)")
     peak = max(samples, key=lambda s: s[1])
-    print(f"exit {rc}; CPU {cpu:.1f} s; RSS after imports {base:.0f} MiB; peak {peak[1]:.0f} "
-          f"MiB at {peak[0]:.1f} s in {peak[3]}; load {os.getloadavg()[0]:.1f}")
+    maxrss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"exit {rc}; CPU {cpu:.1f} s; RSS after imports {base:.0f} MiB; peak sampled "
+          f"{peak[1]:.0f} MiB at {peak[0]:.1f} s in {peak[3]}; peak (ru_maxrss) {maxrss:.0f} "
+          f"MiB; load {os.getloadavg()[0]:.1f}")
     if args.timeline > 0:
         next_t = 0.0
         for t, rss, _, loc in samples:
