@@ -18,6 +18,7 @@ heaviest first (see :func:`pytest_xdist_make_scheduler`).
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -97,6 +98,34 @@ def paper_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, ...]:
         results = run_experiments(PAPER_EXPERIMENTS, seeds=PAPER_SEEDS,
                                   directory=tmp_path_factory.mktemp("paper_runs"), jobs=2)
     return tuple(results)
+
+
+# ------------------------------------------------------------------- CPU per test
+#: Environment variable: a file to which each test's CPU seconds are appended (unset: off).
+CPU_LOG_ENV = "DUCTAM_TEST_CPU_LOG"
+
+
+def _cpu_seconds() -> float:
+    """CPU of this process and of its reaped children (process pools, CLI runs), seconds."""
+    t = os.times()
+    return time.process_time() + t.children_user + t.children_system
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[None]:
+    """With ``DUCTAM_TEST_CPU_LOG=FILE``: append ``cpu_s wall_s nodeid`` per test (set-up, call
+    and teardown: a session fixture counts on the first test that uses it), one line each,
+    from every xdist worker (appends of one short line are atomic)."""
+    log = os.environ.get(CPU_LOG_ENV)
+    if not log:
+        yield
+        return
+    cpu0, wall0 = _cpu_seconds(), time.perf_counter()
+    yield
+    cpu, wall = _cpu_seconds() - cpu0, time.perf_counter() - wall0
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+    with open(log, "a", encoding="utf-8") as f:
+        f.write(f"{cpu:.3f} {wall:.3f} {worker} {item.nodeid}\n")
 
 
 # ------------------------------------------------------------------- xdist scheduling

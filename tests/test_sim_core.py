@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from sim_cache import simulate_cached
 
 from ductam_logs.errors import SimError
 from ductam_logs.model.trial import Mode, Task, VehicleParams
@@ -228,9 +229,10 @@ def test_quad_push_needs_pitch_atan_a_over_g() -> None:
 
 
 def _figure8_figures(mode: str) -> tuple[float, float]:
-    # seed 3 is a typical run: seeds 0-9 give xy RMSE 4.9-6.8 / 5.0-7.0 cm and mean |pitch|
-    # 0.58-0.70 / 1.84-2.27 deg (duct / quad), means 6.0 / 6.2 cm and 0.64 / 2.01 deg
-    res = simulate("figure8", mode, seed=3)
+    # seed 1 is a typical run: seeds 0-9 give xy RMSE 4.9-6.8 / 5.0-7.0 cm and mean |pitch|
+    # 0.58-0.70 / 1.84-2.27 deg (duct / quad), means 6.0 / 6.2 cm and 0.64 / 2.01 deg; it is
+    # one of the paper check's seeds, so the session's cached run (tests/sim_cache.py) is used
+    res = simulate_cached("figure8", mode, seed=1)
     pos = res.truth.frame("position")
     ref = res.truth.frame("reference")
     att = res.truth.frame("attitude")
