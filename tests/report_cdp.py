@@ -1,9 +1,9 @@
 """Drive headless Chromium over the DevTools protocol on a pipe (no extra package, no port).
 
 Chromium started with ``--remote-debugging-pipe`` reads commands on fd 3 and writes replies and
-events on fd 4, each a JSON object ended by a NUL byte. :class:`Browser` opens one page, records
-its console messages, exceptions, log entries (CSP violations) and network requests, evaluates
-expressions and takes screenshots.
+events on fd 4, each a JSON object ended by a NUL byte. :class:`Chromium` is one browser
+process; :class:`Browser` opens one page on it, records its console messages, exceptions, log
+entries (CSP violations) and network requests, evaluates expressions and takes screenshots.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import base64
 import json
 import os
 import select
+import shutil
 import subprocess
 import tempfile
 import time
@@ -36,20 +37,21 @@ class PageLog:
     requests: list[str] = field(default_factory=list)
 
 
-class Browser:
-    """One headless Chromium with one page (``with Browser(width, height) as b:``)."""
+class Chromium:
+    """One headless Chromium process spoken to over the pipe; pages are :class:`Browser`
+    objects on it (``with Chromium() as c: with Browser(900, 900, c) as b: ...``), each in
+    its own browser context (no cookies, storage or cache shared between pages). Start one per
+    test module and open every page on it: a Chromium start costs more CPU than a page."""
 
-    def __init__(self, width: int = 1400, height: int = 1000) -> None:
-        self.width, self.height = width, height
+    def __init__(self) -> None:
         self._id = 0
         self._buf = b""
-        self.log = PageLog()
-        self._session = ""
+        self.logs: dict[str, PageLog] = {}       # per attached page session
 
-    def __enter__(self) -> Browser:
+    def __enter__(self) -> Chromium:
         cmd_r, self._cmd_w = os.pipe()
         self._out_r, out_w = os.pipe()
-        profile = tempfile.mkdtemp(prefix="cdp-profile-")
+        self._profile = tempfile.mkdtemp(prefix="cdp-profile-")
 
         def child() -> None:                   # the pipe ends become fds 3 and 4
             a, b = os.dup(cmd_r), os.dup(out_w)
@@ -57,27 +59,23 @@ class Browser:
             os.dup2(b, 4)
 
         self._proc = subprocess.Popen(
-            [str(CHROMIUM), *FLAGS, f"--user-data-dir={profile}",
-             f"--window-size={self.width},{self.height}", "about:blank"],
+            [str(CHROMIUM), *FLAGS, f"--user-data-dir={self._profile}", "about:blank"],
             preexec_fn=child, close_fds=False, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL)
         os.close(cmd_r)
         os.close(out_w)
-        target = self.call("Target.createTarget", {"url": "about:blank"})["targetId"]
-        self._session = self.call("Target.attachToTarget",
-                                  {"targetId": target, "flatten": True})["sessionId"]
-        for domain in ("Runtime", "Log", "Network", "Page"):
-            self.call(f"{domain}.enable")
-        self.call("Emulation.setDeviceMetricsOverride",
-                  {"width": self.width, "height": self.height, "deviceScaleFactor": 1,
-                   "mobile": False})
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._proc.kill()
-        self._proc.wait(timeout=20)
+        try:                                   # a clean exit reaps Chromium's own children
+            self.call("Browser.close", timeout=10.0)
+            self._proc.wait(timeout=20)
+        except (OSError, RuntimeError, TimeoutError, subprocess.TimeoutExpired):
+            self._proc.kill()
+            self._proc.wait(timeout=20)
         os.close(self._cmd_w)
         os.close(self._out_r)
+        shutil.rmtree(self._profile, ignore_errors=True)
 
     # ----------------------------------------------------------------- protocol
     def _read(self, timeout: float) -> dict[str, Any] | None:
@@ -97,24 +95,27 @@ class Browser:
         return message
 
     def _event(self, message: dict[str, Any]) -> None:
+        log = self.logs.get(message.get("sessionId", ""))
+        if log is None:                        # the browser's own, or a closed page's
+            return
         method, params = message.get("method", ""), message.get("params", {})
         if method == "Runtime.consoleAPICalled":
             texts = [str(a.get("value", a.get("description", ""))) for a in params["args"]]
-            self.log.console.append(f"{params['type']}: {' '.join(texts)}")
+            log.console.append(f"{params['type']}: {' '.join(texts)}")
         elif method == "Runtime.exceptionThrown":
-            self.log.exceptions.append(json.dumps(params["exceptionDetails"])[:500])
+            log.exceptions.append(json.dumps(params["exceptionDetails"])[:500])
         elif method == "Log.entryAdded":
             entry = params["entry"]
-            self.log.log.append(f"{entry['level']} {entry['source']}: {entry['text']}")
+            log.log.append(f"{entry['level']} {entry['source']}: {entry['text']}")
         elif method == "Network.requestWillBeSent":
-            self.log.requests.append(params["request"]["url"])
+            log.requests.append(params["request"]["url"])
 
     def call(self, method: str, params: dict[str, Any] | None = None,
-             timeout: float = 60.0) -> dict[str, Any]:
+             timeout: float = 60.0, session: str = "") -> dict[str, Any]:
         self._id += 1
         message: dict[str, Any] = {"id": self._id, "method": method, "params": params or {}}
-        if self._session and not method.startswith("Target."):
-            message["sessionId"] = self._session
+        if session:
+            message["sessionId"] = session
         os.write(self._cmd_w, json.dumps(message).encode() + b"\0")
         deadline = time.monotonic() + timeout
         while True:
@@ -135,6 +136,59 @@ class Browser:
             message = self._read(left)
             if message is not None:
                 self._event(message)
+
+
+class Browser:
+    """One page (``with Browser(width, height, chromium) as b:``) in a fresh browser context of
+    ``chromium`` (a :class:`Chromium`; without one, a Chromium of its own for this page)."""
+
+    def __init__(self, width: int = 1400, height: int = 1000,
+                 chromium: Chromium | None = None) -> None:
+        self.width, self.height = width, height
+        self._chromium = chromium
+        self._own: Chromium | None = None
+        self.log = PageLog()
+        self._session = ""
+
+    def __enter__(self) -> Browser:
+        if self._chromium is None:
+            self._own = Chromium().__enter__()
+            self._chromium = self._own
+        c = self._chromium
+        self._context = c.call("Target.createBrowserContext")["browserContextId"]
+        self._target = c.call("Target.createTarget", {
+            "url": "about:blank", "browserContextId": self._context})["targetId"]
+        self._session = c.call("Target.attachToTarget",
+                               {"targetId": self._target, "flatten": True})["sessionId"]
+        c.logs[self._session] = self.log
+        for domain in ("Runtime", "Log", "Network", "Page"):
+            self.call(f"{domain}.enable")
+        self.call("Emulation.setDeviceMetricsOverride",
+                  {"width": self.width, "height": self.height, "deviceScaleFactor": 1,
+                   "mobile": False})
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        c = self._chromium
+        assert c is not None
+        try:
+            c.call("Target.closeTarget", {"targetId": self._target})
+            c.call("Target.disposeBrowserContext", {"browserContextId": self._context})
+        finally:
+            c.logs.pop(self._session, None)
+            if self._own is not None:
+                self._own.__exit__(*exc)
+
+    def call(self, method: str, params: dict[str, Any] | None = None,
+             timeout: float = 60.0) -> dict[str, Any]:
+        """A command to this page's session."""
+        assert self._chromium is not None
+        return self._chromium.call(method, params, timeout, self._session)
+
+    def pump(self, seconds: float) -> None:
+        """Collect events for ``seconds``."""
+        assert self._chromium is not None
+        self._chromium.pump(seconds)
 
     # ----------------------------------------------------------------- page
     def open(self, path: Path, ready: str = "true", timeout: float = 60.0) -> None:

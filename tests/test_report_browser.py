@@ -69,22 +69,22 @@ def _page_requests(net_log: Path) -> list[str]:
 
 
 def _visit(page: Path, tmp: Path, width: int = 1280, height: int = 2400) -> Visit:
+    """One Chromium run: the DOM after load (``--dump-dom``), the screenshot of that load, the
+    console on stderr and the net log."""
     exe = str(_chromium())
     profile = tmp / f"profile-{page.stem}"
     net_log = tmp / f"{page.stem}.netlog.json"
+    shot = page.with_suffix(".png")
     dumped = subprocess.run(
         [exe, *FLAGS, f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0",
-         f"--log-net-log={net_log}", "--dump-dom", page.resolve().as_uri()],
+         f"--log-net-log={net_log}", f"--window-size={width},{height}",
+         f"--screenshot={shot}", "--dump-dom", page.resolve().as_uri()],
         capture_output=True, text=True, timeout=120, check=False)
     assert dumped.returncode == 0, dumped.stderr[-2000:]
+    assert shot.is_file(), dumped.stderr[-2000:]
     # every console line counts except BokehJS's one info line when the page sets its level
     console = [line for line in dumped.stderr.splitlines() if ":CONSOLE" in line
                and "setting log level to: 'warn'" not in line]
-    shot = page.with_suffix(".png")
-    subprocess.run(
-        [exe, *FLAGS, f"--user-data-dir={profile}-shot", f"--window-size={width},{height}",
-         f"--screenshot={shot}", page.resolve().as_uri()],
-        capture_output=True, text=True, timeout=120, check=True)
     target = os.environ.get("DUCTAM_SCREENSHOT_DIR")
     if target:
         Path(target).mkdir(parents=True, exist_ok=True)

@@ -21,13 +21,14 @@ from __future__ import annotations
 import io
 import os
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import report_trials as rt
-from report_cdp import CHROMIUM, Browser
+from report_cdp import CHROMIUM, Browser, Chromium
 
 import ductam_logs
 from ductam_logs.model.trial import Mode, Trial
@@ -79,6 +80,14 @@ def _chromium() -> None:
                     "(run 'apt-get install chromium' as root, then re-run pytest)")
 
 
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[Chromium]:
+    """One Chromium for the module's pages (each page in a fresh browser context)."""
+    _chromium()
+    with Chromium() as browser:
+        yield browser
+
+
 def _overlap(a: list[float], b: list[float]) -> float:
     """Area of the intersection of two (x0, y0, x1, y1) boxes."""
     w = min(a[2], b[2]) - max(a[0], b[0])
@@ -93,12 +102,12 @@ def _png_std(png: bytes) -> float:
     return float(img.std())
 
 
-def _check_page(page: Path, width: int = 1400) -> list[dict[str, Any]]:
+def _check_page(chromium: Chromium, page: Path, width: int = 1400) -> list[dict[str, Any]]:
     """Open ``page``, run every check of the module docstring, return the measured plots."""
     _chromium()
     html = page.read_text(encoding="utf-8")
     sections = html.count('<section class="panel"')
-    with Browser(width, 1000) as browser:
+    with Browser(width, 1000, chromium) as browser:
         browser.open(page, READY)
         browser.pump(1.0)
         plots: list[dict[str, Any]] = browser.eval(MEASURE)
@@ -136,15 +145,16 @@ def _write(trial: Trial, out: Path) -> Path:
     return write_trial_html(assemble(trial), out)
 
 
-def test_figure8_page(tmp_path: Path) -> None:
-    plots = _check_page(_write(rt.figure8(Mode.DUCT), tmp_path))
+def test_figure8_page(chromium: Chromium, tmp_path: Path) -> None:
+    plots = _check_page(chromium, _write(rt.figure8(Mode.DUCT), tmp_path))
     assert sum(p["kind"] == "time" for p in plots) >= 6
 
 
-def test_interaction_page_links_time_and_hides_series_on_legend_click(tmp_path: Path) -> None:
+def test_interaction_page_links_time_and_hides_series_on_legend_click(chromium: Chromium,
+        tmp_path: Path) -> None:
     page = _write(rt.cart(), tmp_path)
-    _check_page(page)
-    with Browser(1400, 1000) as browser:
+    _check_page(chromium, page)
+    with Browser(1400, 1000, chromium) as browser:
         browser.open(page, READY)
         browser.pump(1.0)
         linked = browser.eval(r"""(() => {
@@ -181,17 +191,17 @@ def test_interaction_page_links_time_and_hides_series_on_legend_click(tmp_path: 
         assert hidden is False
 
 
-def test_rig_page(tmp_path: Path) -> None:
+def test_rig_page(chromium: Chromium, tmp_path: Path) -> None:
     page = _write(rt.rig(), tmp_path)
-    _check_page(page)
+    _check_page(chromium, page)
     html = page.read_text(encoding="utf-8")
     assert 'id="panel-fig5-force"' in html and 'id="panel-fig5-required-pitch"' in html
 
 
-def test_real_px4_ulog_page(shared_data: Path, tmp_path: Path) -> None:
+def test_real_px4_ulog_page(chromium: Chromium, shared_data: Path, tmp_path: Path) -> None:
     trial = ductam_logs.load(shared_data / "aerial" / "ats_tactip1_px4.ulg")
     page = _write(trial, tmp_path)
-    plots = _check_page(page)
+    plots = _check_page(chromium, page)
     html = page.read_text(encoding="utf-8")
     for key in ("pos-x", "vel-vx", "att-roll", "rate-wx", "act-0", "accel-psd",
                 "accel-spectrogram", "gyro-psd",
@@ -209,13 +219,14 @@ def test_real_px4_ulog_page(shared_data: Path, tmp_path: Path) -> None:
     assert page.stat().st_size < 3_000_000
 
 
-def test_old_px4_ulog_page_marks_parameter_changes(shared_data: Path, tmp_path: Path) -> None:
+def test_old_px4_ulog_page_marks_parameter_changes(chromium: Chromium,
+        shared_data: Path, tmp_path: Path) -> None:
     """pyulog's sample (2016-era PX4): COM_AUTOS_PAR changed 4 times in flight, rate setpoint
     logged, ekf2_innovations never stamped and estimator_status.vibe logged as 0 (the EKF did
     not run)."""
     trial = ductam_logs.load(shared_data / "ulog" / "pyulog_sample.ulg")
     page = _write(trial, tmp_path)
-    _check_page(page)
+    _check_page(chromium, page)
     html = page.read_text(encoding="utf-8")
     for key in ("rate-wx", "rate-wy", "rate-wz", "params", "pos-z"):
         assert f'id="panel-{key}"' in html
@@ -226,24 +237,24 @@ def test_old_px4_ulog_page_marks_parameter_changes(shared_data: Path, tmp_path: 
     assert not [k for k in ("innov-pos", "vibe-dvel") if f'id="panel-{k}"' in html]
 
 
-def test_ros_bag_page(shared_data: Path, tmp_path: Path) -> None:
+def test_ros_bag_page(chromium: Chromium, shared_data: Path, tmp_path: Path) -> None:
     trial = ductam_logs.load(shared_data / "bags" / "robot_localization_test1.bag")
     page = _write(trial, tmp_path)
-    _check_page(page)
+    _check_page(chromium, page)
     html = page.read_text(encoding="utf-8")
     assert 'id="panel-accel-psd"' in html and 'id="panel-rate-wz"' in html
     assert 'id="panel-act-0"' not in html and "Estimator innovations" not in html
 
 
 @pytest.mark.parametrize("name", ["motive_v1.21_rigid_body.csv", "vicon_nexus_trajectories.csv"])
-def test_mocap_csv_page(shared_data: Path, tmp_path: Path, name: str) -> None:
+def test_mocap_csv_page(chromium: Chromium, shared_data: Path, tmp_path: Path, name: str) -> None:
     trial = ductam_logs.load(shared_data / "mocap" / name)
     page = _write(trial, tmp_path)
-    _check_page(page)
+    _check_page(chromium, page)
     assert 'id="panel-markers-0"' in page.read_text(encoding="utf-8")
 
 
-def test_campaign_index_fits_900_px(tmp_path: Path) -> None:
+def test_campaign_index_fits_900_px(chromium: Chromium, tmp_path: Path) -> None:
     """The index table (14 columns) does not overflow a 900 px window; the verdict is seen."""
     from ductam_logs.campaign import CampaignOptions, run_campaign
 
@@ -254,7 +265,7 @@ def test_campaign_index_fits_900_px(tmp_path: Path) -> None:
     rt.write_trial_dir(rt.cart(), root / "cart")
     out = tmp_path / "out"
     run_campaign(root, CampaignOptions(out, ("html",), jobs=1))
-    with Browser(900, 900) as browser:
+    with Browser(900, 900, chromium) as browser:
         browser.open(out / "index.html", "document.documentElement.dataset.sortable === '1'")
         sizes = browser.eval(r"""(() => {
           const heads = [...document.querySelectorAll('#trials thead th')];
@@ -272,10 +283,11 @@ def test_campaign_index_fits_900_px(tmp_path: Path) -> None:
                                      if not u.startswith(("file:", "data:"))] == []
 
 
-def test_print_media_shows_the_static_svgs_instead_of_the_canvas(tmp_path: Path) -> None:
+def test_print_media_shows_the_static_svgs_instead_of_the_canvas(chromium: Chromium,
+        tmp_path: Path) -> None:
     page = _write(rt.cart(), tmp_path)
     _chromium()
-    with Browser(1000, 1000) as browser:
+    with Browser(1000, 1000, chromium) as browser:
         browser.open(page, READY)
         browser.call("Emulation.setEmulatedMedia", {"media": "print"})
         browser.pump(0.5)
@@ -291,7 +303,7 @@ def test_print_media_shows_the_static_svgs_instead_of_the_canvas(tmp_path: Path)
     assert total == visible > 0 and canvases == 0
 
 
-def test_comparison_page_overlays_on_one_clock(tmp_path: Path) -> None:
+def test_comparison_page_overlays_on_one_clock(chromium: Chromium, tmp_path: Path) -> None:
     from ductam_logs.reports.comparison import render_comparison_html
 
     duct = assemble(rt.cart(name="cart-duct", contact=(3.0, 9.2)))
@@ -299,9 +311,9 @@ def test_comparison_page_overlays_on_one_clock(tmp_path: Path) -> None:
     page = tmp_path / "compare-cart.html"
     page.write_text(render_comparison_html([duct, quad], align_at="first-contact"),
                     encoding="utf-8")
-    plots = _check_page(page)
+    plots = _check_page(chromium, page)
     assert sum(p["kind"] == "time" for p in plots) >= 4 and plots[0]["kind"] == "xy"
-    with Browser(1400, 1000) as browser:        # both trials' first contacts start at t = 0
+    with Browser(1400, 1000, chromium) as browser:  # both trials' first contacts start at t = 0
         browser.open(page, READY)
         starts = browser.eval(r"""(() => {
           const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
