@@ -36,18 +36,24 @@ PAPER_SEEDS = (0, 1, 2)
 #: Modules that use ``paper_runs``: one xdist work unit (the session fixture is built once).
 PAPER_RUN_MODULES = ("tests/test_metrics_check_full.py", "tests/test_readme.py")
 
-#: Modules sent to the xdist workers first (the longest, measured with ``--durations``); the
-#: others follow in collection order. Only the order: a stale entry costs a little wall time.
+#: Modules sent to the xdist workers first (the longest by wall time, measured with
+#: ``DUCTAM_TEST_CPU_LOG``, see bench/README.md); the others follow in collection order.
+#: Only the order: a stale entry costs a little wall time.
 HEAVY_FIRST = (
     "paper-runs",
+    "tests/test_report_pages.py",
     "tests/test_sim_interactions.py",
     "tests/test_campaign.py",
+    "tests/test_harden_campaign.py",
+    "tests/test_mutations.py",
+    "tests/test_harden_dask.py",
+    "tests/test_inspect_cmd.py",
+    "tests/test_sim_core.py",
+    "tests/test_calibrate.py",
+    "tests/test_fuzz_parsers.py",
     "tests/test_report_browser.py",
     "tests/test_export.py",
-    "tests/test_harden_dask.py",
-    "tests/test_mutations.py",
     "tests/test_metrics_sim.py",
-    "tests/test_calibrate.py",
 )
 
 
