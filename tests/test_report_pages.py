@@ -8,7 +8,7 @@ the written report and checks
   empty;
 * no request leaves the page (every URL it asked for is ``file:`` or ``data:``);
 * one Bokeh plot per panel section, each with at least one glyph and a data area whose pixels
-  are not blank (screenshot clipped to the data area);
+  are not blank (cut out of the page's screenshot);
 * no legend box overlaps its plot's data area (boxes from BokehJS's own layout);
 * the time panels share one x range (one linked time axis), legends hide series on click.
 
@@ -95,11 +95,10 @@ def _overlap(a: list[float], b: list[float]) -> float:
     return max(w, 0.0) * max(h, 0.0)
 
 
-def _png_std(png: bytes) -> float:
+def _png_rgb(png: bytes) -> np.ndarray:
     import matplotlib.image as mpimg
 
-    img = np.asarray(mpimg.imread(io.BytesIO(png), format="png"))[..., :3]
-    return float(img.std())
+    return np.asarray(mpimg.imread(io.BytesIO(png), format="png"))[..., :3]
 
 
 def _check_page(chromium: Chromium, page: Path, width: int = 1400) -> list[dict[str, Any]]:
@@ -112,6 +111,11 @@ def _check_page(chromium: Chromium, page: Path, width: int = 1400) -> list[dict[
         browser.pump(1.0)
         plots: list[dict[str, Any]] = browser.eval(MEASURE)
         assert len(plots) == sections > 0
+        # one full-page screenshot, each plot's data area cut out of it (a clipped capture per
+        # plot re-renders the page each time); a plot below the captured height gets its own
+        full = browser.screenshot(page.with_suffix(".png"))
+        image = _png_rgb(full)
+        assert float(image.std()) > 0.05
         for i, plot in enumerate(plots):
             assert plot["glyphs"] >= 1, plot
             frame = plot["frame"]
@@ -121,10 +125,14 @@ def _check_page(chromium: Chromium, page: Path, width: int = 1400) -> list[dict[
             x, y = plot["host"][0], plot["host"][1]
             clip = {"x": x + frame[0] + 1, "y": y + frame[1] + 1,
                     "width": frame[2] - frame[0] - 2, "height": frame[3] - frame[1] - 2}
-            shot = browser.screenshot(page.with_suffix(f".plot{i}.png"), clip)
-            assert _png_std(shot) > 0.01, f"plot {i} of {page.name} looks blank"
-        full = browser.screenshot(page.with_suffix(".png"))
-        assert _png_std(full) > 0.05
+            x0, y0 = round(clip["x"]), round(clip["y"])
+            x1, y1 = x0 + round(clip["width"]), y0 + round(clip["height"])
+            if y1 <= image.shape[0] and x1 <= image.shape[1]:
+                area = image[y0:y1, x0:x1]
+            else:
+                area = _png_rgb(browser.screenshot(page.with_suffix(f".plot{i}.png"), clip))
+            assert area.size > 0 and float(area.std()) > 0.01, \
+                f"plot {i} of {page.name} looks blank"
         errors = browser.eval("document.getElementById('js-errors').textContent")
         log = browser.log
     assert errors == ""
