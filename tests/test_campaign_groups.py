@@ -181,24 +181,21 @@ def test_overlays_of_the_repeated_trials(run: CampaignResult) -> None:
     for o in run.outcomes:          # every reported trial's worker wrote its trace
         assert (f"traces/{o.key}.npz" in o.outputs) == o.ok
         assert (out / "traces" / f"{o.key}.npz").is_file() == o.ok
-    for mode in ("duct", "quad"):
-        got = trial_lines(fig / f"overlay-figure8-{mode}.svg")
-        # 3 trials per group (the broken duct trial has no trace)
-        assert got == {f"trials-{mode}-x-y": 3, f"trials-{mode}-x": 3,
-                       f"trials-{mode}-xy_error": 3}, got
-        assert_embedded_truetype(fig / f"overlay-figure8-{mode}.pdf")
     both = trial_lines(fig / "overlay-figure8-duct-vs-quad.svg")
-    assert sum(v for k, v in both.items() if k.startswith("trials-duct-")) == 3 * 3
-    assert sum(v for k, v in both.items() if k.startswith("trials-quad-")) == 3 * 3
+    # 3 trials per group (the broken duct trial has no trace), one line each per panel
+    assert both == {f"trials-{mode}-{panel}": 3 for mode in ("duct", "quad")
+                    for panel in ("x-y", "x", "xy_error")}, both
+    assert_embedded_truetype(fig / "overlay-figure8-duct-vs-quad.pdf")
     assert_embedded_truetype(fig / "tracking_rmse_xy_m.pdf")
     assert run.stats is not None
-    assert {o.stem for o in run.stats.overlays} == {
-        "overlay-figure8-duct", "overlay-figure8-quad", "overlay-figure8-duct-vs-quad"}
+    # both groups are shown whole side by side: no figure of either alone
+    assert {o.stem for o in run.stats.overlays} == {"overlay-figure8-duct-vs-quad"}
+    assert not list(fig.glob("overlay-figure8-duct.*"))
     assert not [w for w in run.stats.warnings if "overlays" in w]
     html = run.index.read_text(encoding="utf-8")
     assert '<img src="figures/overlay-figure8-duct-vs-quad.svg"' in html
     assert "img-src data: &#x27;self&#x27;" in html    # the figures are files beside it
-    assert 'href="figures/overlay-figure8-duct.pdf"' in html
+    assert 'href="figures/overlay-figure8-duct-vs-quad.pdf"' in html
 
 
 def test_index_shows_groups_comparisons_and_parameters(run: CampaignResult) -> None:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -133,37 +134,66 @@ def test_trace_round_trip_and_bad_files(tmp_path: Path, carts: list[TrialTrace])
 
 def test_overlays_draw_one_line_per_trial(tmp_path: Path, carts: list[TrialTrace]) -> None:
     before = matplotlib.rcParams["pdf.fonttype"]
-    figs = write_overlays(tmp_path, carts)
+    # a drawer pushed in duct mode only: its group's own figure (no duct-vs-quad for it)
+    drawer = replace(carts[0], key="drawer-0", name="drawer-0", task="drawer")
+    figs = write_overlays(tmp_path, [*carts, drawer])
     assert matplotlib.rcParams["pdf.fonttype"] == before       # the style is scoped
     stems = {f.stem for f in figs}
-    assert stems == {"overlay-cart-duct", "overlay-cart-quad", "overlay-cart-duct-vs-quad"}
+    # the cart groups are shown whole side by side: no figure of each cart group alone
+    assert stems == {"overlay-cart-duct-vs-quad", "overlay-drawer-duct"}
     folder = tmp_path / "figures"
-    duct = trial_lines(folder / "overlay-cart-duct.svg")
-    # pitch, object displacement and duct speed; no force stream in these trials
-    assert duct == {"trials-duct-pitch": 2, "trials-duct-object": 2, "trials-duct-duct": 2}
     both = trial_lines(folder / "overlay-cart-duct-vs-quad.svg")
-    assert both == {**duct, "trials-quad-pitch": 1, "trials-quad-object": 1,
-                    "trials-quad-duct": 1}
+    # pitch, object displacement and duct speed; no force stream in these trials
+    assert both == {"trials-duct-pitch": 2, "trials-duct-object": 2, "trials-duct-duct": 2,
+                    "trials-quad-pitch": 1, "trials-quad-object": 1, "trials-quad-duct": 1}
+    assert trial_lines(folder / "overlay-drawer-duct.svg") == {
+        "trials-duct-pitch": 1, "trials-duct-object": 1, "trials-duct-duct": 1}
+    # one cart trial fewer: one line fewer in its column
+    fewer = trial_lines(write_overlays(tmp_path / "fewer", carts[1:])[0].files[1])
+    assert fewer == {**both, "trials-duct-pitch": 1, "trials-duct-object": 1,
+                     "trials-duct-duct": 1}
     for stem in stems:
         assert_embedded_truetype(folder / f"{stem}.pdf")
-    text = (folder / "overlay-cart-duct.svg").read_text(encoding="utf-8")
+    text = (folder / "overlay-cart-duct-vs-quad.svg").read_text(encoding="utf-8")
     assert "<text" in text and "first contact" in text     # SVG text is text
+    assert "cart / duct (n = 2)" in text and "cart / quad (n = 1)" in text
+
+
+def test_overlay_ticks_are_fixed_and_labelled_exactly() -> None:
+    from matplotlib.figure import Figure
+
+    from ductam_logs.reports.campaign_figures import fixed_ticks
+
+    cases = {(4.3, 12.9): ["5.0", "7.5", "10.0", "12.5"],
+             (-0.93, 0.95): ["-0.5", "0.0", "0.5"],
+             (-4.5, 28.5): ["0", "10", "20"],
+             (1100.0, 21000.0): ["5000", "10000", "15000", "20000"],
+             (0.0012, 0.0049): ["0.002", "0.003", "0.004"]}
+    for limits, labels in cases.items():
+        ax = Figure().add_subplot()
+        ax.set_ylim(*limits)
+        fixed_ticks(ax.yaxis, limits)
+        assert [t.get_text() for t in ax.get_yticklabels()] == labels, limits
+        assert ax.get_ylim() == limits                 # every tick inside: no rescale
+        np.testing.assert_allclose([float(x) for x in labels], ax.get_yticks())
 
 
 def test_unchanged_figures_are_not_redrawn(tmp_path: Path, carts: list[TrialTrace]) -> None:
-    write_overlays(tmp_path, carts)
-    svg = tmp_path / "figures" / "overlay-cart-duct.svg"
-    quad = tmp_path / "figures" / "overlay-cart-quad.svg"
-    first, first_quad = svg.stat().st_ino, quad.stat().st_ino
-    write_overlays(tmp_path, carts)
-    assert svg.stat().st_ino == first and quad.stat().st_ino == first_quad
+    drawer = replace(carts[0], key="drawer-0", name="drawer-0", task="drawer")
+    write_overlays(tmp_path, [*carts, drawer])
+    both = tmp_path / "figures" / "overlay-cart-duct-vs-quad.svg"
+    alone = tmp_path / "figures" / "overlay-drawer-duct.svg"
+    first, first_alone = both.stat().st_ino, alone.stat().st_ino
+    write_overlays(tmp_path, [*carts, drawer])
+    assert both.stat().st_ino == first and alone.stat().st_ino == first_alone
     changed = [carts[0], carts[1],
                TrialTrace("cart-2", "cart-2", "cart", "quad", "first-contact", 3.8, "rpm",
-                          (Series(Channel.PITCH, np.arange(5.0), np.ones(5)),))]
+                          (Series(Channel.PITCH, np.arange(5.0), np.ones(5)),)), drawer]
     write_overlays(tmp_path, changed)
-    assert svg.stat().st_ino == first            # the duct group's trials did not change
-    assert quad.stat().st_ino != first_quad      # the quad group's did: redrawn
-    assert trial_lines(quad) == {"trials-quad-pitch": 1}
+    assert alone.stat().st_ino == first_alone    # the drawer's trial did not change
+    assert both.stat().st_ino != first           # a cart trial did: redrawn
+    got = trial_lines(both)
+    assert got["trials-quad-pitch"] == 1 and "trials-quad-object" not in got
 
 
 def test_box_stats_equal_matplotlib_boxplot_stats() -> None:
@@ -192,8 +222,9 @@ def test_metric_figures_have_truetype_fonts_and_text_metrics_are_refused(
                                        "mean_abs_pitch_deg.pdf", "mean_abs_pitch_deg.svg"]
     assert_embedded_truetype(files[0])
     svg = ET.parse(files[1]).getroot()
-    points = next(g for g in svg.iter(f"{SVG}g") if g.get("id") == "trials")
-    assert len(points.findall(f".//{SVG}use")) + len(points.findall(f".//{SVG}path")) >= 3
+    points = {g.get("id"): len(g.findall(f".//{SVG}use")) for g in svg.iter(f"{SVG}g")
+              if g.get("id", "").startswith("trials-")}
+    assert points == {"trials-duct": 1, "trials-other": 2}     # one marker per trial
     # the one rule: a text metric of the index has no statistics, asked for it is an error
     with pytest.raises(ValueError, match="task_outcome"):
         write_metric_figures(tmp_path, g, (metric("task_outcome"),))
@@ -208,7 +239,10 @@ def test_figures_drawn_in_worker_processes_are_the_same_files(
     import subprocess
     import sys
 
+    # two figures (a side-by-side and a single group's), so there is something to share out
+    carts = [*carts, replace(carts[0], key="drawer-0", name="drawer-0", task="drawer")]
     serial = write_overlays(tmp_path / "one", carts, workers=1)
+    assert len(serial) == 2
     (tmp_path / "carts.pkl").write_bytes(pickle.dumps(carts))
     script = f"""
 import concurrent.futures as cf, pickle, threading

@@ -11,9 +11,11 @@ at import or left set after): vector files, the PDF's fonts embedded as TrueType
 Type 3, which journals reject), SVG text as text; Liberation Serif (Times metrics) when the
 system has it, DejaVu Serif otherwise; ASCII hyphen-minus on the axes (the Unicode minus is
 outside the font's first 256 glyphs and would embed the font twice). The boxes, whiskers,
-caps and medians are two line collections and the points one, so a figure costs a few artists
-whatever the number of groups. matplotlib is used through :class:`matplotlib.figure.Figure`
-(no pyplot, no global state).
+caps and medians are two line collections and the points one marker line per colour (one
+``<use>`` per trial in the SVG, ``<g id="trials-duct">`` and ``"trials-other"``), so a figure
+costs a few artists whatever the number of groups; the value axis has fixed ticks
+(:func:`fixed_ticks`). matplotlib is used through :class:`matplotlib.figure.Figure` (no pyplot,
+no global state).
 """
 
 from __future__ import annotations
@@ -36,8 +38,8 @@ from ductam_logs.metrics.catalog import MetricDef
 from ductam_logs.reports.escape import mpl_text
 
 __all__ = ["DRAWING_MODULES", "FORMATS", "FigureJob", "MetricGroups", "box_stats",
-           "content_digest", "metric_figure_jobs", "publication_style", "render", "write_job",
-           "write_metric_figures"]
+           "content_digest", "fixed_ticks", "metric_figure_jobs", "publication_style", "render",
+           "write_job", "write_metric_figures"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -192,6 +194,26 @@ def render(jobs: Sequence[FigureJob], workers: int = 1) -> tuple[Path, ...]:
     return tuple(f for j in jobs for f in j.files)
 
 
+def fixed_ticks(axis: Any, limits: tuple[float, float], nbins: int = 4) -> None:
+    """Give ``axis`` (a matplotlib ``XAxis``/``YAxis``, and every axis shared with it) fixed
+    ticks and labels: the values matplotlib's default locator would choose with ``nbins`` bins
+    (steps 1, 2, 2.5, 5, 10), those within ``limits`` only, each labelled with the fewest
+    decimals that state every one of them exactly; a draw then runs no locator or formatter
+    and makes no tick outside the view."""
+    from matplotlib.ticker import MaxNLocator
+
+    lo, hi = (float(x) for x in sorted(limits))
+    found: FloatArray = np.asarray(
+        MaxNLocator(nbins=nbins, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi), dtype=np.float64)
+    span = max(hi - lo, 1e-12)
+    values = found[(found >= lo - 1e-9 * span) & (found <= hi + 1e-9 * span)]
+    tol = 1e-9 * max(float(np.max(np.abs(values))) if values.size else 1.0, 1e-300)
+    decimals = next((d for d in range(10)
+                     if np.allclose(np.round(values, d), values, rtol=0, atol=tol)), 10)
+    values = np.where(np.abs(values) < tol * 1e-3, 0.0, values)     # no "-0"
+    axis.set_ticks(values, [f"{v:.{decimals}f}" for v in values])
+
+
 def box_stats(values: FloatArray) -> tuple[float, float, float, float, float]:
     """(low whisker, first quartile, median, third quartile, high whisker) of finite values:
     linear-interpolated percentiles; whiskers at the furthest values within 1.5 IQR of the box
@@ -244,12 +266,16 @@ def _draw(axis_label: str, data: Sequence[tuple[str, FloatArray]]) -> Any:
     xs = np.concatenate([v for _, v in data])
     ys = np.concatenate([p + rng.uniform(-0.15, 0.15, v.size)
                          for p, (_, v) in zip(pos, data, strict=True)])
-    colors = np.concatenate([np.full(v.size, DUCT_COLOUR if "duct" in n else OTHER_COLOUR)
-                             for n, v in data])
-    ax.scatter(xs, ys, s=10, c=colors, alpha=0.75, linewidths=0, zorder=3, gid="trials")
+    duct = np.concatenate([np.full(v.size, "duct" in n) for n, v in data])
+    for which, colour, gid in ((duct, DUCT_COLOUR, "trials-duct"),
+                               (~duct, OTHER_COLOUR, "trials-other")):
+        if which.any():     # one marker line per colour: one <use> per trial in the SVG
+            ax.plot(xs[which], ys[which], ls="none", marker="o", ms=3.2, mew=0,
+                    color=colour, alpha=0.75, zorder=3, gid=gid)
     lo, hi = float(xs.min()), float(xs.max())
     pad = 0.05 * (hi - lo) if hi > lo else max(abs(lo) * 0.05, 0.5)
     ax.set_xlim(lo - pad, hi + pad)
+    fixed_ticks(ax.xaxis, (lo - pad, hi + pad), nbins=6)
     ax.set_ylim(0.4, len(data) + 0.6)
     ax.set_yticks(pos, labels)
     ax.set_xlabel(mpl_text(axis_label))

@@ -1,9 +1,11 @@
 """Overlays of a campaign's repeated trials, the paper's Fig. 4-6 style, as PDF and SVG.
 
-From the trials' traces (:mod:`.campaign_traces`), per task x mode group one figure
-``figures/overlay-<task>-<mode>.pdf`` / ``.svg`` with every trial of the group as one line per
-panel, and per task flown in both modes ``figures/overlay-<task>-duct-vs-quad`` with the two
-groups side by side (duct left, quad right, the same axis ranges per row). Panels by task:
+From the trials' traces (:mod:`.campaign_traces`), per task flown in both modes one figure
+``figures/overlay-<task>-duct-vs-quad.pdf`` / ``.svg`` with the two groups side by side (duct
+left, quad right, the same axis ranges per row; as the paper's Fig. 4 A and B), every trial of
+each group as one line per panel. That figure shows each of its groups whole, so a group gets a
+figure of its own, ``figures/overlay-<task>-<mode>``, only when its task was not flown in both
+modes (or its mode is neither duct nor quad). Panels by task:
 
 * figure-8 (Fig. 4): x-y path over the reference (m), x over time against the reference (m),
   horizontal tracking error over time (cm); t = 0 where the reference starts to move;
@@ -16,7 +18,9 @@ groups side by side (duct left, quad right, the same axis ranges per row). Panel
 A trial without its task's event keeps t = 0 at its first sample (the caption counts them).
 Each panel's trials are one line collection (SVG: one ``<path>`` per trial inside
 ``<g id="trials-<mode>-<channel>">``), the reference one dashed line; duct blue, quad red.
-Drawn in :func:`~.campaign_figures.publication_style` (embedded TrueType fonts).
+Drawn in :func:`~.campaign_figures.publication_style` (embedded TrueType fonts); each row's
+ticks are fixed once the data are in (:func:`~.campaign_figures.fixed_ticks`, what matplotlib's
+default locator would choose with 4 bins), so drawing the PDF and the SVG runs no locator.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ductam_logs.reports.campaign_figures import FigureJob, content_digest, render
+from ductam_logs.reports.campaign_figures import FigureJob, content_digest, fixed_ticks, render
 from ductam_logs.reports.campaign_traces import Channel, TrialTrace, alignment_event
 from ductam_logs.reports.escape import mpl_text
 
@@ -189,9 +193,14 @@ def _draw(task: str, columns: Sequence[tuple[str, Sequence[TrialTrace]]]) -> Any
                 ax.set_ylabel(panel.label)
             else:         # the row's y range is shared: its numbers on the left column only
                 ax.tick_params(labelleft=False)
-            ax.locator_params(nbins=4)
             if row == 0:
                 ax.set_title(mpl_text(f"{task} / {mode} (n = {len(traces)})"), fontsize=8)
+    for ax in first_column:       # the shared axes' ticks, fixed: no locator at each draw
+        fixed_ticks(ax.yaxis, ax.get_ylim())
+        if ax is not first_time:
+            fixed_ticks(ax.xaxis, ax.get_xlim())
+    if first_time is not None:
+        fixed_ticks(first_time.xaxis, first_time.get_xlim())
     return fig
 
 
@@ -229,20 +238,22 @@ def plan_overlays(out_dir: Path, traces: Sequence[TrialTrace]) -> tuple[OverlayF
         groups.setdefault((t.task, t.mode), []).append(t)
     folder = out_dir / "figures"
     out: list[OverlayFigure] = []
-    for (task, mode), members in sorted(groups.items()):
-        if not panels_for(task, members):
-            continue
-        cols = [(mode, members)]
-        out.append(OverlayFigure(f"{task} / {mode}", _caption(task, cols),
-                                 _job(task, cols, folder, f"overlay-{task}-{mode}")))
+    paired: set[str] = set()
     for task in sorted({task for task, _ in groups}):
         duct, quad = groups.get((task, "duct")), groups.get((task, "quad"))
         if not duct or not quad or not panels_for(task, duct + quad):
             continue
+        paired.add(task)
         cols = [("duct", duct), ("quad", quad)]
         out.append(OverlayFigure(f"{task}: duct vs quad", _caption(task, cols),
                                  _job(task, cols, folder, f"overlay-{task}-duct-vs-quad")))
-    return tuple(out)
+    for (task, mode), members in sorted(groups.items()):
+        if (task in paired and mode in ("duct", "quad")) or not panels_for(task, members):
+            continue      # shown whole in the task's duct-vs-quad figure
+        cols = [(mode, members)]
+        out.append(OverlayFigure(f"{task} / {mode}", _caption(task, cols),
+                                 _job(task, cols, folder, f"overlay-{task}-{mode}")))
+    return tuple(sorted(out, key=lambda o: o.stem))
 
 
 def write_overlays(out_dir: Path, traces: Sequence[TrialTrace],

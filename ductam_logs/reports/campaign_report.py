@@ -10,9 +10,10 @@
 * ``parameters.csv``: the flight-controller parameters that differ between trials;
 * ``tables/results.md`` and ``tables/results.tex``: the results table (:mod:`.campaign_tables`);
 * ``figures/<metric>.pdf`` / ``.svg``: the key metrics by group (:mod:`.campaign_figures`);
-* ``figures/overlay-<task>-<mode>.pdf`` / ``.svg`` and ``overlay-<task>-duct-vs-quad``: the
-  repeated trials overlaid (:mod:`.campaign_overlays`), from the traces the trials' workers
-  wrote (``traces/<key>.npz``, :mod:`.campaign_traces`; one of each trial's ``outputs``).
+* ``figures/overlay-<task>-duct-vs-quad.pdf`` / ``.svg`` (and ``overlay-<task>-<mode>`` for a
+  group whose task was flown in one mode only): the repeated trials overlaid
+  (:mod:`.campaign_overlays`), from the traces the trials' workers wrote
+  (``traces/<key>.npz``, :mod:`.campaign_traces`; one of each trial's ``outputs``).
 
 Failed trials are left out of every statistic; ``note`` says how many.
 """

@@ -349,20 +349,12 @@ def _figure_links(stem: str) -> str:
 
 def _figures_section(stats: CampaignStats) -> str:
     """The overlays of the repeated trials (duct vs quad side by side where a task has both
-    modes, else the group's own), links to every figure file."""
-    overlays = stats.overlays
-    pairs = {o.stem.removesuffix("-duct-vs-quad").removeprefix("overlay-")
-             for o in overlays if o.stem.endswith("-duct-vs-quad")}
-    shown = [o for o in overlays if o.stem.endswith("-duct-vs-quad")
-             or o.stem.removeprefix("overlay-").rsplit("-", 1)[0] not in pairs]
-    shown.sort(key=lambda o: o.stem)
+    modes, else the group's own: :mod:`.campaign_overlays`), links to every figure file."""
+    shown = sorted(stats.overlays, key=lambda o: o.stem)
     figs = "".join(
         f'<figure id="{esc(o.stem)}"><img src="figures/{esc(o.stem)}.svg" alt="{esc(o.title)}"'
         f' loading="lazy"><figcaption>{esc(o.title)}: {esc(o.caption)} {_figure_links(o.stem)}'
         "</figcaption></figure>" for o in shown)
-    groups = [o for o in overlays if o not in shown]
-    per_group = ("<p>Each group alone: " + "; ".join(
-        f"{esc(o.title)} {_figure_links(o.stem)}" for o in groups) + ".</p>") if groups else ""
     metrics = sorted({f.stem for f in stats.files if f.parent.name == "figures"
                       and not f.stem.startswith("overlay-")})
     boxes = ("<p>Key metrics by group (box plots with every trial): " + "; ".join(
@@ -370,9 +362,10 @@ def _figures_section(stats: CampaignStats) -> str:
     if not shown and not boxes:
         return ""
     intro = ("<p>The repeated trials of each task x mode group overlaid (the paper's Fig. 4-6 "
-             "style; PDF with embedded TrueType fonts, SVG with text as text).</p>"
+             "style), duct and quad side by side where a task was flown in both modes (each "
+             "group whole); PDF with embedded TrueType fonts, SVG with text as text.</p>"
              if shown else '<p class="na">No overlays: no reported trial has a trace.</p>')
-    return f"<h2>Figures</h2>{intro}{figs}{per_group}{boxes}"
+    return f"<h2>Figures</h2>{intro}{figs}{boxes}"
 
 
 def _stats_sections(stats: CampaignStats | None) -> str:
