@@ -1023,6 +1023,9 @@ def run_campaign(root: Path, options: CampaignOptions,
     existing = [p for p in comparisons if p.is_file()]
     check = campaign_check(ordered, options.setup)
     write_check_json(out, check)
+    # the figures in ``jobs`` forked processes, also after a Dask run: the pool has shut down
+    # and a closed Client stops its threads, so this process is single-threaded again (render
+    # checks that and draws here otherwise)
     stats = write_campaign_stats(out, ordered, options.group_by, options.compare_groups,
                                  workers=options.jobs)
     for w in stats.warnings:

@@ -194,7 +194,8 @@ def _draw(task: str, columns: Sequence[tuple[str, Sequence[TrialTrace]]]) -> Any
             else:         # the row's y range is shared: its numbers on the left column only
                 ax.tick_params(labelleft=False)
             if row == 0:
-                ax.set_title(mpl_text(f"{task} / {mode} (n = {len(traces)})"), fontsize=8)
+                ax.set_title(mpl_text(f"{task} / {mode} (n = {len(traces)})"), fontsize=8,
+                             y=1.0)   # where matplotlib puts it (no top ticks): no search
     for ax in first_column:       # the shared axes' ticks, fixed: no locator at each draw
         fixed_ticks(ax.yaxis, ax.get_ylim())
         if ax is not first_time:

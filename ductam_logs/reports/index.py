@@ -176,7 +176,8 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
         link = f'<a href="{esc(html_out)}">{name}</a>' if html_out else name
         if rrd_out:
             link += f' <a class="badge" href="{esc(rrd_out)}">.rrd</a>'
-        cells = [f'<td data-sort="{esc(o.key)}">{link}</td>', f"<td>{esc(o.task or '-')}</td>",
+        cells = [f'<td data-sort="{esc(o.key)}">{link}</td>',
+                 f'<td class="nowrap">{esc(o.task or "-")}</td>',
                  f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
         text, key = _fmt(o.duration_s)
         cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
@@ -191,7 +192,8 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
         cells.append(f'<td><span class="{esc(css)}">'
                      f"{esc(verdict)}</span></td>")
         detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
-        cells.append(f'<td class="wrap"><span class="{"error" if o.error else "na"}">'
+        # the notes keep a readable width (words wrap; a long path breaks anywhere)
+        cells.append(f'<td class="notes"><span class="{"error" if o.error else "na"}">'
                      f"{esc(detail)}</span></td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
     header = ["trial", "task", "mode", "duration (s)", *[d.index_header for d in INDEX_METRICS],

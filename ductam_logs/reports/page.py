@@ -46,6 +46,9 @@ details > summary { font-size: 16px; font-weight: 600; color: var(--ink); margin
   table.sortable th, table.sortable td { padding: 3px 4px; }
   table.sortable td:first-child { white-space: normal; word-break: break-word; }
   table.sortable td.wrap, td.wrap { max-width: 160px; }
+  td.notes { min-width: 11em; max-width: 16em; }
+  table.sortable th, table.sortable td.num { overflow-wrap: normal; }
+  table.sortable .badge { white-space: nowrap; }
   th, td { overflow-wrap: anywhere; }
 }
 @media print {
@@ -65,6 +68,8 @@ th, td { border-bottom: 1px solid var(--line); padding: 4px 9px; text-align: lef
 th { background: var(--band); font-weight: 600; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; }
 td.wrap { word-break: break-all; max-width: 420px; }
+td.notes { min-width: 18em; max-width: 420px; overflow-wrap: anywhere; }
+td.nowrap { white-space: nowrap; }
 .kv th { width: 170px; background: none; }
 .pass { color: var(--pass); font-weight: 600; }
 .fail { color: var(--fail); font-weight: 600; }
