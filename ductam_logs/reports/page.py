@@ -46,9 +46,8 @@ details > summary { font-size: 16px; font-weight: 600; color: var(--ink); margin
   table.sortable th, table.sortable td { padding: 3px 4px; }
   table.sortable td:first-child { white-space: normal; word-break: break-word; }
   table.sortable td.wrap, td.wrap { max-width: 160px; }
-  td.notes { min-width: 11em; max-width: 16em; }
-  table.sortable th, table.sortable td.num { overflow-wrap: normal; }
-  table.sortable .badge { white-space: nowrap; }
+  td.notes { min-width: 8em; max-width: 16em; }
+  td.nowrap { white-space: normal; }
   th, td { overflow-wrap: anywhere; }
 }
 @media print {
