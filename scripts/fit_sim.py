@@ -18,9 +18,12 @@ Everything else the quad mode does on the figure-8 is predicted from these.
 3. ``--missions``: the mission references fitted by hand (a layout, not a SimParams value):
    the cart's push speed / length (contact 6.2 s, about 2 m) and the door's start / push
    speed (contact at 2.4 s, pushed 3.1 s), both flown with the paper's law alone in both
-   modes. The script runs those duct-mode trials through the same pipeline and says whether
+   modes; the drawer's and crate's planned force and reference (pull 2.5 s, push 1.5 s,
+   approach 1 s; the quad mode's -12.4 / 34.9 deg), the planned force fed forward alike in
+   both modes. The script runs those trials through the same pipeline and says whether
    each fitted claim's mean is still in its band (no proposal: the sweeps that set them are
-   recorded in docs/sim_calibration.md).
+   recorded in docs/sim_calibration.md; the two quad-mode pitches are stale with the fair
+   feed-forward and no re-fit passes them, see there).
 
     PYTHONPATH=. python scripts/fit_sim.py [--seeds 3] [--jobs 2] [--set NAME=VALUE ...]
     PYTHONPATH=. python scripts/fit_sim.py --missions [--seeds 3]
@@ -87,10 +90,15 @@ def _figure8(seeds: int, jobs: int, overrides: dict[str, float]) -> list[dict[st
     return rows
 
 
-#: (scenario, claim ids) of the hand-fitted mission references (docs/sim_calibration.md).
+#: (scenario, mode, claim ids) of the hand-fitted mission references and planned forces
+#: (docs/sim_calibration.md).
 MISSION_FITS = (
-    ("cart", ("cart.duct.contact_duration", "cart.duct.displacement")),
-    ("door", ("door.duct.time_to_contact", "door.duct.push_duration")),
+    ("cart", "duct", ("cart.duct.contact_duration", "cart.duct.displacement")),
+    ("door", "duct", ("door.duct.time_to_contact", "door.duct.push_duration")),
+    ("drawer", "duct", ("drawer.duct.pull_duration",)),
+    ("drawer", "quad", ("drawer.quad.pitch",)),
+    ("crate", "duct", ("crate.duct.push_duration", "crate.duct.time_to_contact")),
+    ("crate", "quad", ("crate.quad.pitch",)),
 )
 
 
@@ -102,12 +110,12 @@ def _missions(seeds: int, jobs: int) -> list[dict[str, Any]]:
 
     claims = {c.id: c for c in load_claims()}
     rows = []
-    for scenario, ids in MISSION_FITS:
-        results = run_experiments((Experiment(scenario, "duct"),), seeds=range(seeds),
+    for scenario, mode, ids in MISSION_FITS:
+        results = run_experiments((Experiment(scenario, mode),), seeds=range(seeds),
                                   jobs=jobs, keep=False)
         bad = [r.error for r in results if not r.ok]
         if bad:
-            raise SystemExit(f"error: {scenario}: {bad[0]}")
+            raise SystemExit(f"error: {scenario} {mode}: {bad[0]}")
         for cid in ids:
             c = claims[cid]
             assert c.metric is not None
@@ -128,11 +136,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="evaluate with this simulator override (a proposed value)")
     ap.add_argument("--missions", action="store_true",
-                    help="check the hand-fitted mission references (cart, door) instead")
+                    help="check the hand-fitted mission references (cart, door, drawer, "
+                         "crate) instead")
     args = ap.parse_args(argv)
     if args.missions:
         good = True
-        print(f"mission references (duct mode, seeds 0-{args.seeds - 1}):")
+        print(f"mission references (seeds 0-{args.seeds - 1}):")
         for row in _missions(args.seeds, args.jobs):
             good &= row["ok"]
             print(f"  {row['claim']}: target {row['target']:g} {row['unit']}, measured "

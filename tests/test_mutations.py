@@ -92,10 +92,12 @@ def test_a_flipped_pitch_sign_in_the_metrics_fails_the_signed_pitch_claim(
 
     monkeypatch.setattr(attitude, "attitude_angles", flipped)
     monkeypatch.setattr(outcomes, "attitude_angles", flipped)
-    r = run_experiment(Experiment("crate", "quad"), 0, tmp_path)
-    # the quad leans INTO the crate (+, nose down); flipped, its largest pitch is the small
-    # nose-up of the approach: the signed claim fails, |pitch| claims would not notice
-    assert _failing([r]) == {"crate.quad.pitch"}
+    r = run_experiment(Experiment("cart", "quad"), 0, tmp_path)
+    # the quad leans INTO the cart (+, nose down) up to the kill; flipped, its largest pitch is
+    # the small nose-up of the approach: the signed claim fails, |pitch| claims would not
+    # notice. (The crate's signed claim, crate.quad.pitch, fails without the mutation since the
+    # planned force is fed forward in both modes: docs/sim_calibration.md.)
+    assert _failing([r]) == {"cart.quad.pitch"}
     assert r.metrics["max_pitch_deg"] < 10.0 < -r.metrics["min_pitch_deg"]
 
 

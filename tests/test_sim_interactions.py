@@ -360,9 +360,8 @@ def test_door_quad_pushes_by_tilting() -> None:
 
 
 def test_cart_and_door_missions_feed_no_force_forward_in_either_mode() -> None:
-    """Cart and door fly the paper's law alone (Eq. 7-16, no contact-force term): the same
-    setpoint in both modes, whatever the contact; the drawer and crate missions still feed
-    their planned force to the ducts (stated in docs/sim_calibration.md)."""
+    """Cart and door fly the paper's law alone (Eq. 7-16, no contact-force term); the drawer
+    and crate missions feed their planned force forward (docs/sim_calibration.md)."""
     from ductam_logs.sim.params import DEFAULT_PARAMS
     from ductam_logs.sim.scenarios import get_scenario
     from ductam_logs.sim.scenarios.base import ScenarioContext
@@ -374,6 +373,37 @@ def test_cart_and_door_missions_feed_no_force_forward_in_either_mode() -> None:
         guidance = spec.guidance(ctx)
         assert isinstance(guidance, PushGuidance)
         assert (guidance.ff == 0.0) is (name in ("cart", "door")), name
+
+
+@pytest.mark.parametrize("name", ["drawer", "crate"])
+def test_the_planned_force_is_fed_forward_alike_in_both_modes(name: str) -> None:
+    """Fair modes: the same planned contact force (as ``F / m`` on the reference acceleration)
+    reaches both modes in contact; only Eq. 11-13 then decide whether the ducts or the tilt
+    produce it. One run per mode in one batch, same state: identical setpoints."""
+    from ductam_logs.sim.controller import Setpoint
+    from ductam_logs.sim.params import DEFAULT_PARAMS
+    from ductam_logs.sim.scenarios import get_scenario
+    from ductam_logs.sim.scenarios.base import GuidanceInput, ScenarioContext
+
+    spec = get_scenario(name)
+    assert spec.guidance is not None
+    ctx = ScenarioContext(n=2, seeds=(0, 1), mode=Mode.DUCT, params=DEFAULT_PARAMS)
+    guidance = spec.guidance(ctx)
+    assert isinstance(guidance, PushGuidance)
+    t = guidance.path.push_start_s + 0.1
+    ref = spec.trajectory.sample(np.array([t, t]))
+    sp = Setpoint(p=ref.p.copy(), v=ref.v.copy(), a=ref.a.copy(), yaw=ref.yaw.copy(),
+                  yaw_rate=ref.yaw_rate.copy(), duct_force_n=np.full(2, np.nan))
+    rot = np.repeat(np.eye(3)[None], 2, axis=0)
+    veh = VehicleState(p=ref.p.copy(), v=np.zeros((2, 3)), rot=rot, w=np.zeros((2, 3)))
+    guidance.update(GuidanceInput(t=t, step=0, setpoint=sp, duct=np.array([True, False]),
+                                  p_est=veh.p, v_est=veh.v, rot_est=rot, truth=veh,
+                                  in_contact=np.array([True, True]),
+                                  contact_force_w=np.zeros((2, 3))))
+    np.testing.assert_array_equal(sp.a[0], sp.a[1])
+    planned = sp.a[0] - ref.a[0]
+    assert float(np.linalg.norm(planned)) == pytest.approx(guidance.ff)
+    assert guidance.ff > 0.0
 
 
 @pytest.mark.slow
@@ -389,6 +419,10 @@ def test_drawer_duct_opened_through_the_taut_rope() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "fair modes: with the planned 3.0 N pull fed forward in both modes (tilt in quad mode) the "
+    "model's quadrotor leans to about -17 deg, not the paper's -12.4 deg (claim "
+    "drawer.quad.pitch fails; docs/sim_calibration.md, 'Mission knowledge in the two modes')"))
 def test_drawer_quad_fails_near_minus_12_deg() -> None:
     res = _run("drawer", "quad")
     out = res.outcome
@@ -413,6 +447,10 @@ def test_crate_duct_topples_it_and_stays_stable_after_release() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "fair modes: with the planned 6.8 N fed forward in both modes (tilt in quad mode) the "
+    "model's quadrotor runs away to the 55 deg kill instead of stopping at 34.9 deg (claim "
+    "crate.quad.pitch fails; docs/sim_calibration.md, 'Mission knowledge in the two modes')"))
 def test_crate_quad_fails_near_35_deg() -> None:
     out = _run("crate", "quad").outcome
     assert not out.success

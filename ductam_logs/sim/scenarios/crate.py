@@ -14,33 +14,28 @@ Crate (why these numbers give the paper's outcomes):
   gravity moment, F h > m g w / 2, i.e. F > 2.4 x 9.81 x 0.15 / 0.41 = 8.6 N. Past the
   balance tilt atan(w / H) = 33.7 deg it falls onto its front face and the contact is lost at
   once.
-* duct mode: the planned 6.8 N is fed forward to the ducts at contact and the stalled
-  position error adds the rest within about a second: 8.6 N of the ducts' 13.4 N, level; the
-  crate tips and falls, and the vehicle, pushing ~9 N a moment before, is left with nothing
-  to push: the position loop catches it, its pitch stays small (the ducts, not the tilt, did
-  the pushing) (*paper*: pushed for about 1.5 s until it toppled; stable after the release).
-* quad mode: 8.6 N would take atan(8.6 / (0.987 x 9.81)) = 41.6 deg of pitch. The stalled
-  error grows with the reference to about 0.90 m (1.27 - 0.375); Eq. 7's PD then asks for
-  K_v K_p e = 4.5 x 0.90 = 4.0 m/s^2 (23 deg; more while the reference still moves), and the
-  contact at the head, which drops below the CoM as the vehicle pitches, adds a nose-down
-  moment that the attitude loop only partly rejects (its rate integral is clamped at 0.3 rad,
-  0.03 N m): the pitch peaks at 32-37 deg with about 6 N of sustained push, short of 8.6 N:
-  the crate stands (*paper*: failed even at 34.9 deg). A longer push goal would run the pitch
-  away as in the cart trial (1.2 m: 43 deg).
+* duct mode: the planned 6.8 N is fed forward at contact and the stalled position error adds
+  the rest within about a second: 8.6 N of the ducts' 13.4 N, level; the crate tips and
+  falls, and the vehicle, pushing ~9 N a moment before, is left with nothing to push: the
+  position loop catches it, its pitch stays small (the ducts, not the tilt, did the pushing)
+  (*paper*: pushed for about 1.5 s until it toppled; stable after the release). Toppled after
+  1.26-1.42 s (seeds 0-2, truth).
+* quad mode gets the same 6.8 N fed forward (both modes alike:
+  :class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`), as tilt:
+  atan(6.8 / (0.987 x 9.81)) = 35.1 deg before the position error adds its part. 8.6 N would
+  take 41.6 deg; the contact at the head, which drops below the CoM as the vehicle pitches,
+  adds a nose-down moment that the attitude loop only partly rejects (its rate integral is
+  clamped at 0.3 rad, 0.03 N m), and the pitch runs away to the 55 deg kill at 3.2-3.4 s
+  (55.0-56.8 deg, seeds 0-2) with the crate standing: it fails, but not by stopping at the
+  paper's 34.9 deg (claim ``crate.quad.pitch`` fails).
 
-Calibration (docs/sim_calibration.md): the push length is fitted to the quad mode's 34.9 deg
-(claim ``crate.quad.pitch``, logged max pitch, seeds 0-2): 1.30 m gave 36.45 deg, 1.24 m 33.55
-deg (33.86, 34.32, 32.45), 1.27 m 35.13 deg (35.45, 35.44, 34.48). The duct-mode claims read
-the same at all three (the crate topples 0.5 m into the push).
-
-Mission knowledge: the 6.8 N feed-forward is not in the paper's law (Eq. 7-16 have no force
-term) and the quad mode does not get it. Without it, on the same reference, the model's two
-modes push equally hard (both ``m p_d''`` of Eq. 7): on this reference the ducts push only
-5.0-5.4 N and the crate stands; on one deep enough for the ducts to topple it (2.2 m) the
-quadrotor runs away to the 55 deg kill at about 8.3 N instead of stopping at 34.9 deg
-(docs/sim_calibration.md, "Mission knowledge in the two modes"). With the horizontal PD limit
-now at the ducts' 13.6 m/s^2 (was 6) the quad mode reads 35.9 / 34.9 / 33.9 deg on this
-reference and the duct mode topples the crate after 1.26-1.42 s (seeds 0-2, truth).
+Calibration (docs/sim_calibration.md): the push length 1.27 m was fitted to the quad mode's
+34.9 deg when the planned force went to the ducts only (1.30 m gave 36.45 deg, 1.24 m 33.55
+deg, 1.27 m 35.13 deg). With the same planned force in both modes no planned force, push
+length and crate passes both: where the quadrotor stops near 34.9 deg (1.5-2.0 N over
+0.9-0.95 m) the ducts' largest push moment about the crate's edge (1.94-2.43 N m) and the
+quad's (2.04-2.21 N m) overlap seed by seed, so no topple threshold separates the modes
+(docs/sim_calibration.md, "Mission knowledge in the two modes").
 """
 
 from __future__ import annotations
@@ -71,7 +66,7 @@ __all__ = ["CRATE", "PATH", "PLANNED_FORCE_N", "SPEC", "topple_force_n"]
 CRATE = CrateParams(mass_kg=2.4, width_m=0.30, height_m=0.45, front_x_m=0.80, depth_m=0.35)
 PATH = PushPath(start_m=(0.0, 0.0, 0.40), yaw_rad=0.0, yaw_path_rad=0.0, approach_start_s=1.4,
                 approach_s=0.1, approach_m=0.0, push_speed_m_s=0.40, push_m=1.27)
-#: The contact force the duct-mode mission feeds forward, N.
+#: The contact force the mission feeds forward in contact (both modes), N.
 PLANNED_FORCE_N = 6.8
 
 

@@ -5,14 +5,11 @@ drawer shut. The vehicle hovers at (0.50, 0, 0.75) with yaw = pi, its head towar
 and a 0.45 m rope runs from the handle to the centre of its head (0.125 m ahead of the CoM):
 taut when the CoM is 0.575 m from the handle (slack by 7.5 cm at the start). The rope
 carries tension only (a slack rope pushes nothing). At 2.0 s the reference backs away from
-the drawer (+x) at 0.065 m/s for 0.66 m and holds; in duct mode, once the rope has pulled,
-the planned 3.0 N pull is fed forward to the reversed ducts
-(:class:`~ductam_logs.sim.scenarios.interaction_common.PushGuidance`). That feed-forward is
-not in the paper's law (Eq. 7-16 have no force term) and the quad mode does not get it: with
-the same reference and no feed-forward the model's quadrotor pulls as hard as the ducts (up to
-3.6-4.9 N peaks against the ducts' 4.31 N), so no breakaway separates the modes at the
-paper's -12.4 deg (measured: docs/sim_calibration.md, "Mission knowledge in the two modes").
-The asymmetry is stated there and the quad-mode claims of this task are calibrated.
+the drawer (+x) at 0.065 m/s for 0.66 m and holds; once the rope has pulled, the planned
+3.0 N pull is fed forward **in both modes** (:class:`~ductam_logs.sim.scenarios.
+interaction_common.PushGuidance`): Eq. 11-13 send it to the reversed ducts in duct mode, the
+flatness mapping turns it into a nose-up tilt in quad mode. The feed-forward is not in Eq.
+7-16 (the paper's law has no force term); both modes get the same mission knowledge.
 
 Drawer (why these numbers give the paper's outcomes):
 
@@ -22,15 +19,15 @@ Drawer (why these numbers give the paper's outcomes):
   with the airframe level; the drawer breaks away within a fraction of a second and slides
   out behind the vehicle, which catches up with its reference (0.065 m/s): open about 2-2.5 s
   after the rope goes taut (*paper*: after about 2.5 s of continuous pulling).
-* quad mode pulls by pitching nose-up: horizontal force m g tan(theta). The reference ends
-  at 0.50 + 0.66 = 1.16 m, about 0.58 m beyond the stalled vehicle (taut at 0.575 m + the
-  rope's few mm of stretch), so the PD of Eq. 7 asks for K_v (v_r + K_p e) = 3.0 x (0.065 +
-  1.5 x 0.56) = 2.7 m/s^2 at the end of the pull, a 15.5 deg nose-up tilt. The rope, tied to
-  the head 0.125 m ahead of the CoM, pulls the nose back down, and the attitude loop (rate
-  integral clamped at 0.3 rad, 0.03 N m) gives up about 4 deg to that moment: the pitch
-  reaches about -12 deg and the pull about 2 N, below the 3.4 N breakaway: the drawer stays
-  shut (*paper*: fails at -12.4 deg). Pulling it open would need atan(3.4 / (0.987 x 9.81))
-  = -19.0 deg with a level rope.
+* quad mode pulls by pitching nose-up: horizontal force m g tan(theta). The 3.0 N fed forward
+  alone asks for atan(3.0 / (0.987 x 9.81)) = 17.2 deg; the rope, tied to the head 0.125 m
+  ahead of the CoM, pulls the nose back down and the attitude loop (rate integral clamped at
+  0.3 rad, 0.03 N m) gives some of it up: the pitch reaches -16.7 to -17.4 deg with peaks of
+  3.3-3.5 N, and the drawer moves at most 2 cm (seeds 0-2): it fails, but at a larger pitch
+  than the paper's -12.4 deg (claim ``drawer.quad.pitch`` fails; no planned pull, reference and
+  runner friction pass it together with the duct mode's 2.5 s: docs/sim_calibration.md,
+  "Mission knowledge in the two modes"). Pulling it open would need atan(3.4 / (0.987 x
+  9.81)) = -19.4 deg with a level rope.
 """
 
 from __future__ import annotations
@@ -63,7 +60,7 @@ DRAWER = DrawerParams(mass_kg=PAYLOAD_KG + DRAWER_BODY_KG, static_n=3.4, kinetic
 PATH = PushPath(start_m=(0.50, 0.0, 0.75), yaw_rad=math.pi, yaw_path_rad=0.0,
                 approach_start_s=1.5, approach_s=0.5, approach_m=0.0, push_speed_m_s=0.065,
                 push_m=0.66)
-#: The pull the duct-mode mission feeds forward once the rope has pulled, N.
+#: The pull the mission feeds forward (both modes) once the rope has pulled, N.
 PLANNED_PULL_N = 3.0
 
 

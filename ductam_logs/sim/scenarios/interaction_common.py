@@ -7,7 +7,8 @@
   vehicle only gets as far as the forces let it: against an object that does not give way
   the position error grows and, with it, the commanded force (ducts) or tilt (quad).
 * :class:`PushGuidance`: the per-step mission logic (yaw compliance in contact, rig duct
-  ramps; the duct-mode contact-force feed-forward of the drawer and crate missions).
+  ramps; the planned contact force of the drawer and crate missions, fed forward alike in
+  both modes).
 * :func:`tilt_abort`: the abort rule of the interaction trials (the pilot's kill switch).
 * outcome helpers: merged contact intervals, sustained force, pitch, yaw change.
 """
@@ -178,16 +179,15 @@ class PushGuidance:
       default both modes fly the same reference and the push (or pull) comes from the
       position error alone: the same ``m p_d''`` in both modes, produced by the ducts with the
       airframe level in duct mode, by tilting in quad mode (cart, door).
-    * ``feedforward_m_s2`` (drawer and crate only, duct mode only, **not the paper's law**):
+    * ``feedforward_m_s2`` (drawer and crate only, **both modes alike**, not in Eq. 7-16):
       while the reference advances and the head touches the object (the contact flag of the
       last step; for a rope from its first tension on: ``feed_after_first_contact``), the
-      planned contact force is added to the reference acceleration along the push. With the
-      same reference and no feed-forward, the model's two modes push and pull equally hard
-      (both ``m p_d''``) until the quadrotor gives out, so no object threshold lets the ducts
-      succeed where the paper's quadrotor stopped at its measured pitch (-12.4 deg on the
-      drawer, 34.9 deg on the crate): measured in docs/sim_calibration.md, "Mission
-      knowledge in the two modes". The asymmetry is kept there, stated, and the quad-mode
-      pitch claims of those two tasks are calibrated on this mission, not predictions.
+      mission's planned contact force ``F / m`` is added to the reference acceleration along
+      the push (p_r'' in Eq. 7). The same mission knowledge then reaches whatever can produce
+      it: Eq. 11-13 hand it to the ducts in duct mode, the flatness mapping turns it into
+      tilt in quad mode; there is no mode switch here. Measured consequence (the quad-mode
+      pitch claims of the two tasks fail with it): docs/sim_calibration.md, "Mission
+      knowledge in the two modes".
     * ``yaw_follows_contact``: after the first contact the yaw reference follows the estimated
       yaw while in contact (a yaw-compliant contact mode), so what turns the vehicle is the
       contact torque on its flat head, not the controller; between and after contacts it holds
@@ -215,7 +215,7 @@ class PushGuidance:
     def update(self, g: GuidanceInput) -> None:
         sp = g.setpoint
         if self.ff and self.path.push_start_s <= g.t < self.path.push_end_s:
-            feed = g.duct & (g.in_contact | self.touched & self.ff_tension)
+            feed = g.in_contact | self.touched & self.ff_tension  # both modes alike
             sp.a[feed] += self.ff * self._dir
         self.touched |= g.in_contact
         if self.yaw_follows and self.touched.any():
