@@ -48,15 +48,15 @@ from ductam_logs.model.trial import Task
 from ductam_logs.sim.interaction import Interaction
 from ductam_logs.sim.objects import Crate, CrateParams
 from ductam_logs.sim.result import Outcome
-from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext, ScenarioSpec
+from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext
 from ductam_logs.sim.scenarios.interaction_common import (
     PushGuidance,
     PushPath,
     contacts_of,
     max_abs_pitch,
     merged_contact,
+    push_spec,
     sustained_force,
-    tilt_abort,
     window,
     yaw_change,
 )
@@ -118,16 +118,13 @@ def _outcome(record: RunRecord) -> Outcome:
                    max_abs_pitch_rad=pitch_max)
 
 
-SPEC = ScenarioSpec(
+SPEC = push_spec(
     name="crate",
     task=Task.CRATE,
+    path=PATH,
     duration_s=PATH.push_end_s + 3.0,  # >= 7 s: the hold after the topple shows the settling
-    initial_position_m=PATH.start_m,
-    initial_yaw_rad=PATH.yaw_rad,
-    trajectory=PATH,
     interactions=_interactions,
     guidance=_guidance,
-    abort=tilt_abort(55.0),
     outcome=_outcome,
     description="push a crate on sandpaper until it topples (paper Sec. IV-D)",
 )

@@ -48,14 +48,14 @@ from ductam_logs.model.trial import Task
 from ductam_logs.sim.interaction import Interaction
 from ductam_logs.sim.objects import Door, DoorParams
 from ductam_logs.sim.result import Outcome
-from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext, ScenarioSpec
+from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext
 from ductam_logs.sim.scenarios.interaction_common import (
     PushGuidance,
     PushPath,
     contacts_of,
     max_abs_pitch,
     merged_contact,
-    tilt_abort,
+    push_spec,
     yaw_change,
 )
 
@@ -106,16 +106,13 @@ def _outcome(record: RunRecord) -> Outcome:
                    vehicle_yaw_change_rad=dyaw, max_abs_pitch_rad=pitch_max)
 
 
-SPEC = ScenarioSpec(
+SPEC = push_spec(
     name="door",
     task=Task.DOOR,
+    path=PATH,
     duration_s=PATH.push_end_s + PATH.retreat_s + 1.0,
-    initial_position_m=PATH.start_m,
-    initial_yaw_rad=PATH.yaw_rad,
-    trajectory=PATH,
     interactions=_interactions,
     guidance=_guidance,
-    abort=tilt_abort(55.0),
     outcome=_outcome,
     description="push a hinged 0.88 x 1.06 m door shut (paper Sec. IV-C2)",
 )

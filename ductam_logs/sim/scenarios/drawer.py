@@ -38,14 +38,14 @@ from ductam_logs.model.trial import Task
 from ductam_logs.sim.interaction import Interaction
 from ductam_logs.sim.objects import Drawer, DrawerParams
 from ductam_logs.sim.result import Outcome
-from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext, ScenarioSpec
+from ductam_logs.sim.scenarios.base import RunRecord, ScenarioContext
 from ductam_logs.sim.scenarios.interaction_common import (
     PushGuidance,
     PushPath,
     contacts_of,
     max_abs_pitch,
     merged_contact,
-    tilt_abort,
+    push_spec,
     yaw_change,
 )
 
@@ -101,16 +101,13 @@ def _outcome(record: RunRecord) -> Outcome:
                    max_abs_pitch_rad=pitch_max)
 
 
-SPEC = ScenarioSpec(
+SPEC = push_spec(
     name="drawer",
     task=Task.DRAWER,
+    path=PATH,
     duration_s=PATH.push_end_s + 2.0,
-    initial_position_m=PATH.start_m,
-    initial_yaw_rad=PATH.yaw_rad,
-    trajectory=PATH,
     interactions=_interactions,
     guidance=_guidance,
-    abort=tilt_abort(55.0),
     outcome=_outcome,
     description="pull open a drawer holding a 2.14 kg laptop through a rope (paper Sec. IV-C3)",
 )

@@ -10,25 +10,31 @@
   ramps; the planned contact force of the drawer and crate missions, fed forward alike in
   both modes).
 * :func:`tilt_abort`: the abort rule of the interaction trials (the pilot's kill switch).
+* :func:`push_spec`: the :class:`~ductam_logs.sim.scenarios.base.ScenarioSpec` of a push (or
+  pull) mission: start and yaw from its path, the 55 deg kill.
 * outcome helpers: merged contact intervals, sustained force, pitch, yaw change.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from ductam_logs.sim.result import ContactTruth
+from ductam_logs.model.trial import Task
+from ductam_logs.sim.interaction import Interaction
+from ductam_logs.sim.result import ContactTruth, Outcome
 from ductam_logs.sim.scenarios.base import (
     AbortInput,
     AbortRule,
     GuidanceInput,
     ObjectTrack,
     RunRecord,
+    ScenarioContext,
+    ScenarioSpec,
 )
 from ductam_logs.sim.trajectories import RefTable
 
@@ -41,6 +47,7 @@ __all__ = [
     "contacts_of",
     "max_abs_pitch",
     "merged_contact",
+    "push_spec",
     "sustained_force",
     "tilt_abort",
     "window",
@@ -128,6 +135,20 @@ def tilt_abort(limit_deg: float = 60.0) -> AbortRule:
         return bad, f"unstable: tilt beyond {limit_deg:.0f} deg or CoM below 5 cm (kill switch)"
 
     return rule
+
+
+def push_spec(*, name: str, task: Task, path: PushPath, duration_s: float,
+              interactions: Callable[[ScenarioContext], Sequence[Interaction]],
+              guidance: Callable[[ScenarioContext], PushGuidance],
+              outcome: Callable[[RunRecord], Outcome], description: str,
+              kill_deg: float = 55.0) -> ScenarioSpec:
+    """The spec of an interaction mission flown along ``path``: the vehicle starts hovering
+    at the path's start with its yaw, the reference is the path, the kill switch is
+    :func:`tilt_abort` at ``kill_deg``; ``duration_s`` in s."""
+    return ScenarioSpec(name=name, task=task, duration_s=duration_s,
+                        initial_position_m=path.start_m, initial_yaw_rad=path.yaw_rad,
+                        trajectory=path, interactions=interactions, guidance=guidance,
+                        abort=tilt_abort(kill_deg), outcome=outcome, description=description)
 
 
 
