@@ -98,18 +98,21 @@ def test_contacts_without_a_force_sensor_within_0_1s_of_the_truth(sim_trials, ke
         assert a == pytest.approx(ta, abs=0.1) and b == pytest.approx(tb, abs=0.1), (got, truth)
 
 
-@pytest.mark.parametrize("key", ["drawer_quad", "crate_quad"])
+@pytest.mark.parametrize("key", ["crate_quad"])
 def test_quad_mode_first_touch_and_total_contact_match_the_truth(sim_trials, key) -> None:
-    """In quad mode the head (or the rope) first touches in short jerks (0.14-0.2 s each on
-    the drawer's rope); the log's contact messages record them, and the metrics keep them: the
-    first contact is the true first touch, the total the true total (not the first contact
-    that lasted, 6.24 s against 2.64 s on the drawer before)."""
+    """In quad mode the head first touches in short jerks (0.06 s on the crate); the log's
+    contact messages record them, and the metrics keep them: the first contact is the true
+    first touch, the total the true total up to the kill (metrics end at the abort). (The
+    drawer's quad-mode rope jerked too until the planned pull was fed forward in both modes;
+    now it stays taut from its first tension: one contact, 2.64-14.15 s.)"""
     trial_dir = sim_trials[key]
     truth = [(c["start_s"], c["end_s"]) for c in _truth(trial_dir)["outcome"]["contacts"]]
     assert any(b - a < 0.2 for a, b in truth), truth   # the case this is about: short touches
     m = _metrics(trial_dir)
     assert not isinstance(m.contacts, NotApplicable)
     assert m.contacts.method.value == "log_events"
+    if m.outcome.abort_s is not None:   # the fall after the kill is not flight
+        truth = [(a, min(b, m.outcome.abort_s)) for a, b in truth if a < m.outcome.abort_s]
     got = [(c.start_s, c.end_s) for c in m.contacts.contacts]
     assert got[0][0] == pytest.approx(truth[0][0], abs=0.05), (got, truth)
     total = sum(b - a for a, b in got)
