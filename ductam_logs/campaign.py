@@ -215,6 +215,8 @@ class CampaignResult:
     seconds: float
     check_passed: int = 0
     check_failed: int = 0
+    check_known_gaps: int = 0
+    check_blocking: int = 0
     stats: CampaignStats | None = None
 
     @property
@@ -223,8 +225,9 @@ class CampaignResult:
 
     @property
     def failed_claims(self) -> int:
-        """Claims failed: per trial, and in the campaign-wide check (comparisons too)."""
-        return max(sum(o.failed for o in self.outcomes), self.check_failed)
+        """Claims failed: per trial, and in the campaign-wide check (comparisons too); known
+        model gaps (claims.toml ``model_gap``) aside, stale gap records included."""
+        return max(sum(o.failed for o in self.outcomes), self.check_blocking)
 
 
 # --------------------------------------------------------------------------- discovery
@@ -1036,7 +1039,9 @@ def run_campaign(root: Path, options: CampaignOptions,
     return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),
                           redone=len(redo), reused=len(trials) - len(redo),
                           seconds=time.perf_counter() - started,
-                          check_passed=check.passed, check_failed=check.failed, stats=stats)
+                          check_passed=check.passed, check_failed=check.failed,
+                          check_known_gaps=check.known_gaps, check_blocking=check.blocking,
+                          stats=stats)
 
 
 def _export_formats(formats: Sequence[str]) -> tuple[str, ...]:

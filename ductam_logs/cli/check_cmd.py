@@ -30,8 +30,13 @@ value +- 2 x hypot(paper uncertainty, model spread), both stated per claim.
 With paths, a trial's task, mode and set-up values come from its trial.toml; claims without a
 matching trial are 'not evaluated' (not a failure).
 
-exit codes: 0 every evaluated claim passed; 1 a claim failed (any class: a failed calibrated
-claim means params.py no longer matches its fit); 2 bad input.
+A calibrated claim with a model_gap in claims.toml is one the simulator, flown fairly, cannot
+reach (the sweep is in docs/sim_calibration.md): on simulated trials its failure is listed as
+a known model gap and does not fail the check; its pass does (the record is stale).
+
+exit codes: 0 every evaluated claim passed, known model gaps aside; 1 a claim failed (any
+class: a failed calibrated claim means params.py no longer matches its fit) or a gap record is
+stale; 2 bad input.
 """
 
 
@@ -132,10 +137,15 @@ def _table(report: Any) -> str:
     lines = [line(header), "  ".join("-" * w for w in widths)]
     for cls_name, rows in groups:
         n = counts[ClaimClass(cls_name)]
+        n_gaps = sum(1 for r in report.results
+                     if r.known_gap and r.claim.claim_class.value == cls_name)
         lines.append(f"# {_CLASS_TITLES[cls_name]}: {n.passed} passed, {n.failed} failed"
+                     + (f" ({n_gaps} known model gaps)" if n_gaps else "")
                      + (f", {n.not_evaluated} not evaluated" if n.not_evaluated else ""))
         lines.extend(line(row) for row in rows)
-    details = [f"  {r.claim.id}: {r.detail}" for r in report.results if r.passed is False]
+    details = [f"  {r.claim.id}: {r.detail}"
+               + (f" (known model gap: {r.claim.model_gap})" if r.known_gap else "")
+               for r in report.results if r.passed is False]
     out = "\n".join(lines)
     cal = counts[ClaimClass.CALIBRATED]
     out += (f"\n\nreproduced: {report.reproduced} of {report.out_of_sample} predicted and "
@@ -143,6 +153,15 @@ def _table(report: Any) -> str:
             f"{cal.passed + cal.failed} fitted claims; "
             f"{report.passed} passed, {report.failed} failed, "
             f"{report.not_evaluated} not evaluated in all")
+    if report.known_gaps:
+        gap_ids = [r.claim.id for r in report.results if r.known_gap]
+        out += (f"\nknown model gaps: {report.known_gaps} of the failures are calibrated claims "
+                f"the simulator, flown fairly, cannot reach ({', '.join(gap_ids)}; claims.toml "
+                "model_gap, docs/sim_calibration.md): reported, not blocking")
+    if report.stale_gaps:
+        stale = [r.claim.id for r in report.results if r.stale_gap]
+        out += (f"\nstale gap records: {', '.join(stale)} passed although claims.toml says "
+                "the simulator cannot reach them: update their model_gap (this fails the check)")
     fitted = [f"  {r.claim.id}: {r.claim.parameter}" for r in report.results
               if r.claim.parameter]
     if fitted:
@@ -202,4 +221,4 @@ def run(args: argparse.Namespace) -> int:
         print(_table(report))
         for e in errors:
             print(f"warning: {e}", file=sys.stderr)
-    return 1 if report.failed else 0
+    return 1 if report.blocking else 0

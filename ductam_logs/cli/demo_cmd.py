@@ -42,8 +42,9 @@ rigs (thrust stand, scale) in duct mode only, one seed each: 12 trials. The inde
 is over those 12 runs; 'ductam-report check' averages 3 seeds per experiment, so its numbers
 differ a little.
 
-exit codes: 0 every paper claim reproduced; 1 some claim failed (see the index's Paper check);
-2 bad options.
+exit codes: 0 every paper claim passed, known model gaps aside (claims.toml model_gap: fits
+the simulator cannot reach, listed as such); 1 some other claim failed (see the index's Paper
+check); 2 bad options.
 """
 
 
@@ -169,11 +170,13 @@ def run(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - started
     print(f"demo: {len(dirs)} simulated trials, {len(result.outcomes) - result.errors} reported, "
           f"{result.errors} failed, in {seconds:.1f} s")
-    print(f"paper check: {result.check_passed} claims passed, {result.check_failed} failed "
-          f"(details: {reports_dir / 'check.json'})")
+    gaps = (f", {result.check_known_gaps} of them known model gaps (docs/sim_calibration.md)"
+            if result.check_known_gaps else "")
+    print(f"paper check: {result.check_passed} claims passed, {result.check_failed} failed"
+          f"{gaps} (details: {reports_dir / 'check.json'})")
     print(f"open: {result.index.resolve()}")
     if "rerun" in formats:
         example = next((o for o in result.outcomes if o.ok and o.task == "figure8"), None)
         if example is not None:
             print(f"recording: {viewer_command(reports_dir / (example.key + '.rrd'))}")
-    return 1 if (result.check_failed or result.errors) else 0
+    return 1 if (result.check_blocking or result.errors) else 0

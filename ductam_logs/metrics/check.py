@@ -14,13 +14,18 @@ labelled with its scenario, mode, rig variant and seed, plus the experiment's se
 
 A claim without any matching trial is *not evaluated* (``passed`` None), which is not a failure;
 a matching trial whose metric is null fails, with the metric's reason.
+
+A calibrated claim with a ``model_gap`` (claims.toml) evaluated on simulated trials only is a
+*known gap* when it fails (the simulator cannot reach that fit: stated, counted, not blocking)
+and a *stale gap* when it passes (the record is out of date: blocking). On real trials the
+gap does not apply. :attr:`CheckReport.blocking` counts what makes ``check`` fail.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
@@ -77,6 +82,17 @@ class ClaimResult:
     runs: int = 0
     interval: tuple[float, float] | None = None
     samples: tuple[float, ...] = ()
+    gap_applies: bool = False
+
+    @property
+    def known_gap(self) -> bool:
+        """Failed on simulated trials, as the claim's ``model_gap`` records it will."""
+        return self.gap_applies and self.passed is False
+
+    @property
+    def stale_gap(self) -> bool:
+        """Passed on simulated trials although its ``model_gap`` says it cannot."""
+        return self.gap_applies and self.passed is True
 
     @property
     def band(self) -> tuple[float, float] | None:
@@ -86,6 +102,10 @@ class ClaimResult:
 
     @property
     def verdict(self) -> str:
+        if self.known_gap:
+            return "FAIL (known gap)"
+        if self.stale_gap:
+            return "pass (gap record stale)"
         return {True: "pass", False: "FAIL", None: "not evaluated"}[self.passed]
 
 
@@ -141,6 +161,21 @@ class CheckReport:
     def not_evaluated(self) -> int:
         return sum(1 for r in self.results if r.passed is None)
 
+    @property
+    def known_gaps(self) -> int:
+        """Failures that a claim's ``model_gap`` records (simulated trials): not blocking."""
+        return sum(1 for r in self.results if r.known_gap)
+
+    @property
+    def stale_gaps(self) -> int:
+        """Passes of claims whose ``model_gap`` says they cannot pass: the record is stale."""
+        return sum(1 for r in self.results if r.stale_gap)
+
+    @property
+    def blocking(self) -> int:
+        """What fails the check: failures other than known gaps, plus stale gap records."""
+        return self.failed - self.known_gaps + self.stale_gaps
+
     def to_json_dict(self) -> dict[str, Any]:
         """The check as JSON: claims (id, paper, measured, unit, pass, ...), passed, failed."""
         rows = []
@@ -156,13 +191,15 @@ class CheckReport:
                 "band": None if band is None else [_finite(band[0]), _finite(band[1])],
                 "runs": r.runs,
                 "interval95": None if r.interval is None else [_finite(v) for v in r.interval],
-                "detail": r.detail,
+                "detail": r.detail, "model_gap": r.claim.model_gap,
+                "known_gap": r.known_gap, "stale_gap": r.stale_gap,
             })
         classes = {cls.value: {"passed": n.passed, "failed": n.failed,
                                "not_evaluated": n.not_evaluated}
                    for cls, n in self.by_class().items()}
         return {"claims": rows, "passed": self.passed, "failed": self.failed,
-                "not_evaluated": self.not_evaluated, "classes": classes,
+                "not_evaluated": self.not_evaluated, "known_gaps": self.known_gaps,
+                "stale_gaps": self.stale_gaps, "blocking": self.blocking, "classes": classes,
                 "reproduced": self.reproduced, "out_of_sample": self.out_of_sample}
 
 
@@ -321,12 +358,23 @@ def evaluate_claims(
     out = []
     for c in claims if claims is not None else load_claims():
         if c.kind is ClaimKind.EXACT:
-            out.append(_exact(c))
+            r = _exact(c)
         elif c.kind is ClaimKind.REPRODUCED:
-            out.append(_reproduced(c, observations))
+            r = _reproduced(c, observations)
         else:
-            out.append(_comparison(c, observations))
+            r = _comparison(c, observations)
+        if c.model_gap is not None and _simulated_only(c, observations):
+            r = replace(r, gap_applies=True)
+        out.append(r)
     return CheckReport(tuple(out))
+
+
+def _simulated_only(claim: Claim, obs: Sequence[Observation]) -> bool:
+    """True when every trial the claim is measured on is simulated (has a seed)."""
+    pool = [o for o in obs if o.scenario == claim.scenario
+            and o.mode in (claim.mode, claim.versus)
+            and (claim.variant is None or o.variant == claim.variant)]
+    return bool(pool) and all(o.seed is not None for o in pool)
 
 
 def rig_variant(source: str) -> str | None:

@@ -43,6 +43,8 @@ class ClaimClass(StrEnum):
     * ``qualitative``: an ordering or an outcome (duct below quad, the quad fails).
 
     Only ``predicted`` and ``qualitative`` passes count as results of the paper reproduced.
+    A calibrated claim may carry a ``model_gap``: the fit the simulator cannot reach, with the
+    reason (:mod:`.check` reports its failure as a known gap, not as a stale fit).
     """
 
     EXACT = "exact"
@@ -143,6 +145,7 @@ class Claim:
     formula: str | None = None
     inputs: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     decimals: int | None = None
+    model_gap: str | None = None
 
 
 _REQUIRED = {
@@ -209,6 +212,11 @@ def _claim(entry: Mapping[str, Any], where: str) -> Claim:
         raise MetricsError(where, f"claim {cid!r}: missing {missing}")
     _check_metric(entry.get("metric"), cid, where)
     cls = _class_of(entry, kind, cid, where)
+    gap = entry.get("model_gap")
+    if gap is not None and (cls is not ClaimClass.CALIBRATED or not str(gap).strip()):
+        raise MetricsError(where, f"claim {cid!r}: 'model_gap' (a fit the simulator cannot "
+                           f"reach, stated) is for calibrated claims only and must say why, "
+                           f"got class {cls.value!r} model_gap {gap!r}")
     tol = entry.get("tolerance", {})
     bad = sorted(set(tol) - _TOLERANCE_KEYS)
     if bad:
@@ -224,6 +232,7 @@ def _claim(entry: Mapping[str, Any], where: str) -> Claim:
         formula=entry.get("formula"),
         inputs=MappingProxyType({k: float(v) for k, v in entry.get("inputs", {}).items()}),
         decimals=None if entry.get("decimals") is None else int(entry["decimals"]),
+        model_gap=None if gap is None else str(gap),
     )
 
 

@@ -44,7 +44,8 @@ class MetricRow:
         value: the measured value (float), a short text, or None when it does not apply.
         unit: unit of ``value`` (the catalog's; the claim's for a claim row).
         paper: the paper's value with unit where a claim applies (``"0.69 deg"``), else ``""``.
-        verdict: ``"pass"`` / ``"fail"`` for a checked claim, ``""`` otherwise.
+        verdict: ``"pass"`` / ``"fail"`` for a checked claim, ``"known gap"`` for a failure
+            claims.toml's ``model_gap`` records (simulated trials), ``""`` otherwise.
         note: why the value is missing, or the claim and its tolerance.
         is_claim: a row of the paper-claims table (else a metric, which may still show the
             paper's value and the verdict of the claim on it).
@@ -89,6 +90,12 @@ class TrialReport:
         claims = [r for r in self.rows if r.is_claim]
         return (sum(r.verdict == "pass" for r in claims),
                 sum(r.verdict == "fail" for r in claims))
+
+    @property
+    def known_gaps(self) -> int:
+        """Claims on this trial that failed as their ``model_gap`` records (not counted as
+        failed by :attr:`verdicts`)."""
+        return sum(r.verdict == "known gap" for r in self.rows if r.is_claim)
 
 
 def missing_streams(trial: Trial) -> tuple[StreamKind, ...]:

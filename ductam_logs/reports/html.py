@@ -242,7 +242,8 @@ def _metric_table(rows: Sequence[MetricRow], table_id: str,
     prov = provenance or {}
     body = []
     for r in rows:
-        verdict = (f'<span class="{esc(r.verdict)}">{esc(r.verdict.upper())}</span>'
+        css = "gap" if r.verdict == "known gap" else r.verdict
+        verdict = (f'<span class="{esc(css)}">{esc(r.verdict.upper())}</span>'
                    if r.verdict else "")
         p = prov.get(r.name) if not r.is_claim else None
         name = (f'<span title="{esc(_provenance_text(p))}">{esc(r.name)}</span>' if p
@@ -377,10 +378,13 @@ def _headline(report: TrialReport) -> str:
     trial = report.trial
     meta = trial.meta
     passed, failed = report.verdicts
-    if passed or failed:
+    gaps = report.known_gaps
+    if passed or failed or gaps:
         cls = "fail" if failed else "pass"
         outcome = (f'<span class="{cls}">{passed} paper claim{"s" if passed != 1 else ""} '
-                   f"passed, {failed} failed</span>")
+                   f"passed, {failed} failed</span>"
+                   + (f', <span class="gap">{gaps} known model gap{"s" if gaps != 1 else ""}'
+                      "</span>" if gaps else ""))
     else:
         outcome = '<span class="na">no paper claim applies to this trial</span>'
     a, b = trial.time_span()

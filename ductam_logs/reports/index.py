@@ -233,12 +233,17 @@ def _check_section(check: CheckReport | None) -> str:
         return ""
     body = []
     for r, row in zip(check.results, claim_rows_from_results(check.results), strict=True):
-        verdict = {True: '<span class="pass">PASS</span>', False: '<span class="fail">FAIL</span>',
-                   None: '<span class="na">not evaluated</span>'}[r.passed]
+        verdict = ('<span class="fail">FAIL (known model gap)</span>' if r.known_gap else
+                   {True: '<span class="pass">PASS</span>',
+                    False: '<span class="fail">FAIL</span>',
+                    None: '<span class="na">not evaluated</span>'}[r.passed])
         body.append([esc(r.claim.id), esc(r.claim.section), esc(r.claim.quantity),
                      esc(row.paper), format_value(row.value), esc(r.runs), verdict,
                      f'<span class="na">{esc(row.note)}</span>'])
-    return (f"<h2>Paper check</h2><p>{check.passed} passed, {check.failed} failed, "
+    gaps = (f" ({check.known_gaps} of them known model gaps: calibrated claims the "
+            "simulator, flown fairly, cannot reach; docs/sim_calibration.md)"
+            if check.known_gaps else "")
+    return (f"<h2>Paper check</h2><p>{check.passed} passed, {check.failed} failed{gaps}, "
             f"{check.not_evaluated} not evaluated (no matching trial). Over these trials only "
             "(the demo: one run per experiment); <code>ductam-report check</code> averages 3 "
             "seeds per experiment, so its numbers differ a little.</p>"

@@ -150,6 +150,14 @@ def observations_for(values: Mapping[str, Any], labels: TrialLabels, trial_name:
         variant=labels.variant))
 
 
+def _verdict(result: ClaimResult) -> str:
+    """``pass`` / ``fail`` / ``known gap`` (a failure claims.toml's ``model_gap`` records, on
+    a simulated trial) / ``""`` (not evaluated)."""
+    if result.known_gap:
+        return "known gap"
+    return {True: "pass", False: "fail", None: ""}[result.passed]
+
+
 def claim_rows_from_results(results: Sequence[ClaimResult]) -> list[MetricRow]:
     """Rows of the paper-claims table from the metrics layer's ``ClaimResult`` objects."""
     rows = []
@@ -160,9 +168,10 @@ def claim_rows_from_results(results: Sequence[ClaimResult]) -> list[MetricRow]:
         if r.passed is not True and r.detail:
             note += f"; {r.detail}"
         measured = r.measured if r.measured is None or math.isfinite(r.measured) else None
+        if r.known_gap:
+            note += f"; known model gap: {c.model_gap}"
         rows.append(MetricRow(c.quantity, measured, c.unit, f"{c.value:g} {c.unit}".strip(),
-                              {True: "pass", False: "fail", None: ""}[r.passed], note,
-                              is_claim=True))
+                              _verdict(r), note, is_claim=True))
     return rows
 
 
@@ -183,7 +192,7 @@ def annotate_metric_rows(rows: Sequence[MetricRow],
             continue
         paper = hit.claim.value / hit.claim.factor
         out.append(replace(row, paper=f"{paper:g} {row.unit}".strip(),
-                           verdict={True: "pass", False: "fail", None: ""}[hit.passed],
+                           verdict=_verdict(hit),
                            note=row.note or f"claim {hit.claim.id}"))
     return out
 

@@ -72,6 +72,7 @@ td.nowrap { white-space: nowrap; }
 .kv th { width: 170px; background: none; }
 .pass { color: var(--pass); font-weight: 600; }
 .fail { color: var(--fail); font-weight: 600; }
+.gap { color: #8a5300; font-weight: 600; }
 .na, .error { color: var(--na); }
 .error { color: var(--fail); }
 .warn { color: var(--warn); }
