@@ -99,13 +99,14 @@ def test_the_check_table_names_the_gaps(tmp_path: Path) -> None:
     assert "stale gap records: gap passed" in stale
 
 
-def test_the_page_counts_a_known_gap_apart() -> None:
+def test_the_packaged_gaps_and_their_verdict_on_a_page() -> None:
     from ductam_logs.metrics.claims import load_claims as packaged
     from ductam_logs.reports.metrics_bridge import claim_rows_from_results
 
     gaps = [c for c in packaged() if c.model_gap is not None]
-    if not gaps:
-        pytest.skip("no claim of the packaged claims.toml records a model gap")
+    # the two quad-mode pitches the fair feed-forward cannot reach (docs/sim_calibration.md)
+    assert {c.id for c in gaps} == {"drawer.quad.pitch", "crate.quad.pitch"}
+    assert all(c.claim_class is ClaimClass.CALIBRATED for c in gaps)
     c = gaps[0]
     obs = [Observation(str(c.scenario), str(c.mode),
                        MappingProxyType({str(c.metric): 1e6, "null_reasons": {}}), seed=0,
