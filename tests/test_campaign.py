@@ -175,7 +175,7 @@ def test_demo_on_the_figure8_pair(tmp_path: Path, capsys: pytest.CaptureFixture[
     check = json.loads((reports / "check.json").read_text(encoding="utf-8"))
     ids = {c["id"]: c for c in check["claims"]}
     assert ids["figure8.mean_abs_pitch.duct"]["measured"] is not None
-    assert (code == 0) == (check["failed"] == 0)
+    assert (code == 0) == (check["blocking"] == 0)      # known model gaps do not block
     assert main(["demo", "--out", str(tmp_path / "x"), "--scenarios", "nope"]) == 2
     foreign = tmp_path / "mine" / "trials"
     foreign.mkdir(parents=True)

@@ -30,7 +30,11 @@ def test_check_without_paths_evaluates_every_claim(capsys, paper_runs, monkeypat
     assert asked == [(experiments.PAPER_EXPERIMENTS, (0, 1, 2), 2)]   # what paper_runs holds
     assert sorted({r.seed for r in paper_runs}) == [0, 1, 2]
     doc = json.loads(capsys.readouterr().out)
-    assert code == (1 if doc["failed"] else 0)
+    # known model gaps (claims.toml model_gap) are counted as failed but do not block
+    assert code == (1 if doc["blocking"] else 0)
+    gaps = {c["id"] for c in doc["claims"] if c["known_gap"]}
+    assert doc["blocking"] == doc["failed"] - len(gaps) + doc["stale_gaps"]
+    assert gaps <= {c.id for c in load_claims() if c.model_gap is not None}
     assert [c["id"] for c in doc["claims"]] == [c.id for c in load_claims()]
     assert doc["errors"] == []
     # every claim but the set-up values the simulator does not record is evaluated

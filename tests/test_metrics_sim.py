@@ -175,7 +175,7 @@ def test_check_command_on_trial_paths(sim_trials, capsys) -> None:
     code = main(["check", str(sim_trials["stand"]), str(sim_trials["cart"]), "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert set(doc) >= {"claims", "passed", "failed"}
-    assert code == (1 if doc["failed"] else 0)
+    assert code == (1 if doc["blocking"] else 0)
     by_id = {c["id"]: c for c in doc["claims"]}
     for c in doc["claims"]:
         assert set(c) >= {"id", "paper", "measured", "unit", "pass"}
