@@ -165,7 +165,7 @@ def attitude_error(rot_r: FloatArray, rot: FloatArray) -> FloatArray:
 
 
 #: Signs of tau_x / l, tau_y / l, tau_z / c_tau in T1..T4 (the inverse of Eq. 1/3).
-_MIX_SIGNS = np.array([[-1.0, 1.0, 1.0, -1.0],
+_MIX_SIGNS = so3.sign_table([[-1.0, 1.0, 1.0, -1.0],
                        [-1.0, -1.0, 1.0, 1.0],
                        [-1.0, 1.0, -1.0, 1.0]])
 

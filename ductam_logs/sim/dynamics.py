@@ -43,7 +43,7 @@ class BodyWrench:
 
 
 #: Signs of T1..T4 in the sums of Eq. 1/3, rows: F_z, tau_x, tau_y, tau_z.
-_ROTOR_SIGNS = np.array([[1.0, 1.0, 1.0, 1.0],
+_ROTOR_SIGNS = so3.sign_table([[1.0, 1.0, 1.0, 1.0],
                          [-1.0, 1.0, 1.0, -1.0],
                          [-1.0, -1.0, 1.0, 1.0],
                          [-1.0, 1.0, -1.0, 1.0]])
@@ -138,8 +138,8 @@ class RigidBodyStepper:
         state.w = w + wdot * dt
 
 
-_NEXT1 = np.array([1, 2, 0])
-_NEXT2 = np.array([2, 0, 1])
+_NEXT1 = so3.index_table([1, 2, 0])
+_NEXT2 = so3.index_table([2, 0, 1])
 
 
 def hover_state(n: int, position_m: tuple[float, float, float], yaw_rad: float) -> VehicleState:

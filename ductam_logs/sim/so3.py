@@ -14,6 +14,21 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 
+def index_table(values: object) -> npt.NDArray[np.intp]:
+    """A read-only integer array: a module-level index table of the physics loop (a constant:
+    nobody can change it in place)."""
+    arr = np.array(values, dtype=np.intp)
+    arr.setflags(write=False)
+    return arr
+
+
+def sign_table(values: object) -> FloatArray:
+    """A read-only float64 array: a module-level sign table of the physics loop."""
+    arr = np.array(values, dtype=np.float64)
+    arr.setflags(write=False)
+    return arr
+
+
 #: Above this many rows the element-by-element forms are used (the same arithmetic); at or
 #: below it the block forms, which make fewer numpy calls (call overhead dominates small n).
 WIDE = 32
@@ -24,6 +39,7 @@ __all__ = [
     "euler_zyx",
     "expm_so3",
     "hat",
+    "index_table",
     "mat_t_vec",
     "matvec",
     "mul_rot",
@@ -33,6 +49,7 @@ __all__ = [
     "quat_from_rot",
     "rot_from_quat",
     "rot_z",
+    "sign_table",
     "vee",
 ]
 
@@ -103,8 +120,8 @@ def vee(m: FloatArray) -> FloatArray:
     return (flat.take(_VEE_PLUS, axis=1) - flat.take(_VEE_MINUS, axis=1)) * 0.5
 
 
-_VEE_PLUS = np.array([7, 2, 3])
-_VEE_MINUS = np.array([5, 6, 1])
+_VEE_PLUS = index_table([7, 2, 3])
+_VEE_MINUS = index_table([5, 6, 1])
 
 
 def expm_so3(phi: FloatArray) -> FloatArray:
@@ -159,14 +176,14 @@ def _expm_place(phi: FloatArray, sq: FloatArray, a: FloatArray, b: FloatArray) -
     return out
 
 
-_PAIR_A = np.array([1, 0, 0])  # diagonal i: the squares of the other two components
-_PAIR_B = np.array([2, 2, 1])
-_B_ROW = np.array([0, 0, 1])  # (b x) y, (b x) z, (b y) z
-_B_COL = np.array([1, 2, 2])
-_A_OPP = np.array([2, 1, 0])  # a z, a y, a x
+_PAIR_A = index_table([1, 0, 0])  # diagonal i: the squares of the other two components
+_PAIR_B = index_table([2, 2, 1])
+_B_ROW = index_table([0, 0, 1])  # (b x) y, (b x) z, (b y) z
+_B_COL = index_table([1, 2, 2])
+_A_OPP = index_table([2, 1, 0])  # a z, a y, a x
 #: element p of the row-major 3x3 takes column _EXPM_PLACE[p] of
 #: [d0, d1, d2, bxy + az, bxz + ay, byz + ax, bxy - az, bxz - ay, byz - ax]
-_EXPM_PLACE = np.array([0, 6, 4, 3, 1, 8, 7, 5, 2])
+_EXPM_PLACE = index_table([0, 6, 4, 3, 1, 8, 7, 5, 2])
 
 
 def orthonormalize(rot: FloatArray) -> FloatArray:
