@@ -59,9 +59,9 @@ __all__ = [
 
 #: One gram-force, N (standard gravity, as scales use).
 G0 = 9.80665
-X_AXIS = np.array([1.0, 0.0, 0.0])
-Y_AXIS = np.array([0.0, 1.0, 0.0])
-Z_AXIS = np.array([0.0, 0.0, 1.0])
+X_AXIS = so3.sign_table([1.0, 0.0, 0.0])
+Y_AXIS = so3.sign_table([0.0, 1.0, 0.0])
+Z_AXIS = so3.sign_table([0.0, 0.0, 1.0])
 
 
 def yaw_quat(yaw: FloatArray) -> FloatArray:

@@ -23,7 +23,8 @@ def index_table(values: object) -> npt.NDArray[np.intp]:
 
 
 def sign_table(values: object) -> FloatArray:
-    """A read-only float64 array: a module-level sign table of the physics loop."""
+    """A read-only float64 array: a module-level constant of the physics loop (sign tables,
+    unit axes)."""
     arr = np.array(values, dtype=np.float64)
     arr.setflags(write=False)
     return arr
