@@ -4,8 +4,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -120,13 +122,15 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
            "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
-                              stderr=(logs / "scheduler.log").open("w"))]
+                              stderr=(logs / "scheduler.log").open("w"),
+                              start_new_session=True)]
     try:
         for i in range(2):
             procs.append(subprocess.Popen(
                 [dask, "worker", address, "--nthreads", "1", "--nworkers", "1",
                  "--no-dashboard", "--host", "127.0.0.1", "--name", f"w{i}"],
-                env=env, stdout=subprocess.DEVNULL, stderr=(logs / f"w{i}.log").open("w")))
+                env=env, stdout=subprocess.DEVNULL, stderr=(logs / f"w{i}.log").open("w"),
+                start_new_session=True))          # its own group: the nanny and its worker
         deadline = time.monotonic() + 120
         while True:
             try:
@@ -141,12 +145,15 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     finally:
         for p in reversed(procs):
             p.terminate()
-        deadline = time.monotonic() + 10
+        # a nanny lingers for seconds after its worker closed (the old 10 s grace was mostly
+        # idle wall): after 3 s the process group goes, the nanny and its worker together
+        deadline = time.monotonic() + 3
         for p in procs:
             try:
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                p.kill()      # a nanny still shutting down its worker after 10 s
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.pid, signal.SIGKILL)
                 p.wait(timeout=30)
 
 

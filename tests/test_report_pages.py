@@ -21,14 +21,14 @@ from __future__ import annotations
 import io
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import report_trials as rt
-from report_cdp import CHROMIUM, Browser, Chromium
+from report_cdp import CHROMIUM, Browser, Chromium, PageLog
 
 import ductam_logs
 from ductam_logs.model.trial import Mode, Trial
@@ -101,8 +101,14 @@ def _png_rgb(png: bytes) -> np.ndarray:
     return np.asarray(mpimg.imread(io.BytesIO(png), format="png"))[..., :3]
 
 
-def _check_page(chromium: Chromium, page: Path, width: int = 1400) -> list[dict[str, Any]]:
-    """Open ``page``, run every check of the module docstring, return the measured plots."""
+def _check_page(chromium: Chromium, page: Path, width: int = 1400,
+                then: Callable[[Browser], None] | None = None) -> list[dict[str, Any]]:
+    """Open ``page``, run every check of the module docstring, return the measured plots.
+
+    ``then(browser)``: a test's own checks on the same loaded page afterwards (a page load costs
+    Chromium 5-6 s CPU); the module's console / exception / request checks stay on what the
+    page logged before them, as when each test loaded the page again.
+    """
     _chromium()
     html = page.read_text(encoding="utf-8")
     sections = html.count('<section class="panel"')
@@ -134,7 +140,11 @@ def _check_page(chromium: Chromium, page: Path, width: int = 1400) -> list[dict[
             assert area.size > 0 and float(area.std()) > 0.01, \
                 f"plot {i} of {page.name} looks blank"
         errors = browser.eval("document.getElementById('js-errors').textContent")
-        log = browser.log
+        log = PageLog(*(list(entries) for entries in (browser.log.console,
+                                                       browser.log.exceptions,
+                                                       browser.log.log, browser.log.requests)))
+        if then is not None:
+            then(browser)
     assert errors == ""
     assert [c for c in log.console if c.startswith(("error", "warning", "assert"))] == []
     assert log.exceptions == []
@@ -160,43 +170,44 @@ def test_figure8_page(chromium: Chromium, tmp_path: Path) -> None:
 
 def test_interaction_page_links_time_and_hides_series_on_legend_click(chromium: Chromium,
         tmp_path: Path) -> None:
-    page = _write(rt.cart(), tmp_path)
-    _check_page(chromium, page)
-    with Browser(1400, 1000, chromium) as browser:
-        browser.open(page, READY)
-        browser.pump(1.0)
-        linked = browser.eval(r"""(() => {
-          const views = Bokeh.index.roots.filter(v => v.model.type === "Figure").filter(
-              v => v.el.closest("section.panel").dataset.kind === "time");
-          const r = views[0].model.x_range; r.start = 4.0; r.end = 5.0;
-          return views.map(v => [v.model.x_range.start, v.model.x_range.end]);
-        })()""")
-        assert len(linked) >= 3 and all(pair == [4.0, 5.0] for pair in linked)
-        # click the first legend entry of the first time plot: its series is hidden
-        where = browser.eval(r"""(() => {
-          const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
-              v => v.el.closest("section.panel").dataset.kind === "time");
-          v.el.scrollIntoView();
-          const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
-          const host = v.el.getBoundingClientRect();
-          const item = legend.model.items[0];
-          return [host.x + legend.bbox.x0 + 30, host.y + legend.bbox.y0 + 14,
-                  item.renderers[0].visible];
-        })()""")
-        assert where[2] is True
-        browser.pump(0.3)
-        for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
-            browser.call("Input.dispatchMouseEvent", {"type": kind, "x": where[0],
-                                                      "y": where[1], "button": "left",
-                                                      "clickCount": 1})
-        browser.pump(0.5)
-        hidden = browser.eval(r"""(() => {
-          const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
-              v => v.el.closest("section.panel").dataset.kind === "time");
-          const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
-          return legend.model.items[0].renderers[0].visible;
-        })()""")
-        assert hidden is False
+    _check_page(chromium, _write(rt.cart(), tmp_path), then=_links_time_and_hides_on_click)
+
+
+def _links_time_and_hides_on_click(browser: Browser) -> None:
+    """On the loaded interaction page: one time range moves every time plot; a click on a
+    legend entry hides its series."""
+    linked = browser.eval(r"""(() => {
+      const views = Bokeh.index.roots.filter(v => v.model.type === "Figure").filter(
+          v => v.el.closest("section.panel").dataset.kind === "time");
+      const r = views[0].model.x_range; r.start = 4.0; r.end = 5.0;
+      return views.map(v => [v.model.x_range.start, v.model.x_range.end]);
+    })()""")
+    assert len(linked) >= 3 and all(pair == [4.0, 5.0] for pair in linked)
+    # click the first legend entry of the first time plot: its series is hidden
+    where = browser.eval(r"""(() => {
+      const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
+          v => v.el.closest("section.panel").dataset.kind === "time");
+      v.el.scrollIntoView();
+      const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
+      const host = v.el.getBoundingClientRect();
+      const item = legend.model.items[0];
+      return [host.x + legend.bbox.x0 + 30, host.y + legend.bbox.y0 + 14,
+              item.renderers[0].visible];
+    })()""")
+    assert where[2] is True
+    browser.pump(0.3)
+    for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
+        browser.call("Input.dispatchMouseEvent", {"type": kind, "x": where[0],
+                                                  "y": where[1], "button": "left",
+                                                  "clickCount": 1})
+    browser.pump(0.5)
+    hidden = browser.eval(r"""(() => {
+      const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
+          v => v.el.closest("section.panel").dataset.kind === "time");
+      const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
+      return legend.model.items[0].renderers[0].visible;
+    })()""")
+    assert hidden is False
 
 
 def test_rig_page(chromium: Chromium, tmp_path: Path) -> None:
@@ -319,14 +330,16 @@ def test_comparison_page_overlays_on_one_clock(chromium: Chromium, tmp_path: Pat
     page = tmp_path / "compare-cart.html"
     page.write_text(render_comparison_html([duct, quad], align_at="first-contact"),
                     encoding="utf-8")
-    plots = _check_page(chromium, page)
-    assert sum(p["kind"] == "time" for p in plots) >= 4 and plots[0]["kind"] == "xy"
-    with Browser(1400, 1000, chromium) as browser:  # both trials' first contacts start at t = 0
-        browser.open(page, READY)
-        starts = browser.eval(r"""(() => {
+    starts: list[Any] = []
+
+    def contact_starts(browser: Browser) -> None:  # both trials' first contacts start at t = 0
+        starts.extend(browser.eval(r"""(() => {
           const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
               v => v.el.closest("section.panel").dataset.kind === "time");
           return v.model.renderers.filter(r => r.name && r.name.startsWith("contact"))
               .map(r => r.data_source.data.x0[0]);
-        })()""")
+        })()"""))
+
+    plots = _check_page(chromium, page, then=contact_starts)
+    assert sum(p["kind"] == "time" for p in plots) >= 4 and plots[0]["kind"] == "xy"
     assert starts == [0.0, 0.0]
