@@ -115,7 +115,10 @@ def _phases_child(root: Path, out: Path) -> None:
     import ductam_logs.campaign as c
     campaign_import = clock() - t0
     t0 = clock()
-    c._warm_imports()
+    if hasattr(c, "_warm_modules"):   # the parent imports the trials' libraries before forking
+        c._warm_imports(c._warm_modules(c.discover(root), ("html", "rerun")))
+    else:
+        c._warm_imports()
     warm = clock() - t0
     import ductam_logs.reports.campaign_report as cr
 
@@ -161,7 +164,116 @@ def _phases_child(root: Path, out: Path) -> None:
                                              - steps["statistics: figures"])
     print(json.dumps({"cli imports": cli_imports, "campaign imports": campaign_import,
                       "warm imports": warm, "steps": steps, "tasks": tasks,
+                      "end imports in the tail": hasattr(c, "_hash_inputs"),
                       "run_campaign": total}))
+
+
+def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
+    """In a fresh process: the campaign with ``jobs`` local workers, every step and task logged
+    to ``log`` as one JSON line ``[pid, label, wall start, wall end, CPU start, CPU end]``
+    (``time.perf_counter`` / ``time.process_time`` of the process that ran it; the workers are
+    forked, so they inherit the wrappers)."""
+    wall_clock, clock = time.perf_counter, time.process_time
+    origin = time.time() - wall_clock()  # the processes share one clock: absolute time
+    t0w, t0c = wall_clock(), clock()
+    import ductam_logs.campaign as c
+    import ductam_logs.cli.campaign_cmd
+    import ductam_logs.cli.main  # noqa: F401
+
+    def emit(label: str, w0: float, w1: float, c0: float, c1: float) -> None:
+        line = json.dumps([os.getpid(), label, origin + w0, origin + w1, c0, c1])
+        with log.open("a") as fh:          # one short line per write: whole in O_APPEND
+            fh.write(line + "\n")
+
+    emit("imports (cli, campaign)", t0w, wall_clock(), t0c, clock())
+
+    def timed(module: Any, name: str, label: str) -> None:
+        fn = getattr(module, name, None)
+        if fn is None:
+            return
+
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            w0, c0 = wall_clock(), clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                emit(label, w0, wall_clock(), c0, clock())
+        wrapper.__module__, wrapper.__qualname__ = fn.__module__, fn.__qualname__
+        setattr(module, name, wrapper)
+
+    for name, label in (("discover", "discover"), ("input_hash", "input hash"),
+                        ("process_trial", "trial"), ("process_comparison", "comparison"),
+                        ("_warm_imports", "warm imports"),
+                        ("_end_start", "end start"), ("write_metric_tables", "tables"),
+                        ("campaign_check", "check"), ("write_check_json", "check.json"),
+                        ("write_index", "index"), ("_worker_init", "worker init")):
+        timed(c, name, label)
+    timed(getattr(c, "_StateWriter", None), "save", "state save")
+    end_imports = c._end_imports
+
+    def patch_end() -> None:
+        """The statistics timed once imported (not before: the parent imports them late)."""
+        end_imports()
+        import ductam_logs.reports.campaign_report as cr
+
+        if not hasattr(cr.render, "__wrapped_here__"):
+            timed(cr, "render", "figures (parent)")
+            timed(cr, "write_campaign_stats", "statistics")
+            cr.render.__wrapped_here__ = True  # type: ignore[attr-defined]
+        if hasattr(c, "write_campaign_stats"):
+            c.write_campaign_stats = cr.write_campaign_stats
+
+    c._end_imports = patch_end
+    timed(c, "_end_imports", "end imports")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w0, c0 = wall_clock(), clock()
+    c.run_campaign(root, c.CampaignOptions(out_dir=out, jobs=jobs, force=True))
+    emit("run_campaign", w0, wall_clock(), c0, clock())
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    emit("children (workers, figures)", 0.0, 0.0, 0.0,
+         after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    emit("process", t0w, wall_clock(), t0c, clock())
+
+
+def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT) -> None:
+    """Where the time of a ``--jobs N`` campaign goes, per process (CPU and wall)."""
+    out = work / f"out-timeline-j{jobs}"
+    log = work / f"timeline-j{jobs}.jsonl"
+    shutil.rmtree(out, ignore_errors=True)
+    log.unlink(missing_ok=True)
+    start = time.time()
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--_timeline-child", str(root),
+           str(out), str(jobs), str(log)]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(tree),
+                          cwd=tree)
+    if done.returncode != 0:
+        raise SystemExit(f"timeline child failed:\n{done.stderr[-3000:]}")
+    rows = [json.loads(line) for line in log.read_text().splitlines()]
+    parent = next(r[0] for r in rows if r[1] == "process")
+    pids = [parent, *sorted({r[0] for r in rows} - {parent})]
+    name = {p: ("parent" if p == parent else f"w{i}") for i, p in enumerate(pids)}
+    print(f"timeline of {tree} with --jobs {jobs} (load {os.getloadavg()[0]:.1f}; wall from "
+          f"the process start, s; CPU of the process that ran the step, s):")
+    for pid, label, w0, w1, c0, c1 in sorted(rows, key=lambda r: (r[2] or start, r[3])):
+        if label in ("process", "children (workers, figures)", "input hash") or (
+                label == "end imports" and c1 - c0 < 0.001):
+            continue
+        print(f"  {name[pid]:>6} {w0 - start:7.3f}-{w1 - start:7.3f} wall {w1 - w0:6.3f} "
+              f"CPU {c1 - c0:6.3f} (cumulative {c1:6.3f})  {label}")
+    hashes = [r for r in rows if r[1] == "input hash"]
+    print(f"  input hashes: {len(hashes)}, CPU {sum(r[5] - r[4] for r in hashes):.3f}")
+    for pid in pids:
+        mine = [r for r in rows if r[0] == pid and r[1] in ("trial", "comparison")]
+        if mine:
+            print(f"  {name[pid]}: {len(mine)} tasks, task CPU {sum(r[5] - r[4] for r in mine):.3f}"
+                  f", CPU at its last task's end {max(r[5] for r in mine):.3f}, first task "
+                  f"starts at {min(r[2] for r in mine) - start:.3f} s, last ends at "
+                  f"{max(r[3] for r in mine) - start:.3f} s")
+    proc = next(r for r in rows if r[1] == "process")
+    kids = next(r for r in rows if r[1] == "children (workers, figures)")
+    print(f"  parent CPU {proc[5]:.3f} s, children CPU {kids[5]:.3f} s, total "
+          f"{proc[5] + kids[5]:.3f} s; wall of the child process {proc[3] - proc[2]:.3f} s "
+          f"(+ interpreter start {proc[2] - start:.3f} s)")
 
 
 def _lpt(loads: list[float], workers: int) -> list[float]:
@@ -212,14 +324,20 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
           f"task's extra (imports of the readers and rerun, paid by each worker) "
           f"{first_extra:.3f}")
     print(f"  after the trials: end imports {end_imports:.3f} (with --jobs 2 done while the "
-          f"trials run), figures {figures:.3f} (in 2 processes with --jobs 2), the rest "
+          f"trials run{', once a worker is free' if doc.get('end imports in the tail') else ''}"
+          f"), figures {figures:.3f} (in 2 processes with --jobs 2), the rest "
           f"{end:.3f}: " + ", ".join(f"{k} {v:.3f}" for k, v in steps.items()
                                      if k not in before and k != "statistics: figures"
                                      and not k.startswith("end imports")))
     t1 = pre + sum(loads) + end_imports + figures + end
     two = [first_extra + x for x in _lpt([loads[0] - first_extra, *loads[1:]], 2)]
-    # with --jobs 2 the parent does the end imports while both workers run: half of it counts
-    t2 = pre + two[1] + end_imports / 2 + figures / 2 + end
+    if doc.get("end imports in the tail"):
+        # with --jobs 2 the parent does the end imports once a worker is free: they count
+        # beyond the other worker's last task only
+        t2 = pre + two[1] + max(0.0, end_imports - (two[1] - two[0])) + figures / 2 + end
+    else:
+        # with --jobs 2 the parent does the end imports while both workers run: half counts
+        t2 = pre + two[1] + end_imports / 2 + figures / 2 + end
     t2_serial_imports = pre + two[1] + end_imports + figures / 2 + end
     print(f"  workers' loads with --jobs 2 (campaign order, each task to the first free "
           f"worker, each worker paying the first task's extra): {two[0]:.3f} / {two[1]:.3f}")
@@ -371,6 +489,10 @@ def main() -> None:
     if len(sys.argv) == 4 and sys.argv[1] == "--_phases-child":
         _phases_child(Path(sys.argv[2]), Path(sys.argv[3]))
         return
+    if len(sys.argv) == 6 and sys.argv[1] == "--_timeline-child":
+        _timeline_child(Path(sys.argv[2]), Path(sys.argv[3]), int(sys.argv[4]),
+                        Path(sys.argv[5]))
+        return
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--runs", type=int, default=3, help="wall-clock runs each (0: skip)")
@@ -379,6 +501,9 @@ def main() -> None:
     parser.add_argument("--dask-profile", action="store_true",
                         help="keep the Dask workers' statistical profiler on (default off)")
     parser.add_argument("--no-phases", dest="phases", action="store_false")
+    parser.add_argument("--timeline", type=int, nargs="*", default=[], metavar="JOBS",
+                        help="also log every step and task of a campaign with these --jobs "
+                             "(e.g. --timeline 1 2): per process, wall and CPU")
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout whose phases are measured too (e.g. main before)")
     parser.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-campaign"))
@@ -397,6 +522,10 @@ def main() -> None:
         phases(root, work)
         if args.reference is not None:
             phases(root, work, args.reference.resolve())
+    for jobs in args.timeline:
+        timeline(root, work, jobs)
+        if args.reference is not None:
+            timeline(root, work, jobs, args.reference.resolve())
     if args.runs:
         wall(root, work, args.runs, args.trials)
     if args.dask_trials:

@@ -370,6 +370,22 @@ def input_hash(trial: TrialInput, formats: Sequence[str]) -> str:
     return h.hexdigest()
 
 
+def _hash_inputs(trials: Sequence[TrialInput], formats: Sequence[str],
+                 warm: Sequence[str] | None = None) -> dict[str, str]:
+    """:func:`input_hash` of every trial, by key; with ``warm``, :func:`_warm_imports` of those
+    modules meanwhile: the hashing runs in a thread (file reads and SHA-256 of 1 MiB blocks
+    release the GIL, so it proceeds while the imports run), joined before this returns (the
+    process pool then forks a single-threaded process)."""
+    if warm is None:
+        return {t.key: input_hash(t, formats) for t in trials}
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="ductam-hash") as pool:
+        hashed = pool.submit(lambda: {t.key: input_hash(t, formats) for t in trials})
+        _warm_imports(warm)
+        return hashed.result()
+
+
 def _input_bytes(trial: TrialInput) -> int:
     """Size of a trial's input files, bytes: the order of the tasks (largest first)."""
     total = 0
@@ -545,15 +561,69 @@ def _pool_context() -> Any:
     return mp.get_context("spawn")
 
 
-def _warm_imports() -> None:
+def _warm_imports(modules: Iterable[str] = ()) -> None:
     """Import the per-trial modules once in the parent, so forked workers share them.
 
-    Only what every trial uses: the readers' own libraries (pyulog, rosbags, rerun) are imported
-    by the workers that need them, in parallel; what only the campaign's end uses (statistics,
-    figures) is imported by :func:`_end_imports` while the trials run.
+    Always the pipeline's own entry modules; then ``modules`` (:func:`_warm_modules`: the
+    libraries the trials import when they first need them). A module that is not installed is
+    skipped (the trial that needs it reports the error).
     """
+    import importlib
+
     import ductam_logs.parsers.loader
     import ductam_logs.reports.html  # noqa: F401
+
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            continue
+
+
+#: What a trial imports only when it first needs it (function-local imports, measured with
+#: ``python -X importtime`` on a simulated trial; tests/test_campaign_scale.py checks that a
+#: trial imports each of them and, after them, no library of the list's packages): the metrics
+#: (alignment, contact: scipy.signal, which imports scipy.stats; frames: scipy.spatial), then by
+#: input file suffix the readers, by output format the writers. A parser package stands for
+#: all its modules. The parent imports them before forking the workers, which then share them:
+#: a forked worker importing its own copy cost about 1 s of CPU each on 2 quiet cores, 2.5 s
+#: under load (bench/README.md). A guess from file names: a wrong one costs time, never an
+#: output.
+_WARM_ALWAYS: tuple[str, ...] = ("scipy.signal", "scipy.spatial.transform")
+_WARM_ROS: tuple[str, ...] = ("rosbags.highlevel", "rosbags.typesys",
+                               "rosbags.typesys.stores.ros2_humble", "rosbags.serde",
+                               "rosbags.serde.primitives", "zstandard", "ductam_logs.parsers.ros")
+_WARM_BY_SUFFIX: Mapping[str, tuple[str, ...]] = {
+    ".ulg": ("pyulog", "ductam_logs.parsers.ulog"),
+    ".mcap": _WARM_ROS, ".db3": _WARM_ROS, ".bag": _WARM_ROS,
+    ".csv": ("ductam_logs.parsers.csv",),
+}
+_WARM_BY_FORMAT: Mapping[str, tuple[str, ...]] = {"rerun": ("rerun", "rerun.blueprint")}
+
+
+def _warm_modules(trials: Iterable[TrialInput], formats: Iterable[str]) -> tuple[str, ...]:
+    """The modules :func:`_warm_imports` imports for these trials and output formats, in
+    order: a package of ``ductam_logs`` expands to its modules."""
+    import importlib.util
+    import pkgutil
+
+    names: dict[str, None] = dict.fromkeys(_WARM_ALWAYS)
+    suffixes = {f.suffix.lower() for t in trials for f in t.files}
+    for suffix in sorted(suffixes & _WARM_BY_SUFFIX.keys()):
+        names.update(dict.fromkeys(_WARM_BY_SUFFIX[suffix]))
+    for fmt in formats:
+        names.update(dict.fromkeys(_WARM_BY_FORMAT.get(fmt, ())))
+    out: dict[str, None] = {}
+    for name in names:
+        out[name] = None
+        if name.startswith("ductam_logs."):
+            spec = importlib.util.find_spec(name)  # imports the parents only
+            if spec is not None and spec.submodule_search_locations:
+                out.update(dict.fromkeys(
+                    f"{name}.{m.name}" for m in sorted(
+                        pkgutil.iter_modules(spec.submodule_search_locations),
+                        key=lambda m: m.name)))
+    return tuple(out)
 
 
 def _end_imports() -> None:
@@ -936,8 +1006,12 @@ def run_campaign(root: Path, options: CampaignOptions,
     state = {} if options.force else _load_state(out)
     outcomes: dict[str, TrialOutcome] = {}
     export = _export_formats(options.export)
-    digests = {t.key: input_hash(t, (*options.formats, *(f"export:{f}" for f in export)))
-               for t in trials}
+    # Every trial redone (no state, or --force) on local workers: the parent imports what the
+    # trials need while the inputs are hashed; else that waits for the trials to redo.
+    local = options.scheduler is None
+    warm_early = local and options.jobs > 1 and len(trials) > 1 and not state
+    digests = _hash_inputs(trials, (*options.formats, *(f"export:{f}" for f in export)),
+                           _warm_modules(trials, options.formats) if warm_early else None)
     redo: set[str] = set()
     for trial in trials:
         old = state.get(trial.key)
@@ -991,11 +1065,19 @@ def run_campaign(root: Path, options: CampaignOptions,
             state_file.save(outcomes.values())
             saved = time.monotonic()
 
-    # In parallel, the end's imports are done here while the workers run (with the first
-    # result: the workers are started); with one job they come after the trials.
-    parallel = options.scheduler is not None or options.jobs > 1
+    # Local workers: forked from this process once it imported what every trial needs
+    # (shared, not imported again in each worker). The end's imports are done here while the
+    # workers run: on a Dask cluster with the first result (the cluster's workers are not on
+    # this machine's cores), with local workers once fewer tasks are left than workers (a core
+    # is free: these imports would otherwise take CPU from the trials); with one job after
+    # the trials.
+    if local and options.jobs > 1 and len(calls) > 1 and not warm_early:
+        _warm_imports(_warm_modules([t for t in trials if t.key in redo], options.formats))
+    tail = 1 if not local else len(calls) - options.jobs + 1
+    received = 0
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
-        if parallel:
+        received += 1
+        if (not local or options.jobs > 1) and received >= tail:
             _end_imports()
         if i < n_compare:
             members = calls[i][1][0]

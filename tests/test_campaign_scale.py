@@ -98,3 +98,45 @@ def test_the_largest_trials_are_processed_first(tmp_path: Path) -> None:
     assert done_order == ["b-long", "c-mid", "a-short"]
     state = json.loads((tmp_path / "out" / STATE_FILE).read_text(encoding="utf-8"))
     assert sorted(state["trials"]) == ["a-short", "b-long", "c-mid"]
+
+
+_IMPORTS_OF_A_TRIAL = """
+import json, sys
+from pathlib import Path
+import ductam_logs.campaign as c
+trials = c.discover(Path(sys.argv[1]))
+modules = c._warm_modules(trials, ("html", "rerun"))
+before = set(sys.modules)
+if sys.argv[3] == "warm":
+    c._warm_imports(modules)
+warmed = set(sys.modules)
+outcome = c.process_trial(trials[0], sys.argv[2], ("html", "rerun"))
+print(json.dumps({"ok": outcome.ok, "modules": modules, "warm_up": sorted(warmed - before),
+                  "trial": sorted(set(sys.modules) - warmed)}))
+"""
+
+
+def _imports_of_a_trial(root: Path, out: Path, warm: bool) -> dict[str, object]:
+    done = subprocess.run([sys.executable, "-c", _IMPORTS_OF_A_TRIAL, str(root), str(out),
+                           "warm" if warm else "cold"], capture_output=True, text=True,
+                          check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    doc: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
+    assert doc["ok"] is True
+    return doc
+
+
+def test_the_parent_imports_before_forking_what_a_trial_imports(tmp_path: Path) -> None:
+    """The libraries :func:`_warm_modules` lists are those a trial imports (none for nothing),
+    and after them a trial imports none of those libraries' modules (the workers share them)."""
+    root = tmp_path / "lab"
+    rt.write_trial_dir(rt.figure8(Mode.DUCT), root / "f8", formats=("ulog", "csv", "mcap"))
+    cold = _imports_of_a_trial(root, tmp_path / "cold", warm=False)
+    libraries = [m for m in cold["modules"] if not m.startswith("ductam_logs.")]  # type: ignore[union-attr]
+    assert {"scipy.signal", "rosbags.highlevel", "pyulog", "rerun"} <= set(libraries)
+    assert set(libraries) <= set(cold["trial"])  # type: ignore[arg-type]
+    warm = _imports_of_a_trial(root, tmp_path / "warm", warm=True)
+    packages = {m.split(".")[0] for m in libraries}
+    late = [m for m in warm["trial"] if m.split(".")[0] in packages  # type: ignore[union-attr]
+            and m != "rosbags.usertypes"]  # made by a typestore for its types, not a file
+    assert late == []
+    assert len(warm["trial"]) < 20, warm["trial"]  # type: ignore[arg-type]
