@@ -598,6 +598,8 @@ _WARM_BY_SUFFIX: Mapping[str, tuple[str, ...]] = {
     ".mcap": _WARM_ROS, ".db3": _WARM_ROS, ".bag": _WARM_ROS,
     ".csv": ("ductam_logs.parsers.csv",),
 }
+#: rerun starts a tokio runtime at import; the forked workers' ``.rrd`` files hold the same
+#: data as with rerun imported in each worker (``rerun rrd compare --unordered``, 2026-12-18).
 _WARM_BY_FORMAT: Mapping[str, tuple[str, ...]] = {"rerun": ("rerun", "rerun.blueprint")}
 
 
