@@ -565,8 +565,8 @@ def _warm_imports(modules: Iterable[str] = ()) -> None:
     """Import the per-trial modules once in the parent, so forked workers share them.
 
     Always the pipeline's own entry modules; then ``modules`` (:func:`_warm_modules`: the
-    libraries the trials import when they first need them). A module that is not installed is
-    skipped (the trial that needs it reports the error).
+    libraries the trials import when they first need them). Best effort: a module that is not
+    installed or fails to import is skipped (the trial that needs it reports the error).
     """
     import importlib
 
@@ -576,7 +576,7 @@ def _warm_imports(modules: Iterable[str] = ()) -> None:
     for name in modules:
         try:
             importlib.import_module(name)
-        except ImportError:
+        except Exception:  # a failed import is the trial's error, not the campaign's
             continue
 
 
@@ -586,7 +586,7 @@ def _warm_imports(modules: Iterable[str] = ()) -> None:
 #: (alignment, contact: scipy.signal, which imports scipy.stats; frames: scipy.spatial), then by
 #: input file suffix the readers, by output format the writers. A parser package stands for
 #: all its modules. The parent imports them before forking the workers, which then share them:
-#: a forked worker importing its own copy cost about 1 s of CPU each on 2 quiet cores, 2.5 s
+#: a forked worker importing its own copy cost about 1 s of CPU each on 2 quiet cores, 2 s
 #: under load (bench/README.md). A guess from file names: a wrong one costs time, never an
 #: output.
 _WARM_ALWAYS: tuple[str, ...] = ("scipy.signal", "scipy.spatial.transform")

@@ -140,3 +140,22 @@ def test_the_parent_imports_before_forking_what_a_trial_imports(tmp_path: Path) 
             and m != "rosbags.usertypes"]  # made by a typestore for its types, not a file
     assert late == []
     assert len(warm["trial"]) < 20, warm["trial"]  # type: ignore[arg-type]
+
+
+def test_hashing_beside_the_warm_up_gives_the_same_digests_and_leaves_one_thread(
+        tmp_path: Path) -> None:
+    import threading
+
+    from ductam_logs.campaign import _hash_inputs, _pool_context, input_hash
+
+    root = tmp_path / "lab"
+    for name, laps in (("a", 1), ("b", 2)):
+        rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=laps), root / name, formats=("ulog",))
+    trials = discover(root)
+    serial = {t.key: input_hash(t, ("html",)) for t in trials}
+    threads = threading.active_count()
+    assert _hash_inputs(trials, ("html",)) == serial
+    assert _hash_inputs(trials, ("html",), ("json", "no_such_module_here")) == serial
+    assert threading.active_count() == threads  # the hashing thread is joined
+    if threads == 1 and os.name == "posix":
+        assert _pool_context().get_start_method() == "fork"
