@@ -985,9 +985,12 @@ def campaign_check(outcomes: Sequence[TrialOutcome],
 
 
 # --------------------------------------------------------------------------- the campaign
-def run_campaign(root: Path, options: CampaignOptions,
-                 progress: Progress | None = None) -> CampaignResult:
+def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None = None,
+                 trials: Sequence[TrialInput] | None = None) -> CampaignResult:
     """Discover, process (in parallel, incrementally) and index every trial under ``root``.
+
+    ``trials``: what :func:`discover` returned for ``root`` with the output excluded, when the
+    caller already has it (the command counts the trials for its progress bar first).
 
     Raises:
         UsageError: ``root`` is not a directory or holds no trial, or ``jobs`` < 1.
@@ -997,7 +1000,7 @@ def run_campaign(root: Path, options: CampaignOptions,
     if options.jobs < 1:
         raise UsageError("--jobs", f"must be at least 1, got {options.jobs}")
     out = options.out_dir
-    trials = discover(root, exclude=[out])
+    trials = list(trials) if trials is not None else discover(root, exclude=[out])
     if not trials:  # before the output directory is made: nothing written for nothing found
         raise UsageError(root, "no trials found (looked for trial.toml, logs, bag directories)")
     try:

@@ -84,8 +84,8 @@ def run(args: argparse.Namespace) -> int:
 
     formats = parse_formats(args.formats)
     quiet, verbose = bool(getattr(args, "quiet", False)), bool(getattr(args, "verbose", False))
-    total = len(discover(args.root, exclude=[args.out]))
-    bar = Progress(total, "campaign", quiet=quiet, verbose=verbose)
+    trials = discover(args.root, exclude=[args.out])
+    bar = Progress(len(trials), "campaign", quiet=quiet, verbose=verbose)
     group_by = tuple(k.strip() for k in args.group_by.split(",") if k.strip())
     if not group_by:
         raise UsageError("--group-by", "no key given (task, mode or a [setup] tag)")
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
                               group_by=group_by,
                               compare_groups=tuple((a, b) for a, b in args.compare_groups),
                               export=tuple(f for f in args.export.split(",") if f.strip()))
-    result = run_campaign(args.root, options, bar)
+    result = run_campaign(args.root, options, bar, trials)
     print(f"{len(result.outcomes)} trials ({result.redone} processed, {result.reused} unchanged, "
           f"{result.errors} failed) in {result.seconds:.1f} s")
     print(f"index: {result.index}")
