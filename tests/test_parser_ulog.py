@@ -6,6 +6,7 @@ read back by our parser; where it matters, pyulog reading the same bytes is the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 from collections.abc import Mapping, Sequence
@@ -19,13 +20,13 @@ import pytest
 from pyulog import ULog
 
 from ductam_logs.errors import ParseError
-from ductam_logs.model.frames import FrameConvention
+from ductam_logs.model.frames import FrameConvention, conversion_for
 from ductam_logs.model.schema import StreamKind, column_names, make_frame
-from ductam_logs.model.trial import IssueKind, SourceData, Stream, VehicleParams
+from ductam_logs.model.trial import VEHICLE, IssueKind, SourceData, Stream, VehicleParams
 from ductam_logs.parsers import PARSERS, detect
 from ductam_logs.parsers.base import ParseOptions, file_digest
 from ductam_logs.parsers.ulog.parser import ULogParser
-from ductam_logs.parsers.ulog.topics import _frame
+from ductam_logs.parsers.ulog.topics import ULogContext
 
 # --------------------------------------------------------------------------- the ULog builder
 
@@ -716,10 +717,21 @@ def test_reads_what_the_project_ulog_writer_writes(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("kind", list(StreamKind))
 def test_frames_equal_make_frame(kind: StreamKind) -> None:
+    """Every kind: the stream the ULog builders make (one float64 block, or the direct text
+    path) equals the constructor's stream of make_frame's frame, field by field."""
     names = column_names(kind)[1:]
-    t = np.linspace(0.0, 1.0, 7)
+    t_us = np.linspace(0.0, 1.0, 7) * 1e6
     text = np.array(["a", "<b>", "", "d", "e", "f", "g"], dtype=object)
     cols = {n: (text if kind in (StreamKind.EVENTS, StreamKind.MARKERS) and n in (
         "kind", "level", "text", "marker") else np.arange(7, dtype=np.float32) * (i + 1))
         for i, n in enumerate(names) if i % 2 == 0}
-    pd.testing.assert_frame_equal(_frame(kind, t, cols), make_frame(kind, t, cols))
+    ctx = ULogContext("log", conversion_for("ned_flip"), 0, 0.0, VehicleParams())
+    built = ctx.stream(kind, "topic", t_us, cols)
+    assert built.issues == ()
+    (ours,) = built.streams
+    t = ctx.trial_time(t_us)
+    ref = Stream(kind, VEHICLE, make_frame(kind, t, cols), "log", "topic", ctx.clock)
+    pd.testing.assert_frame_equal(ours.data, ref.data)
+    for f in dataclasses.fields(Stream):
+        if f.name != "data":
+            assert getattr(ours, f.name) == getattr(ref, f.name), f.name

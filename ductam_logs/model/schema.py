@@ -21,8 +21,8 @@ import pandas as pd
 
 from ductam_logs.errors import ModelError
 
-__all__ = ["COLUMNS", "Column", "StreamKind", "column_index", "empty_frame", "make_frame",
-           "validate_frame"]
+__all__ = ["COLUMNS", "Column", "StreamKind", "check_times", "column_index", "empty_frame",
+           "make_frame", "validate_frame"]
 
 
 class StreamKind(StrEnum):
@@ -215,7 +215,15 @@ def validate_frame(kind: StreamKind, frame: pd.DataFrame, where: str = "") -> No
     expected = column_names(kind)
     if frame.columns is not column_index(kind) and tuple(frame.columns) != expected:
         raise ModelError(label, f"{kind.value} columns {list(frame.columns)} != {list(expected)}")
-    t = frame["t"].to_numpy()
+    check_times(frame["t"].to_numpy(), label)
+
+
+def check_times(t: npt.NDArray[np.generic], label: str) -> None:
+    """The rule for a stream's ``t`` column: float64 seconds, never decreasing.
+
+    Raises:
+        ModelError: naming ``label`` and what is wrong.
+    """
     if t.dtype != np.float64:
         raise ModelError(label, f"t has dtype {t.dtype}, expected float64 seconds")
     if t.size > 1 and not np.all(np.diff(t) >= 0):

@@ -86,7 +86,10 @@ def write_parquet(trial: Trial, directory: str | os.PathLike[str], *,
         "issues": [_jsonable(asdict(i)) for i in trial.issues],
         "streams": index,
         "segments": _jsonable(asdict(trial.segments)),
-        "parameters": [_jsonable(asdict(p)) for p in trial.parameters],
+        "parameters": [_jsonable({"source": p.source,
+                                  "parameters": [asdict(x) for x in p.parameters],
+                                  "changes": [asdict(c) for c in p.changes]})
+                       for p in trial.parameters],
     }
     write_text_atomic(out / "trial.json", json.dumps(doc, indent=1), error)
 

@@ -10,11 +10,19 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
+import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from ductam_logs.errors import ModelError
 from ductam_logs.model.parameters import ParameterSet, parameters_of
-from ductam_logs.model.schema import StreamKind, validate_frame
+from ductam_logs.model.schema import (
+    COLUMNS,
+    StreamKind,
+    check_times,
+    make_frame,
+    validate_frame,
+)
 from ductam_logs.model.segments import FlightSegments
 from ductam_logs.model.vehicle import VehicleParams
 
@@ -146,6 +154,33 @@ class Stream:
             ordered = self.data.sort_values("t", kind="stable").reset_index(drop=True)
             object.__setattr__(self, "data", ordered)
         validate_frame(self.kind, self.data, f"{self.source}:{self.topic or self.kind.value}")
+
+    @classmethod
+    def of_columns(cls, kind: StreamKind, body: str, t: npt.ArrayLike,
+                   columns: Mapping[str, npt.ArrayLike], source: str, topic: str = "",
+                   clock: Clock = Clock("unknown"), nominal_rate_hz: float | None = None
+                   ) -> Stream:
+        """``Stream(kind, body, make_frame(kind, t, columns), source, ...)``, the same stream
+        built faster: the time rule (:func:`~ductam_logs.model.schema.check_times`) is checked
+        on ``t`` before the frame is built instead of on the frame's ``t`` column afterwards
+        (reading a column back out of a frame costs pandas a Series, about 40 us: more than a
+        small stream's data), and :func:`~ductam_logs.model.schema.make_frame` gives exactly
+        the columns of ``kind``. Kinds with text columns take the constructor's path.
+
+        Raises:
+            ModelError: as the constructor (``t`` decreasing, unknown columns, lengths).
+        """
+        t_arr = np.asarray(t, dtype=np.float64).ravel()
+        frame = make_frame(kind, t_arr, columns)
+        if kind is StreamKind.EVENTS or any(c.is_text for c in COLUMNS[kind]):
+            return cls(kind, body, frame, source, topic, clock, nominal_rate_hz)
+        check_times(t_arr, f"{source}:{topic or kind.value}")
+        stream = cls.__new__(cls)
+        values = {"kind": kind, "body": body, "data": frame, "source": source, "topic": topic,
+                  "clock": clock, "nominal_rate_hz": nominal_rate_hz}
+        for name, value in values.items():
+            object.__setattr__(stream, name, value)
+        return stream
 
     @property
     def samples(self) -> int:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ductam_logs.model.parameters import Parameter, ParameterChange, ParameterSet
+from ductam_logs.model.parameters import ParameterChange, ParameterSet
 from ductam_logs.parsers.ulog.topics import ULogContext
 
 __all__ = ["build_parameters", "unreadable_count"]
@@ -35,27 +35,37 @@ def _value(v: Any) -> int | float:
         return float("nan")
 
 
+def _is_nan(v: int | float) -> bool:
+    return isinstance(v, float) and v != v
+
+
 def unreadable_count(parameters: ParameterSet) -> int:
     """How many parameters or changes hold no readable number (kept as NaN)."""
-    values = [p.value for p in parameters.parameters] + [c.value for c in parameters.changes]
-    return sum(1 for v in values if isinstance(v, float) and v != v)
+    return (sum(1 for v in parameters.values if _is_nan(v))
+            + sum(1 for c in parameters.changes if _is_nan(c.value)))
 
 
 def build_parameters(ctx: ULogContext, ulog: Any) -> ParameterSet:
-    """The parameters of a parsed :class:`pyulog.ULog`."""
+    """The parameters of a parsed :class:`pyulog.ULog`, in name order (held as columns:
+    :class:`~ductam_logs.model.parameters.Parameter` objects are built when asked for)."""
     airframe = ulog.get_default_parameters(_AIRFRAME_BIT) or {}
     system = ulog.get_default_parameters(_SYSTEM_BIT) or {}
-    params = []
-    for name, value in sorted(ulog.initial_parameters.items()):
+    initial = ulog.initial_parameters
+    names = sorted(initial)
+    defaults: list[int | float | None] = []
+    origins: list[str] = []
+    for name in names:
         if name in airframe:
-            default, origin = _value(airframe[name]), "airframe"
+            defaults.append(_value(airframe[name]))
+            origins.append("airframe")
         elif name in system:
-            default, origin = _value(system[name]), "system"
+            defaults.append(_value(system[name]))
+            origins.append("system")
         else:
-            default, origin = None, ""
-        params.append(Parameter(str(name), _value(value), default, origin))
-    changes = []
-    for t_us, name, value in ulog.changed_parameters:
-        changes.append(ParameterChange(str(name), ctx.trial_time_or_nan(float(t_us)),
-                                       _value(value)))
-    return ParameterSet(ctx.source, tuple(params), tuple(changes))
+            defaults.append(None)
+            origins.append("")
+    changes = [ParameterChange(str(name), ctx.trial_time_or_nan(float(t_us)), _value(value))
+               for t_us, name, value in ulog.changed_parameters]
+    return ParameterSet.from_columns(ctx.source, [str(n) for n in names],
+                                     [_value(initial[n]) for n in names], defaults, origins,
+                                     changes)

@@ -18,6 +18,7 @@ The rule (see docs/ulog.md):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Final
@@ -61,12 +62,19 @@ def time_window(start_us: int, timestamps: Iterable[FloatArray]) -> TimeWindow:
 def impossible_times(t_us: FloatArray, window: TimeWindow) -> npt.NDArray[np.bool_]:
     """Which samples of one topic (``t_us`` in log order) have impossible times."""
     t = np.asarray(t_us, dtype=np.float64)
-    bad = ~np.isfinite(t) | (t < window.lo_us) | (t > window.hi_us)
-    if t.size and 0.0 <= t[0] < window.lo_us:
-        bad[0] = False  # a topic's first message may be an old one, latched at subscription
-    keep = np.flatnonzero(~bad)
-    if keep.size >= 3:
+    keep: npt.NDArray[np.intp] | None
+    lo, hi = (float(t.min()), float(t.max())) if t.size else (math.nan, math.nan)
+    if (math.isfinite(lo) and math.isfinite(hi)  # so every sample is finite (NaN fails)
+            and window.lo_us <= lo and hi <= window.hi_us):
+        bad = np.zeros(t.size, dtype=np.bool_)  # the usual case: nothing to leave out
+        keep, tk = None, t
+    else:
+        bad = ~np.isfinite(t) | (t < window.lo_us) | (t > window.hi_us)
+        if t.size and 0.0 <= t[0] < window.lo_us:
+            bad[0] = False  # a topic's first message may be an old one, latched at subscription
+        keep = np.flatnonzero(~bad)
         tk = t[keep]
+    if tk.size >= 3:
         steps = np.abs(np.diff(tk))
         if not steps.max() > _MIN_SPIKE_US:     # no step beyond the smallest limit: no spike
             return bad
@@ -77,5 +85,5 @@ def impossible_times(t_us: FloatArray, window: TimeWindow) -> npt.NDArray[np.boo
         after = steps[1:] > limit
         bridge = np.abs(tk[2:] - tk[:-2]) <= limit
         spikes = np.flatnonzero(before & after & bridge) + 1
-        bad[keep[spikes]] = True
+        bad[spikes if keep is None else keep[spikes]] = True
     return bad

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any, Final
 
@@ -17,7 +18,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from ductam_logs.model.frames import FrameConversion
-from ductam_logs.model.schema import COLUMNS, StreamKind, column_index, make_frame
+from ductam_logs.model.schema import COLUMNS, StreamKind, make_frame
 from ductam_logs.model.trial import (
     VEHICLE,
     Clock,
@@ -102,36 +103,39 @@ class TopicTable:
 
     def timestamps_us(self, field: str = "timestamp") -> FloatArray:
         """The field (us since boot) as float64: exact for any time below 2**53 us (285
-        years); corrupt huge values stay huge instead of wrapping."""
+        years); corrupt huge values stay huge instead of wrapping. ``timestamp`` is converted
+        once per table and shared (read-only: derive, never write into it)."""
+        if field == "timestamp":
+            return self._timestamp_us
         return self.columns[field].astype(np.float64)
 
+    @cached_property
+    def _timestamp_us(self) -> FloatArray:
+        t: FloatArray = self.columns["timestamp"].astype(np.float64)
+        t.flags.writeable = False
+        return t
 
-def _frame(kind: StreamKind, t: FloatArray, columns: Mapping[str, npt.ArrayLike]
-           ) -> pd.DataFrame:
-    """:func:`~ductam_logs.model.schema.make_frame`'s frame, built directly: float columns as
-    one float64 block, text columns straight to the ``string`` dtype (a third of the time;
-    :class:`Stream` validates the result the same way)."""
+
+def _text_frame(kind: StreamKind, t: FloatArray, columns: Mapping[str, npt.ArrayLike]
+                ) -> pd.DataFrame:
+    """:func:`~ductam_logs.model.schema.make_frame`'s frame of a kind with text columns, built
+    directly: text columns straight to the ``string`` dtype (a third of the time);
+    :class:`Stream` validates the result the same way."""
     spec = COLUMNS[kind]
     if not set(columns) <= {c.name for c in spec}:
         return make_frame(kind, t, columns)  # its error names the unknown columns
     n = t.shape[0]
-    if any(c.is_text for c in spec):
-        data: dict[str, Any] = {"t": t}
-        for col in spec[1:]:
-            value = columns.get(col.name)
-            if col.is_text:
-                text = np.full(n, "", dtype=object) if value is None else np.asarray(value,
-                                                                                  dtype=object)
-                data[col.name] = pd.array(text, dtype=pd.StringDtype())  # = "string"
-            else:
-                data[col.name] = (np.full(n, np.nan) if value is None
-                                  else np.asarray(value, dtype=np.float64))
-        return pd.DataFrame(data)
-    block = np.empty((n, len(spec)))
-    block[:, 0] = t
-    for i, col in enumerate(spec[1:], start=1):
-        block[:, i] = columns.get(col.name, np.nan)
-    return pd.DataFrame(block, columns=column_index(kind), copy=False)
+    data: dict[str, Any] = {"t": t}
+    for col in spec[1:]:
+        value = columns.get(col.name)
+        if col.is_text:
+            text = (np.full(n, "", dtype=object) if value is None
+                    else np.asarray(value, dtype=object))
+            data[col.name] = pd.array(text, dtype=pd.StringDtype())  # = "string"
+        else:
+            data[col.name] = (np.full(n, np.nan) if value is None
+                              else np.asarray(value, dtype=np.float64))
+    return pd.DataFrame(data)
 
 
 @dataclass(frozen=True)
@@ -226,9 +230,13 @@ class ULogContext:
                 issues += (self.issue(IssueKind.NON_MONOTONIC,
                                      f"{topic}: timestamp goes backwards {backwards} times; "
                                      "rows sorted by time", kind.value, backwards),)
-        frame = _frame(kind, t, columns)
         owner = self.body_for(topic) if body is None else body
-        return Built((Stream(kind, owner, frame, self.source, topic, self.clock),), issues)
+        if any(c.is_text for c in COLUMNS[kind]):
+            stream = Stream(kind, owner, _text_frame(kind, t, columns), self.source, topic,
+                            self.clock)
+        else:  # one float64 block, the time rule checked on ``t`` (not read back)
+            stream = Stream.of_columns(kind, owner, t, columns, self.source, topic, self.clock)
+        return Built((stream,), issues)
 
 
 @dataclass(frozen=True, eq=False)
