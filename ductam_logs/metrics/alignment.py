@@ -51,6 +51,12 @@ import pandas as pd
 
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.base import NotApplicable, SourceRole, source_role
+from ductam_logs.metrics.dsp import (
+    butter2_lowpass_sos,
+    correlate_full,
+    correlation_lags_full,
+    sosfiltfilt,
+)
 from ductam_logs.metrics.resample import interp_columns, uniform_grid
 from ductam_logs.model.frames import euler_zyx_from_quat, matrix_from_quat, quat_from_matrix
 from ductam_logs.model.schema import StreamKind
@@ -246,12 +252,10 @@ def _lowpass(x: FloatArray, mask: npt.NDArray[np.bool_], dt: float, cutoff: floa
         return x
     idx = np.arange(x.size)
     filled = np.interp(idx, idx[mask], x[mask])
-    from scipy.signal import butter, sosfiltfilt  # imported when used (0.65 s of CPU)
-
-    sos = butter(2, cutoff, fs=1.0 / dt, output="sos")
+    sos = butter2_lowpass_sos(cutoff, 1.0 / dt)
     if filled.size <= 15:
         return filled
-    return np.asarray(sosfiltfilt(sos, filled), dtype=np.float64)
+    return sosfiltfilt(sos, filled)
 
 
 def _signals(
@@ -266,8 +270,8 @@ def _signals(
     p = interp_columns(frame.loc[ok], grid, ["x", "y", "z"], max_gap_s=settings.max_gap_s)
     mask = np.all(np.isfinite(p), axis=1)
     dt = settings.dt_s
-    z = _lowpass(p[:, 2], mask, dt, settings.cutoff_hz)
     pf = np.stack([_lowpass(p[:, i], mask, dt, settings.cutoff_hz) for i in range(3)], axis=1)
+    z = pf[:, 2].copy()                   # the height: the filtered z (filtered once)
     vel = np.gradient(pf, dt, axis=0)
     speed = np.linalg.norm(vel, axis=1)
     # the filter's edge transients (at the ends and around gaps) distort the shape: drop
@@ -297,8 +301,6 @@ def _masked_ncc(
     a: _GridSignal, b: _GridSignal, min_std: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """NCC of a (reference) and b (other) for every lag k (a[i] ~ b[i - k]); also overlap counts."""
-    from scipy.signal import correlate, correlation_lags  # imported when used
-
     ma = a.mask.astype(np.float64)
     mb = b.mask.astype(np.float64)
     va = np.where(a.mask, a.values, 0.0)
@@ -308,7 +310,7 @@ def _masked_ncc(
     vb = np.where(b.mask, vb - vb[b.mask].mean(), 0.0)
 
     def c(x: FloatArray, y: FloatArray) -> FloatArray:
-        return np.asarray(correlate(x, y, mode="full", method="fft"), dtype=np.float64)
+        return correlate_full(x, y)
 
     n = np.rint(c(ma, mb))
     sa, sb = c(va, mb), c(ma, vb)
@@ -322,7 +324,7 @@ def _masked_ncc(
     floor = min_std**2
     ncc[(var_a < floor) | (var_b < floor) | (n < 2)] = np.nan
     ncc = np.clip(ncc, -1.0, 1.0)
-    lags = correlation_lags(a.values.size, b.values.size, mode="full").astype(np.float64)
+    lags = correlation_lags_full(a.values.size, b.values.size).astype(np.float64)
     return lags, np.where(np.isfinite(ncc), ncc, np.nan), n
 
 

@@ -35,6 +35,7 @@ import pandas as pd
 
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.base import NotApplicable, SourceRole, Window, select_stream
+from ductam_logs.metrics.dsp import butter2_lowpass_sos, sosfiltfilt
 from ductam_logs.metrics.resample import interp_columns, slerp_quat, uniform_grid
 from ductam_logs.model.frames import matrix_from_quat
 from ductam_logs.model.schema import StreamKind
@@ -226,10 +227,7 @@ def body_force(rpm: FloatArray, params: VehicleParams) -> FloatArray:
 def _lowpass(x: FloatArray, dt: float, cutoff: float) -> FloatArray:
     if x.shape[0] <= 15:
         return x
-    from scipy.signal import butter, sosfiltfilt  # imported when used (0.65 s of CPU)
-
-    sos = butter(2, cutoff, fs=1.0 / dt, output="sos")
-    return np.asarray(sosfiltfilt(sos, x, axis=0), dtype=np.float64)
+    return sosfiltfilt(butter2_lowpass_sos(cutoff, 1.0 / dt), x, axis=0)
 
 
 def _on_grid(frame: pd.DataFrame, cols: list[str], grid: FloatArray, dt: float,
