@@ -37,6 +37,7 @@ from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.base import NotApplicable, SourceRole, Window, select_stream
 from ductam_logs.metrics.dsp import butter2_lowpass_sos, sosfiltfilt
 from ductam_logs.metrics.resample import interp_columns, slerp_quat, uniform_grid
+from ductam_logs.model import rotations
 from ductam_logs.model.frames import matrix_from_quat
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Stream, Trial, VehicleParams
@@ -401,7 +402,6 @@ def contacts_from_object_motion(
     dt_s: float = 0.01,
 ) -> ContactResult | NotApplicable:
     """Contacts as the stretches where object ``body`` moves or turns with the vehicle near it."""
-    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     obj = select_stream(trial, StreamKind.POSITION, ("*",), body=body)
     if isinstance(obj, NotApplicable):
         return obj
@@ -427,8 +427,8 @@ def contacts_from_object_motion(
             # rotation vector relative to the first orientation, filtered, then differentiated
             # (a rate magnitude from noisy sample-to-sample angles would be biased upward)
             qf = np.where(qok[:, None], q, q[qok][0])
-            r = Rotation.from_quat(qf, scalar_first=True)
-            rv = (r[0].inv() * r).as_rotvec()
+            r = rotations.from_quat_wxyz(qf)
+            rv = rotations.as_rotvec(rotations.compose(rotations.inv(r[:1]), r))
             rv = _lowpass(rv, dt_s, cutoff_hz)
             rate = np.linalg.norm(np.gradient(rv, dt_s, axis=0), axis=1)
             moving |= rate > min_rate_rad_s

@@ -14,6 +14,8 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from ductam_logs.model import rotations
+
 __all__ = [
     "interp_column_list",
     "interp_columns",
@@ -133,7 +135,6 @@ def slerp_quat(
 
     NaN rows are skipped; queries outside the span (or in a gap > ``max_gap_s``) are NaN.
     """
-    from scipy.spatial.transform import Rotation, Slerp  # imported when used (~0.3 s)
     tq = np.asarray(t_query, dtype=np.float64).ravel()
     tt = np.asarray(t, dtype=np.float64).ravel()
     q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
@@ -149,8 +150,8 @@ def slerp_quat(
         idx = np.clip(np.searchsorted(tt, tq, side="right"), 1, tt.size - 1)
         inside &= (tt[idx] - tt[idx - 1]) <= max_gap_s
     if inside.any():
-        slerp = Slerp(tt, Rotation.from_quat(q, scalar_first=True))
-        out[inside] = slerp(tq[inside]).as_quat(scalar_first=True)
+        out[inside] = rotations.to_wxyz(
+            rotations.slerp(tt, rotations.from_quat_wxyz(q), tq[inside]))
     return out
 
 

@@ -24,6 +24,8 @@ from enum import StrEnum
 import numpy as np
 import numpy.typing as npt
 
+from ductam_logs.model import rotations
+
 __all__ = [
     "ATTITUDE_COLUMNS",
     "FrameConvention",
@@ -195,9 +197,7 @@ def _valid(q: FloatArray) -> npt.NDArray[np.bool_]:
 
 def matrix_from_quat(q_wxyz: npt.ArrayLike) -> FloatArray:
     """Rotation matrices (N, 3, 3) from (w, x, y, z) quaternions (need not be unit)."""
-    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
-    q = np.asarray(q_wxyz, dtype=np.float64).reshape(-1, 4)
-    return np.asarray(Rotation.from_quat(q, scalar_first=True).as_matrix(), dtype=np.float64)
+    return rotations.as_matrix(rotations.from_quat_wxyz(q_wxyz))
 
 
 def quat_from_matrix(rot: npt.ArrayLike) -> FloatArray:
@@ -249,12 +249,11 @@ def quat_from_euler_zyx(
 
 def quat_from_rotvec(rotvec: npt.ArrayLike) -> FloatArray:
     """(w, x, y, z) from rotation vectors (helical angles; axis * angle, rad), (N, 3)."""
-    from scipy.spatial.transform import Rotation  # imported when used (~0.3 s)
     rv = np.asarray(rotvec, dtype=np.float64).reshape(-1, 3)
     out = np.full((rv.shape[0], 4), np.nan)
     ok = np.all(np.isfinite(rv), axis=1)
     if ok.any():
-        out[ok] = Rotation.from_rotvec(rv[ok]).as_quat(scalar_first=True)
+        out[ok] = rotations.to_wxyz(rotations.from_rotvec(rv[ok]))
     return out
 
 
