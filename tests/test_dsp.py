@@ -140,3 +140,18 @@ def test_correlate_full_of_empty_inputs() -> None:
     assert dsp.correlate_full(np.zeros(0), np.ones(3)).size == 0
     with pytest.raises(ValueError, match="1-D"):
         dsp.correlate_full(np.ones((2, 2)), np.ones(2))
+
+
+def test_correlator_reusing_spectra_is_scipys_for_every_pair() -> None:
+    rng = np.random.default_rng(11)
+    xs = [rng.standard_normal(3001) for _ in range(3)]
+    ys = [rng.standard_normal(2500) for _ in range(3)]
+    corr = dsp.FftCorrelator(3001, 2500)
+    spec_x = [corr.spectrum_a(x) for x in xs]
+    spec_y = [corr.spectrum_b(y) for y in ys]
+    for i, x in enumerate(xs):
+        for j, y in enumerate(ys):
+            ref = np.asarray(signal.correlate(x, y, mode="full", method="fft"), np.float64)
+            assert corr.correlate(spec_x[i], spec_y[j]).tobytes() == ref.tobytes()
+    with pytest.raises(ValueError, match="3001 samples"):
+        corr.spectrum_a(ys[0])

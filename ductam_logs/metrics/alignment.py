@@ -52,8 +52,8 @@ import pandas as pd
 from ductam_logs.errors import MetricsError
 from ductam_logs.metrics.base import NotApplicable, SourceRole, source_role
 from ductam_logs.metrics.dsp import (
+    FftCorrelator,
     butter2_lowpass_sos,
-    correlate_full,
     correlation_lags_full,
     sosfiltfilt,
 )
@@ -297,24 +297,52 @@ def _erode(mask: npt.NDArray[np.bool_], n: int) -> npt.NDArray[np.bool_]:
 _MIN_STD = {"height": 0.005, "speed": 0.01}
 
 
+@dataclass(frozen=True, eq=False)
+class _MaskSpectra:
+    """What the NCC of two signals needs from their masks alone (shared by the height and
+    speed curves, which have the same masks): the correlator, the masks' spectra and the
+    overlap count at every lag."""
+    mask_a: npt.NDArray[np.bool_]
+    mask_b: npt.NDArray[np.bool_]
+    corr: FftCorrelator
+    spec_a: npt.NDArray[np.complex128]
+    spec_b: npt.NDArray[np.complex128]
+    overlap: FloatArray
+
+    @staticmethod
+    def of(a: _GridSignal, b: _GridSignal) -> _MaskSpectra:
+        corr = FftCorrelator(a.values.size, b.values.size)
+        spec_a = corr.spectrum_a(a.mask.astype(np.float64))
+        spec_b = corr.spectrum_b(b.mask.astype(np.float64))
+        return _MaskSpectra(a.mask, b.mask, corr, spec_a, spec_b,
+                            np.rint(corr.correlate(spec_a, spec_b)))
+
+    def fits(self, a: _GridSignal, b: _GridSignal) -> bool:
+        return self.mask_a is a.mask and self.mask_b is b.mask
+
+
 def _masked_ncc(
-    a: _GridSignal, b: _GridSignal, min_std: float
+    a: _GridSignal, b: _GridSignal, min_std: float, masks: _MaskSpectra
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """NCC of a (reference) and b (other) for every lag k (a[i] ~ b[i - k]); also overlap counts."""
-    ma = a.mask.astype(np.float64)
-    mb = b.mask.astype(np.float64)
+    """NCC of a (reference) and b (other) for every lag k (a[i] ~ b[i - k]); also overlap counts.
+
+    ``masks``: :meth:`_MaskSpectra.of` ``(a, b)`` (or of signals with the same masks). Every
+    correlation is scipy's ``correlate(x, y, "full", method="fft")``; each array's spectrum is
+    computed once."""
+    if not masks.fits(a, b):
+        raise ValueError("the mask spectra are not those of these signals")
+    corr = masks.corr
     va = np.where(a.mask, a.values, 0.0)
     vb = np.where(b.mask, b.values, 0.0)
     # centre for numerical stability (NCC is invariant to it)
     va = np.where(a.mask, va - va[a.mask].mean(), 0.0)
     vb = np.where(b.mask, vb - vb[b.mask].mean(), 0.0)
-
-    def c(x: FloatArray, y: FloatArray) -> FloatArray:
-        return correlate_full(x, y)
-
-    n = np.rint(c(ma, mb))
-    sa, sb = c(va, mb), c(ma, vb)
-    saa, sbb, sab = c(va * va, mb), c(ma, vb * vb), c(va, vb)
+    spec_va, spec_vb = corr.spectrum_a(va), corr.spectrum_b(vb)
+    n = masks.overlap
+    sa, sb = corr.correlate(spec_va, masks.spec_b), corr.correlate(masks.spec_a, spec_vb)
+    saa = corr.correlate(corr.spectrum_a(va * va), masks.spec_b)
+    sbb = corr.correlate(masks.spec_a, corr.spectrum_b(vb * vb))
+    sab = corr.correlate(spec_va, spec_vb)
     with np.errstate(invalid="ignore", divide="ignore"):
         num = sab - sa * sb / n
         var_a = np.maximum(saa - sa * sa / n, 0.0) / n
@@ -356,8 +384,11 @@ def estimate_offset(
                              "to correlate")
     curves = []
     lags = overlap = np.zeros(0)
+    masks: _MaskSpectra | None = None
     for name in used:
-        lags, ncc, overlap = _masked_ncc(sa[name], sb[name], _MIN_STD[name])
+        if masks is None or not masks.fits(sa[name], sb[name]):
+            masks = _MaskSpectra.of(sa[name], sb[name])
+        lags, ncc, overlap = _masked_ncc(sa[name], sb[name], _MIN_STD[name], masks)
         curves.append(ncc)
     shorter = min(_valid_span(sa["height"], cfg), _valid_span(sb["height"], cfg))
     return _peak(lags, np.stack(curves), overlap, sa["height"].t0 - sb["height"].t0, cfg, used,
@@ -438,7 +469,7 @@ def estimate_series_offset(
     if np.std(a.values[a.mask]) < min_std or np.std(b.values[b.mask]) < min_std:
         return NotApplicable(f"the {name} hardly varies (std < {min_std:g}): nothing to "
                              "correlate")
-    lags, ncc, overlap = _masked_ncc(a, b, min_std)
+    lags, ncc, overlap = _masked_ncc(a, b, min_std, _MaskSpectra.of(a, b))
     shorter = min(_valid_span(a, cfg), _valid_span(b, cfg))
     return _peak(lags, np.stack([ncc]), overlap, a.t0 - b.t0, cfg, (name,), shorter)
 
@@ -675,13 +706,15 @@ def estimator_lag(trial: Trial, report: AlignmentReport,
     shifts = np.arange(-n, n + 1)
     score = np.full(shifts.size, -np.inf)
     size = imu.size
+    fin_imu, fin_moc = np.isfinite(imu), np.isfinite(moc)
     for i, k in enumerate(shifts.tolist()):  # moc(t + k dt) against imu(t)
-        a = imu[max(0, -k):size - max(0, k)]
-        b = moc[max(0, k):size - max(0, -k)]
-        ok = np.isfinite(a) & np.isfinite(b)
+        lo_a, hi_a = max(0, -k), size - max(0, k)
+        lo_b, hi_b = max(0, k), size - max(0, -k)
+        ok = fin_imu[lo_a:hi_a] & fin_moc[lo_b:hi_b]
         if ok.sum() < 10:
             continue
-        x, y = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
+        a, b = imu[lo_a:hi_a][ok], moc[lo_b:hi_b][ok]
+        x, y = a - a.mean(), b - b.mean()
         denom = float(np.sqrt(np.sum(x * x) * np.sum(y * y)))
         if denom > 0:
             score[i] = float(np.sum(x * y) / denom)

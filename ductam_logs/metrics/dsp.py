@@ -35,8 +35,8 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["butter2_lowpass_sos", "correlate_full", "correlation_lags_full", "next_fast_len_real",
-           "sosfiltfilt"]
+__all__ = ["FftCorrelator", "butter2_lowpass_sos", "correlate_full", "correlation_lags_full",
+           "next_fast_len_real", "sosfiltfilt"]
 
 #: Module name of scipy's compiled second-order-section recursion (``_sosfilt(sos, x, zi)``:
 #: filters the C-contiguous rows of ``x`` in place, ``zi`` (rows, sections, 2) in and out).
@@ -211,21 +211,54 @@ def next_fast_len_real(n: int) -> int:
     return best
 
 
+class FftCorrelator:
+    """:func:`correlate_full` of many pairs of 1-D arrays of lengths (``len_a``, ``len_b``),
+    each array's spectrum computed once (:meth:`spectrum_a`, :meth:`spectrum_b`) and reused
+    for every pair it is in: the same numbers as :func:`correlate_full` of each pair."""
+
+    def __init__(self, len_a: int, len_b: int) -> None:
+        if len_a < 1 or len_b < 1:
+            raise ValueError("FftCorrelator needs non-empty arrays")
+        self.len_a, self.len_b = len_a, len_b
+        self.size = len_a + len_b - 1
+        #: no FFT when one side has a single sample (scipy multiplies then)
+        self.direct = len_a == 1 or len_b == 1
+        self.nfft = self.size if self.direct else next_fast_len_real(self.size)
+
+    def _check(self, x: npt.ArrayLike, n: int) -> FloatArray:
+        arr = np.asarray(x, dtype=np.float64)
+        if arr.ndim != 1 or arr.size != n:
+            raise ValueError(f"expected a 1-D array of {n} samples, got shape {arr.shape}")
+        return arr
+
+    def spectrum_a(self, a: npt.ArrayLike) -> npt.NDArray[Any]:
+        """Spectrum of a first argument (the array itself when :attr:`direct`)."""
+        x = self._check(a, self.len_a)
+        return x if self.direct else np.fft.rfft(x, self.nfft)
+
+    def spectrum_b(self, b: npt.ArrayLike) -> npt.NDArray[Any]:
+        """Spectrum of a second argument, reversed (the reversed array when :attr:`direct`)."""
+        kernel = self._check(b, self.len_b)[::-1]
+        return kernel if self.direct else np.fft.rfft(kernel, self.nfft)
+
+    def correlate(self, spec_a: npt.NDArray[Any], spec_b: npt.NDArray[Any]) -> FloatArray:
+        """The full correlation of the two arrays whose spectra these are."""
+        if self.direct:
+            return np.array(spec_a * spec_b, dtype=np.float64)
+        return np.array(np.fft.irfft(spec_a * spec_b, self.nfft)[:self.size], dtype=np.float64)
+
+
 def correlate_full(a: npt.ArrayLike, b: npt.ArrayLike) -> FloatArray:
     """Full cross-correlation ``c[k] = sum_i a[i + k - (len(b) - 1)] b[i]`` of real 1-D arrays
     by FFT, length ``len(a) + len(b) - 1``."""
     x = np.asarray(a, dtype=np.float64)
-    kernel = np.asarray(b, dtype=np.float64)[::-1]
-    if x.ndim != 1 or kernel.ndim != 1:
+    y = np.asarray(b, dtype=np.float64)
+    if x.ndim != 1 or y.ndim != 1:
         raise ValueError("correlate_full takes 1-D arrays")
-    if x.size == 0 or kernel.size == 0:
+    if x.size == 0 or y.size == 0:
         return np.zeros(0)
-    if x.size == 1 or kernel.size == 1:
-        return np.array(x * kernel, dtype=np.float64)
-    size = x.size + kernel.size - 1
-    nfft = next_fast_len_real(size)
-    spectrum = np.fft.rfft(x, nfft) * np.fft.rfft(kernel, nfft)
-    return np.array(np.fft.irfft(spectrum, nfft)[:size], dtype=np.float64)
+    corr = FftCorrelator(x.size, y.size)
+    return corr.correlate(corr.spectrum_a(x), corr.spectrum_b(y))
 
 
 def correlation_lags_full(len_a: int, len_b: int) -> npt.NDArray[np.int64]:
