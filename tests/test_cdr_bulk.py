@@ -306,3 +306,35 @@ def _rewrite_in_order(src: Path, dst: Path, order: list[int]) -> None:
             m = msgs[i][2]
             w.add_message(cid, m.log_time, m.data, m.publish_time)
         w.finish()
+
+
+def test_a_bag_with_its_own_definitions_builds_no_packaged_store(sim_mcap: Path) -> None:
+    """The MCAP carries every schema: the parser reads it without building its Humble store
+    (``LazyTypestore``), in a fresh interpreter; the streams are those of a parse in this one."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from ductam_logs.parsers.base import ParseOptions\n"
+        "from ductam_logs.parsers.ros.bag import RosbagParser\n"
+        f"out = RosbagParser().parse(Path({str(sim_mcap)!r}), ParseOptions())\n"
+        "assert 'rosbags.typesys.stores.ros2_humble' not in sys.modules\n"
+        "print(sorted((s.kind.value, s.body or '', len(s.data)) for s in out.streams))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+    here = RosbagParser().parse(sim_mcap, ParseOptions())
+    assert done.stdout.strip() == str(sorted((s.kind.value, s.body or '', len(s.data))
+                                             for s in here.streams))
+
+
+def test_lazy_typestore_is_the_packaged_store() -> None:
+    from ductam_logs.parsers.ros.typesys import LazyTypestore
+
+    lazy = LazyTypestore(2)
+    assert lazy.get() is lazy.get()
+    assert set(lazy.fielddefs) == set(typestore(2).fielddefs)
+    assert "px4_msgs/msg/VehicleOdometry" in lazy.fielddefs

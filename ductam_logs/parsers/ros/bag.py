@@ -27,7 +27,7 @@ from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import FrameConvention
@@ -165,10 +165,10 @@ def _read_with_rosbags(paths: Sequence[Path], options: ParseOptions, collector: 
                        state: ReadState, source_id: str, is_dir: bool) -> list[Conn]:
     from rosbags.highlevel import AnyReader
 
-    from ductam_logs.parsers.ros.typesys import typestore
+    from ductam_logs.parsers.ros.typesys import LazyTypestore
 
-    own = typestore(state.ros_version)
-    with AnyReader(list(paths), default_typestore=own) as reader:
+    own = LazyTypestore(state.ros_version)     # built only if the bag's definitions lack a type
+    with AnyReader(list(paths), default_typestore=cast(Any, own)) as reader:
         state.storage = _storage_name(reader, paths[0])
         if reader.message_count:
             state.start_ns, state.end_ns = reader.start_time, reader.end_time

@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from functools import cache
 from importlib import resources
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ductam_logs.errors import ParseError
 
@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CUSTOM_PACKAGES",
+    "LazyTypestore",
     "custom_msg_texts",
     "custom_typenames",
     "msgdef_text",
@@ -76,6 +77,35 @@ def typestore(ros_version: int = 2) -> Typestore:
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
     store.register(dict(_custom_types()))  # type: ignore[arg-type]
     return store
+
+
+class LazyTypestore:
+    """:func:`typestore` of ``ros_version``, built when first used: a bag that carries its
+    own message definitions (MCAP schemas, ROS 1 connection headers) is read with the
+    reader's store and never needs it (building it imports the Humble/Noetic store modules and
+    registers the packaged types, about 0.1-0.2 s of CPU). Hands out what the bag reader uses
+    of a store: :attr:`fielddefs` (also what rosbags' ``AnyReader`` reads of its
+    ``default_typestore``) and the two deserializers."""
+
+    def __init__(self, ros_version: int) -> None:
+        self._ros_version = ros_version
+        self._store: Typestore | None = None
+
+    def get(self) -> Typestore:
+        """The store (built on the first call)."""
+        if self._store is None:
+            self._store = typestore(self._ros_version)
+        return self._store
+
+    @property
+    def fielddefs(self) -> Any:
+        return self.get().fielddefs
+
+    def deserialize_cdr(self, raw: Any, typename: str) -> Any:
+        return self.get().deserialize_cdr(raw, typename)
+
+    def deserialize_ros1(self, raw: Any, typename: str) -> Any:
+        return self.get().deserialize_ros1(raw, typename)
 
 
 @cache
