@@ -582,16 +582,16 @@ def _warm_imports(modules: Iterable[str] = ()) -> None:
 
 #: What a trial imports only when it first needs it (function-local imports, measured with
 #: ``python -X importtime`` on a simulated trial; tests/test_campaign_scale.py checks that a
-#: trial imports each of them and, after them, no library of the list's packages): the metrics
-#: (alignment, contact: scipy.signal, which imports scipy.stats; frames: scipy.spatial), then by
-#: input file suffix the readers, by output format the writers. A parser package stands for
+#: trial imports each of them and, after them, no library of the list's packages): by input
+#: file suffix the readers, by output format the writers (the metrics import no scipy module:
+#: metrics/dsp.py, model/rotations.py; the packaged ROS type store is built only for a bag
+#: whose own definitions lack a type, parsers/ros/typesys.py). A parser package stands for
 #: all its modules. The parent imports them before forking the workers, which then share them:
 #: a forked worker importing its own copy cost about 1 s of CPU each on 2 quiet cores, 2 s
 #: under load (bench/README.md). A guess from file names: a wrong one costs time, never an
 #: output.
-_WARM_ALWAYS: tuple[str, ...] = ("scipy.signal", "scipy.spatial.transform")
 _WARM_ROS: tuple[str, ...] = ("rosbags.highlevel", "rosbags.typesys",
-                               "rosbags.typesys.stores.ros2_humble", "rosbags.serde",
+                               "rosbags.typesys.stores.empty", "rosbags.serde",
                                "rosbags.serde.primitives", "zstandard", "ductam_logs.parsers.ros")
 _WARM_BY_SUFFIX: Mapping[str, tuple[str, ...]] = {
     ".ulg": ("pyulog", "ductam_logs.parsers.ulog"),
@@ -609,7 +609,7 @@ def _warm_modules(trials: Iterable[TrialInput], formats: Iterable[str]) -> tuple
     import importlib.util
     import pkgutil
 
-    names: dict[str, None] = dict.fromkeys(_WARM_ALWAYS)
+    names: dict[str, None] = {}
     suffixes = {f.suffix.lower() for t in trials for f in t.files}
     for suffix in sorted(suffixes & _WARM_BY_SUFFIX.keys()):
         names.update(dict.fromkeys(_WARM_BY_SUFFIX[suffix]))
