@@ -45,6 +45,7 @@ import numpy.typing as npt
 
 from ductam_logs.sim import so3
 from ductam_logs.sim.actuators import duct_command
+from ductam_logs.sim.dynamics import torque_scale
 from ductam_logs.sim.params import ActuatorParams, BodyParams, ControllerParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -170,9 +171,11 @@ _MIX_SIGNS = so3.sign_table([[-1.0, 1.0, 1.0, -1.0],
                        [-1.0, 1.0, -1.0, 1.0]])
 
 
-def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> FloatArray:
+def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams,
+               scale: FloatArray | None = None) -> FloatArray:
     """Inverse of Eq. 1/3: rotor thrusts (n, 4) N for collective ``thrust_n`` (n,) and
-    torque (n, 3) N m (unsaturated): ``T_i = (((T +- tx) +- ty) +- tz) / 4``."""
+    torque (n, 3) N m (unsaturated): ``T_i = (((T +- tx) +- ty) +- tz) / 4``. ``scale``: the
+    controller's :func:`~ductam_logs.sim.dynamics.torque_scale` of ``body``, made once."""
     sl = SQRT_HALF * body.arm_length_m
     if thrust_n.shape[0] > so3.WIDE:  # column by column (the same sums; for many rows)
         tx = torque_b[:, 0] / sl
@@ -184,7 +187,7 @@ def quad_mixer(thrust_n: FloatArray, torque_b: FloatArray, body: BodyParams) -> 
         out[:, 2] = (((thrust_n + tx) + ty) - tz) * 0.25
         out[:, 3] = (((thrust_n - tx) + ty) + tz) * 0.25
         return out
-    scaled = torque_b / np.array([sl, sl, body.drag_torque_m])  # tx, ty, tz
+    scaled = torque_b / (torque_scale(body) if scale is None else scale)  # tx, ty, tz
     signed = scaled[:, :, None] * _MIX_SIGNS  # (n, 3, 4); adding -x is subtracting x
     return (((thrust_n[:, None] + signed[:, 0]) + signed[:, 1]) + signed[:, 2]) * 0.25
 
@@ -262,6 +265,7 @@ class Controller:
         self._k_n4 = np.full((n, 4), act.rotor_k_n_per_rpm2)
         self._idle_n4 = np.full((n, 4), act.rotor_idle_rpm)
         self._max_rpm_n4 = np.full((n, 4), act.rotor_max_rpm)
+        self._mix_scale = torque_scale(body)
         self._held: tuple[FloatArray, Decomposition, FloatArray, FloatArray,
                           FloatArray] | None = None
 
@@ -312,7 +316,7 @@ class Controller:
         self.d_filt = self.d_filt + (d_raw - self.d_filt) * self._d_alpha_n
         torque = self._j_n * ((self._kp_n * w_e + self._ki_n * self.rate_int)
                               + self._kd_n * self.d_filt)
-        rotor_thrust = quad_mixer(thrust, torque, body)
+        rotor_thrust = quad_mixer(thrust, torque, body, self._mix_scale)
         command = np.empty((p.shape[0], 6))
         # rotor_command with (n, 4) constants: speed sqrt(T / k) within [idle, max], normalized
         rpm = np.sqrt(np.maximum(rotor_thrust, self._zero_n4) / self._k_n4)

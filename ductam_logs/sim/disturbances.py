@@ -54,15 +54,19 @@ class NoiseBank:
         self._width = width
         self._block = block
         self._gen = np.empty((len(self._rngs), block, width), dtype=np.float32)
+        self._wide = np.empty((len(self._rngs), block, width))
         self._next = block
 
     def draw(self) -> FloatArray:
-        """The next (n, width) standard normals."""
+        """The next (n, width) standard normals (a read-only view into the current block)."""
         if self._next >= self._block:
             for i, rng in enumerate(self._rngs):  # one contiguous block per run
                 rng.standard_normal(out=self._gen[i], dtype=np.float32)
+            # widened once per block (a new array: views handed out before stay valid)
+            self._wide = self._gen.astype(np.float64)
+            self._wide.flags.writeable = False
             self._next = 0
-        out = self._gen[:, self._next, :].astype(np.float64)
+        out = self._wide[:, self._next, :]
         self._next += 1
         return out
 

@@ -29,7 +29,7 @@ from ductam_logs.sim.params import BodyParams
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["BodyWrench", "RigidBodyStepper", "body_wrench", "hover_state", "specific_force_world",
-           "step_rigid_body"]
+           "step_rigid_body", "torque_scale"]
 
 SQRT_HALF = math.sqrt(0.5)
 
@@ -49,11 +49,19 @@ _ROTOR_SIGNS = so3.sign_table([[1.0, 1.0, 1.0, 1.0],
                          [-1.0, 1.0, -1.0, 1.0]])
 
 
-def body_wrench(thrust: FloatArray, body: BodyParams) -> BodyWrench:
+def torque_scale(body: BodyParams) -> FloatArray:
+    """(3,) the factors of Eq. 3's three rotor sums: ``[s l_q, s l_q, c_tau]`` (m, m)."""
+    sl = SQRT_HALF * body.arm_length_m
+    return np.array([sl, sl, body.drag_torque_m])
+
+
+def body_wrench(thrust: FloatArray, body: BodyParams,
+                scale: FloatArray | None = None) -> BodyWrench:
     """Eq. 1, 3, 4 from actuator thrusts ``thrust`` (n, 6) N = [T1..T4, T5, T6] (ducts signed).
 
     Each sum is taken left to right, ``((+-T1 +- T2) +- T3) +- T4`` (a signed term is added,
-    which is the same IEEE operation as subtracting its magnitude).
+    which is the same IEEE operation as subtracting its magnitude). ``scale``: the loop's
+    :func:`torque_scale` of ``body``, made once (the same values).
     """
     n = thrust.shape[0]
     if n > so3.WIDE:
@@ -64,8 +72,7 @@ def body_wrench(thrust: FloatArray, body: BodyParams) -> BodyWrench:
     force = np.zeros((n, 3))
     force[:, 0] = fx_d
     force[:, 2] = sums[:, 0]
-    sl = SQRT_HALF * body.arm_length_m
-    torque = sums[:, 1:4] * np.array([sl, sl, body.drag_torque_m])
+    torque = sums[:, 1:4] * (torque_scale(body) if scale is None else scale)
     torque[:, 1] += body.duct_height_m * fx_d
     return BodyWrench(force, torque)
 

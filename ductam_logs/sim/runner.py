@@ -47,6 +47,7 @@ from ductam_logs.sim.dynamics import (
     RigidBodyStepper,
     body_wrench,
     hover_state,
+    torque_scale,
 )
 from ductam_logs.sim.estimator import Estimator
 from ductam_logs.sim.interaction import Interaction
@@ -59,6 +60,7 @@ from ductam_logs.sim.scenarios.base import (
     ScenarioSpec,
 )
 from ductam_logs.sim.sensors import ImuSample, imu_sample, mocap_position
+from ductam_logs.sim.trajectories import RefTable
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -104,12 +106,30 @@ class Channel:
             return (k + 1) % self.decim == 0
         return k + 1 == self._next
 
+    def schedule(self) -> list[bool]:
+        """``due(k)`` for every step k of a fresh channel (one list look-up per step in the
+        loop instead of a method call), the same steps as :meth:`put` walks through."""
+        if self.slip_every <= 0:
+            return [(k + 1) % self.decim == 0 for k in range(self.steps)]
+        due = [False] * self.steps
+        nxt, count = self.decim, 0
+        while nxt <= self.steps:
+            due[nxt - 1] = True
+            count += 1
+            nxt += self.decim + (1 if count % self.slip_every == 0 else 0)
+        return due
+
     def put(self, t: float, value: FloatArray) -> None:
-        self.data[self.count] = value.reshape(self.n, self.width)
+        self.slot(t)[...] = value.reshape(self.n, self.width)
+
+    def slot(self, t: float) -> FloatArray:
+        """Record a sample at ``t``: the (n, width) block to fill (a view into ``data``)."""
+        out = self.data[self.count]
         self.t[self.count] = t
         self.count += 1
         if self.slip_every > 0:  # one step later every slip_every-th write
             self._next += self.decim + (1 if self.count % self.slip_every == 0 else 0)
+        return out
 
     def run(self, i: int) -> tuple[FloatArray, FloatArray]:
         """(t (samples,), data (samples, width)) of run ``i``, the samples recorded so far."""
@@ -190,6 +210,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     actuators = Actuators.at_rest(n, act, dt, hover_each)
     controller = Controller(n, body, act, ctl_p, dt)
     rigid_body = RigidBodyStepper(n, dt, body)
+    wrench_scale = torque_scale(body)
     drag_n = np.full((n, 3), body.linear_drag_n_per_m_s)
     mass_n = np.full((n, 3), body.mass_kg)
     mocap_decim = params.decimation(sens.mocap_rate_hz)
@@ -268,6 +289,14 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     err_m = Estimator.error_matrix(att_err.x)
     sp = Setpoint(p=np.zeros((n, 3)), v=np.zeros((n, 3)), a=np.zeros((n, 3)), yaw=np.zeros(n),
                   yaw_rate=np.zeros(n), duct_force_n=np.full(n, np.nan))
+    # Without a guidance the setpoint of step k is the reference row k itself, one (1, ...)
+    # row that broadcasts over the runs (read-only views: the same values as a per-run copy),
+    # and the two streams that only hold the setpoint and the mode are filled in bulk after
+    # the loop (_record_reference). A guidance edits its per-run copy, recorded every step.
+    ref_rows = (ref.p[:, None, :], ref.v[:, None, :], ref.a[:, None, :], ref.yaw[:, None],
+                ref.yaw_rate[:, None])
+    for rows in ref_rows:
+        rows.flags.writeable = False
     gust_force = gust_f.x
     gust_torque = gust_t.x
     thrust_gain = 1.0 + thrust_noise.x
@@ -278,16 +307,26 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
     duct_none = np.zeros(n, dtype=bool)
     steps_run = steps
     duct_steps = duct_table.tolist()
+    # which streams record at step k: one list look-up per stream and step
+    due = {name: c.schedule() for name, c in ch.items()}
+    truth_due = due["truth"]
+    obj_due = [due[f"obj{i}"] for i in range(len(objects))]
+    mocap_steps = [(k + 1) % mocap_decim == 0 for k in range(steps)]
+    record_fcu = _FcuRecorder(ch, due, n, t_max_total, dt, guided=guidance is not None) \
+        if full else None
     for k in range(steps):
         t = k * dt
         duct = duct_all if duct_steps[k] else duct_none
-        sp.p[:] = ref.p[k]
-        sp.v[:] = ref.v[k]
-        sp.a[:] = ref.a[k]
-        sp.yaw[:] = ref.yaw[k]
-        sp.yaw_rate[:] = ref.yaw_rate[k]
-        if guidance is not None:  # (only a guidance writes the force setpoint)
-            sp.duct_force_n[:] = np.nan
+        if guidance is None:
+            sp.p, sp.v, sp.a = ref_rows[0][k], ref_rows[1][k], ref_rows[2][k]
+            sp.yaw, sp.yaw_rate = ref_rows[3][k], ref_rows[4][k]
+        else:
+            sp.p[:] = ref.p[k]
+            sp.v[:] = ref.v[k]
+            sp.a[:] = ref.a[k]
+            sp.yaw[:] = ref.yaw[k]
+            sp.yaw_rate[:] = ref.yaw_rate[k]
+            sp.duct_force_n[:] = np.nan  # (only a guidance writes the force setpoint)
         estimator.deliver(k)
         rot_hat = Estimator.attitude(state.rot, err_m)
         if guidance is not None:
@@ -304,7 +343,7 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
             gust_force = gust_f.step(xd[:, 6:9])
             gust_torque = gust_t.step(xd[:, 9:12])
         thrust = actuators.step_gain(out.command, thrust_gain)
-        wrench = body_wrench(thrust, body)
+        wrench = body_wrench(thrust, body, wrench_scale)
         f_ext = gust_force
         tau_ext = wrench.torque_b + gust_torque
         if objects:
@@ -337,44 +376,45 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
         force_b = so3.mat_t_vec(state.rot, specific_w)  # specific force, body
         imu = ImuSample(accel_b=force_b + accel_noise, gyro_b=(state.w + gyro_bias.x) + gyro_noise)
         estimator.predict(imu.accel_b, rot_hat, dt)
-        mocap_due = (k + 1) % mocap_decim == 0
+        mocap_due = mocap_steps[k]
         if mocap_due:
             z = mocap_position(state.p, mocap_noise.draw(), sens)
             estimator.capture(z, k + 1 + latency_steps, k + 1 + latency_steps - assumed_steps)
         # recording
         tk = (k + 1) * dt
         for i, obj in enumerate(objects):
-            if ch[f"obj{i}"].due(k) or (full and tracked[i] and mocap_due):
+            if obj_due[i][k] or (full and tracked[i] and mocap_due):
                 pos, quat = obj.pose()
                 obj_rows[i][:, 0:3] = pos
                 obj_rows[i][:, 3:7] = quat
-        c = ch["truth"]
-        if c.due(k):
-            c.put(tk, np.concatenate([state.p, state.v, state.rot.reshape(n, 9), state.w,
-                                      force_b], axis=1))
-            ch["truth_ref"].put(tk, np.concatenate(
-                [sp.p, sp.v, sp.a, sp.yaw[:, None], sp.yaw_rate[:, None],
-                 duct[:, None].astype(np.float64)], axis=1))
+        if truth_due[k]:
+            slot = ch["truth"].slot(tk)  # p3 v3 R9 w3 specific force (body) 3
+            slot[:, 0:3] = state.p
+            slot[:, 3:6] = state.v
+            slot[:, 6:15] = state.rot.reshape(n, 9)
+            slot[:, 15:18] = state.w
+            slot[:, 18:21] = force_b
+            if guidance is not None:
+                _setpoint_row(ch["truth_ref"].slot(tk), sp, duct)
             for i in range(len(objects)):
                 ch[f"obj{i}"].put(tk, obj_rows[i])
-        if full:
-            _record_fcu(ch, k, tk, n, estimator, rot_hat, sp, out, imu, actuators,
-                        t_max_total, dt)
+        if record_fcu is not None:
+            record_fcu(k, tk, estimator, rot_hat, sp, out, imu, actuators)
             if mocap_due:
-                ch["mocap"].put(tk, np.concatenate([z, state.rot.reshape(n, 9)], axis=1))
+                slot = ch["mocap"].slot(tk)  # measured p3 + true R9
+                slot[:, 0:3] = z
+                slot[:, 3:12] = state.rot.reshape(n, 9)
                 for i in range(len(objects)):
                     if tracked[i]:
                         ch[f"obj{i}_mocap"].put(tk, obj_rows[i][:, 0:7])
             for i in rigs:
-                rc = ch[f"rig{i}"]
-                if rc.due(k):
+                if due[f"rig{i}"][k]:
                     sensor = objects[i]
                     assert isinstance(sensor, ForceSensor)
-                    rc.put(tk, sensor.force_reading())
+                    ch[f"rig{i}"].put(tk, sensor.force_reading())
         if (k + 1) % 10 == 0:
             if alive.any():
-                bad, why = spec.abort(AbortInput(t=tk, state=state,
-                                                 euler=so3.euler_zyx(state.rot)))
+                bad, why = spec.abort(AbortInput(t=tk, state=state))
                 new = bad & alive
                 if new.any():
                     aborted[new] = tk
@@ -385,6 +425,10 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
             elif tk >= float(np.max(aborted)) + ABORT_TAIL_S:
                 steps_run = k + 1
                 break
+    if guidance is None:
+        names = ("truth_ref", "ref") if full else ("truth_ref",)
+        for name in names:
+            _record_reference(ch[name], due[name][:steps_run], ref, duct_table, dt)
     return RawBatch(spec=spec, mode=mode, seeds=seeds_t, params=params, channels=ch,
                     object_names=tuple(o.name for o in objects), tracked=tracked,
                     rig_names=tuple(objects[i].name for i in rigs), schedule=schedule,
@@ -392,35 +436,76 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                     steps_run=steps_run, level=level)
 
 
-def _record_fcu(ch: dict[str, Channel], k: int, tk: float, n: int, est: Estimator,
-                rot_hat: FloatArray, sp: Setpoint, out: ControlOutput, imu: ImuSample,
-                actuators: Actuators, t_max_total: float, dt: float) -> None:
-    c = ch["est_att"]
-    if c.due(k):
-        c.put(tk, rot_hat)
-    c = ch["est_pos"]
-    if c.due(k):
-        c.put(tk, np.concatenate([est.p, est.v], axis=1))
-    c = ch["ref"]
-    if c.due(k):
-        c.put(tk, np.concatenate([sp.p, sp.v, sp.a, sp.yaw[:, None],
-                                  sp.yaw_rate[:, None]], axis=1))
-    c = ch["att_sp"]
-    if c.due(k):
-        c.put(tk, np.concatenate([out.rot_r.reshape(n, 9), out.duct_frac[:, None],
-                                  (out.thrust_n / t_max_total)[:, None]], axis=1))
-    c = ch["gyro"]
-    if c.due(k):
-        c.put(tk, imu.gyro_b)
-    c = ch["act"]
-    if c.due(k):  # stamped when sent to the ESCs (the step's start), as PX4 stamps its output
-        c.put(tk - dt, out.command)
-    c = ch["rpm"]
-    if c.due(k):
-        c.put(tk, actuators.rpm)
-    c = ch["fcu_acc"]
-    if c.due(k):
-        c.put(tk, imu.accel_b)
-    c = ch["imu"]
-    if c.due(k):
-        c.put(tk, np.concatenate([imu.accel_b, imu.gyro_b], axis=1))
+def _setpoint_row(slot: FloatArray, sp: Setpoint, duct: npt.NDArray[np.bool_] | None) -> None:
+    """Write a setpoint sample: p3 v3 a3 yaw yaw_rate, then the duct flag (1.0 / 0.0) if
+    ``duct`` is given (``truth_ref``; ``ref`` has no flag)."""
+    slot[:, 0:3] = sp.p
+    slot[:, 3:6] = sp.v
+    slot[:, 6:9] = sp.a
+    slot[:, 9] = sp.yaw
+    slot[:, 10] = sp.yaw_rate
+    if duct is not None:
+        slot[:, 11] = duct
+
+
+def _record_reference(c: Channel, due: list[bool], ref: RefTable,
+                      duct_table: npt.NDArray[np.bool_], dt: float) -> None:
+    """Fill a setpoint stream (``truth_ref`` with the duct flag, or ``ref``) in one go for a
+    loop without guidance, whose setpoint of step k is the reference row k: the samples of
+    the steps ``k`` where ``due[k]`` (those the loop ran), stamped ``(k + 1) dt`` as the loop
+    stamps them."""
+    ks = np.flatnonzero(np.asarray(due, dtype=bool))
+    m = ks.size
+    c.t[:m] = (ks + 1).astype(np.float64) * dt
+    c.data[:m, :, 0:3] = ref.p[ks][:, None, :]
+    c.data[:m, :, 3:6] = ref.v[ks][:, None, :]
+    c.data[:m, :, 6:9] = ref.a[ks][:, None, :]
+    c.data[:m, :, 9] = ref.yaw[ks][:, None]
+    c.data[:m, :, 10] = ref.yaw_rate[ks][:, None]
+    if c.width > 11:
+        c.data[:m, :, 11] = duct_table[ks][:, None]
+    c.count = m
+
+
+class _FcuRecorder:
+    """The flight controller's streams (ULog topics) at their own steps (``due`` lists)."""
+
+    def __init__(self, ch: dict[str, Channel], due: dict[str, list[bool]], n: int,
+                 t_max_total: float, dt: float, guided: bool) -> None:
+        self._ch, self._n, self._t_max, self._dt, self._guided = ch, n, t_max_total, dt, guided
+        self._due = tuple(due[name] for name in _FCU_STREAMS)
+        self._chs = tuple(ch[name] for name in _FCU_STREAMS)
+
+    def __call__(self, k: int, tk: float, est: Estimator, rot_hat: FloatArray, sp: Setpoint,
+                 out: ControlOutput, imu: ImuSample, actuators: Actuators) -> None:
+        n = self._n
+        d_att, d_pos, d_ref, d_sp, d_gyro, d_act, d_rpm, d_acc, d_imu = self._due
+        c_att, c_pos, c_ref, c_sp, c_gyro, c_act, c_rpm, c_acc, c_imu = self._chs
+        if d_att[k]:
+            c_att.put(tk, rot_hat)
+        if d_pos[k]:
+            slot = c_pos.slot(tk)
+            slot[:, 0:3] = est.p
+            slot[:, 3:6] = est.v
+        if d_ref[k] and self._guided:  # (without a guidance: _record_reference)
+            _setpoint_row(c_ref.slot(tk), sp, None)
+        if d_sp[k]:
+            slot = c_sp.slot(tk)  # R_r 9, duct command, thrust / max
+            slot[:, 0:9] = out.rot_r.reshape(n, 9)
+            slot[:, 9] = out.duct_frac
+            slot[:, 10] = out.thrust_n / self._t_max
+        if d_gyro[k]:
+            c_gyro.put(tk, imu.gyro_b)
+        if d_act[k]:  # stamped when sent to the ESCs (the step's start), as PX4 stamps it
+            c_act.put(tk - self._dt, out.command)
+        if d_rpm[k]:
+            c_rpm.put(tk, actuators.rpm)
+        if d_acc[k]:
+            c_acc.put(tk, imu.accel_b)
+        if d_imu[k]:
+            slot = c_imu.slot(tk)
+            slot[:, 0:3] = imu.accel_b
+            slot[:, 3:6] = imu.gyro_b
+
+
+_FCU_STREAMS = ("est_att", "est_pos", "ref", "att_sp", "gyro", "act", "rpm", "fcu_acc", "imu")

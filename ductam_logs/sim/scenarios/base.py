@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any, Protocol, runtime_checkable
 
@@ -55,6 +56,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.model.trial import Mode, Task
+from ductam_logs.sim import so3
 from ductam_logs.sim.controller import Setpoint
 from ductam_logs.sim.disturbances import Purpose, run_rng
 from ductam_logs.sim.interaction import Interaction, VehicleState
@@ -156,11 +158,17 @@ class Guidance(Protocol):
 
 @dataclass(frozen=True, eq=False)
 class AbortInput:
-    """What an abort rule sees: ``t`` s, the true ``state`` and its Euler angles (n, 3) rad."""
+    """What an abort rule sees: ``t`` s, the true ``state`` and its Euler angles (n, 3) rad
+    (ZYX roll, pitch, yaw; computed when a rule first reads them: the built-in rules look at
+    the tilt alone)."""
 
     t: float
     state: VehicleState
-    euler: FloatArray
+
+    @cached_property
+    def euler(self) -> FloatArray:
+        """(n, 3) roll, pitch, yaw (ZYX, rad) of ``state.rot``."""
+        return so3.euler_zyx(self.state.rot)
 
 
 AbortRule = Callable[[AbortInput], tuple[BoolArray, str]]
