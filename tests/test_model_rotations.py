@@ -120,3 +120,18 @@ def test_the_report_path_conversions_import_no_scipy() -> None:
                           check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "ok"
+
+
+def test_as_rotvec_of_wxyz_is_scipys_near_the_taylor_switch_and_at_pi() -> None:
+    """The Vicon writer's rotation vectors (sim/writers/vicon_csv.py) are scipy's, bit for bit."""
+    rng = np.random.default_rng(11)
+    blocks = []
+    for scale in (1.0, 1e-2, 1e-3, 6e-4, 1e-5, 0.0):  # around the 1e-3 rad Taylor switch too
+        q = rng.normal(size=(2000, 4)) * [1.0, scale, scale, scale]
+        q[:, 0] += 1.0 if scale == 0.0 else 0.0
+        blocks.append(q)
+    q = np.concatenate(blocks)
+    q[:5] = [[-1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 2.0],
+             [-0.5, 0.5, -0.5, 0.5], [3.0, 0.0, 0.0, 0.0]]  # w < 0, angle pi, unnormalized
+    want = Rotation.from_quat(q, scalar_first=True).as_rotvec()
+    assert np.array_equal(rot.as_rotvec(rot.from_quat_wxyz(q)), want)

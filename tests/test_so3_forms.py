@@ -45,17 +45,3 @@ def test_both_forms_match_scipy() -> None:
 def test_the_loop_tables_are_read_only() -> None:
     with pytest.raises(ValueError):
         so3._EXPM_PLACE[0] = 1
-
-
-def test_rotvec_from_quat_is_scipys_as_rotvec_bit_for_bit() -> None:
-    rng = np.random.default_rng(11)
-    blocks = []
-    for scale in (1.0, 1e-2, 1e-3, 6e-4, 1e-5, 0.0):  # around the 1e-3 rad Taylor switch too
-        q = rng.normal(size=(2000, 4)) * [1.0, scale, scale, scale]
-        q[:, 0] += 1.0 if scale == 0.0 else 0.0
-        blocks.append(q)
-    q = np.concatenate(blocks)
-    q[:5] = [[-1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 2.0],
-             [-0.5, 0.5, -0.5, 0.5], [3.0, 0.0, 0.0, 0.0]]  # w < 0, angle pi, unnormalized
-    want = Rotation.from_quat(q, scalar_first=True).as_rotvec()
-    assert np.array_equal(so3.rotvec_from_quat(q), want)

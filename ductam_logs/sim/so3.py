@@ -9,8 +9,6 @@ bit-identical results whether it is computed alone or inside a batch.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 
@@ -52,7 +50,6 @@ __all__ = [
     "quat_from_rot",
     "rot_from_quat",
     "rot_z",
-    "rotvec_from_quat",
     "sign_table",
     "vee",
 ]
@@ -269,36 +266,3 @@ def rot_from_quat(q: FloatArray) -> FloatArray:
     out[:, 2, 2] = 1 - 2 * (x * x + y * y)
     return out
 
-
-def rotvec_from_quat(q: FloatArray) -> FloatArray:
-    """Rotation vectors (axis * angle, rad, angle in [0, pi]) (n, 3) of (w, x, y, z)
-    quaternions (n, 4), normalized first; non-zero rows only.
-
-    The same arithmetic, in the same order, as scipy's ``Rotation.from_quat(q,
-    scalar_first=True).as_rotvec()`` (bit for bit: tests/test_so3_forms.py), without importing
-    scipy.spatial (~0.3 s of the ``simulate`` command): the quaternion is divided by its norm
-    ``sqrt(x^2 + y^2 + z^2 + w^2)``, negated where ``w < 0``, the angle is
-    ``2 atan2(|xyz|, w)`` and the scale ``angle / sin(angle / 2)`` (above 1e-3 rad) or its
-    Taylor series ``2 + angle^2 / 12 + 7 angle^4 / 2880``. ``atan2`` and ``sin`` are the C
-    library's (``math``), as scipy's compiled loop calls them, not numpy's vectorized ones.
-    """
-    x, y, z, w = q[:, 1], q[:, 2], q[:, 3], q[:, 0]
-    norm = np.sqrt(((x * x + y * y) + z * z) + w * w)
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    flip = w < 0
-    if flip.any():
-        sign = np.where(flip, -1.0, 1.0)  # negation is exact
-        x, y, z, w = x * sign, y * sign, z * sign, w * sign
-    vec = np.sqrt((x * x + y * y) + z * z)
-    angle = 2.0 * np.array([math.atan2(a, b) for a, b in zip(vec.tolist(), w.tolist(),
-                                                                strict=True)], dtype=np.float64)
-    sin_half = np.array([math.sin(h) for h in (angle / 2.0).tolist()], dtype=np.float64)
-    a2 = angle * angle
-    taylor = (2.0 + a2 / 12.0) + ((7.0 * a2) * a2) / 2880.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(angle <= 1e-3, taylor, angle / sin_half)
-    out = np.empty((q.shape[0], 3))
-    out[:, 0] = scale * x
-    out[:, 1] = scale * y
-    out[:, 2] = scale * z
-    return out

@@ -27,8 +27,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.errors import SimError
+from ductam_logs.model import rotations
 from ductam_logs.sim.result import SimResult
-from ductam_logs.sim.so3 import rotvec_from_quat
 from ductam_logs.sim.writers._files import write_text_atomic
 from ductam_logs.sim.writers._streams import Poses, bodies_with_positions, poses_of
 
@@ -78,7 +78,7 @@ def _columns(p: Poses, frames: npt.NDArray[np.int64], n_frames: int,
     out = np.full((n_frames, 6), np.nan)
     ok = p.valid
     if ok.any():
-        rv = rotvec_from_quat(p.q[ok])  # scipy's as_rotvec, bit for bit
+        rv = rotations.as_rotvec(rotations.from_quat_wxyz(p.q[ok]))  # scipy's, bit for bit
         out[frames[ok] - 1, :3] = rv
         out[frames[ok] - 1, 3:] = p.p[ok] * 1000.0
     return out
