@@ -45,6 +45,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from _trials import figure8_trials  # bench/ is the script's directory
+
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
 
@@ -65,23 +67,7 @@ def _env(tree: Path = ROOT) -> dict[str, str]:
 # --------------------------------------------------------------------------- trials
 def simulated_trials(work: Path, count: int) -> Path:
     """``count`` simulated figure-8 trials (half duct, half quad) under ``work``; cached."""
-    root = work / f"trials-{count}"
-    if root.is_dir() and len(list(root.glob("*/trial.toml"))) >= count:
-        return root
-    from ductam_logs.sim import simulate_batch
-    from ductam_logs.sim.writers import write_trial
-
-    print(f"simulating {count} trials into {root} (once; cached) ...", flush=True)
-    shutil.rmtree(root, ignore_errors=True)
-    tmp = root.with_name(root.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    half = count // 2
-    for mode in ("duct", "quad"):
-        batch = simulate_batch("figure8", mode, range(half))
-        for seed, result in zip(range(half), batch.results, strict=True):
-            write_trial(result, tmp / f"figure8-{mode}-s{seed}")
-    tmp.rename(root)
-    return root
+    return figure8_trials(work / f"trials-{count}", count)
 
 
 def replicated_trials(work: Path, source: Path, count: int) -> Path:

@@ -26,12 +26,13 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import shutil
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from _trials import figure8_trials  # bench/ is the script's directory
 
 ROOT = Path(__file__).resolve().parents[1]
 ULOG = ROOT.parent / "shared" / "data" / "ulog" / "pyulog_sample.ulg"
@@ -92,20 +93,7 @@ def _long_flight(work: Path) -> Path:
 
 
 def _campaign_trials(work: Path, count: int) -> Path:
-    root = work / "campaign-trials"
-    if root.is_dir() and len(list(root.glob("*/trial.toml"))) >= count:
-        return root
-    from ductam_logs.sim import simulate_batch
-    from ductam_logs.sim.writers import write_trial
-
-    print(f"simulating {count} trials (once; cached) ...", flush=True)
-    shutil.rmtree(root, ignore_errors=True)
-    half = count // 2
-    for mode in ("duct", "quad"):
-        batch = simulate_batch("figure8", mode, range(half))
-        for seed, result in zip(range(half), batch.results, strict=True):
-            write_trial(result, root / f"figure8-{mode}-s{seed}")
-    return root
+    return figure8_trials(work / "campaign-trials", count)
 
 
 def main() -> None:
