@@ -167,26 +167,34 @@ def test_parser_output_unchanged(sim_mcap: Path, shared_data: Path,
         _assert_same_source(a, b)
 
 
-def _esc_mcap(path: Path, lengths: list[int]) -> Path:
-    """ESCStatus messages whose ``esc_status`` sequence has the given lengths."""
+def _header(i: int, frame_id: str = "") -> dict[str, object]:
+    """The i-th message's header: 100 messages a second from t = 10 s."""
+    return {"stamp": {"sec": 10 + i // 100, "nanosec": (i % 100) * 10_000_000},
+            "frame_id": frame_id}
+
+
+def _mcap_of(path: Path, msgtype: str, topic: str, messages: list[dict[str, object]]) -> Path:
+    """``messages`` of ``msgtype`` on ``topic`` (the i-th logged 1 ms after its stamp)."""
     from mcap_ros2.writer import Writer
 
     store = typestore(2)
     with path.open("wb") as fh:
         writer = Writer(fh)
-        schema = writer.register_msgdef("mavros_msgs/msg/ESCStatus",
-                                        msgdef_text("mavros_msgs/msg/ESCStatus", 2, store))
-        for i, n in enumerate(lengths):
-            head = {"stamp": {"sec": 10 + i // 100, "nanosec": (i % 100) * 10_000_000},
-                    "frame_id": ""}
-            items = [{"header": head, "rpm": 1000 + 10 * i + e, "voltage": 16.0,
-                      "current": 0.5 * e} for e in range(n)]
+        schema = writer.register_msgdef(msgtype, msgdef_text(msgtype, 2, store))
+        for i, msg in enumerate(messages):
             t = 10_000_000_000 + i * 10_000_000 + 1_000_000
-            writer.write_message("/mavros/esc_status/status", schema,
-                                 {"header": head, "esc_status": items}, log_time=t,
-                                 publish_time=t)
+            writer.write_message(topic, schema, msg, log_time=t, publish_time=t)
         writer.finish()
     return path
+
+
+def _esc_mcap(path: Path, lengths: list[int]) -> Path:
+    """ESCStatus messages whose ``esc_status`` sequence has the given lengths."""
+    messages = [{"header": _header(i),
+                 "esc_status": [{"header": _header(i), "rpm": 1000 + 10 * i + e,
+                                 "voltage": 16.0, "current": 0.5 * e} for e in range(n)]}
+                for i, n in enumerate(lengths)]
+    return _mcap_of(path, "mavros_msgs/msg/ESCStatus", "/mavros/esc_status/status", messages)
 
 
 def test_sequences_of_other_lengths_fall_back(tmp_path: Path,
@@ -219,24 +227,14 @@ def test_layout_rejects_a_sample_that_does_not_fit() -> None:
 
 def _pose_mcap(path: Path, frames: list[str]) -> Path:
     """PoseStamped messages on one topic whose ``header.frame_id`` is ``frames[i]``."""
-    from mcap_ros2.writer import Writer
-
-    store = typestore(2)
-    with path.open("wb") as fh:
-        writer = Writer(fh)
-        schema = writer.register_msgdef("geometry_msgs/msg/PoseStamped",
-                                        msgdef_text("geometry_msgs/msg/PoseStamped", 2, store))
-        for i, frame in enumerate(frames):
-            head = {"stamp": {"sec": 10 + i // 100, "nanosec": (i % 100) * 10_000_000},
-                    "frame_id": frame}
-            a = 0.01 * i
-            pose = {"position": {"x": np.cos(a), "y": np.sin(a), "z": 1.0 + 0.001 * i},
-                    "orientation": {"w": np.cos(a / 2), "x": 0.0, "y": 0.0, "z": np.sin(a / 2)}}
-            t = 10_000_000_000 + i * 10_000_000 + 1_000_000
-            writer.write_message("/vrpn_client_node/DuctAM/pose", schema,
-                                 {"header": head, "pose": pose}, log_time=t, publish_time=t)
-        writer.finish()
-    return path
+    messages = []
+    for i, frame in enumerate(frames):
+        a = 0.01 * i
+        pose = {"position": {"x": np.cos(a), "y": np.sin(a), "z": 1.0 + 0.001 * i},
+                "orientation": {"w": np.cos(a / 2), "x": 0.0, "y": 0.0, "z": np.sin(a / 2)}}
+        messages.append({"header": _header(i, frame), "pose": pose})
+    return _mcap_of(path, "geometry_msgs/msg/PoseStamped", "/vrpn_client_node/DuctAM/pose",
+                    messages)
 
 
 def test_float_blocks_mixed_with_single_messages(tmp_path: Path,
