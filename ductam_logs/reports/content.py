@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ductam_logs.metrics.alignment import AlignmentReport
 from ductam_logs.metrics.summary import TrialMetrics
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Task, Trial
@@ -83,6 +84,11 @@ class TrialReport:
     notes: tuple[str, ...] = ()
     metrics_json: Mapping[str, Any] = field(default_factory=dict)
     metrics: TrialMetrics | None = None
+
+    @property
+    def alignment(self) -> AlignmentReport | None:
+        """How the sources' clocks were aligned onto the flight log (None without metrics)."""
+        return self.metrics.alignment if self.metrics is not None else None
 
     @property
     def verdicts(self) -> tuple[int, int]:

@@ -420,11 +420,12 @@ def render_trial_html(report: TrialReport, panels: PanelSet | None = None,
     (metrics, sources and clocks, streams, data quality, events), long sections folded.
     ``back_link``: a relative link shown at the top (the campaign's ``index.html``).
     """
+    from ductam_logs.reports.panels.clocks import own_clocks
     from ductam_logs.reports.panels.section import figures_section
 
     trial = report.trial
     section = figures_section(trial, [(c.start_s, c.end_s) for c in report.contacts],
-                              panels=panels)
+                              panels=panels, clocks=own_clocks(report.alignment))
     contacts = ""
     if report.contacts:
         contacts = table(["contact", "start (s)", "end (s)", "duration (s)"], [

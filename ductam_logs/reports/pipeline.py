@@ -24,6 +24,7 @@ from ductam_logs.reports.escape import inside
 from ductam_logs.reports.html import write_trial_html
 from ductam_logs.reports.metrics_bridge import assemble
 from ductam_logs.reports.names import Output, comparison_file, trial_file
+from ductam_logs.reports.panels.clocks import own_clocks
 from ductam_logs.reports.panels.model import PanelSet
 from ductam_logs.reports.panels.paper import trial_panels
 from ductam_logs.reports.rerun_rec import write_recording
@@ -52,7 +53,8 @@ def report_trial(trial: Trial, out_dir: Path, stem: str, formats: Sequence[Outpu
     """
     wanted = {Output(f) for f in formats}
     report = assemble(trial)
-    panels = (trial_panels(report.trial, [(c.start_s, c.end_s) for c in report.contacts])
+    panels = (trial_panels(report.trial, [(c.start_s, c.end_s) for c in report.contacts],
+                           own_clocks(report.alignment))
               if wanted & {Output.HTML, Output.RERUN} else None)
     rrd_name = trial_file(stem, Output.RERUN)
     if jobs > 1 and wanted >= {Output.HTML, Output.RERUN} and _can_fork():

@@ -349,6 +349,7 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path,
     rec = rr.RecordingStream("ductam-logs", recording_id=safe_name(trial.meta.name))
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
+    from ductam_logs.reports.panels.clocks import own_clocks
     from ductam_logs.reports.panels.model import PanelKind
     from ductam_logs.reports.panels.paper import trial_panels
     from ductam_logs.reports.panels.shading import state_changes
@@ -356,7 +357,8 @@ def _record(rr: Any, rrb: Any, report: TrialReport, path: Path,
     trial_groups = _plots_dry(trial)
     has_events = bool(report.contacts) or any(s.samples for s in trial.find(StreamKind.EVENTS))
     if panel_set is None:
-        panel_set = trial_panels(trial, [(c.start_s, c.end_s) for c in report.contacts])
+        panel_set = trial_panels(trial, [(c.start_s, c.end_s) for c in report.contacts],
+                                 own_clocks(report.alignment))
     panels = panel_set.panels
     panel_views = [(f"/panels/{_entity(rr, p.key)}", p.title) for p in panels
                    if p.kind is PanelKind.TIME]

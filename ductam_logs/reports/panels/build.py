@@ -133,8 +133,10 @@ class _Builder:
         for j, (axis, name) in enumerate(zip(axes, names, strict=True)):
             tables: list[SeriesTable] = []
             lines: list[Line] = []
+            drawn: list[str] = []
             for i, s in enumerate(streams):
                 if _finite(s, [axis]):
+                    drawn.append(s.source)
                     tables.append(make_table(s.data["t"], [_values(s, axis) * scale], [axis]))
                     colour = AXIS_COLOURS[j] if i == 0 else \
                         OTHER_SOURCES[(i - 1) % len(OTHER_SOURCES)]
@@ -144,6 +146,7 @@ class _Builder:
             has_ref = False
             for r in refs:
                 if _finite(r, [axis]):
+                    drawn.append(r.source)
                     tables.append(make_table(r.data["t"], [_values(r, axis) * scale], [axis]))
                     lines.append(Line(len(tables) - 1, axis, f"setpoint ({_label(r)})", SETPOINT,
                                       "dashed"))
@@ -159,7 +162,7 @@ class _Builder:
                 caption += " " + imu[0][0].upper() + imu[0][1:] + "."
             self.add(Panel(f"{key}-{axis}", f"{what}: {name}", caption,
                            PanelKind.TIME, "time (s)", f"{name} ({unit})", tuple(tables),
-                           tuple(lines), self.bands, group=group))
+                           tuple(lines), self.bands, group=group, sources=tuple(drawn)))
 
     # ------------------------------------------------------------------ actuators, rpm, force
     def channels(self, kind: StreamKind, cols: Sequence[str], labels: Sequence[str],
@@ -179,7 +182,7 @@ class _Builder:
                            f"{title} from {_label(s)} (source {s.source}), one line per "
                            f"channel.{note}",
                            PanelKind.TIME, "time (s)", unit, (table,), lines, self.bands,
-                           group=group))
+                           group=group, sources=(s.source,)))
 
     # ------------------------------------------------------------------ vibration
     def vibration(self) -> None:
@@ -196,7 +199,7 @@ class _Builder:
                                "vibration.", PanelKind.TIME, "time (s)", "acceleration (m/s²)",
                                (table,), tuple(Line(0, c, c[-1], AXIS_COLOURS[i])
                                                for i, c in enumerate(present)), self.bands,
-                               group="Vibration"))
+                               group="Vibration", sources=(s.source,)))
         for streams, cols, unit, scale, key, what in (
                 (acc, ["ax", "ay", "az"], "(m/s²)²/Hz", 1.0, "accel", "acceleration"),
                 (gyro, ["wx", "wy", "wz"], "(deg/s)²/Hz", float(np.degrees(1.0)), "gyro",
@@ -270,7 +273,7 @@ class _Builder:
                             f"{s.source})."),
                            PanelKind.TIME, "time (s)", "position (m)", (table,),
                            tuple(Line(0, c, c, AXIS_COLOURS[i]) for i, c in enumerate(present)),
-                           self.bands, group="Bodies"))
+                           self.bands, group="Bodies", sources=(s.source,)))
             shown += 1
         for n, s in enumerate(s for s in self.trial.find(StreamKind.MARKERS) if s.samples):
             data = s.data
@@ -284,15 +287,17 @@ class _Builder:
                            f"Markers with a position in each frame, of {names} named; dips are "
                            "occlusions.", PanelKind.TIME, "time (s)", "markers", (table,),
                            (Line(0, "visible", "visible markers", CHANNEL_COLOURS[n % 8]),),
-                           self.bands, height=180, group="Bodies"))
+                           self.bands, height=180, group="Bodies", sources=(s.source,)))
 
     # ------------------------------------------------------------------ messages
     def messages(self) -> None:
         rows_t: list[float] = []
         rows_level: list[float] = []
+        drawn: list[str] = []
         levels = {"debug": 0.0, "info": 1.0, "warning": 2.0, "error": 3.0}
         for s in self.trial.find(StreamKind.EVENTS):
             logs = s.data[s.data["kind"] == "log"]
+            drawn += [s.source] if len(logs) else []
             rows_t += logs["t"].astype(float).tolist()
             rows_level += [levels.get(str(v), 1.0) for v in logs["level"]]
         if not rows_t:
@@ -304,7 +309,7 @@ class _Builder:
                        "time: 0 debug, 1 info, 2 warning, 3 error (texts in the events table "
                        "below).", PanelKind.TIME, "time (s)", "level", (table,),
                        (Line(0, "level", "message", "#444444", "dots"),), self.bands,
-                       height=150, group="Events"))
+                       height=150, group="Events", sources=tuple(drawn)))
 
     def px4_omissions(self) -> None:
         if self.is_px4 and not self.vehicle(StreamKind.RATE_REFERENCE):

@@ -95,7 +95,7 @@ def _tracking(trial: Trial, bands: tuple[Band, ...], out: list[Panel],
                      f"({ref.topic or ref.source}) interpolated at the position's times, "
                      "world frame.",
                      PanelKind.TIME, "time (s)", "error (cm)", (table,), lines, bands,
-                     group=_GROUP))
+                     group=_GROUP, sources=(pos.source, ref.source)))
     cls, labels = error_classes(exy)
     x = pos.data["x"].to_numpy(np.float64)
     y = pos.data["y"].to_numpy(np.float64)
@@ -115,7 +115,7 @@ def _tracking(trial: Trial, bands: tuple[Band, ...], out: list[Panel],
                      "x-y path of the vehicle (world frame), coloured by the horizontal error "
                      "|e_xy| (classes at its 50th, 75th and 90th percentiles); setpoint dashed.",
                      PanelKind.XY, "x (m)", "y (m)", tuple(tables), tuple(path_lines),
-                     height=380, group=_GROUP))
+                     height=380, group=_GROUP, sources=(pos.source, ref.source)))
 
 
 def _tilt_deg(data: object) -> FloatArray:
@@ -169,7 +169,8 @@ def _objects(trial: Trial, bands: tuple[Band, ...], out: list[Panel],
         out.append(Panel(f"ductam-object-{n}", f"{what}: {obj}",
                          f"{caption} Source {source.source} ({source.topic}).",
                          PanelKind.TIME, "time (s)", label, (table,),
-                         (Line(0, "v", obj, "#8c564b", width=1.8),), bands, group=_GROUP))
+                         (Line(0, "v", obj, "#8c564b", width=1.8),), bands, group=_GROUP,
+                         sources=(source.source,)))
 
 
 def _contact_force(trial: Trial, bands: tuple[Band, ...], contacts: Sequence[tuple[float, float]],
@@ -180,6 +181,8 @@ def _contact_force(trial: Trial, bands: tuple[Band, ...], contacts: Sequence[tup
     lines: list[Line] = []
     push_t = push = None
     origin = ""
+    drawn = [s.source for s in sensors] + ([cmd.source] if cmd is not None else [])
+    push_source = ""
     for i, s in enumerate(sensors):
         f = s.data[[c for c in ("fx", "fy", "fz") if c in s.data.columns]].to_numpy(np.float64)
         t = s.data["t"].to_numpy(np.float64)
@@ -187,7 +190,7 @@ def _contact_force(trial: Trial, bands: tuple[Band, ...], contacts: Sequence[tup
         lines.append(Line(len(tables) - 1, "f", f"|F| {s.topic or s.source}",
                           ("#9467bd", "#1f77b4", "#ff7f0e")[i % 3], width=1.8))
         if push is None and "fx" in s.data.columns:
-            push_t, push = t, s.data["fx"].to_numpy(np.float64)
+            push_t, push, push_source = t, s.data["fx"].to_numpy(np.float64), s.source
             origin = f"{s.topic or s.source} fx"
     if cmd is not None:
         f = cmd.data[[c for c in ("fx", "fy", "fz") if c in cmd.data.columns]].to_numpy(np.float64)
@@ -213,7 +216,7 @@ def _contact_force(trial: Trial, bands: tuple[Band, ...], contacts: Sequence[tup
               else "No contact detected (nothing shaded).")
     out.append(Panel("ductam-force", "Contact force", f"Force magnitude, {what}. {shaded}",
                      PanelKind.TIME, "time (s)", "force (N)", tuple(tables), tuple(lines),
-                     bands, group=_GROUP))
+                     bands, group=_GROUP, sources=tuple(drawn)))
     rpm = next((s for s in trial.find(StreamKind.RPM) if s.samples > 1), None)
     if rpm is None or push is None or push_t is None:
         omitted.append(Omitted("Duct speed against the push", "needs an rpm stream and a force",
@@ -242,7 +245,8 @@ def _contact_force(trial: Trial, bands: tuple[Band, ...], contacts: Sequence[tup
                      f"Mean of rpm5 and rpm6 ({rpm.topic or rpm.source}) against the push "
                      f"({origin}), samples {inside}.", PanelKind.SCATTER, "push (N)",
                      "duct speed (rpm)", (table,), (Line(0, "rpm", "duct rpm", "#8c564b",
-                                                         "dots"),), height=300, group=_GROUP))
+                                                         "dots"),), height=300, group=_GROUP,
+                     sources=(rpm.source, push_source) if push_source else (rpm.source,)))
 
 
 def ductam_panels(trial: Trial, bands: tuple[Band, ...],

@@ -110,6 +110,8 @@ class Panel:
         image: a spectrogram's image.
         log_y: logarithmic y axis (spectra).
         height: the plot's height in CSS pixels.
+        sources: ids of the sources whose sample times the panel draws (a time panel's x axis,
+            or a pairing of samples by time), for :func:`~.clocks.note_own_clocks`.
     """
 
     key: str
@@ -126,6 +128,7 @@ class Panel:
     height: int = 240
     group: str = ""
     levels: tuple[Level, ...] = ()
+    sources: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

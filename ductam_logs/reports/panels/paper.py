@@ -35,6 +35,7 @@ import numpy.typing as npt
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.trial import Stream, Task, Trial
 from ductam_logs.reports.panels.build import build_panels
+from ductam_logs.reports.panels.clocks import OwnClock, note_own_clocks
 from ductam_logs.reports.panels.ductam import INTERACTION_TASKS
 from ductam_logs.reports.panels.model import Line, Omitted, Panel, PanelKind, PanelSet, SeriesTable
 from ductam_logs.reports.panels.series import make_table
@@ -54,10 +55,12 @@ MODE_COLOURS = {"duct": "#1f5fbf", "quad": "#c8321e"}
 _RIG_COLOURS = ("#1f5fbf", "#2ca02c", "#9467bd")
 
 
-def trial_panels(trial: Trial, contacts: Sequence[tuple[float, float]] = ()) -> PanelSet:
+def trial_panels(trial: Trial, contacts: Sequence[tuple[float, float]] = (),
+                 clocks: Sequence[OwnClock] = ()) -> PanelSet:
     """Every panel of a trial page (and its ``.rrd``): the analysis set with the paper's
-    figures for the trial's task first."""
-    return paper_figures(trial, build_panels(trial, contacts))
+    figures for the trial's task first; a panel drawing a source of ``clocks`` (left on its own
+    clock by the alignment) says so in its caption."""
+    return note_own_clocks(paper_figures(trial, build_panels(trial, contacts)), clocks)
 
 
 def _retitle(panel: Panel, title: str, group: str, note: str) -> Panel:
@@ -210,7 +213,7 @@ def _fig5(trial: Trial, by_key: dict[str, Panel], group: str,
                  "Longitudinal force of each force stream in gram-force (1 g-f = 9.80665 mN); "
                  "the largest push and pull of the raw fx samples marked.", PanelKind.TIME,
                  "time (s)", "force (g-f)", tuple(f_tables), tuple(f_lines), bands,
-                 height=260, group=group)]
+                 height=260, group=group, sources=tuple(s.source for s in rigs))]
     pitch_panel = by_key.get("att-pitch")
     mass = f"{veh.mass_kg * 1000:.0f} g"
     if pitch_panel is not None:
@@ -222,13 +225,15 @@ def _fig5(trial: Trial, by_key: dict[str, Panel], group: str,
             pitch_panel, title="Fig. 5: measured pitch and the pitch a quadrotor would need",
             caption=f"{pitch_panel.caption} Dashed red: the pitch a plain quadrotor of {mass} "
                     "needs to make the rig's force while holding its weight, atan(F / m g).",
-            tables=tables, lines=lines, group=group))
+            tables=tables, lines=lines, group=group,
+            sources=(*pitch_panel.sources, *(s.source for s in rigs))))
     else:
         out.append(Panel("fig5-pitch", "Fig. 5: the pitch a quadrotor would need",
                          f"The pitch a plain quadrotor of {mass} needs to make the rig's force "
                          "while holding its weight, atan(F / m g); no attitude stream logged.",
                          PanelKind.TIME, "time (s)", "pitch (deg)", tuple(need_tables),
-                         tuple(need_lines), bands, group=group))
+                         tuple(need_lines), bands, group=group,
+                         sources=tuple(s.source for s in rigs)))
     lo = min([v for v, _ in extremes] + [0.0]) * 1.15 - 1.0
     hi = max([v for v, _ in extremes] + [0.0]) * 1.15 + 1.0
     f = np.linspace(lo, hi, 200)
@@ -241,7 +246,8 @@ def _fig5(trial: Trial, by_key: dict[str, Panel], group: str,
                      "the largest push and pull of the rig marked (the paper's Fig. 5c-d) and, "
                      "where the attitude is logged, the pitch measured at each reading.",
                      PanelKind.SCATTER, "longitudinal force (g-f, + = push)", "pitch (deg)",
-                     tuple(c_tables), tuple(c_lines), height=300, group=group))
+                     tuple(c_tables), tuple(c_lines), height=300, group=group,
+                     sources=(rigs[0].source, att.source) if att is not None else ()))
     return out
 
 

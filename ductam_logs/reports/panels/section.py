@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from ductam_logs.model.trial import Trial
 from ductam_logs.reports.escape import esc
 from ductam_logs.reports.panels.bokeh_view import embed_panels
+from ductam_logs.reports.panels.clocks import OwnClock
 from ductam_logs.reports.panels.model import PanelSet
 from ductam_logs.reports.panels.paper import trial_panels
 from ductam_logs.reports.panels.svg_view import panel_svg
@@ -40,11 +41,14 @@ def _omitted(panels: PanelSet) -> str:
 
 
 def figures_section(trial: Trial, contacts: Sequence[tuple[float, float]] = (),
-                    print_svg: bool = True, panels: PanelSet | None = None) -> FiguresSection:
+                    print_svg: bool = True, panels: PanelSet | None = None,
+                    clocks: Sequence[OwnClock] = ()) -> FiguresSection:
     """The interactive figures of ``trial``: ``panels`` when given (built once by the
-    pipeline for the page and the ``.rrd``), else :func:`~.paper.trial_panels`."""
+    pipeline for the page and the ``.rrd``), else :func:`~.paper.trial_panels` (``clocks``:
+    the sources left on their own clock)."""
     a, b = trial.time_span()
-    return panels_section(panels if panels is not None else trial_panels(trial, contacts),
+    return panels_section(panels if panels is not None
+                          else trial_panels(trial, contacts, clocks),
                           (a, b) if math.isfinite(a) and b > a else None, print_svg)
 
 
