@@ -4,6 +4,12 @@ Chromium started with ``--remote-debugging-pipe`` reads commands on fd 3 and wri
 events on fd 4, each a JSON object ended by a NUL byte. :class:`Chromium` is one browser
 process; :class:`Browser` opens one page on it, records its console messages, exceptions, log
 entries (CSP violations) and network requests, evaluates expressions and takes screenshots.
+
+The pages of one :class:`Chromium` are opened in turn in one tab of one browser context of its
+own (not the default one), with the cache off: its renderer and the compiled BokehJS are reused,
+about 1 s of CPU less per page than a fresh context each (bench/README.md). Each page starts
+with an empty log, the default media and its own window size; a page's events are drained when
+it is left (the tab goes to ``about:blank``), so none is counted for the next page.
 """
 
 from __future__ import annotations
@@ -39,14 +45,30 @@ class PageLog:
 
 class Chromium:
     """One headless Chromium process spoken to over the pipe; pages are :class:`Browser`
-    objects on it (``with Chromium() as c: with Browser(900, 900, c) as b: ...``), each in
-    its own browser context (no cookies, storage or cache shared between pages). Start one per
-    test module and open every page on it: a Chromium start costs more CPU than a page."""
+    objects on it (``with Chromium() as c: with Browser(900, 900, c) as b: ...``), one at a
+    time, in its one tab (see the module docstring). Start one per test module and open every
+    page on it: a Chromium start and a fresh renderer cost more CPU than a page."""
 
     def __init__(self) -> None:
         self._id = 0
         self._buf = b""
         self.logs: dict[str, PageLog] = {}       # per attached page session
+        self._tab: tuple[str, str, str] | None = None   # context, target, session
+        self.busy = False                        # a Browser is open on the tab
+
+    def tab(self) -> tuple[str, str, str]:
+        """The browser context, target and session of the pages' tab (made on first use)."""
+        if self._tab is None:
+            context = self.call("Target.createBrowserContext")["browserContextId"]
+            target = self.call("Target.createTarget", {
+                "url": "about:blank", "browserContextId": context})["targetId"]
+            session = self.call("Target.attachToTarget",
+                                {"targetId": target, "flatten": True})["sessionId"]
+            for domain in ("Runtime", "Log", "Network", "Page"):
+                self.call(f"{domain}.enable", session=session)
+            self.call("Network.setCacheDisabled", {"cacheDisabled": True}, session=session)
+            self._tab = (context, target, session)
+        return self._tab
 
     def __enter__(self) -> Chromium:
         cmd_r, self._cmd_w = os.pipe()
@@ -68,6 +90,9 @@ class Chromium:
 
     def __exit__(self, *exc: object) -> None:
         try:                                   # a clean exit reaps Chromium's own children
+            if self._tab is not None:
+                self.call("Target.closeTarget", {"targetId": self._tab[1]})
+                self.call("Target.disposeBrowserContext", {"browserContextId": self._tab[0]})
             self.call("Browser.close", timeout=10.0)
             self._proc.wait(timeout=20)
         except (OSError, RuntimeError, TimeoutError, subprocess.TimeoutExpired):
@@ -139,8 +164,9 @@ class Chromium:
 
 
 class Browser:
-    """One page (``with Browser(width, height, chromium) as b:``) in a fresh browser context of
-    ``chromium`` (a :class:`Chromium`; without one, a Chromium of its own for this page)."""
+    """One page (``with Browser(width, height, chromium) as b:``) in the tab of ``chromium``
+    (a :class:`Chromium`; without one, a Chromium of its own for this page), with an empty log,
+    a ``width`` x ``height`` window and screen media."""
 
     def __init__(self, width: int = 1400, height: int = 1000,
                  chromium: Chromium | None = None) -> None:
@@ -155,27 +181,27 @@ class Browser:
             self._own = Chromium().__enter__()
             self._chromium = self._own
         c = self._chromium
-        self._context = c.call("Target.createBrowserContext")["browserContextId"]
-        self._target = c.call("Target.createTarget", {
-            "url": "about:blank", "browserContextId": self._context})["targetId"]
-        self._session = c.call("Target.attachToTarget",
-                               {"targetId": self._target, "flatten": True})["sessionId"]
+        if c.busy:
+            raise RuntimeError("one page at a time per Chromium")
+        _, _, self._session = c.tab()
+        c.busy = True
         c.logs[self._session] = self.log
-        for domain in ("Runtime", "Log", "Network", "Page"):
-            self.call(f"{domain}.enable")
         self.call("Emulation.setDeviceMetricsOverride",
                   {"width": self.width, "height": self.height, "deviceScaleFactor": 1,
                    "mobile": False})
+        self.call("Emulation.setEmulatedMedia", {"media": ""})
         return self
 
     def __exit__(self, *exc: object) -> None:
         c = self._chromium
         assert c is not None
-        try:
-            c.call("Target.closeTarget", {"targetId": self._target})
-            c.call("Target.disposeBrowserContext", {"browserContextId": self._context})
+        try:                                   # leave the page: its late events land here
+            if self._own is None:
+                self.call("Page.navigate", {"url": "about:blank"})
+                c.pump(0.1)
         finally:
             c.logs.pop(self._session, None)
+            c.busy = False
             if self._own is not None:
                 self._own.__exit__(*exc)
 
@@ -211,7 +237,9 @@ class Browser:
 
     def screenshot(self, path: Path, clip: dict[str, float] | None = None) -> bytes:
         """A PNG of the whole page (or of ``clip``: x, y, width, height in page pixels)."""
-        params: dict[str, Any] = {"format": "png", "captureBeyondViewport": True}
+        # optimizeForSpeed: a faster zlib level, the same pixels (PNG is lossless)
+        params: dict[str, Any] = {"format": "png", "captureBeyondViewport": True,
+                                  "optimizeForSpeed": True}
         if clip is None:
             size = self.eval("[document.documentElement.scrollWidth, "
                              "document.documentElement.scrollHeight]")
