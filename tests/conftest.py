@@ -8,7 +8,8 @@ Expensive set-ups are built once per session and shared (also by pytest-xdist's 
   also in forked worker processes);
 * ``paper_runs``: every paper experiment with the check's seeds 0-2, simulate -> files -> load ->
   metrics (``experiments.run_experiments``), once per session: the README blocks and the paper
-  check are evaluated on these runs.
+  check are evaluated on these runs. The three seeds of an experiment are simulated as one
+  vectorized batch into the cache first (``sim_cache.fill_batch``).
 
 Under ``pytest -n N`` (pytest-xdist, plain ``--dist load``) the tests go to the workers module by
 module (module fixtures are built once), the modules using ``paper_runs`` as one unit, the
@@ -25,7 +26,7 @@ from typing import Any
 
 import pytest
 from sim_cache import ENV as SIM_CACHE_ENV
-from sim_cache import cached_simulations, prune
+from sim_cache import cached_simulations, fill_batch, prune
 
 #: The real sample logs recorded by other tools (see its SOURCES.md).
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
@@ -98,8 +99,16 @@ def paper_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, ...]:
     written as the lab's files, loaded back and measured (``run_experiments``, 2 processes):
     what ``ductam-report check`` and ``scripts/readme.py`` compute."""
     pytest.importorskip("ductam_logs.sim", reason="the simulator is not available")
+    from concurrent.futures import ProcessPoolExecutor
+
     from ductam_logs.experiments import PAPER_EXPERIMENTS, run_experiments
 
+    # the 3 seeds of each experiment as one vectorized batch (sim_cache.fill_batch), then the
+    # files, loads and metrics from the cache
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        for done in [pool.submit(fill_batch, e.simulated, e.mode, PAPER_SEEDS,
+                                 **dict(e.overrides)) for e in PAPER_EXPERIMENTS]:
+            done.result()
     with cached_simulations():
         results = run_experiments(PAPER_EXPERIMENTS, seeds=PAPER_SEEDS,
                                   directory=tmp_path_factory.mktemp("paper_runs"), jobs=2)

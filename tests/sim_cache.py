@@ -10,6 +10,14 @@ re-run of an unchanged tree simulates nothing) named by a hash of every file of 
 Each call unpickles a fresh object, so no test sees another's mutations. A per-key file lock
 makes concurrent workers wait for one simulation instead of running it twice.
 
+``fill_batch(scenario, mode, seeds, **overrides)`` simulates the missing seeds as one vectorized
+batch (``simulate_batch``: about the CPU of one run for three) and stores each run under its
+own key. ``simulate_batch``'s contract is that run ``i`` is bit-identical to
+``simulate(scenario, mode, seeds[i])``; it holds for runs that fly to the end, but an *aborted*
+run of a batch may keep one more sample near its recording's end than the lone run (the batch
+loop goes on while other runs fly: cart quad seed 0, ``actuator_outputs``), so aborted runs are
+simulated alone instead (``tests/test_sim_cache.py`` pins both).
+
 Tests of the simulator itself (determinism, batches, overrides) call ``simulate`` directly;
 this is for tests that *use* a simulated run.
 """
@@ -68,29 +76,73 @@ def prune(root: Path) -> None:
                 shutil.rmtree(old, ignore_errors=True)
 
 
-def simulate_cached(scenario: str, mode: str, seed: int = 0, **overrides: Any) -> Any:
-    """``ductam_logs.sim.simulate(scenario, mode, seed, **overrides)``, simulated once."""
+def _directory() -> Path | None:
     root = os.environ.get(ENV)
     if not root:
-        return _simulate(scenario, mode, seed, **overrides)
+        return None
     directory = Path(root) / code_hash()
     directory.mkdir(parents=True, exist_ok=True)
+    return directory
+
+
+def _read(target: Path) -> Any | None:
+    """The cached run, or None (missing, or a damaged or stale entry, then removed)."""
+    if not target.is_file():
+        return None
+    try:
+        with target.open("rb") as f:
+            return pickle.load(f)
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
+        target.unlink(missing_ok=True)
+        return None
+
+
+def _write(target: Path, result: Any) -> None:
+    tmp = target.with_suffix(f".tmp{os.getpid()}")
+    with tmp.open("wb") as f:
+        pickle.dump(result, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, target)
+
+
+def simulate_cached(scenario: str, mode: str, seed: int = 0, **overrides: Any) -> Any:
+    """``ductam_logs.sim.simulate(scenario, mode, seed, **overrides)``, simulated once."""
+    directory = _directory()
+    if directory is None:
+        return _simulate(scenario, mode, seed, **overrides)
     key = cache_key(scenario, mode, seed, overrides)
     target = directory / f"{key}.pickle"
     with (directory / f"{key}.lock").open("w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)          # released when the file closes
-        if target.is_file():
-            try:
-                with target.open("rb") as f:
-                    return pickle.load(f)
-            except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
-                target.unlink(missing_ok=True)     # a damaged or stale entry: simulate again
-        result = _simulate(scenario, mode, seed, **overrides)
-        tmp = target.with_suffix(f".tmp{os.getpid()}")
-        with tmp.open("wb") as f:
-            pickle.dump(result, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, target)
+        result = _read(target)
+        if result is None:
+            result = _simulate(scenario, mode, seed, **overrides)
+            _write(target, result)
         return result
+
+
+def fill_batch(scenario: str, mode: str, seeds: tuple[int, ...], **overrides: Any) -> None:
+    """Put the runs of ``seeds`` into the cache: the missing ones simulated as one batch
+    (aborted runs of it simulated alone, see the module docstring). No-op without a cache."""
+    from ductam_logs.sim import simulate_batch
+
+    directory = _directory()
+    if directory is None:
+        return
+    keys = sorted({cache_key(scenario, mode, s, overrides): int(s) for s in seeds}.items())
+    with contextlib.ExitStack() as stack:
+        for key, _ in keys:                       # one order for every process: no deadlock
+            lock = stack.enter_context((directory / f"{key}.lock").open("w"))
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        missing = [(key, seed) for key, seed in keys
+                   if _read(directory / f"{key}.pickle") is None]
+        if not missing:
+            return
+        batch = simulate_batch(scenario, mode, [seed for _, seed in missing], **overrides)
+        aborted = batch.summary["aborted_at_s"].notna().to_list()
+        for (key, seed), result, stopped in zip(missing, batch.results, aborted, strict=True):
+            if stopped:                           # see the module docstring
+                result = _simulate(scenario, mode, seed, **overrides)
+            _write(directory / f"{key}.pickle", result)
 
 
 @contextlib.contextmanager
