@@ -29,6 +29,7 @@ import fcntl
 import hashlib
 import os
 import pickle
+import time
 from collections.abc import Iterator
 from functools import cache
 from pathlib import Path
@@ -39,6 +40,9 @@ from ductam_logs.sim import simulate as _simulate
 
 #: Environment variable naming the cache directory (unset: no disk cache, simulate each call).
 ENV = "DUCTAM_TEST_SIM_CACHE"
+#: Environment variable naming a file to which each lookup appends ``hit|miss|batch key cpu_s``
+#: (unset: off); ``cpu_s`` is the CPU of the simulation (0 for a hit).
+LOG_ENV = "DUCTAM_TEST_SIM_LOG"
 PACKAGE = Path(ductam_logs.__file__).resolve().parent
 
 
@@ -104,6 +108,13 @@ def _write(target: Path, result: Any) -> None:
     os.replace(tmp, target)
 
 
+def _log(event: str, key: str, cpu_s: float) -> None:
+    log = os.environ.get(LOG_ENV)
+    if log:
+        with open(log, "a", encoding="utf-8") as f:
+            f.write(f"{event} {key} {cpu_s:.2f}\n")
+
+
 def simulate_cached(scenario: str, mode: str, seed: int = 0, **overrides: Any) -> Any:
     """``ductam_logs.sim.simulate(scenario, mode, seed, **overrides)``, simulated once."""
     directory = _directory()
@@ -115,8 +126,12 @@ def simulate_cached(scenario: str, mode: str, seed: int = 0, **overrides: Any) -
         fcntl.flock(lock, fcntl.LOCK_EX)          # released when the file closes
         result = _read(target)
         if result is None:
+            cpu0 = time.process_time()
             result = _simulate(scenario, mode, seed, **overrides)
             _write(target, result)
+            _log("miss", key, time.process_time() - cpu0)
+        else:
+            _log("hit", key, 0.0)
         return result
 
 
@@ -137,11 +152,15 @@ def fill_batch(scenario: str, mode: str, seeds: tuple[int, ...], **overrides: An
                    if _read(directory / f"{key}.pickle") is None]
         if not missing:
             return
+        cpu0 = time.process_time()
         batch = simulate_batch(scenario, mode, [seed for _, seed in missing], **overrides)
         aborted = batch.summary["aborted_at_s"].notna().to_list()
+        _log("batch", "+".join(key for key, _ in missing), time.process_time() - cpu0)
         for (key, seed), result, stopped in zip(missing, batch.results, aborted, strict=True):
             if stopped:                           # see the module docstring
+                cpu0 = time.process_time()
                 result = _simulate(scenario, mode, seed, **overrides)
+                _log("alone", key, time.process_time() - cpu0)
             _write(directory / f"{key}.pickle", result)
 
 

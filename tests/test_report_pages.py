@@ -168,23 +168,40 @@ def test_figure8_page(chromium: Chromium, tmp_path: Path) -> None:
     assert sum(p["kind"] == "time" for p in plots) >= 6
 
 
-def test_interaction_page_links_time_and_hides_series_on_legend_click(chromium: Chromium,
-        tmp_path: Path) -> None:
-    _check_page(chromium, _write(rt.cart(), tmp_path), then=_links_time_and_hides_on_click)
+@pytest.fixture(scope="module")
+def cart_page(chromium: Chromium, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The interaction page, loaded once for the tests that read it: the module's checks, then
+    the time link and the legend click (screen media), then print media."""
+    page = _write(rt.cart(), tmp_path_factory.mktemp("cart-page"))
+    seen: dict[str, Any] = {}
+
+    def interact_then_print(browser: Browser) -> None:
+        _links_time_and_hides_on_click(browser, seen)
+        _print_media(browser, page, seen)
+
+    _check_page(chromium, page, then=interact_then_print)
+    return seen
 
 
-def _links_time_and_hides_on_click(browser: Browser) -> None:
+def test_interaction_page_links_time_and_hides_series_on_legend_click(
+        cart_page: dict[str, Any]) -> None:
+    linked, where, hidden = cart_page["linked"], cart_page["where"], cart_page["hidden"]
+    assert len(linked) >= 3 and all(pair == [4.0, 5.0] for pair in linked)
+    assert where[2] is True                 # the first legend entry's series shown before
+    assert hidden is False                  # and hidden by the click
+
+
+def _links_time_and_hides_on_click(browser: Browser, seen: dict[str, Any]) -> None:
     """On the loaded interaction page: one time range moves every time plot; a click on a
-    legend entry hides its series."""
-    linked = browser.eval(r"""(() => {
+    legend entry hides its series (what it measured goes into ``seen``)."""
+    seen["linked"] = browser.eval(r"""(() => {
       const views = Bokeh.index.roots.filter(v => v.model.type === "Figure").filter(
           v => v.el.closest("section.panel").dataset.kind === "time");
       const r = views[0].model.x_range; r.start = 4.0; r.end = 5.0;
       return views.map(v => [v.model.x_range.start, v.model.x_range.end]);
     })()""")
-    assert len(linked) >= 3 and all(pair == [4.0, 5.0] for pair in linked)
     # click the first legend entry of the first time plot: its series is hidden
-    where = browser.eval(r"""(() => {
+    where = seen["where"] = browser.eval(r"""(() => {
       const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
           v => v.el.closest("section.panel").dataset.kind === "time");
       v.el.scrollIntoView();
@@ -194,20 +211,33 @@ def _links_time_and_hides_on_click(browser: Browser) -> None:
       return [host.x + legend.bbox.x0 + 30, host.y + legend.bbox.y0 + 14,
               item.renderers[0].visible];
     })()""")
-    assert where[2] is True
     browser.pump(0.3)
     for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
         browser.call("Input.dispatchMouseEvent", {"type": kind, "x": where[0],
                                                   "y": where[1], "button": "left",
                                                   "clickCount": 1})
     browser.pump(0.5)
-    hidden = browser.eval(r"""(() => {
+    seen["hidden"] = browser.eval(r"""(() => {
       const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
           v => v.el.closest("section.panel").dataset.kind === "time");
       const legend = v.computed_renderer_views.find(rv => rv.model.type === "Legend");
       return legend.model.items[0].renderers[0].visible;
     })()""")
-    assert hidden is False
+
+
+def _print_media(browser: Browser, page: Path, seen: dict[str, Any]) -> None:
+    """Print media on the loaded page: how many static images there are, how many are shown
+    (taller than 50 px and decoded), how many canvas plots are still shown."""
+    browser.call("Emulation.setEmulatedMedia", {"media": "print"})
+    browser.pump(0.5)
+    seen["print"] = browser.eval(r"""(() => {
+      const imgs = [...document.querySelectorAll('img.print-only')];
+      const plots = [...document.querySelectorAll('.screen-only')];
+      return [imgs.length, imgs.filter(i => i.getBoundingClientRect().height > 50
+                                          && i.naturalWidth > 0).length,
+              plots.filter(p => p.getBoundingClientRect().height > 0).length];
+    })()""")
+    browser.screenshot(page.with_suffix(".print.png"))
 
 
 def test_rig_page(chromium: Chromium, tmp_path: Path) -> None:
@@ -302,23 +332,9 @@ def test_campaign_index_fits_900_px(chromium: Chromium, tmp_path: Path) -> None:
                                      if not u.startswith(("file:", "data:"))] == []
 
 
-def test_print_media_shows_the_static_svgs_instead_of_the_canvas(chromium: Chromium,
-        tmp_path: Path) -> None:
-    page = _write(rt.cart(), tmp_path)
-    _chromium()
-    with Browser(1000, 1000, chromium) as browser:
-        browser.open(page, READY)
-        browser.call("Emulation.setEmulatedMedia", {"media": "print"})
-        browser.pump(0.5)
-        shown = browser.eval(r"""(() => {
-          const imgs = [...document.querySelectorAll('img.print-only')];
-          const plots = [...document.querySelectorAll('.screen-only')];
-          return [imgs.length, imgs.filter(i => i.getBoundingClientRect().height > 50
-                                              && i.naturalWidth > 0).length,
-                  plots.filter(p => p.getBoundingClientRect().height > 0).length];
-        })()""")
-        browser.screenshot(page.with_suffix(".print.png"))
-    total, visible, canvases = shown
+def test_print_media_shows_the_static_svgs_instead_of_the_canvas(
+        cart_page: dict[str, Any]) -> None:
+    total, visible, canvases = cart_page["print"]
     assert total == visible > 0 and canvases == 0
 
 
