@@ -145,9 +145,9 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     finally:
         for p in reversed(procs):
             p.terminate()
-        # a nanny lingers for seconds after its worker closed (the old 10 s grace was mostly
-        # idle wall): after 3 s the process group goes, the nanny and its worker together
-        deadline = time.monotonic() + 3
+        # a nanny lingers for seconds after its worker closed (the old 10 s, then 3 s, grace
+        # was idle wall): after 1 s the process group goes, the nanny and its worker together
+        deadline = time.monotonic() + 1
         for p in procs:
             try:
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
