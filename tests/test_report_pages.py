@@ -82,7 +82,7 @@ def _chromium() -> None:
 
 @pytest.fixture(scope="module")
 def chromium() -> Iterator[Chromium]:
-    """One Chromium for the module's pages (each page in a fresh browser context)."""
+    """One Chromium for the module's pages (opened in turn in its one tab: tests/report_cdp.py)."""
     _chromium()
     with Chromium() as browser:
         yield browser
