@@ -13,10 +13,8 @@ makes concurrent workers wait for one simulation instead of running it twice.
 ``fill_batch(scenario, mode, seeds, **overrides)`` simulates the missing seeds as one vectorized
 batch (``simulate_batch``: about the CPU of one run for three) and stores each run under its
 own key. ``simulate_batch``'s contract is that run ``i`` is bit-identical to
-``simulate(scenario, mode, seeds[i])``; it holds for runs that fly to the end, but an *aborted*
-run of a batch may keep one more sample near its recording's end than the lone run (the batch
-loop goes on while other runs fly: cart quad seed 0, ``actuator_outputs``), so aborted runs are
-simulated alone instead (``tests/test_sim_cache.py`` pins both).
+``simulate(scenario, mode, seeds[i])``, aborted runs included (``tests/test_sim_cache.py`` and
+``tests/test_sim_interactions.py`` pin it).
 
 Tests of the simulator itself (determinism, batches, overrides) call ``simulate`` directly;
 this is for tests that *use* a simulated run.
@@ -136,8 +134,8 @@ def simulate_cached(scenario: str, mode: str, seed: int = 0, **overrides: Any) -
 
 
 def fill_batch(scenario: str, mode: str, seeds: tuple[int, ...], **overrides: Any) -> None:
-    """Put the runs of ``seeds`` into the cache: the missing ones simulated as one batch
-    (aborted runs of it simulated alone, see the module docstring). No-op without a cache."""
+    """Put the runs of ``seeds`` into the cache: the missing ones simulated as one batch.
+    No-op without a cache."""
     from ductam_logs.sim import simulate_batch
 
     directory = _directory()
@@ -154,13 +152,8 @@ def fill_batch(scenario: str, mode: str, seeds: tuple[int, ...], **overrides: An
             return
         cpu0 = time.process_time()
         batch = simulate_batch(scenario, mode, [seed for _, seed in missing], **overrides)
-        aborted = batch.summary["aborted_at_s"].notna().to_list()
         _log("batch", "+".join(key for key, _ in missing), time.process_time() - cpu0)
-        for (key, seed), result, stopped in zip(missing, batch.results, aborted, strict=True):
-            if stopped:                           # see the module docstring
-                cpu0 = time.process_time()
-                result = _simulate(scenario, mode, seed, **overrides)
-                _log("alone", key, time.process_time() - cpu0)
+        for (key, _), result in zip(missing, batch.results, strict=True):
             _write(directory / f"{key}.pickle", result)
 
 

@@ -480,3 +480,18 @@ def test_batch_rows_equal_single_runs_with_contact() -> None:
     assert a is not None and b is not None
     assert np.array_equal(a[["x", "z"]].to_numpy(), b[["x", "z"]].to_numpy())
     assert batch.results[1].outcome == alone.outcome
+
+
+@pytest.mark.slow
+def test_an_aborted_run_in_a_batch_equals_the_lone_run() -> None:
+    """Cart in quad mode, seed 0, is killed at the 55 deg tilt (5.22 s) while seeds 1 and 2
+    fly on: its recordings in the batch end where the lone run's do, actuator outputs (stamped
+    at their step's start) included, and every field is the same bit for bit."""
+    from sim_compare import assert_same
+
+    from ductam_logs.sim import simulate, simulate_batch
+
+    batch = simulate_batch("cart", "quad", [0, 1, 2])
+    alone = simulate("cart", "quad", 0)  # not the test cache: that may hold a batch's run
+    assert alone.outcome.reason.endswith("(kill switch))")
+    assert_same(batch.results[0], alone)

@@ -421,8 +421,10 @@ def run_raw(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: SimPar
                     alive &= ~new
                     abort_reason = why
             # every run stopped and its recording tail is complete: a lone run and the same
-            # seed inside a batch then record the same samples
-            elif tk >= float(np.max(aborted)) + ABORT_TAIL_S:
+            # seed inside a batch then record the same samples (the actuator outputs are
+            # stamped at their step's start, so the tail's last one is written a step after
+            # the tail ends: one step more)
+            elif tk >= float(np.max(aborted)) + ABORT_TAIL_S + dt:
                 steps_run = k + 1
                 break
     if guidance is None:
