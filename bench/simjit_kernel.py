@@ -32,17 +32,21 @@ X_P, X_V, X_R, X_W, X_RPM = 0, 3, 6, 15, 18
 X_RINT, X_PERR, X_DFILT, X_EP, X_EV = 24, 27, 30, 33, 36
 X_AD, X_AQ, X_ADUCT, X_ROTR, X_FRAC, X_UDUCT = 39, 42, 45, 46, 55, 56
 X_RHAT, X_CMD, X_THRUST, X_FB, X_ACC, X_GYRO = 57, 66, 72, 73, 76, 79
-X_WIDTH = 82
+X_Z = 82  # the Vicon measurement of the step (run_chunk, at mocap steps)
+X_WIDTH = 85
 # --- U: the per-run inputs held between their updates (n, U_WIDTH)
 U_GAIN, U_GF, U_GT, U_ERR, U_ANOISE, U_GBIAS, U_GNOISE, U_DFORCE = 0, 6, 9, 12, 21, 24, 27, 30
-U_WIDTH = 31
+U_MXI = 31  # the Vicon noise draw (run_chunk, read at mocap steps)
+U_WIDTH = 34
 # --- C: constants (C_WIDTH,)
-C_KP, C_KV, C_LIM, C_G, C_TANT, C_PUSH, C_PULL, C_MASS, C_TLO, C_THI = 0, 2, 4, 5, 6, 7, 8, 9, 10, 11
+C_KP, C_KV, C_LIM, C_G, C_TANT, C_PUSH, C_PULL, C_MASS, C_TLO, C_THI = (
+    0, 2, 4, 5, 6, 7, 8, 9, 10, 11)
 C_NKR, C_RLIM, C_ILIM, C_DT, C_DALPHA, C_J, C_RKP, C_RKI, C_RKD, C_SCALE = (
     12, 15, 18, 19, 20, 21, 24, 27, 30, 33)
 C_RK, C_IDLE, C_RMAX, C_DMAX, C_DEAD, C_ALPHA, C_DPUSHK, C_DPULLK, C_DH, C_CD, C_GYRO = (
     36, 37, 38, 39, 40, 41, 47, 48, 49, 50, 51)
-C_WIDTH = 54
+C_EKP, C_EKV, C_MSTD = 54, 55, 56  # estimator gains x mocap dt; Vicon position noise std
+C_WIDTH = 57
 
 if config.DISABLE_JIT:
     def fma(a: float, b: float, c: float) -> float:
@@ -54,11 +58,11 @@ else:
     from numba.extending import intrinsic
 
     @intrinsic
-    def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # noqa: ARG001
+    def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]
         """``a * b + c`` rounded once (LLVM's llvm.fma.f64)."""
         sig = types.float64(types.float64, types.float64, types.float64)
 
-        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]  # noqa: ARG001
+        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
             dbl = ir.DoubleType()
             fn = cgutils.get_or_insert_function(builder.module,
                                                 ir.FunctionType(dbl, [dbl, dbl, dbl]),
@@ -258,10 +262,7 @@ def _row(x, u, sp, duct, outer, renorm, c):  # type: ignore[no-untyped-def]
         r = x[X_RPM + j]
         r = r + (target - r) * c[C_ALPHA + j]
         x[X_RPM + j] = r
-        if j < 4:
-            t = rk * (r * r)
-        else:
-            t = ((c[C_DPUSHK] if r >= 0.0 else c[C_DPULLK]) * r) * abs(r)
+        t = rk * (r * r) if j < 4 else ((c[C_DPUSHK] if r >= 0.0 else c[C_DPULLK]) * r) * abs(r)
         th[j] = t * u[U_GAIN + j]
     # wrench (Eq. 1, 3, 4)
     fz = ((th[0] + th[1]) + th[2]) + th[3]
@@ -343,3 +344,44 @@ def core_step(k, duct, outer, renorm, xs, us, ref, c):  # type: ignore[no-untype
     sp = ref[k]
     for i in range(len(xs)):
         _row(xs[i], us[i], sp, duct, outer, renorm, c)
+
+
+@njit(cache=True)
+def run_chunk(k0, k1, outer_decim, latency, assumed, duct, mocap, xs, useq, ref, c,  # type: ignore[no-untyped-def]
+              est_ring, zq, hx):
+    """Steps ``k0 .. k1 - 1`` of every run, with the Vicon delivery and capture of
+    ``ductam_logs.sim.estimator.Estimator`` (constant latency: at most one residual per step)
+    done here too. ``useq[k - k0]`` the held inputs of step k; ``duct``, ``mocap`` (steps,)
+    flags; ``est_ring`` (size, n, 3) the estimator's past estimates (index = step % size);
+    ``zq`` (latency + 2, n, 3) the captured, undelivered measurements; ``hx[k - k0]`` gets
+    ``xs`` after step k."""
+    n = xs.shape[0]
+    size = est_ring.shape[0]
+    nq = zq.shape[0]
+    for k in range(k0, k1):
+        j = k - k0
+        sp = ref[k]
+        # deliver: the capture of step cap = k - 1 - latency (if a Vicon frame) arrives now
+        cap = k - 1 - latency
+        if cap >= 0 and mocap[cap]:
+            cmp = min(max(cap + 1 + latency - assumed, k - size + 1), k)
+            for i in range(n):
+                x = xs[i]
+                for a in range(3):
+                    r = zq[cap % nq, i, a] - est_ring[cmp % size, i, a]
+                    x[X_EP + a] = x[X_EP + a] + c[C_EKP] * r
+                    x[X_EV + a] = x[X_EV + a] + c[C_EKV] * r
+        outer = k % outer_decim == 0
+        renorm = k % 20 == 19
+        for i in range(n):
+            x = xs[i]
+            u = useq[j, i]
+            _row(x, u, sp, duct[k], outer, renorm, c)
+            for a in range(3):
+                est_ring[(k + 1) % size, i, a] = x[X_EP + a]
+            if mocap[k]:
+                for a in range(3):
+                    z = x[X_P + a] + c[C_MSTD] * u[U_MXI + a]
+                    x[X_Z + a] = z
+                    zq[k % nq, i, a] = z
+            hx[j, i, :] = x
