@@ -7,7 +7,8 @@ bench/simjit_loop.py (``run_raw`` without guidance / objects). Subcommands::
     PY=/work/main/.venv/bin/python; export PYTHONPATH=$PWD:/tmp/numba-site
     $PY bench/simjit.py check            # RawBatch bit for bit against run_raw (6 cases)
     $PY bench/simjit.py files            # the written files' sha256, patched CLI vs package
-    $PY bench/simjit.py e2e --runs 5     # fresh CLI processes, package vs patched, CPU medians
+    $PY bench/simjit.py e2e --runs 5 [--aot DIR]  # fresh CLI processes, CPU medians
+    $PY bench/simjit_aot.py DIR          # the chunk kernel built ahead of time (SIMJIT_AOT=DIR)
     $PY bench/simjit.py cache            # cold compile, warm load, read-only package dir
     $PY bench/simjit.py phases           # in process: numba import, load, loop, core per step
     NUMBA_DISABLE_JIT=1 $PY bench/simjit.py scalar   # the same kernel as Python floats (n = 1)
@@ -131,17 +132,25 @@ def _line(label: str, rows: list[tuple[float, float]]) -> None:
           f"{', '.join(f'{w:.2f}/{c:.2f}' for w, c in rows)}); load {os.getloadavg()[0]:.1f}")
 
 
-def e2e(work: Path, runs: int) -> None:
-    """Fresh processes, interleaved: the package, then the patched CLI (warm numba cache)."""
+def e2e(work: Path, runs: int, aot: Path | None) -> None:
+    """Fresh processes, interleaved: the package, the patched CLI with the JIT kernel (warm
+    numba cache; ``SIMJIT_LOOP=step``: the per-step kernel), and with ``--aot DIR`` the
+    ahead-of-time build (no numba import)."""
     print(f"load average at start: {os.getloadavg()[0]:.1f}")
-    _simulate(work / "warm-pkg", jit=False)
-    _simulate(work / "warm-jit", jit=True)
-    pkg, jit = [], []
+    base = {k: v for k, v in os.environ.items() if k != "SIMJIT_AOT"}
+    variants: list[tuple[str, bool, dict[str, str]]] = [
+        ("package run_raw", False, base),
+        (f"numba JIT ({os.environ.get('SIMJIT_LOOP') or 'chunked'})", True, base)]
+    if aot is not None:
+        variants.append(("AOT build (chunked)", True, dict(base, SIMJIT_AOT=str(aot))))
+    rows: dict[str, list[tuple[float, float]]] = {v[0]: [] for v in variants}
+    for _label, jit, env in variants:
+        _simulate(work / "warm", jit=jit, env=env)
     for i in range(runs):
-        pkg.append(_simulate(work / f"pkg-{i}", jit=False))
-        jit.append(_simulate(work / f"jit-{i}", jit=True))
-    _line("package run_raw   ", pkg)
-    _line("numba run_raw_jit ", jit)
+        for label, jit, env in variants:
+            rows[label].append(_simulate(work / f"run-{i}", jit=jit, env=env))
+    for label, got in rows.items():
+        _line(f"{label:22s}", got)
 
 
 def cache(work: Path) -> None:
@@ -156,6 +165,7 @@ def cache(work: Path) -> None:
     ro = Path(tempfile.mkdtemp(prefix="numba-ro-", dir=work))
     shutil.copy(BENCH / "simjit_kernel.py", ro)
     shutil.copy(BENCH / "simjit_loop.py", ro)
+    shutil.copy(BENCH / "simjit_layout.py", ro)
     shutil.copy(BENCH / "simjit.py", ro)
     for p in [ro, *ro.iterdir()]:
         p.chmod(0o555 if p.is_dir() else 0o444)
@@ -292,6 +302,7 @@ def main() -> int:
                                      "loop"])
     ap.add_argument("seconds", nargs="?", type=float, default=2.0)
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--aot", type=Path, default=None, help="e2e: also the AOT build in DIR")
     ap.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-simjit"))
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
@@ -300,7 +311,7 @@ def main() -> int:
     if args.what == "files":
         return files(args.work)
     if args.what == "e2e":
-        e2e(args.work, args.runs)
+        e2e(args.work, args.runs, args.aot)
     elif args.what == "cache":
         cache(args.work)
     elif args.what == "phases":

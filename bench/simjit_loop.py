@@ -13,10 +13,12 @@ a compiled step costs and gains, to be thrown away or redone properly.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Sequence
 
 import numpy as np
-import simjit_kernel as sk
+import simjit_layout as sk
 
 from ductam_logs.errors import SimError
 from ductam_logs.model.trial import Mode
@@ -37,6 +39,25 @@ from ductam_logs.sim.runner import (
 )
 from ductam_logs.sim.scenarios.base import AbortInput, ScenarioContext, ScenarioSpec
 from ductam_logs.sim.sensors import ImuSample, imu_sample
+
+
+def _kernel() -> object:
+    """The numba kernel module (JIT, cached), imported when first needed."""
+    import simjit_kernel
+
+    return simjit_kernel
+
+
+def _run_chunk() -> object:
+    """``run_chunk``: from the ahead-of-time build in ``$SIMJIT_AOT`` (bench/simjit_aot.py; no
+    numba import) if set, else the JIT kernel's."""
+    aot = os.environ.get("SIMJIT_AOT")
+    if aot:
+        sys.path.insert(0, aot)
+        import simjit_aot_ext  # type: ignore[import-not-found]
+
+        return simjit_aot_ext.run_chunk
+    return _kernel().run_chunk  # type: ignore[attr-defined]
 
 
 class _Views:
@@ -206,7 +227,7 @@ def run_raw_jit(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params: Si
                           us[:, sk.U_GT:sk.U_GT + 3])
     u_err, u_an, u_gb, u_gn = (us[:, sk.U_ERR:sk.U_ERR + 9], us[:, sk.U_ANOISE:sk.U_ANOISE + 3],
                                us[:, sk.U_GBIAS:sk.U_GBIAS + 3], us[:, sk.U_GNOISE:sk.U_GNOISE + 3])
-    step = sk.core_step
+    step = _kernel().core_step  # type: ignore[attr-defined]
     for k in range(steps):
         estimator.deliver(k)
         new_err = None
@@ -393,6 +414,7 @@ def run_raw_chunked(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params
     alive = np.ones(n, dtype=bool)
     steps_run = steps
     useq = np.empty((chunk, n, sk.U_WIDTH))
+    run_chunk = _run_chunk()
     hx = np.empty((chunk, n, sk.X_WIDTH))
     for k0 in range(0, steps, chunk):
         k1 = min(steps, k0 + chunk)
@@ -430,7 +452,7 @@ def run_raw_chunked(spec: ScenarioSpec, mode: Mode, seeds: Sequence[int], params
         mx = [held_mxi] + [mocap_noise.draw() for _ in range(int(md.sum()))]
         held_mxi = mx[-1]
         useq[:m, :, sk.U_MXI:sk.U_MXI + 3] = np.stack(mx)[_held(md, True)]
-        sk.run_chunk(k0, k1, outer_decim, latency_steps, assumed_steps, duct_table, mocap_due,
+        run_chunk(k0, k1, outer_decim, latency_steps, assumed_steps, duct_table, mocap_due,
                     xs, useq, ref12, c, est_ring, zq, hx)
         # the abort rule at the same steps as run_raw
         stop = k1
