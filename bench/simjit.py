@@ -178,16 +178,28 @@ def cache(work: Path) -> None:
             "sk.core_step(0, True, True, False, xs, us, ref, c); "
             "print(f'CPU {time.process_time() - t:.2f} s', sk.core_step.stats.cache_hits, "
             "sk.core_step.stats.cache_misses)")
-    print("read-only copy of bench/ (no NUMBA_CACHE_DIR): import + first call, cache hits/misses")
-    for _ in range(2):
-        done = subprocess.run([sys.executable, "-c", code, str(ro)], capture_output=True,
-                              text=True, check=False, env=env_ro)
-        print("  ", done.stdout.strip() or done.stderr.strip().splitlines()[-1])
-    user_cache = Path.home() / ".cache"
-    print(f"  (numba's fallback for an unwritable __pycache__ is the user cache under "
-          f"{user_cache}; NUMBA_CACHE_DIR overrides it)")
+    # root writes into a 0555 directory anyway: run these as nobody (HOME not writable either)
+    prefix = (["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+              if os.geteuid() == 0 else [])
+    env_ro["HOME"] = "/nonexistent"
+    shared = Path(tempfile.mkdtemp(prefix="numba-shared-", dir=work))
+    shared.chmod(0o777)
+    for label, extra in (("no NUMBA_CACHE_DIR", {}),
+                         ("NUMBA_CACHE_DIR writable", {"NUMBA_CACHE_DIR": str(shared)})):
+        print(f"read-only copy of bench/, {label}: import + first core_step call, as "
+              f"{'nobody' if prefix else 'this user'} (CPU, cache hits / misses)")
+        for _ in range(2):
+            done = subprocess.run([*prefix, sys.executable, "-c", code, str(ro)],
+                                  capture_output=True, text=True, check=False,
+                                  env=dict(env_ro, **extra), cwd="/")
+            out = done.stdout.strip() or done.stderr.strip().splitlines()[-1]
+            print("  ", out.replace("Counter", "").replace(
+                "(int64, bool, bool, bool, Array(float64, 2, 'C', False, aligned=True), "
+                "Array(float64, 2, 'C', False, aligned=True), Array(float64, 2, 'C', False, "
+                "aligned=True), Array(float64, 1, 'C', False, aligned=True))", "sig"))
     for p in [ro, *ro.iterdir()]:
-        p.chmod(0o755 if p.is_dir() else 0o644)
+        if p.name != "__pycache__":
+            p.chmod(0o755 if p.is_dir() else 0o644)
 
 
 def phases() -> None:
@@ -270,26 +282,41 @@ def scalar() -> None:
 
 
 def loop(seconds: float) -> None:
+    """The chunked loop (``SIMJIT_LOOP=step``: the per-step one) for ``seconds`` of the figure-8
+    after a 10-step warm-up call (the numba cache load or the AOT import)."""
     import simjit_loop
 
     from ductam_logs.model.trial import Mode
     from ductam_logs.sim import _prepare
 
+    fn = (simjit_loop.run_raw_jit if os.environ.get("SIMJIT_LOOP") == "step"
+          else simjit_loop.run_raw_chunked)
     spec, params, _ = _prepare("figure8", {})
-    simjit_loop.run_raw_jit(spec, Mode.DUCT, (0,), params, duration_s=0.02)
+    fn(spec, Mode.DUCT, (0,), params, duration_s=0.02)
     if seconds > 0:
-        simjit_loop.run_raw_jit(spec, Mode.DUCT, (0,), params, duration_s=seconds)
+        fn(spec, Mode.DUCT, (0,), params, duration_s=seconds)
 
 
 def cli(argv: list[str]) -> int:
-    """``ductam-report ARGV`` with the package's run_raw replaced by the study's."""
+    """``ductam-report ARGV`` with the package's run_raw replaced by the study's for scenarios
+    without guidance and objects (the others keep the package's loop)."""
     import simjit_loop
 
     import ductam_logs.sim.runner as runner
     from ductam_logs.cli.main import main as cli_main
+    from ductam_logs.sim.scenarios import base
 
-    runner.run_raw = (simjit_loop.run_raw_jit if os.environ.get("SIMJIT_LOOP") == "step"
-                      else simjit_loop.run_raw_chunked)  # type: ignore[assignment]
+    study = (simjit_loop.run_raw_jit if os.environ.get("SIMJIT_LOOP") == "step"
+             else simjit_loop.run_raw_chunked)
+    package = runner.run_raw
+
+    def run_raw(spec, mode, seeds, params, level=runner.RecordLevel.FULL,  # type: ignore[no-untyped-def]
+                duration_s=None):
+        plain = spec.guidance is None and spec.interactions is base._no_interactions
+        return (study if plain else package)(spec, mode, seeds, params, level=level,
+                                             duration_s=duration_s)
+
+    runner.run_raw = run_raw
     return cli_main(argv)
 
 
