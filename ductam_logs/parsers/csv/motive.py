@@ -50,7 +50,6 @@ from typing import Final
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial.transform import Rotation
 
 from ductam_logs.errors import ParseError
 from ductam_logs.model.frames import (
@@ -415,6 +414,10 @@ def _quaternions(b: MocapBuild, v: FloatArray, raw: str, cols: list[_Column],
     out = np.full((len(v), 4), np.nan)
     ok = np.all(np.isfinite(ordered), axis=1)
     if ok.any():
+        # here, not at the top: the Euler exports only need scipy.spatial (about 0.4 s of CPU
+        # to import); a campaign's parent imports this module before forking its workers
+        from scipy.spatial.transform import Rotation
+
         out[ok] = Rotation.from_euler(order, ordered[ok]).as_quat(scalar_first=True)
     b.issues.append(DataQualityIssue(
         IssueKind.OTHER, b.source,
