@@ -50,12 +50,25 @@ from ductam_logs import __version__
 from ductam_logs.atomic import temp_host, write_text_atomic
 from ductam_logs.errors import DuctamError, ReportError, UsageError
 from ductam_logs.metrics.catalog import table_row
-from ductam_logs.metrics.check import CheckReport, evaluate_claims
+from ductam_logs.metrics.check import CheckReport, Observation, evaluate_claims
 from ductam_logs.model.manifest import MANIFEST_NAME
 from ductam_logs.model.trial import Trial
-from ductam_logs.reports.campaign_traces import trace_file, trace_of, write_trace
+from ductam_logs.reports.campaign_traces import (
+    EntryTrace,
+    entry_trace,
+    trace_file,
+    trace_of,
+    write_trace,
+)
 from ductam_logs.reports.content import missing_streams
-from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
+from ductam_logs.reports.index import (
+    index_row,
+    metric_row,
+    metric_table,
+    write_check_json,
+    write_index,
+    write_metric_tables,
+)
 from ductam_logs.reports.metrics_bridge import TrialLabels, labels_for, observations_for
 from ductam_logs.reports.names import comparison_file, unique_stems
 from ductam_logs.reports.pipeline import ReportedTrial, report_trial, write_comparison
@@ -76,6 +89,7 @@ __all__ = [
     "comparison_groups",
     "discover",
     "input_hash",
+    "outcome_observations",
     "process_comparison",
     "process_trial",
     "run_campaign",
@@ -628,14 +642,21 @@ def _warm_modules(trials: Iterable[TrialInput], formats: Iterable[str]) -> tuple
     return tuple(out)
 
 
-def _end_imports() -> None:
+def _end_imports(forked_figures: bool = False) -> None:
     """Import what only the campaign's end uses (scipy.stats for the statistics, matplotlib for
-    the figures, which are drawn in processes forked from this one, pyarrow for
-    ``metrics.parquet``); cheap when done."""
+    the figures, pyarrow for ``metrics.parquet``); with ``forked_figures`` (the figures are
+    drawn in processes forked from this one) also draw one figure in memory, so that each of
+    those processes inherits matplotlib's backends and fonts loaded
+    (:func:`~ductam_logs.reports.campaign_report.warm_up_figures`)."""
     import matplotlib.figure  # noqa: F401
     import pyarrow.parquet  # noqa: F401
 
     import ductam_logs.reports.campaign_report  # noqa: F401
+
+    if forked_figures:
+        from ductam_logs.reports.campaign_report import warm_up_figures
+
+        warm_up_figures()
 
 
 #: How long connecting to a Dask scheduler may take (connect, then its first handshake), s.
@@ -973,15 +994,66 @@ def comparison_groups(trials: Sequence[TrialInput]) -> list[tuple[TrialInput, Tr
     return groups
 
 
+def outcome_observations(o: TrialOutcome, setup: Mapping[str, Mapping[str, float]] | None = None
+                         ) -> tuple[Observation, ...]:
+    """The paper check's observations of one trial (none when it was not reported)."""
+    if not o.ok:
+        return ()
+    labels = TrialLabels(o.task, o.mode, o.variant, o.seed, o.setup)
+    return tuple(observations_for(o.values, labels, o.name, (setup or {}).get(o.task)))
+
+
 def campaign_check(outcomes: Sequence[TrialOutcome],
-                   setup: Mapping[str, Mapping[str, float]] | None = None) -> CheckReport:
-    """Every paper claim evaluated over all reported trials (metrics layer's CheckReport)."""
-    obs = []
-    for o in outcomes:
-        if o.ok:
-            labels = TrialLabels(o.task, o.mode, o.variant, o.seed, o.setup)
-            obs.extend(observations_for(o.values, labels, o.name, (setup or {}).get(o.task)))
-    return evaluate_claims(obs)
+                   setup: Mapping[str, Mapping[str, float]] | None = None,
+                   observations: Sequence[Sequence[Observation]] | None = None) -> CheckReport:
+    """Every paper claim evaluated over all reported trials (metrics layer's CheckReport).
+
+    ``observations``: :func:`outcome_observations` of each outcome, in the same order, when
+    the caller made them already (the campaign does as each trial finishes)."""
+    if observations is None:
+        observations = [outcome_observations(o, setup) for o in outcomes]
+    elif len(observations) != len(outcomes):
+        raise ValueError(f"{len(observations)} observation lists for {len(outcomes)} outcomes")
+    return evaluate_claims([x for obs in observations for x in obs])
+
+
+@dataclass(frozen=True, eq=False)
+class _EndParts:
+    """The per-trial parts of the campaign's end outputs (:class:`_EndBuilder`)."""
+
+    index_row: str
+    metric_row: Mapping[str, Any]
+    observations: tuple[Observation, ...]
+    trace: EntryTrace
+
+
+class _EndBuilder:
+    """The per-trial parts of the index page, the metric tables, the paper check and the
+    overlays, made as each trial's outcome arrives (while the other trials run), so that the
+    campaign's end only assembles them, in the trials' order: the same outputs as made from
+    all the outcomes at the end, whatever order they arrived in (tests/test_campaign_scale.py).
+    An outcome not added (reused from the state) or replaced since is made at the end."""
+
+    def __init__(self, out_dir: Path, setup: Mapping[str, Mapping[str, float]]) -> None:
+        self.out_dir = out_dir
+        self.setup = setup
+        self._parts: dict[str, tuple[TrialOutcome, _EndParts]] = {}
+
+    def _make(self, o: TrialOutcome) -> _EndParts:
+        return _EndParts(index_row(o), metric_row(o), outcome_observations(o, self.setup),
+                         entry_trace(self.out_dir, o))
+
+    def add(self, o: TrialOutcome) -> None:
+        """Make ``o``'s parts now."""
+        self._parts[o.key] = (o, self._make(o))
+
+    def parts(self, ordered: Sequence[TrialOutcome]) -> list[_EndParts]:
+        """The parts of each of ``ordered`` (made now for one not added as it is)."""
+        out = []
+        for o in ordered:
+            hit = self._parts.get(o.key)
+            out.append(hit[1] if hit is not None and hit[0] is o else self._make(o))
+        return out
 
 
 # --------------------------------------------------------------------------- the campaign
@@ -1056,11 +1128,13 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
 
     saved = time.monotonic()
     state_file = _StateWriter(out)
+    end_parts = _EndBuilder(out, options.setup)
 
     def record(result: TrialOutcome) -> None:
         nonlocal saved
         outcomes[result.key] = result
         state_file.add(result)  # serialized now, while the other trials run
+        end_parts.add(result)   # its index row, table row, check observations and trace too
         status = "ok" if result.ok else f"error: {result.error}"
         for w in result.warnings:
             bar.message(f"{result.key}: {w}")
@@ -1071,19 +1145,24 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
             saved = time.monotonic()
 
     # Local workers: forked from this process once it imported what every trial needs
-    # (shared, not imported again in each worker). The end's imports are done here while the
-    # workers run: on a Dask cluster with the first result (the cluster's workers are not on
-    # this machine's cores), with local workers once fewer tasks are left than workers (a core
-    # is free: these imports would otherwise take CPU from the trials); with one job after
-    # the trials.
+    # (shared, not imported again in each worker). The end's imports (and the figures'
+    # warm-up) are done here while the workers run: on a Dask cluster with the first result
+    # (its workers are not on this machine's cores); with local workers once no task is left
+    # waiting for a worker (the last ones are running): they share the cores with those, then
+    # take the core the first of them to finish leaves idle, instead of all coming after the
+    # last result (or taking a share from every trial, contending with both workers' memory
+    # traffic, when done with the first result). With one job, after the trials.
     if local and options.jobs > 1 and len(calls) > 1 and not warm_early:
         _warm_imports(_warm_modules([t for t in trials if t.key in redo], options.formats))
-    tail = 1 if not local else len(calls) - options.jobs + 1
+    forked_figures = options.jobs > 1
+    tail = 1 if not local else max(1, len(calls) - options.jobs)
     received = 0
+    ended = False
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
         received += 1
-        if (not local or options.jobs > 1) and received >= tail:
-            _end_imports()
+        if not ended and (not local or options.jobs > 1) and received >= tail:
+            _end_imports(forked_figures)
+            ended = True
         if i < n_compare:
             members = calls[i][1][0]
             if isinstance(result, BaseException):
@@ -1105,22 +1184,27 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
                                   input_hash=digests[trial.key],
                                   error=f"worker failed: {type(result).__name__}: {result}")
         record(result)
-    _end_imports()
+    if not ended:
+        _end_imports(forked_figures)
     from ductam_logs.reports.campaign_report import write_campaign_stats
 
     ordered = tuple(outcomes[t.key] for t in trials)
-    tables = write_metric_tables(out, ordered)
+    parts = end_parts.parts(ordered)
+    frame = metric_table(ordered, [p.metric_row for p in parts])
+    tables = write_metric_tables(out, ordered, frame)
     existing = [p for p in comparisons if p.is_file()]
-    check = campaign_check(ordered, options.setup)
+    check = campaign_check(ordered, options.setup, [p.observations for p in parts])
     write_check_json(out, check)
     # the figures in ``jobs`` forked processes, also after a Dask run: the pool has shut down
     # and a closed Client stops its threads, so this process is single-threaded again (render
     # checks that and draws here otherwise)
     stats = write_campaign_stats(out, ordered, options.group_by, options.compare_groups,
-                                 workers=options.jobs)
+                                 workers=options.jobs, frame=frame,
+                                 traces=[p.trace for p in parts])
     for w in stats.warnings:
         bar.message(w)
-    index = write_index(out, ordered, existing, check=check, stats=stats)
+    index = write_index(out, ordered, existing, check=check, stats=stats,
+                        rows=[p.index_row for p in parts])
     state_file.save(ordered)
     bar.close()
     return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),

@@ -8,10 +8,14 @@ import io
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
+import pytest
 import report_trials as rt
 
 from ductam_logs import __version__
@@ -137,11 +141,26 @@ def test_the_parent_imports_before_forking_what_a_trial_imports(tmp_path: Path) 
     assert heavy.isdisjoint(cold["trial"])  # type: ignore[arg-type]  # metrics/dsp.py needs none
     assert set(libraries) <= set(cold["trial"])  # type: ignore[arg-type]
     warm = _imports_of_a_trial(root, tmp_path / "warm", warm=True)
+    assert heavy.isdisjoint(warm["warm_up"])  # type: ignore[arg-type]  # nor does the warm-up
     packages = {m.split(".")[0] for m in libraries}
     late = [m for m in warm["trial"] if m.split(".")[0] in packages  # type: ignore[union-attr]
             and m != "rosbags.usertypes"]  # made by a typestore for its types, not a file
     assert late == []
     assert len(warm["trial"]) < 20, warm["trial"]  # type: ignore[arg-type]
+
+
+def test_the_warm_up_for_mocap_csv_trials_imports_no_scipy(tmp_path: Path) -> None:
+    """A trial with a Vicon CSV has the parent import every CSV parser before the fork; the
+    Motive one needs scipy.spatial only for Euler-angle exports, so imports it there."""
+    root = tmp_path / "lab"
+    rt.write_trial_dir(rt.cart(), root / "cart", formats=("ulog", "csv"))
+    code = ("import sys; from pathlib import Path; import ductam_logs.campaign as c; "
+            "m = c._warm_modules(c.discover(Path(sys.argv[1])), ('html',)); "
+            "assert 'ductam_logs.parsers.csv.motive' in m, m; c._warm_imports(m); "
+            "print(sorted(x for x in sys.modules if x.startswith('scipy.')))")
+    done = subprocess.run([sys.executable, "-c", code, str(root)], capture_output=True,
+                          text=True, check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.stdout.strip() == "[]"
 
 
 def test_hashing_beside_the_warm_up_gives_the_same_digests_and_leaves_one_thread(
@@ -161,3 +180,121 @@ def test_hashing_beside_the_warm_up_gives_the_same_digests_and_leaves_one_thread
     assert threading.active_count() == threads  # the hashing thread is joined
     if threads == 1 and os.name == "posix":
         assert _pool_context().get_start_method() == "fork"
+
+
+# --------------------------------------------------------------------------- the end, built as
+# the results arrive: the same outputs as built from all the outcomes at the end
+def _end_lab(root: Path) -> Path:
+    """Two duct and two quad figure-8 trials (a comparison, box plots of two groups, an
+    overlay), a rig and a trial that fails."""
+    for name, mode, offset, laps in (("f8-duct-a", Mode.DUCT, 0.05, 1), ("f8-duct-b", Mode.DUCT,
+                                                                          0.06, 2),
+                                     ("f8-quad-a", Mode.QUAD, 0.075, 1),
+                                     ("f8-quad-b", Mode.QUAD, 0.09, 2)):
+        rt.write_trial_dir(rt.figure8(mode, offset_m=offset, laps=laps, name=name), root / name,
+                           formats=("ulog", "csv"))
+    rt.write_trial_dir(rt.rig(), root / "rig", formats=("ulog", "csv"))
+    (root / "broken").mkdir(parents=True)
+    (root / "broken" / "trial.toml").write_text('name = "broken"\n[[sources]]\n'
+                                                'path = "missing.ulg"\n', encoding="utf-8")
+    return root
+
+
+def _tree(out: Path) -> dict[str, bytes]:
+    """Every output file's bytes, but the state file (it records each trial's seconds)."""
+    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*"))
+            if p.is_file() and p.name != STATE_FILE}
+
+
+def test_the_end_built_as_results_arrive_is_the_end_built_at_once(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The index, metric tables, check, statistics and figures are the same bytes whatever
+    order the results arrive in (here: in the campaign's order, reversed, and shuffled), and
+    the same as made from all the outcomes at once by the reports layer's own functions."""
+    import random
+
+    import ductam_logs.campaign as campaign
+    from ductam_logs.reports.campaign_report import write_campaign_stats
+    from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
+
+    root = _end_lab(tmp_path / "lab")
+    real = campaign.run_parallel
+
+    def reordered(order: str) -> Any:
+        def run(calls: Any, jobs: int, scheduler: str | None) -> Any:
+            results = list(real(calls, jobs, scheduler))
+            if order == "reversed":
+                results.reverse()
+            elif order == "shuffled":
+                random.Random(7).shuffle(results)
+            yield from results
+        return run
+
+    trees = {}
+    for order in ("as run", "reversed", "shuffled"):
+        monkeypatch.setattr(campaign, "run_parallel", reordered(order))
+        out = tmp_path / f"out-{order}"
+        result = run_campaign(root, CampaignOptions(out, ("html",), jobs=1))
+        assert [o.ok for o in result.outcomes].count(False) == 1
+        trees[order] = _tree(out)
+    assert trees["reversed"] == trees["as run"]
+    assert trees["shuffled"] == trees["as run"]
+    # the whole end again from the outcomes alone, nothing made as they arrived
+    whole = tmp_path / "out-as run"
+    for name in ("index.html", "metrics.csv", "metrics.parquet", "check.json", "groups.csv"):
+        (whole / name).unlink()
+    shutil.rmtree(whole / "figures")
+    write_metric_tables(whole, result.outcomes)
+    check = campaign.campaign_check(result.outcomes)
+    write_check_json(whole, check)
+    stats = write_campaign_stats(whole, result.outcomes)
+    write_index(whole, result.outcomes, list(result.comparisons), check=check, stats=stats)
+    assert _tree(whole) == trees["as run"]
+
+
+def test_the_end_parts_are_made_again_for_an_outcome_replaced_or_not_added(
+        tmp_path: Path) -> None:
+    from ductam_logs.campaign import _EndBuilder, outcome_observations
+    from ductam_logs.reports.index import index_row, metric_row
+
+    outcomes = [_outcome(k, float(i)) for i, k in enumerate(["b", "a", "c"])]
+    builder = _EndBuilder(tmp_path, {})
+    for o in reversed(outcomes[:2]):
+        builder.add(o)
+    replaced = replace(outcomes[0], name="renamed")      # same key, a new outcome
+    ordered = [replaced, *outcomes[1:]]
+    parts = builder.parts(ordered)
+    assert [p.index_row for p in parts] == [index_row(o) for o in ordered]
+    assert "renamed" in parts[0].index_row
+    assert [p.metric_row for p in parts] == [metric_row(o) for o in ordered]
+    assert [p.observations for p in parts] == [outcome_observations(o) for o in ordered]
+    assert [p.trace.problem != "" for p in parts] == [False, True, True]  # no such trace file
+    assert parts[0].trace.problem == ""      # not ok (n = 0): no trace looked for
+
+
+def test_figures_drawn_after_the_warm_up_are_the_same_bytes(tmp_path: Path) -> None:
+    """What the campaign's parent draws while its trials run, so that the processes that
+    draw the figures inherit matplotlib's backends and fonts loaded, changes no figure."""
+    code = """
+import sys
+from pathlib import Path
+import numpy as np
+from ductam_logs.reports.campaign_figures import metric_figure_jobs, write_job
+from ductam_logs.reports.campaign_report import warm_up_figures
+from ductam_logs.reports.campaign_tables import KEY_METRICS
+
+class Groups:
+    groups = ("cart/duct", "cart/quad", "rig/duct")
+    def metric_values(self, name, metric):
+        return np.linspace(0.1, 2.0, 5) * (1 + len(name))
+
+if sys.argv[2] == "warm":
+    warm_up_figures()
+for job in metric_figure_jobs(Path(sys.argv[1]), Groups(), KEY_METRICS[:2]):
+    write_job(job)
+"""
+    for how in ("cold", "warm"):
+        subprocess.run([sys.executable, "-c", code, str(tmp_path / how), how], check=True,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    cold, warm = _tree(tmp_path / "cold"), _tree(tmp_path / "warm")
+    assert len(cold) == 6 and cold == warm          # 2 figures x (pdf, svg, stamp)

@@ -20,14 +20,22 @@ Failed trials are left out of every statistic; ``note`` says how many.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
+import numpy as np
+import numpy.typing as npt
+
 from ductam_logs.atomic import write_text_atomic
-from ductam_logs.errors import ReportError
-from ductam_logs.reports.campaign_figures import metric_figure_jobs, render
+from ductam_logs.reports.campaign_figures import (
+    FORMATS,
+    metric_figure_jobs,
+    publication_style,
+    render,
+)
 from ductam_logs.reports.campaign_overlays import plan_overlays
 from ductam_logs.reports.campaign_stats import (
     CampaignStats,
@@ -38,13 +46,14 @@ from ductam_logs.reports.campaign_stats import (
     parameter_diff,
 )
 from ductam_logs.reports.campaign_tables import KEY_METRICS, write_results
-from ductam_logs.reports.campaign_traces import TRACE_DIR, TrialTrace, load_trace
+from ductam_logs.reports.campaign_traces import EntryTrace, TrialTrace, entry_trace
 from ductam_logs.reports.index import IndexEntry, metric_table
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["DEFAULT_GROUPING", "StatsEntry", "stats_table", "write_campaign_stats"]
+__all__ = ["DEFAULT_GROUPING", "StatsEntry", "stats_table", "warm_up_figures",
+           "write_campaign_stats"]
 
 #: The grouping every campaign gets (the duct-vs-quad comparisons are made on it).
 DEFAULT_GROUPING = ("task", "mode")
@@ -60,9 +69,13 @@ class StatsEntry(IndexEntry, Protocol):
     def parameters(self) -> Mapping[str, str]: ...
 
 
-def stats_table(entries: Sequence[StatsEntry]) -> pd.DataFrame:
-    """The per-trial metric table with one ``tag.<name>`` column per tag any trial has."""
-    frame = metric_table(entries)
+def stats_table(entries: Sequence[StatsEntry], frame: pd.DataFrame | None = None
+                ) -> pd.DataFrame:
+    """The per-trial metric table with one ``tag.<name>`` column per tag any trial has.
+
+    ``frame``: :func:`~.index.metric_table` of ``entries`` when the caller has it (a copy gets
+    the tag columns)."""
+    frame = metric_table(entries) if frame is None else frame.copy()
     names = sorted({k for e in entries for k in e.tags})
     for n in names:
         frame[f"tag.{n}"] = [e.tags.get(n) for e in entries]
@@ -76,37 +89,62 @@ def _duct_vs_quad(g: GroupedTable) -> list[tuple[str, str, str]]:
             if f"{t}/duct" in have and f"{t}/quad" in have]
 
 
-def _traces(out_dir: Path, entries: Sequence[StatsEntry]) -> tuple[list[TrialTrace], list[str]]:
-    """The reported trials' traces (their ``traces/`` output) and a warning per problem."""
-    traces: list[TrialTrace] = []
-    problems: list[str] = []
-    without = 0
-    for e in entries:
-        if not e.ok:
-            continue
-        name = next((f for f in e.outputs if f.startswith(f"{TRACE_DIR}/")), None)
-        if name is None:
-            without += 1
-            continue
-        try:
-            traces.append(load_trace(out_dir / name))
-        except ReportError as err:
-            problems.append(f"overlays: {err}; trial {e.key} left out")
+def _traces(out_dir: Path, entries: Sequence[StatsEntry],
+            found: Sequence[EntryTrace] | None = None) -> tuple[list[TrialTrace], list[str]]:
+    """The reported trials' traces (their ``traces/`` output) and a warning per problem;
+    ``found``: :func:`entry_trace` of each entry, in the same order, when read already."""
+    if found is None:
+        found = [entry_trace(out_dir, e) for e in entries]
+    elif len(found) != len(entries):
+        raise ValueError(f"{len(found)} traces for {len(entries)} entries")
+    traces = [f.trace for f in found if f.trace is not None]
+    problems = [f.problem for f in found if f.problem]
+    without = sum(f.without for f in found)
     if without:
         problems.append(f"overlays: {without} reported trial{'s' if without != 1 else ''} "
                         "without a trace (no report format written) left out")
     return traces, problems
 
 
+class _TwoGroups:
+    """Two groups of two values for any metric: what :func:`warm_up_figures` draws."""
+
+    groups = ("duct", "quad")
+
+    def metric_values(self, name: str, metric: object) -> npt.NDArray[np.float64]:
+        return np.array([0.0, 1.0]) if name == "duct" else np.array([0.5, 2.0])
+
+
+def warm_up_figures() -> None:
+    """Draw one small box-plot figure and save it as PDF and SVG in memory (no file written).
+
+    The first figure a process draws imports matplotlib's PDF and SVG backends and fontTools'
+    subsetter and reads the font file (about 0.25 s of CPU): every process
+    :func:`~.campaign_figures.render` forks pays it unless the process it is forked from did
+    it first (the campaign does, while its trials run). Only caches are filled: a figure drawn
+    afterwards is the same bytes.
+    """
+    for job in metric_figure_jobs(Path("."), _TwoGroups(), KEY_METRICS[:1]):
+        with publication_style():
+            fig = job.draw()
+            for fmt in FORMATS:
+                fig.savefig(io.BytesIO(), format=fmt,
+                            metadata={"CreationDate": None} if fmt == "pdf" else {"Date": None})
+
+
 def write_campaign_stats(out_dir: Path, entries: Sequence[StatsEntry],
                          group_by: Sequence[str] = DEFAULT_GROUPING,
                          compare: Sequence[tuple[str, str]] = (),
-                         workers: int = 1) -> CampaignStats:
+                         workers: int = 1, frame: pd.DataFrame | None = None,
+                         traces: Sequence[EntryTrace] | None = None) -> CampaignStats:
     """Compute the campaign's statistics and write the files listed in the module docstring;
-    the figures in ``workers`` processes (:func:`~.campaign_figures.render`)."""
+    the figures in ``workers`` processes (:func:`~.campaign_figures.render`).
+
+    ``frame`` (:func:`~.index.metric_table` of ``entries``) and ``traces`` (:func:`entry_trace`
+    of each entry, in order): what the caller made already, as the trials finished."""
     import pandas as pd
 
-    table = stats_table(entries)
+    table = stats_table(entries, frame)
     groupings: list[tuple[str, ...]] = [DEFAULT_GROUPING]
     if tuple(group_by) not in groupings:
         groupings.append(tuple(group_by))
@@ -135,8 +173,8 @@ def write_campaign_stats(out_dir: Path, entries: Sequence[StatsEntry],
              write_text_atomic(out_dir / "parameters.csv", params.to_csv(index=False))]
     tables = write_results(out_dir, groups, ",".join(main.grouping), result.note)
     files += [tables.markdown, tables.latex]
-    traces, problems = _traces(out_dir, entries)
-    overlays = plan_overlays(out_dir, traces)
+    found, problems = _traces(out_dir, entries, traces)
+    overlays = plan_overlays(out_dir, found)
     files += render([*metric_figure_jobs(out_dir, main, KEY_METRICS),
                      *(o.job for o in overlays)], workers)
     return replace(result, files=tuple(files), overlays=overlays,

@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -42,8 +42,9 @@ if TYPE_CHECKING:
 
     from ductam_logs.reports.content import TrialReport
 
-__all__ = ["TRACE_DIR", "TRACE_POINTS", "Channel", "Series", "TrialTrace", "alignment_event",
-           "load_trace", "trace_file", "trace_of", "write_trace"]
+__all__ = ["TRACE_DIR", "TRACE_POINTS", "Channel", "EntryTrace", "Series", "TracedEntry",
+           "TrialTrace", "alignment_event", "entry_trace", "load_trace", "trace_file", "trace_of",
+           "write_trace"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -295,3 +296,42 @@ def load_trace(path: Path) -> TrialTrace:
         raise
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ReportError(path, f"cannot read the campaign trace: {err}") from err
+
+
+class TracedEntry(Protocol):
+    """A campaign trial as :func:`entry_trace` reads it (the campaign's ``TrialOutcome``)."""
+
+    @property
+    def key(self) -> str: ...
+    @property
+    def ok(self) -> bool: ...
+    @property
+    def outputs(self) -> tuple[str, ...]: ...
+
+
+@dataclass(frozen=True, eq=False)
+class EntryTrace:
+    """What the overlays get from one trial (:func:`entry_trace`).
+
+    Attributes:
+        trace: the trial's trace, read from its ``traces/`` output (None: none read).
+        problem: why a trace it has could not be read (a warning), else "".
+        without: a reported trial with no trace output (no report format written).
+    """
+
+    trace: TrialTrace | None = None
+    problem: str = ""
+    without: bool = False
+
+
+def entry_trace(out_dir: Path, e: TracedEntry) -> EntryTrace:
+    """The trace of one trial for the overlays: read when the trial was reported and wrote one."""
+    if not e.ok:
+        return EntryTrace()
+    name = next((f for f in e.outputs if f.startswith(f"{TRACE_DIR}/")), None)
+    if name is None:
+        return EntryTrace(without=True)
+    try:
+        return EntryTrace(load_trace(out_dir / name))
+    except ReportError as err:
+        return EntryTrace(problem=f"overlays: {err}; trial {e.key} left out")

@@ -13,6 +13,7 @@ and gets the files written atomically (temporary file, then ``os.replace``) into
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -37,6 +38,8 @@ __all__ = [
     "INDEX_METRICS",
     "IndexEntry",
     "MetricTables",
+    "index_row",
+    "metric_row",
     "metric_table",
     "write_check_json",
     "write_index",
@@ -102,27 +105,43 @@ class MetricTables:
 
 
 # --------------------------------------------------------------------------- metric tables
-def metric_table(entries: Sequence[IndexEntry]) -> pd.DataFrame:
+@functools.cache
+def _metric_names() -> tuple[str, ...]:
+    """The metric columns of every table row (:func:`~ductam_logs.metrics.catalog.table_row`,
+    catalog order)."""
+    return tuple(table_row({}))
+
+
+def metric_row(o: IndexEntry) -> dict[str, Any]:
+    """The row of one trial in :func:`metric_table` (column name -> value)."""
+    row: dict[str, Any] = {"key": o.key, "trial": o.name, "path": o.path, "task": o.task,
+                           "mode": o.mode, "status": "ok" if o.ok else "error",
+                           "error": o.error, "verdict": o.verdict,
+                           "duration_s": o.duration_s, "claims_passed": o.passed,
+                           "claims_failed": o.failed}
+    for n in _metric_names():
+        row[f"m.{n}"] = o.metrics.get(n)
+    return row
+
+
+def metric_table(entries: Sequence[IndexEntry],
+                 rows: Sequence[Mapping[str, Any]] | None = None) -> pd.DataFrame:
     """One row per trial (in the given order): identity, status, verdict, then ``m.<metric>``
     for every column of :func:`~ductam_logs.metrics.catalog.table_row` (catalog order; the same
     columns whatever the trials hold).
+
+    ``rows``: :func:`metric_row` of each entry, in the same order, when the caller made them
+    already (the campaign does as each trial finishes).
 
     A metric column is float64 when every present value is numeric, else a string column.
     """
     import pandas as pd
 
-    names = list(table_row({}))
-    rows = []
-    for o in entries:
-        row: dict[str, Any] = {"key": o.key, "trial": o.name, "path": o.path, "task": o.task,
-                               "mode": o.mode, "status": "ok" if o.ok else "error",
-                               "error": o.error, "verdict": o.verdict,
-                               "duration_s": o.duration_s, "claims_passed": o.passed,
-                               "claims_failed": o.failed}
-        for n in names:
-            row[f"m.{n}"] = o.metrics.get(n)
-        rows.append(row)
-    frame = pd.DataFrame(rows)
+    if rows is None:
+        rows = [metric_row(o) for o in entries]
+    elif len(rows) != len(entries):
+        raise ValueError(f"{len(rows)} rows for {len(entries)} entries")
+    frame = pd.DataFrame(list(rows))
     for col in frame.columns:
         if col.startswith("m."):
             numeric = pd.to_numeric(frame[col], errors="coerce")
@@ -133,9 +152,12 @@ def metric_table(entries: Sequence[IndexEntry]) -> pd.DataFrame:
     return frame
 
 
-def write_metric_tables(out_dir: Path, entries: Sequence[IndexEntry]) -> MetricTables:
-    """``out_dir/metrics.csv`` and ``out_dir/metrics.parquet`` of :func:`metric_table`."""
-    frame = metric_table(entries)
+def write_metric_tables(out_dir: Path, entries: Sequence[IndexEntry],
+                        frame: pd.DataFrame | None = None) -> MetricTables:
+    """``out_dir/metrics.csv`` and ``out_dir/metrics.parquet`` of :func:`metric_table` (of
+    ``entries``, or ``frame`` when the caller built it already)."""
+    if frame is None:
+        frame = metric_table(entries)
     csv_path = write_text_atomic(out_dir / "metrics.csv", frame.to_csv(index=False))
 
     def parquet(tmp: Path) -> None:
@@ -163,39 +185,52 @@ def _fmt(value: float | str | None, scale: float = 1.0) -> tuple[str, str]:
     return esc(text), esc(repr(v))
 
 
+def index_row(o: IndexEntry) -> str:
+    """The row of one trial in the index page's table (``<tr>...</tr>``)."""
+    html_out = next((x for x in o.outputs if x.endswith(".html")), None)
+    rrd_out = next((x for x in o.outputs if x.endswith(".rrd")), None)
+    name = esc(o.name or o.key)
+    link = f'<a href="{esc(html_out)}">{name}</a>' if html_out else name
+    if rrd_out:
+        link += f' <a class="badge" href="{esc(rrd_out)}">.rrd</a>'
+    cells = [f'<td data-sort="{esc(o.key)}">{link}</td>',
+             f'<td class="nowrap">{esc(o.task or "-")}</td>',
+             f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
+    text, key = _fmt(o.duration_s)
+    cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
+    for d in INDEX_METRICS:
+        text, key = _fmt(o.metrics.get(d.name), d.index_scale)
+        cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
+    cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
+    verdict = o.verdict
+    if verdict == "pass" and o.metrics.get("task_outcome") in ("not done", "aborted"):
+        verdict = "claims pass, task " + str(o.metrics.get("task_outcome"))
+    css = verdict if verdict in ("pass", "fail", "error") else "na"
+    cells.append(f'<td><span class="{esc(css)}">'
+                 f"{esc(verdict)}</span></td>")
+    detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
+    # the notes keep a readable width (words wrap; a long path breaks anywhere)
+    cells.append(f'<td class="notes"><span class="{"error" if o.error else "na"}">'
+                 f"{esc(detail)}</span></td>")
+    return "<tr>" + "".join(cells) + "</tr>"
+
+
 def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Sequence[Path],
                 title: str = "DuctAM campaign", check: CheckReport | None = None,
-                stats: CampaignStats | None = None) -> Path:
+                stats: CampaignStats | None = None,
+                rows: Sequence[str] | None = None) -> Path:
     """The index page: a sortable table of every trial with links and verdicts; with
-    ``stats``, the groups, comparisons and parameter differences too."""
-    rows = []
-    for o in sorted(entries, key=lambda x: x.key):
-        html_out = next((x for x in o.outputs if x.endswith(".html")), None)
-        rrd_out = next((x for x in o.outputs if x.endswith(".rrd")), None)
-        name = esc(o.name or o.key)
-        link = f'<a href="{esc(html_out)}">{name}</a>' if html_out else name
-        if rrd_out:
-            link += f' <a class="badge" href="{esc(rrd_out)}">.rrd</a>'
-        cells = [f'<td data-sort="{esc(o.key)}">{link}</td>',
-                 f'<td class="nowrap">{esc(o.task or "-")}</td>',
-                 f'<td><span class="badge {esc(o.mode)}">{esc(o.mode or "-")}</span></td>']
-        text, key = _fmt(o.duration_s)
-        cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-        for d in INDEX_METRICS:
-            text, key = _fmt(o.metrics.get(d.name), d.index_scale)
-            cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-        cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
-        verdict = o.verdict
-        if verdict == "pass" and o.metrics.get("task_outcome") in ("not done", "aborted"):
-            verdict = "claims pass, task " + str(o.metrics.get("task_outcome"))
-        css = verdict if verdict in ("pass", "fail", "error") else "na"
-        cells.append(f'<td><span class="{esc(css)}">'
-                     f"{esc(verdict)}</span></td>")
-        detail = o.error or ("missing: " + ", ".join(o.missing) if o.missing else "")
-        # the notes keep a readable width (words wrap; a long path breaks anywhere)
-        cells.append(f'<td class="notes"><span class="{"error" if o.error else "na"}">'
-                     f"{esc(detail)}</span></td>")
-        rows.append("<tr>" + "".join(cells) + "</tr>")
+    ``stats``, the groups, comparisons and parameter differences too.
+
+    ``rows``: :func:`index_row` of each entry, in the same order, when the caller made them
+    already (the campaign does as each trial finishes); the table lists them by key.
+    """
+    if rows is None:
+        rows = [index_row(o) for o in entries]
+    elif len(rows) != len(entries):
+        raise ValueError(f"{len(rows)} rows for {len(entries)} entries")
+    rows = [row for _, row in sorted(zip((o.key for o in entries), rows, strict=True),
+                                     key=lambda pair: pair[0])]
     header = ["trial", "task", "mode", "duration (s)", *[d.index_header for d in INDEX_METRICS],
               "claims pass/fail", "verdict", "notes"]
     head = "".join(f"<th>{esc(h)}</th>" for h in header)
