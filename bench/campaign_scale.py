@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import heapq
+import inspect
 import json
 import os
 import resource
@@ -100,6 +101,8 @@ def _phases_child(root: Path, out: Path) -> None:
     t0 = clock()
     import ductam_logs.campaign as c
     campaign_import = clock() - t0
+    end_in_tail = hasattr(c, "_hash_inputs") and (
+        "forked_figures" not in inspect.signature(c._end_imports).parameters)
     t0 = clock()
     if hasattr(c, "_warm_modules"):   # the parent imports the trials' libraries before forking
         c._warm_imports(c._warm_modules(c.discover(root), ("html", "rerun")))
@@ -133,6 +136,7 @@ def _phases_child(root: Path, out: Path) -> None:
     timed(c, "process_trial", "trial", per_call=True)
     timed(c, "process_comparison", "comparison (2 trials + page)", per_call=True)
     timed(c, "_end_imports", "end imports (statistics, matplotlib)")
+    timed(getattr(c, "_EndBuilder", None), "add", "end parts (as each result arrives)")
     timed(c, "write_metric_tables", "metrics.csv / .parquet")
     timed(c, "campaign_check", "paper check")
     timed(c, "write_check_json", "check.json")
@@ -150,7 +154,7 @@ def _phases_child(root: Path, out: Path) -> None:
                                              - steps["statistics: figures"])
     print(json.dumps({"cli imports": cli_imports, "campaign imports": campaign_import,
                       "warm imports": warm, "steps": steps, "tasks": tasks,
-                      "end imports in the tail": hasattr(c, "_hash_inputs"),
+                      "end imports in the tail": end_in_tail,
                       "run_campaign": total}))
 
 
@@ -195,11 +199,27 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
                         ("write_index", "index"), ("_worker_init", "worker init")):
         timed(c, name, label)
     timed(getattr(c, "_StateWriter", None), "save", "state save")
+    timed(getattr(c, "_EndBuilder", None), "add", "end parts")
+    run_parallel = c.run_parallel
+
+    def marked(*args: Any, **kwargs: Any) -> Any:
+        """The parallel section: from the call (the pool is made and the tasks submitted
+        right after) to the last result; then the children's CPU so far (the workers, reaped
+        when the pool shut down)."""
+        w0, c0 = wall_clock(), clock()
+        w1, c1 = w0, c0
+        for item in run_parallel(*args, **kwargs):
+            w1, c1 = wall_clock(), clock()
+            yield item
+        emit("parallel (first submit to last result)", w0, w1, c0, c1)
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+        emit("children at the pool's end", 0.0, 0.0, 0.0, kids.ru_utime + kids.ru_stime)
+    c.run_parallel = marked
     end_imports = c._end_imports
 
-    def patch_end() -> None:
+    def patch_end(*args: Any) -> None:
         """The statistics timed once imported (not before: the parent imports them late)."""
-        end_imports()
+        end_imports(*args)
         import ductam_logs.reports.campaign_report as cr
 
         if not hasattr(cr.render, "__wrapped_here__"):
@@ -221,7 +241,7 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
     emit("process", t0w, wall_clock(), t0c, clock())
 
 
-def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT) -> None:
+def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0.0) -> None:
     """Where the time of a ``--jobs N`` campaign goes, per process (CPU and wall)."""
     out = work / f"out-timeline-j{jobs}"
     log = work / f"timeline-j{jobs}.jsonl"
@@ -241,7 +261,8 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT) -> None:
     print(f"timeline of {tree} with --jobs {jobs} (load {os.getloadavg()[0]:.1f}; wall from "
           f"the process start, s; CPU of the process that ran the step, s):")
     for pid, label, w0, w1, c0, c1 in sorted(rows, key=lambda r: (r[2] or start, r[3])):
-        if label in ("process", "children (workers, figures)", "input hash") or (
+        if label in ("process", "children (workers, figures)", "input hash",
+                     "children at the pool's end") or (
                 label == "end imports" and c1 - c0 < 0.001):
             continue
         print(f"  {name[pid]:>6} {w0 - start:7.3f}-{w1 - start:7.3f} wall {w1 - w0:6.3f} "
@@ -260,6 +281,30 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT) -> None:
     print(f"  parent CPU {proc[5]:.3f} s, children CPU {kids[5]:.3f} s, total "
           f"{proc[5] + kids[5]:.3f} s; wall of the child process {proc[3] - proc[2]:.3f} s "
           f"(+ interpreter start {proc[2] - start:.3f} s)")
+    par = next((r for r in rows if r[1] == "parallel (first submit to last result)"), None)
+    pool_kids = next((r for r in rows if r[1] == "children at the pool's end"), None)
+    if par is None or pool_kids is None or jobs < 2:
+        return
+    run = next(r for r in rows if r[1] == "run_campaign")
+    before, during, after = par[4], par[5] - par[4], proc[5] - par[5]
+    tasks = sum(r[5] - r[4] for r in rows if r[1] in ("trial", "comparison"))
+    workers = pool_kids[5]
+    figures = kids[5] - pool_kids[5]
+    # the figures' processes draw while the parent waits: 2 of them share the cores
+    t2 = before + (workers + during) / jobs + after + figures / jobs
+    serial = before + after + figures / jobs
+    print(f"  serial CPU: the parent before the first submit {before:.3f} s (imports, discovery, "
+          f"hashing, warm-up), after the last result {after:.3f} s (+ figures' processes "
+          f"{figures:.3f} s in {jobs}); while the workers run: the parent {during:.3f} s "
+          f"(end imports, the end's per-trial parts, state saves), the workers {workers:.3f} s "
+          f"(tasks {tasks:.3f} s)")
+    print(f"  wall: before the first submit {par[2] - start:.3f} s, first submit to last result "
+          f"{par[3] - par[2]:.3f} s, last result to the end {run[3] - par[3]:.3f} s")
+    print(f"  from these CPU times, --jobs {jobs} takes at least {t2:.2f} s on {jobs} free cores "
+          f"(serial {serial:.2f} s + the rest / {jobs})" + (
+              f"; Amdahl bound against the phases' --jobs 1 CPU T1 = {t1:.2f} s: "
+              f"{t1 / t2:.2f}x (goal >= 1.85x)" if t1 else
+              f"; 1.85x needs a --jobs 1 campaign of >= {1.85 * t2:.2f} s"))
 
 
 def _lpt(loads: list[float], workers: int) -> list[float]:
@@ -271,8 +316,9 @@ def _lpt(loads: list[float], workers: int) -> list[float]:
     return sorted(t for t, _ in free)
 
 
-def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
-    """The per-step CPU times of the campaign of ``tree`` (this checkout or a reference)."""
+def phases(root: Path, work: Path, tree: Path = ROOT) -> float:
+    """The per-step CPU times of the campaign of ``tree`` (this checkout or a reference);
+    returns the CPU time of the whole in-process campaign, s (T1 below)."""
     out = work / "out-phases"
     shutil.rmtree(out, ignore_errors=True)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--_phases-child", str(root), str(out)]
@@ -289,6 +335,7 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
     before = ["discover", "input hashes"]
     end_imports = steps.get("end imports (statistics, matplotlib)", 0.0)
     figures = steps.get("statistics: figures", 0.0)
+    parts = steps.pop("end parts (as each result arrives)", 0.0)  # with --jobs 2: during
     pre = doc["cli imports"] + doc["campaign imports"] + doc["warm imports"] + sum(
         steps.get(k, 0.0) for k in before)
     end = sum(v for k, v in steps.items()
@@ -311,11 +358,12 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
           f"{first_extra:.3f}")
     print(f"  after the trials: end imports {end_imports:.3f} (with --jobs 2 done while the "
           f"trials run{', once a worker is free' if doc.get('end imports in the tail') else ''}"
-          f"), figures {figures:.3f} (in 2 processes with --jobs 2), the rest "
+          f"), the end's per-trial parts as each result arrives {parts:.3f} (the same), "
+          f"figures {figures:.3f} (in 2 processes with --jobs 2), the rest "
           f"{end:.3f}: " + ", ".join(f"{k} {v:.3f}" for k, v in steps.items()
                                      if k not in before and k != "statistics: figures"
                                      and not k.startswith("end imports")))
-    t1 = pre + sum(loads) + end_imports + figures + end
+    t1 = pre + sum(loads) + end_imports + parts + figures + end
     two = [first_extra + x for x in _lpt([loads[0] - first_extra, *loads[1:]], 2)]
     if doc.get("end imports in the tail"):
         # with --jobs 2 the parent does the end imports once a worker is free: they count
@@ -323,14 +371,15 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> None:
         t2 = pre + two[1] + max(0.0, end_imports - (two[1] - two[0])) + figures / 2 + end
     else:
         # with --jobs 2 the parent does the end imports while both workers run: half counts
-        t2 = pre + two[1] + end_imports / 2 + figures / 2 + end
-    t2_serial_imports = pre + two[1] + end_imports + figures / 2 + end
+        t2 = pre + two[1] + (end_imports + parts) / 2 + figures / 2 + end
+    t2_serial_imports = pre + two[1] + end_imports + parts + figures / 2 + end
     print(f"  workers' loads with --jobs 2 (campaign order, each task to the first free "
           f"worker, each worker paying the first task's extra): {two[0]:.3f} / {two[1]:.3f}")
     print(f"  Amdahl bound from these CPU times: T1 = {t1:.2f} s, T2 = {t2:.2f} s, speed-up "
           f"<= {t1 / t2:.2f}x (goal >= 1.85x); {t1 / t2_serial_imports:.2f}x if the end "
           f"imports did not overlap the trials; serial fraction "
           f"{(t1 - sum(loads)) / t1:.1%}")
+    return t1
 
 
 # --------------------------------------------------------------------------- wall clock
@@ -504,14 +553,13 @@ def main() -> None:
           f"cache: {BYTECODE[0] if BYTECODE else 'none (the modules compiled in every run)'}",
           flush=True)
     root = simulated_trials(work, args.trials)
+    t1 = {ROOT: 0.0}
+    trees = [ROOT] + ([args.reference.resolve()] if args.reference is not None else [])
     if args.phases:
-        phases(root, work)
-        if args.reference is not None:
-            phases(root, work, args.reference.resolve())
+        t1 = {tree: phases(root, work, tree) for tree in trees}
     for jobs in args.timeline:
-        timeline(root, work, jobs)
-        if args.reference is not None:
-            timeline(root, work, jobs, args.reference.resolve())
+        for tree in trees:
+            timeline(root, work, jobs, tree, t1.get(tree, 0.0))
     if args.runs:
         wall(root, work, args.runs, args.trials)
     if args.dask_trials:
