@@ -109,9 +109,11 @@ def _phases_child(root: Path, out: Path) -> None:
     else:
         c._warm_imports()
     warm = clock() - t0
-    import ductam_logs.reports.campaign_report as cr
+    t0 = clock()
+    import ductam_logs.reports.campaign_report as cr  # (scipy.stats: an end import, timed)
+    report_import = clock() - t0
 
-    steps: dict[str, float] = {}
+    steps: dict[str, float] = {"end imports (statistics, matplotlib)": report_import}
     tasks: list[tuple[str, float]] = []
 
     def timed(module: Any, name: str, label: str, per_call: bool = False) -> None:
@@ -300,11 +302,13 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0
           f"(tasks {tasks:.3f} s)")
     print(f"  wall: before the first submit {par[2] - start:.3f} s, first submit to last result "
           f"{par[3] - par[2]:.3f} s, last result to the end {run[3] - par[3]:.3f} s")
+    total = proc[5] + kids[5]
     print(f"  from these CPU times, --jobs {jobs} takes at least {t2:.2f} s on {jobs} free cores "
-          f"(serial {serial:.2f} s + the rest / {jobs})" + (
-              f"; Amdahl bound against the phases' --jobs 1 CPU T1 = {t1:.2f} s: "
-              f"{t1 / t2:.2f}x (goal >= 1.85x)" if t1 else
-              f"; 1.85x needs a --jobs 1 campaign of >= {1.85 * t2:.2f} s"))
+          f"(serial {serial:.2f} s + the rest / {jobs}); Amdahl bound with this run's total "
+          f"CPU as T1 (the --jobs 1 work, same load): {total:.2f} / {t2:.2f} = "
+          f"{total / t2:.2f}x" + (
+              f"; with the phases' --jobs 1 CPU T1 = {t1:.2f} s (another load): "
+              f"{t1 / t2:.2f}x" if t1 else "") + " (goal >= 1.85x)")
 
 
 def _lpt(loads: list[float], workers: int) -> list[float]:

@@ -1146,16 +1146,17 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
 
     # Local workers: forked from this process once it imported what every trial needs
     # (shared, not imported again in each worker). The end's imports (and the figures'
-    # warm-up) are done here while the workers run: on a Dask cluster with the first result
-    # (its workers are not on this machine's cores); with local workers once no task is left
-    # waiting for a worker (the last ones are running): they share the cores with those, then
-    # take the core the first of them to finish leaves idle, instead of all coming after the
-    # last result (or taking a share from every trial, contending with both workers' memory
-    # traffic, when done with the first result). With one job, after the trials.
+    # warm-up, about 1 s of CPU in all) are done here while the workers run: on a Dask cluster
+    # with the first result (its workers are not on this machine's cores); with local workers
+    # once at most two tasks per worker are left: they share the cores with those tasks and
+    # take the core the first worker to finish leaves idle. Later (when a core is free, as
+    # before), most of them came after the last result: the last tasks are the shortest
+    # (largest first), a core is idle for less than half a task. With one job, after the
+    # trials.
     if local and options.jobs > 1 and len(calls) > 1 and not warm_early:
         _warm_imports(_warm_modules([t for t in trials if t.key in redo], options.formats))
     forked_figures = options.jobs > 1
-    tail = 1 if not local else max(1, len(calls) - options.jobs)
+    tail = 1 if not local else max(1, len(calls) - 2 * options.jobs + 1)
     received = 0
     ended = False
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
