@@ -1146,22 +1146,18 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
 
     # Local workers: forked from this process once it imported what every trial needs
     # (shared, not imported again in each worker). The end's imports (and the figures'
-    # warm-up, about 1 s of CPU in all) are done here while the workers run: on a Dask cluster
-    # with the first result (its workers are not on this machine's cores); with local workers
-    # once at most two tasks per worker are left: they share the cores with those tasks and
-    # take the core the first worker to finish leaves idle. Later (when a core is free, as
-    # before), most of them came after the last result: the last tasks are the shortest
-    # (largest first), a core is idle for less than half a task. With one job, after the
-    # trials.
+    # warm-up, 0.7-1.5 s of CPU in all) are done here with the first result, while the workers
+    # run: on a Dask cluster its workers are not on this machine's cores; with local workers
+    # the imports take their share of the cores from the trials, hidden in the trials' time.
+    # Left until a core is free (the last task running), most of them came after the last
+    # result: the last tasks are the shortest (largest first), a core is idle for less than
+    # half a task (measured, bench/README.md). With one job, after the trials.
     if local and options.jobs > 1 and len(calls) > 1 and not warm_early:
         _warm_imports(_warm_modules([t for t in trials if t.key in redo], options.formats))
     forked_figures = options.jobs > 1
-    tail = 1 if not local else max(1, len(calls) - 2 * options.jobs + 1)
-    received = 0
     ended = False
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
-        received += 1
-        if not ended and (not local or options.jobs > 1) and received >= tail:
+        if not ended and (not local or options.jobs > 1):
             _end_imports(forked_figures)
             ended = True
         if i < n_compare:
