@@ -129,7 +129,9 @@ class TrialOutcome:
         name / task / mode: from the trial's metadata ("" when it could not be loaded).
         ok: loaded and reported; ``error`` says why not otherwise.
         duration_s: trial length on its clock, s.
-        passed / failed: paper claims checked on this trial.
+        passed / failed: paper claims checked on this trial (``failed`` without the known
+            model gaps).
+        known_gaps: claims that failed on this trial as their ``model_gap`` records.
         metrics: the trial's metric table columns (``catalog.table_row``; None: does not apply).
         outputs: output file names written (relative to the output directory).
         seconds: processing time, s.
@@ -155,6 +157,7 @@ class TrialOutcome:
     duration_s: float | None = None
     passed: int = 0
     failed: int = 0
+    known_gaps: int = 0
     metrics: Mapping[str, float | str | None] = field(default_factory=dict)
     outputs: tuple[str, ...] = ()
     seconds: float = 0.0
@@ -497,7 +500,8 @@ def _run_trial(trial: TrialInput, out_dir: str, formats: tuple[str, ...],
         return _Done(replace(
             base, ok=True, name=loaded.meta.name, task=loaded.meta.task.value,
             mode=loaded.meta.mode.value, duration_s=float(b - a) if math.isfinite(a) else None,
-            passed=passed, failed=failed, metrics=table_row(report.metrics_json),
+            passed=passed, failed=failed, known_gaps=report.known_gaps,
+            metrics=table_row(report.metrics_json),
             outputs=tuple(p.name for p in done.outputs) + exported,
             seconds=time.perf_counter() - started,
             missing=tuple(k.value for k in missing_streams(report.trial)),

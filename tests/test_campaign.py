@@ -182,3 +182,27 @@ def test_demo_on_the_figure8_pair(tmp_path: Path, capsys: pytest.CaptureFixture[
     (foreign / "keep.txt").write_text("user data", encoding="utf-8")
     assert main(["demo", "--out", str(tmp_path / "mine"), "--scenarios", "figure8"]) == 2
     assert (foreign / "keep.txt").is_file()              # never deletes what it did not write
+
+
+@pytest.mark.slow
+def test_a_known_model_gap_is_counted_apart_in_the_index_and_tables(tmp_path: Path) -> None:
+    """The drawer pulled in quad mode fails its pitch claim as claims.toml's ``model_gap``
+    records: the index row says ``+1 known gap`` beside pass/fail, the summary counts it, the
+    metric tables carry it, and it is not counted as failed."""
+    from sim_cache import simulate_cached
+
+    from ductam_logs.sim import writers
+
+    root = tmp_path / "lab"
+    writers.write_trial(simulate_cached("drawer", "quad", seed=0), root / "drawer-quad")
+    result = run_campaign(root, CampaignOptions(tmp_path / "out", ("html",), jobs=1))
+    (o,) = result.outcomes
+    assert o.ok and o.known_gaps == 1 and o.failed == 0
+    index = result.index.read_text(encoding="utf-8")
+    row = next(r for r in index.split("<tr>") if 'href="drawer-quad.html"' in r)
+    assert f'{o.passed}/0 <span class="na"' in row and "+1 known gap</span>" in row
+    summary = index[index.index('id="summary"'):].split("</table>")[0]
+    assert ">known model gaps</th>" in summary and summary.count("<td") == 6
+    assert re.findall(r'<td class="num">(\d+)</td>', summary)[-1] == "1"
+    csv = pd.read_csv(result.csv)
+    assert csv["claims_known_gaps"].tolist() == [1] and csv["claims_failed"].tolist() == [0]

@@ -144,7 +144,7 @@ def test_index_does_not_show_a_green_pass_for_a_task_not_done(tmp_path: Path) ->
 
     entry = SimpleNamespace(key="cart-quad", path="cart-quad", name="cart-quad", ok=True,
                             task="cart", mode="quad", error="", duration_s=9.0, passed=3,
-                            failed=0, outputs=(), missing=(), verdict="pass",
+                            failed=0, known_gaps=0, outputs=(), missing=(), verdict="pass",
                             metrics={"task_outcome": "aborted"})
     assert "task_outcome" in [d.name for d in INDEX_METRICS]
     html = write_index(tmp_path, [entry], []).read_text()  # type: ignore[list-item]

@@ -59,7 +59,8 @@ class IndexEntry(Protocol):
         ok: loaded and reported; ``error`` says why not otherwise.
         name / task / mode: from the trial's metadata ("" when unknown).
         duration_s: trial length on its clock, s (None when unknown).
-        passed / failed: paper claims checked on this trial.
+        passed / failed: paper claims checked on this trial (``failed`` without the known
+            model gaps); known_gaps: claims that failed as their ``model_gap`` records.
         metrics: the metric columns of the trial (``catalog.table_row``; None: does not apply).
         outputs: output file names (relative to the output directory).
         missing: stream kinds the task needs that the trial lacks.
@@ -86,6 +87,8 @@ class IndexEntry(Protocol):
     def passed(self) -> int: ...
     @property
     def failed(self) -> int: ...
+    @property
+    def known_gaps(self) -> int: ...
     @property
     def metrics(self) -> Mapping[str, float | str | None]: ...
     @property
@@ -118,7 +121,7 @@ def metric_row(o: IndexEntry) -> dict[str, Any]:
                            "mode": o.mode, "status": "ok" if o.ok else "error",
                            "error": o.error, "verdict": o.verdict,
                            "duration_s": o.duration_s, "claims_passed": o.passed,
-                           "claims_failed": o.failed}
+                           "claims_failed": o.failed, "claims_known_gaps": o.known_gaps}
     for n in _metric_names():
         row[f"m.{n}"] = o.metrics.get(n)
     return row
@@ -201,7 +204,10 @@ def index_row(o: IndexEntry) -> str:
     for d in INDEX_METRICS:
         text, key = _fmt(o.metrics.get(d.name), d.index_scale)
         cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-    cells.append(f'<td class="num">{o.passed}/{o.failed}</td>')
+    gaps = (f' <span class="na" title="claims that failed on this trial as their model_gap '
+            f'records (docs/sim_calibration.md)">+{o.known_gaps} known gap'
+            f'{"s" if o.known_gaps > 1 else ""}</span>' if o.known_gaps else "")
+    cells.append(f'<td class="num">{o.passed}/{o.failed}{gaps}</td>')
     verdict = o.verdict
     if verdict == "pass" and o.metrics.get("task_outcome") in ("not done", "aborted"):
         verdict = "claims pass, task " + str(o.metrics.get("task_outcome"))
@@ -239,13 +245,15 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
     ok = sum(o.ok for o in entries)
     failed = sum(o.failed for o in entries)
     passed = sum(o.passed for o in entries)
+    gaps = sum(o.known_gaps for o in entries)
     comp = ""
     if comparisons:
         comp = "<h2>Comparisons</h2><ul>" + "".join(
             f'<li><a href="{esc(p.name)}">{esc(p.stem)}</a></li>' for p in comparisons) + "</ul>"
-    summary = table(["trials", "reported", "errors", "trial claims passed", "trial claims failed"],
+    summary = table(["trials", "reported", "errors", "trial claims passed", "trial claims failed",
+                     "known model gaps"],
                     [[esc(len(entries)), esc(ok), esc(len(entries) - ok), esc(passed),
-                      esc(failed)]], numeric=(0, 1, 2, 3, 4), table_id="summary")
+                      esc(failed), esc(gaps)]], numeric=(0, 1, 2, 3, 4, 5), table_id="summary")
     body = (f"<h1>{esc(title)}</h1><p class=\"sub\">{len(entries)} trials &middot; click a "
             "column to sort &middot; metrics also in <a href=\"metrics.csv\">metrics.csv</a>, "
             "<a href=\"metrics.parquet\">metrics.parquet</a> and <a href=\"check.json\">"
@@ -258,7 +266,9 @@ def write_index(out_dir: Path, entries: Sequence[IndexEntry], comparisons: Seque
 _COUNTS = ("<p class=\"sub\">Trial claims passed / failed count every paper claim checked on "
            "each trial, once per trial that matches it; the Paper check below counts each "
            "claim once, over all its runs (a claim checked on no trial is not evaluated), so "
-           "the two totals differ. A claim passing does not mean the task was done: the task "
+           "the two totals differ. A known model gap is a calibrated claim that fails as its "
+           "model_gap records (docs/sim_calibration.md): counted apart, not as failed. A claim "
+           "passing does not mean the task was done: the task "
            "column is the trial's own outcome (object moved or turned, rig force reached, lap "
            "completed; aborted when the log records an abort or kill).</p>")
 
