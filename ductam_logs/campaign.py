@@ -876,8 +876,8 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
         return {}
     out = {}
     for key, item in doc.get("trials", {}).items():
-        if "tags" not in item:       # a state from before the statistics: redo the trial
-            continue
+        if "tags" not in item or "known_gaps" not in item:  # a state from before the
+            continue                 # statistics or the known-gap count: redo the trial
         try:
             out[key] = TrialOutcome(**{
                 **item, "outputs": tuple(item.get("outputs", ())),

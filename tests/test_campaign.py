@@ -206,3 +206,10 @@ def test_a_known_model_gap_is_counted_apart_in_the_index_and_tables(tmp_path: Pa
     assert re.findall(r'<td class="num">(\d+)</td>', summary)[-1] == "1"
     csv = pd.read_csv(result.csv)
     assert csv["claims_known_gaps"].tolist() == [1] and csv["claims_failed"].tolist() == [0]
+    # a state written before the count existed is not reused with a count of 0: redone
+    state_path = tmp_path / "out" / STATE_FILE
+    state = json.loads(state_path.read_text(encoding="utf-8"))
+    del state["trials"]["drawer-quad"]["known_gaps"]
+    state_path.write_text(json.dumps(state), encoding="utf-8")
+    again = run_campaign(root, CampaignOptions(tmp_path / "out", ("html",), jobs=1))
+    assert again.redone == 1 and again.outcomes[0].known_gaps == 1
