@@ -612,7 +612,7 @@ _WARM_ROS: tuple[str, ...] = ("rosbags.highlevel", "rosbags.typesys",
                                "rosbags.typesys.stores.empty", "rosbags.serde",
                                "rosbags.serde.primitives", "zstandard", "ductam_logs.parsers.ros")
 _WARM_BY_SUFFIX: Mapping[str, tuple[str, ...]] = {
-    ".ulg": ("pyulog", "ductam_logs.parsers.ulog"),
+    ".ulg": ("ductam_logs.parsers.ulog",),
     ".mcap": _WARM_ROS, ".db3": _WARM_ROS, ".bag": _WARM_ROS,
     ".csv": ("ductam_logs.parsers.csv",),
 }

@@ -136,7 +136,8 @@ def test_the_parent_imports_before_forking_what_a_trial_imports(tmp_path: Path) 
     rt.write_trial_dir(rt.figure8(Mode.DUCT), root / "f8", formats=("ulog", "csv", "mcap"))
     cold = _imports_of_a_trial(root, tmp_path / "cold", warm=False)
     libraries = [m for m in cold["modules"] if not m.startswith("ductam_logs.")]  # type: ignore[union-attr]
-    assert {"rosbags.highlevel", "pyulog", "rerun"} <= set(libraries)
+    assert {"rosbags.highlevel", "rerun"} <= set(libraries)
+    assert not any(m.split(".")[0] == "pyulog" for m in cold["trial"])  # type: ignore[union-attr]  # our ULog reader
     heavy = {"scipy.signal", "scipy.stats", "scipy.spatial", "scipy.interpolate", "scipy.optimize"}
     assert heavy.isdisjoint(cold["trial"])  # type: ignore[arg-type]  # metrics/dsp.py needs none
     assert set(libraries) <= set(cold["trial"])  # type: ignore[arg-type]

@@ -1,5 +1,5 @@
 """ULog reading: junk after the magic is bounded in time, other threads' output is kept
-(issue 12 items 5 and 14)."""
+(issue 12 items 5 and 14; since issue 13 our reader resynchronises over junk in blocks)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,18 @@ import pytest
 
 from ductam_logs.model.trial import IssueKind
 from ductam_logs.parsers.loader import load
-from ductam_logs.parsers.ulog.read import HEADER_BYTES, ULOG_MAGIC, definitions_end
+from ductam_logs.parsers.ulog.reader import read_ulog_bytes
+from ductam_logs.parsers.ulog.records import Skipped
+from ductam_logs.parsers.ulog.wire import HEADER_BYTES, ULOG_MAGIC
 
 
 def test_zeros_after_the_magic_are_reported_not_crawled(tmp_path: Path) -> None:
     path = tmp_path / "zeros.ulg"
     path.write_bytes(ULOG_MAGIC + b"\x01" + bytes(8) + bytes(3_000_000))
-    assert definitions_end(path.read_bytes()) == HEADER_BYTES
+    t0 = time.process_time()
+    log = read_ulog_bytes(path.read_bytes())
+    assert time.process_time() - t0 < 5.0  # screened in blocks (about 0.1 s here)
+    assert log.skipped == (Skipped(HEADER_BYTES, 3_000_000, zeros=True, to_end=True),)
     trial = load(path)
     corrupt = [i for i in trial.issues if i.kind is IssueKind.CORRUPTION]
     assert any("3000000 bytes" in i.message and "not read" in i.message for i in corrupt)
@@ -25,7 +30,8 @@ def test_zeros_after_the_magic_are_reported_not_crawled(tmp_path: Path) -> None:
 
 def test_real_logs_have_well_formed_definitions(shared_data: Path) -> None:
     for path in sorted((shared_data / "ulog").glob("*.ulg")):
-        assert definitions_end(path.read_bytes()) is None, path
+        log = read_ulog_bytes(path.read_bytes(), [])
+        assert log.skipped == () and log.bad_messages == 0, path
 
 
 def test_output_of_other_threads_during_a_ulog_load_is_kept(

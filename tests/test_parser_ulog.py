@@ -203,14 +203,18 @@ def test_unreadable_files_raise_one_line_parse_error(tmp_path: Path, content: by
     assert message.startswith(f"{path}: ") and reason in message and "\n" not in message
 
 
-def test_unknown_incompatible_flag_is_a_parse_error_from_pyulog(tmp_path: Path) -> None:
+def test_unknown_incompatible_flag_is_a_parse_error(tmp_path: Path) -> None:
+    from pyulog.exceptions import ULogIncompatibleFlagException
+
     path = motion_log().write(tmp_path / "x.ulg")
     raw = bytearray(path.read_bytes())
-    raw[16 + 3 + 8] = 0x02  # incompat_flags[0] bit 1: unknown to pyulog
+    raw[16 + 3 + 8] = 0x02  # incompat_flags[0] bit 1: unknown to the format's version 1
     path.write_bytes(bytes(raw))
-    with pytest.raises(ParseError, match="pyulog cannot read it") as err:
+    with pytest.raises(ParseError, match="cannot read it: unknown incompatible flag") as err:
         parse(path)
     assert err.value.__cause__ is not None
+    with pytest.raises(ULogIncompatibleFlagException):  # the reference refuses it too
+        ULog(str(path))
 
 
 def test_a_format_that_contains_itself_is_a_parse_error(tmp_path: Path) -> None:
@@ -594,7 +598,7 @@ def test_junk_inside_the_data_is_corruption_and_the_rest_is_read(
     data = parse(b.write(tmp_path / "junk.ulg"))
     assert issues_of(data, IssueKind.CORRUPTION)
     assert only(data, StreamKind.POSITION).samples >= 5
-    assert capsys.readouterr().out == ""  # pyulog's prints do not reach stdout
+    assert capsys.readouterr().out == ""  # nothing is printed
 
 
 def test_parses_in_threads_leave_stdout_alone(tmp_path: Path) -> None:
@@ -606,7 +610,7 @@ def test_parses_in_threads_leave_stdout_alone(tmp_path: Path) -> None:
     imu = b.add("sensor_combined")
     for k in range(20_000):  # long enough (~30 ms) for the parses to overlap in time
         b.data(imu, timestamp=1_000_000 + k)
-    b.raw(b"\x00\x00\x00\xff\xff" * 3)  # makes pyulog print
+    b.raw(b"\x00\x00\x00\xff\xff" * 3)  # junk: a corruption issue (pyulog printed here)
     path = b.write(tmp_path / "junk.ulg")
     stdout = sys.stdout
     with ThreadPoolExecutor(4) as pool:
@@ -624,24 +628,23 @@ def test_topic_logged_without_messages_is_no_data(tmp_path: Path) -> None:
     assert len(no_data) == 1 and "no messages" in no_data[0].message
 
 
-def test_topic_without_timestamp_is_left_out_and_the_unread_rest_reported(
-        tmp_path: Path) -> None:
+def test_topic_without_timestamp_is_left_out_and_the_rest_is_read(tmp_path: Path) -> None:
     b = motion_log()
     b.format("esc_status", "uint8_t esc_count;float x")
     esc = b.add("esc_status")
     b.data(esc, esc_count=3, x=1.0)
-    tail_start = len(b.build())
-    b.data(0, timestamp=9_000_000, x=9.0)  # pyulog gives up before this one
+    b.data(0, timestamp=9_000_000, x=9.0)
     path = b.write(tmp_path / "nots.ulg")
     data = parse(path)
-    assert len(ULog(str(path)).get_dataset("vehicle_local_position").data["timestamp"]) == 5
     lost = [i for i in issues_of(data, IssueKind.SAMPLES_LOST) if i.stream == "esc_status"]
     assert len(lost) == 1 and lost[0].count == 1
     assert not [i for i in issues_of(data, IssueKind.NO_DATA) if i.stream == "esc_status"]
-    unread = path.stat().st_size - tail_start
-    assert [i for i in issues_of(data, IssueKind.CORRUPTION)
-            if f"last {unread} bytes are not read" in i.message]
-    assert only(data, StreamKind.POSITION).samples == 5
+    assert not issues_of(data, IssueKind.CORRUPTION)
+    # Deliberately unlike pyulog, which stops reading the data section at the first message
+    # of a wanted topic without a uint64 timestamp (its timestamp read fails): such a topic
+    # is malformed, not the bytes after it, so our reader keeps the later position message.
+    assert len(ULog(str(path)).get_dataset("vehicle_local_position").data["timestamp"]) == 5
+    assert only(data, StreamKind.POSITION).samples == 6
 
 
 def test_header_only_log_has_no_streams_and_says_so(tmp_path: Path) -> None:

@@ -1,7 +1,7 @@
-"""PX4 parameters of a ULog (pyulog's ``initial_parameters``, defaults, ``changed_parameters``).
+"""PX4 parameters of a ULog (the initial ``P`` messages, ``Q`` defaults, changes in flight).
 
 Defaults come from the logger's ``Q`` messages when the log has them: bit 1 (default of the
-current airframe) is preferred to bit 0 (system default). A change is dated by pyulog with the
+current airframe) is preferred to bit 0 (system default). A change is dated by the reader with the
 largest data timestamp before the ``P`` message; after a sample with an impossible time (see
 :mod:`~ductam_logs.parsers.ulog.timecheck`) that date is meaningless, and the change is kept
 with ``t_s`` NaN (time unknown).
@@ -9,11 +9,10 @@ with ``t_s`` NaN (time unknown).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ductam_logs.model.parameters import ParameterChange, ParameterSet
+from ductam_logs.parsers.ulog.records import ULogFile, Value
 from ductam_logs.parsers.ulog.topics import ULogContext
 
 __all__ = ["build_parameters", "unreadable_count"]
@@ -22,15 +21,15 @@ _AIRFRAME_BIT = 1
 _SYSTEM_BIT = 0
 
 
-def _value(v: Any) -> int | float:
+def _value(v: Value) -> int | float:
     """A parameter value as a number; NaN when the log holds no number (damaged bytes): the
     parameter is kept and counted by :func:`unreadable_count`."""
-    if type(v) is float or type(v) is int:  # what pyulog gives: taken as they are
+    if type(v) is float or type(v) is int:  # what the reader gives: taken as they are
         return v
     if isinstance(v, int | np.integer):
         return int(v)
     try:
-        return float(v)
+        return float(v)  # bool, or text / bytes of a damaged message
     except (TypeError, ValueError):
         return float("nan")
 
@@ -45,12 +44,12 @@ def unreadable_count(parameters: ParameterSet) -> int:
             + sum(1 for c in parameters.changes if _is_nan(c.value)))
 
 
-def build_parameters(ctx: ULogContext, ulog: Any) -> ParameterSet:
-    """The parameters of a parsed :class:`pyulog.ULog`, in name order (held as columns:
+def build_parameters(ctx: ULogContext, log: ULogFile) -> ParameterSet:
+    """The parameters of a read log, in name order (held as columns:
     :class:`~ductam_logs.model.parameters.Parameter` objects are built when asked for)."""
-    airframe = ulog.get_default_parameters(_AIRFRAME_BIT) or {}
-    system = ulog.get_default_parameters(_SYSTEM_BIT) or {}
-    initial = ulog.initial_parameters
+    airframe = log.default_parameters.get(_AIRFRAME_BIT, {})
+    system = log.default_parameters.get(_SYSTEM_BIT, {})
+    initial = log.initial_parameters
     names = sorted(initial)
     defaults: list[int | float | None] = []
     origins: list[str] = []
@@ -64,8 +63,9 @@ def build_parameters(ctx: ULogContext, ulog: Any) -> ParameterSet:
         else:
             defaults.append(None)
             origins.append("")
-    changes = [ParameterChange(str(name), ctx.trial_time_or_nan(float(t_us)), _value(value))
-               for t_us, name, value in ulog.changed_parameters]
+    changes = [ParameterChange(str(c.name), ctx.trial_time_or_nan(float(c.timestamp)),
+                               _value(c.value))
+               for c in log.changed_parameters]
     return ParameterSet.from_columns(ctx.source, [str(n) for n in names],
                                      [_value(initial[n]) for n in names], defaults, origins,
                                      changes)

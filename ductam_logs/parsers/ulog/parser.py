@@ -1,4 +1,4 @@
-"""PX4 ULog flight logs (``.ulg``) to trial streams, read with pyulog.
+"""PX4 ULog flight logs (``.ulg``) to trial streams, read with our ULog reader (reader.py).
 
 What is read (body ``vehicle`` unless said; instance 0 of a topic is its main stream, other
 instances become extra streams whose topic is ``name[multi_id]``):
@@ -40,7 +40,7 @@ e.g. ``{"vehicle_mocap_odometry": "mocap"}``. Clock: ``px4_boot_us``;
 unless :attr:`ParseOptions.clock_offset_s` is given. Frames: PX4 NED/FRD to z-up/FLU with
 ``ned_flip`` by default (:attr:`ParseOptions.frame` overrides). Sample times are never
 changed. Dropouts, corruption, a cut-off end and empty topics become
-data-quality issues; a file pyulog cannot read at all raises :class:`ParseError`.
+data-quality issues; a file that cannot be read at all raises :class:`ParseError`.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Final
+from typing import Final
 
 import numpy as np
 
@@ -79,6 +79,7 @@ from ductam_logs.parsers.ulog.params import build_parameters, unreadable_count
 from ductam_logs.parsers.ulog.quality import duct_idle, file_issues
 from ductam_logs.parsers.ulog.rates import build_rate_reference
 from ductam_logs.parsers.ulog.read import ULogRead, has_ulog_magic, read_ulog
+from ductam_logs.parsers.ulog.records import ULogFile
 from ductam_logs.parsers.ulog.setpoints import build_attitude_reference, build_reference
 from ductam_logs.parsers.ulog.timecheck import time_window
 from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
@@ -88,7 +89,7 @@ __all__ = ["DEFAULT_FRAME", "ULOG_TOPICS", "ULogParser"]
 #: The axis convention of PX4 logs unless the options say otherwise.
 DEFAULT_FRAME: Final = FrameConvention.NED_FLIP
 
-#: Every topic the parser reads (pyulog is asked for exactly these).
+#: Every topic the parser reads (the reader gathers exactly these).
 ULOG_TOPICS: Final = (
     "vehicle_local_position", "vehicle_attitude", "vehicle_angular_velocity", "vehicle_rates",
     "sensor_combined", "vehicle_acceleration", "trajectory_setpoint",
@@ -135,10 +136,9 @@ _MAX_DETAIL_CHARS: Final = 500
 def _tables(read: ULogRead) -> Mapping[str, tuple[TopicTable, ...]]:
     """The loaded topic instances by name, instance 0 first (without a ``timestamp`` field a
     topic cannot be placed in time and is left out; see :func:`_untimed`)."""
-    ulog = read.ulog
-    formats = ulog.message_formats
+    formats = read.log.formats
     by_name: dict[str, list[TopicTable]] = {}
-    for d in ulog.data_list:
+    for d in read.log.topics:
         if "timestamp" not in d.data:
             continue
         fmt = formats.get(d.name)
@@ -152,9 +152,9 @@ def _tables(read: ULogRead) -> Mapping[str, tuple[TopicTable, ...]]:
 def _untimed(ctx: ULogContext, read: ULogRead) -> list[DataQualityIssue]:
     """One SAMPLES_LOST issue per loaded topic instance without a ``timestamp`` field."""
     issues = []
-    for d in read.ulog.data_list:
+    for d in read.log.topics:
         if "timestamp" not in d.data:
-            n = len(next(iter(d.data.values()), ()))
+            n = len(d)
             issues.append(ctx.issue(IssueKind.SAMPLES_LOST, f"topic {d.name} has no timestamp "
                                     f"field; its {n} messages are left out", d.name, n))
     return issues
@@ -178,10 +178,11 @@ def _build_all(ctx: ULogContext, tables: Mapping[str, tuple[TopicTable, ...]]) -
     return built
 
 
-def _logged_texts(ulog: Any) -> list[LoggedText]:
+def _logged_texts(log: ULogFile) -> list[LoggedText]:
+    """Untagged messages first, then the tagged ones tag by tag (each in file order)."""
     texts = [LoggedText(int(m.timestamp), int(m.log_level), str(m.message))
-             for m in ulog.logged_messages]
-    for tag, messages in ulog.logged_messages_tagged.items():
+             for m in log.logged_untagged]
+    for tag, messages in log.logged_tagged.items():
         texts += [LoggedText(int(m.timestamp), int(m.log_level), str(m.message), int(tag))
                   for m in messages]
     return texts
@@ -196,23 +197,23 @@ def _short(value: object) -> str:
 
 def _details(read: ULogRead, frame: FrameConvention, loaded: Sequence[str]) -> dict[str, str]:
     """Provenance facts of the log as str -> str."""
-    ulog = read.ulog
-    info = ulog.msg_info_dict
+    log = read.log
+    info = log.info
     details = {key: _short(info[key]) for key in _INFO_KEYS if key in info}
-    release = ulog.get_version_info_str()
+    release = log.version_release()
     if release:
         details["ver_sw_release"] = release
-    start, last = int(ulog.start_timestamp), int(ulog.last_timestamp)
+    start, last = int(log.start_timestamp), int(log.last_timestamp)
     details.update({
         "start_timestamp_us": str(start),
         "last_timestamp_us": str(last),
         "duration_s": f"{(last - start) * 1e-6:.6f}",
-        "appended_data": "true" if ulog.has_data_appended else "false",
-        "file_corruption": "true" if ulog.file_corruption else "false",
+        "appended_data": "true" if log.has_data_appended else "false",
+        "file_corruption": "true" if log.corrupt else "false",
         "truncated_bytes": str(read.tail.bytes_lost),
-        "unread_bytes": str(read.unread_bytes),
-        "dropouts": str(len(ulog.dropouts)),
-        "dropout_total_ms": str(sum(int(d.duration) for d in ulog.dropouts)),
+        "unread_bytes": str(read.skipped_bytes),
+        "dropouts": str(len(log.dropouts)),
+        "dropout_total_ms": str(sum(int(d.duration) for d in log.dropouts)),
         "frame": frame.value,
         "topics": ",".join(loaded),
     })
@@ -223,7 +224,7 @@ def _details(read: ULogRead, frame: FrameConvention, loaded: Sequence[str]) -> d
 
 
 class ULogParser:
-    """PX4 ULog flight log (pyulog)."""
+    """PX4 ULog flight log (our reader, parsers/ulog/reader.py)."""
 
     name = "ulog"
     description = "PX4 ULog flight log (.ulg): pose, setpoints, actuators, ESC rpm, events"
@@ -238,14 +239,14 @@ class ULogParser:
         path = Path(path)
         wanted = [t for t in ULOG_TOPICS if not options.topics or t in options.topics]
         read = read_ulog(path, wanted)
-        ulog = read.ulog
+        log = read.log
         frame = FrameConvention(options.frame or DEFAULT_FRAME)
-        start_us = int(ulog.start_timestamp)
+        start_us = int(log.start_timestamp)
         offset = (options.clock_offset_s if options.clock_offset_s is not None
                   else -start_us * 1e-6)
         source = source_id_for(path, options)
         tables = _tables(read)
-        texts = _logged_texts(ulog)
+        texts = _logged_texts(log)
         window = time_window(start_us, [t.timestamps_us() for ts in tables.values() for t in ts]
                              + [np.array([m.timestamp_us for m in texts], dtype=np.float64)])
         ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle,
@@ -256,13 +257,13 @@ class ULogParser:
         segments = build_segments(ctx, tables, texts)
         idle = duct_idle(ctx, built.streams, segments)
         issues = (list(built.issues) + list(idle.issues) + _untimed(ctx, read)
-                  + file_issues(ctx, read, wanted, {d.name for d in ulog.data_list},
+                  + file_issues(ctx, read, wanted, {d.name for d in log.topics},
                                 quiet=SEGMENT_TOPICS))
         unknown = [t for t in options.topics if t not in ULOG_TOPICS]
         if unknown:
             issues.append(ctx.issue(IssueKind.OTHER, f"topics {unknown} are not read by the "
                                     f"ULog parser (it reads {', '.join(ULOG_TOPICS)})"))
-        parameters = build_parameters(ctx, ulog)
+        parameters = build_parameters(ctx, log)
         bad_values = unreadable_count(parameters)
         if bad_values:
             issues.append(ctx.issue(IssueKind.CORRUPTION, f"{bad_values} parameter values are "

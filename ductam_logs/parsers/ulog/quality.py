@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Final
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -13,12 +13,15 @@ from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.segments import FlightSegments, SegmentKind
 from ductam_logs.model.trial import DataQualityIssue, IssueKind, Stream
 from ductam_logs.parsers.ulog.read import ULogRead
+from ductam_logs.parsers.ulog.records import Dropout, ULogFile
 from ductam_logs.parsers.ulog.topics import ULogContext
 
 __all__ = ["DuctIdle", "duct_idle", "file_issues"]
 
 #: A duct command above this magnitude (normalized, -1..1) counts as "commanded".
 COMMANDED: Final = 0.05
+#: Skipped byte ranges named one by one in the corruption issue (the rest are summed).
+_SHOWN_RANGES: Final = 5
 
 
 @dataclass(frozen=True)
@@ -75,7 +78,7 @@ def duct_idle(ctx: ULogContext, streams: Sequence[Stream],
     return DuctIdle(tuple(issues), facts)
 
 
-def _dropouts(ctx: ULogContext, dropouts: Sequence[Any]) -> list[DataQualityIssue]:
+def _dropouts(ctx: ULogContext, dropouts: Sequence[Dropout]) -> list[DataQualityIssue]:
     """One DROPOUT issue per logger 'O' message of 1 ms or more (duration, at the last
     timestamp); 0 ms messages lose nothing and are only counted in the others' message (and in
     ``details["dropouts"]``)."""
@@ -99,21 +102,36 @@ def _dropouts(ctx: ULogContext, dropouts: Sequence[Any]) -> list[DataQualityIssu
     ]
 
 
+def _skipped_text(log: ULogFile) -> str:
+    """The corruption issue's text: where bytes were skipped, how many malformed messages."""
+    ranges = []
+    for s in log.skipped[:_SHOWN_RANGES]:
+        notes = [note for note, on in (("zeros", s.zeros), ("to the end of the file", s.to_end))
+                 if on]
+        ranges.append(f"{s.length} bytes from byte {s.offset}"
+                      + (f" ({', '.join(notes)})" if notes else ""))
+    if len(log.skipped) > _SHOWN_RANGES:
+        rest = log.skipped[_SHOWN_RANGES:]
+        ranges.append(f"{sum(s.length for s in rest)} bytes in {len(rest)} more places")
+    parts = []
+    if ranges:
+        parts.append("skipped corrupt bytes (not read: no valid message there): "
+                     + "; ".join(ranges))
+    if log.bad_messages:
+        parts.append(f"left out {log.bad_messages} malformed messages (a data message of an "
+                     "unknown id or of the wrong size, or a message that does not fit its type)")
+    return "the ULog reader " + "; ".join(parts) + "; the readable messages are kept"
+
+
 def file_issues(ctx: ULogContext, read: ULogRead, wanted: Sequence[str],
                 loaded: Collection[str], quiet: Collection[str] = ()) -> list[DataQualityIssue]:
-    """Dropouts, corruption, a cut-off end, and wanted topics that are logged (have a format)
-    but hold no message (except the ``quiet`` ones)."""
-    ulog = read.ulog
-    issues = _dropouts(ctx, ulog.dropouts)
-    if ulog.file_corruption:
-        said = "; ".join(read.pyulog_output)[:300]
-        issues.append(ctx.issue(
-            IssueKind.CORRUPTION, "pyulog found corrupt bytes and skipped them"
-            + (f" ({said})" if said else "") + "; the readable messages are kept"))
-    if read.unread_bytes:
-        issues.append(ctx.issue(
-            IssueKind.CORRUPTION, f"pyulog stopped reading at byte {read.stopped_at} of "
-            f"{read.size_bytes}: the last {read.unread_bytes} bytes are not read"))
+    """Dropouts, corruption (bytes skipped, malformed messages left out), a cut-off end, and
+    wanted topics that are logged (have a format) but hold no message (except the ``quiet``
+    ones)."""
+    log = read.log
+    issues = _dropouts(ctx, log.dropouts)
+    if log.corrupt:
+        issues.append(ctx.issue(IssueKind.CORRUPTION, _skipped_text(log)))
     tail = read.tail
     if tail.truncated:
         what = f"a '{tail.last_type}' message" if tail.last_type not in ("", "?") else "a header"
@@ -121,7 +139,7 @@ def file_issues(ctx: ULogContext, read: ULogRead, wanted: Sequence[str],
             IssueKind.TRUNCATED, f"file ends inside {what}: the last {tail.bytes_lost} bytes "
             f"(after offset {tail.end_offset}) are lost; everything before is kept",
             count=1))
-    formats = ulog.message_formats
+    formats = log.formats
     for name in wanted:
         if name in formats and name not in loaded and name not in quiet:
             issues.append(ctx.issue(IssueKind.NO_DATA,

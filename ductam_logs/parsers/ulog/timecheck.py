@@ -1,9 +1,9 @@
 """Impossible sample times in a ULog: far outside the log's span, or lone spikes.
 
 A flipped bit in a ``timestamp`` field gives a sample dated years after (or days before) the
-rest of the log; pyulog keeps it and takes the largest timestamp as the log's end. Such
-samples are left out of the streams (and so of spans, metrics and plots) and counted in one
-``clock`` issue per topic; nothing else is dropped.
+rest of the log; the reader keeps it (as pyulog does) and takes the largest timestamp as the
+log's end. Such samples are left out of the streams (and so of spans, metrics and plots) and
+counted in one ``clock`` issue per topic; nothing else is dropped.
 
 The rule (see docs/ulog.md):
 

@@ -1,8 +1,8 @@
-"""Typed access to one pyulog topic instance, and the context the ULog stream builders share.
+"""Typed access to one logged topic instance, and the context the ULog stream builders share.
 
-pyulog gives each topic instance as a dict of flat numpy arrays (``q[0]``..``q[3]``,
+The reader gives each topic instance as a dict of flat numpy arrays (``q[0]``..``q[3]``,
 ``esc[0].esc_rpm``). :class:`TopicTable` hides that layout: float64 columns by name, vectors by
-base name, and the sample times on the trial clock. Builders never touch pyulog objects.
+base name, and the sample times on the trial clock. Builders never touch reader records.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class TopicTable:
     Attributes:
         name: topic name, e.g. ``"actuator_outputs"``.
         multi_id: instance number (0 = the main instance).
-        columns: pyulog's flattened field arrays (read only here).
+        columns: the flattened field arrays (pyulog's names; read only here).
         field_counts: array sizes of the topic's top-level fields from the log's format, e.g.
             ``{"esc": 8}`` for ``esc_report[8] esc`` (0 for scalars).
     """
