@@ -19,7 +19,7 @@ import numpy as np
 from ductam_logs.parsers.ulog.wire import BASIC_TYPES, MAX_PAYLOAD
 
 __all__ = ["FormatError", "Layout", "MessageFormat", "NestingError", "layout_of",
-           "parse_format", "row_size"]
+           "logged_size", "parse_format", "row_size"]
 
 #: Largest array size a format may declare (as pyulog: beyond it the format is corrupt).
 MAX_ARRAY: Final = 0xFFFF
@@ -100,6 +100,22 @@ def row_size(formats: Mapping[str, MessageFormat], name: str,
         return total
 
     return size_of(name)
+
+
+def logged_size(formats: Mapping[str, MessageFormat], name: str) -> int:
+    """Bytes of one row of topic ``name`` as data messages carry it: :func:`row_size` without
+    the trailing top-level ``_padding`` fields (the flattened layout's size, without
+    flattening). Capped just above :data:`MAX_ROW`; raises as :func:`row_size`."""
+    memo: dict[str, int] = {}
+    total = row_size(formats, name, memo)
+    if total > MAX_ROW:
+        return total
+    for type_name, count, field_name in reversed(formats[name].fields):
+        if not field_name.startswith("_padding"):
+            break
+        basic = BASIC_TYPES.get(type_name)
+        total -= (basic[1] if basic is not None else memo[type_name]) * max(count, 1)
+    return total
 
 
 @dataclass(frozen=True, eq=False)

@@ -31,13 +31,14 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ductam_logs.parsers.ulog import values as v
 from ductam_logs.parsers.ulog.formats import (
+    MAX_ROW,
     FormatError,
     Layout,
     MessageFormat,
     NestingError,
     layout_of,
+    logged_size,
     parse_format,
-    row_size,
 )
 from ductam_logs.parsers.ulog.records import (
     Dropout,
@@ -47,9 +48,15 @@ from ductam_logs.parsers.ulog.records import (
     TopicData,
     ULogFile,
     Value,
-    _frozen,
+    frozen_map,
 )
-from ductam_logs.parsers.ulog.walk import KNOWN_TABLE, first_bad, resync, walk
+from ductam_logs.parsers.ulog.walk import (
+    first_bad,
+    first_bad_data,
+    headers_ok,
+    resync,
+    walk,
+)
 from ductam_logs.parsers.ulog.wire import (
     DEFINITION_TYPES,
     HEADER,
@@ -66,6 +73,8 @@ IntArray = npt.NDArray[np.int64]
 #: Bytes of data-section headers walked per step before they are checked.
 _CHUNK: Final = 1 << 20
 _D: Final = ord("D")
+_A: Final = ord("A")
+_S: Final = ord("S")
 
 
 class ULogError(ValueError):
@@ -118,16 +127,28 @@ class _State:
             self.skipped.append(Skipped(start, end - start, zeros, end >= len(self.buf)))
 
     def plausible(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
-        n = u8.size
         sizes = u8[starts].astype(np.int64) | (u8[starts + 1].astype(np.int64) << 8)
         types = u8[starts + 2]
-        ok = KNOWN_TABLE[types] & (sizes > 0) & (starts + 3 + sizes <= n)
+        ok = headers_ok(u8, starts, u8.size)
         data = np.flatnonzero(ok & (types == _D))
         if data.size:
             at = starts[data]
             ids = u8[at + 3].astype(np.int64) | (u8[at + 4].astype(np.int64) << 8)
             want = self.want_size[ids]
             ok[data] = self.known_id[ids] & ((want < 0) | (want == sizes[data]))
+        return ok
+
+    def anchor(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
+        """Where reading may resume in the data section: a plausible data message (its id
+        and size are checked), sync message or add-logged message of a known format; not
+        another type, whose size field nothing checks (a junk 'I' header could swallow
+        kilobytes of good messages)."""
+        types = u8[starts + 2]
+        ok = self.plausible(u8, starts) & ((types == _D) | (types == _S) | (types == _A))
+        for i in np.flatnonzero(ok & (types == _A)).tolist():  # names a known format
+            at = int(starts[i])
+            size = int(u8[at]) | (int(u8[at + 1]) << 8)
+            ok[i] = v.text(self.buf[at + 6:at + 3 + size]) in self.formats
         return ok
 
 
@@ -173,32 +194,32 @@ def _common(st: _State, msg_type: int, payload: bytes) -> None:
                 st.defaults.setdefault(bit, {})[kv.key] = kv.value
 
 
-def _add(st: _State, payload: bytes, at: int) -> None:
+def _add(st: _State, payload: bytes, at: int) -> bool:
+    """An ``A`` message; True when it added a topic instance."""
     add = v.add_logged(payload)
     old = st.topics.get(add.msg_id)
     if old is not None:
         if (old.add.name, old.add.multi_id) != (add.name, add.multi_id):
             st.bad += 1  # an id given to a second topic: the first one keeps it
-        return
+        return False
     wanted = st.wanted is None or add.name in st.wanted
     try:  # only a wanted topic is flattened; any other is only sized (and checked)
         layout = layout_of(st.formats, add.name) if wanted else None
-        if not wanted:
-            row_size(st.formats, add.name)
+        size = (logged_size(st.formats, add.name) if layout is None else layout.itemsize)
     except FormatError:
         st.bad += 1
-        return
+        return False
     st.known_id[add.msg_id] = True
-    if wanted:
-        st.want_size[add.msg_id] = 2 + (layout.itemsize if layout is not None else 1 << 17)
+    st.want_size[add.msg_id] = 2 + size if size <= MAX_ROW else 1 << 17  # never matches
     st.topics[add.msg_id] = _Topic(add, at, layout)
+    return True
 
 
-def _data_message(st: _State, msg_type: int, payload: bytes, at: int) -> None:
-    """One non-``D`` message of the data section."""
+def _data_message(st: _State, msg_type: int, payload: bytes, at: int) -> bool:
+    """One non-``D`` message of the data section; True when it added a topic instance."""
     if msg_type == ord("A"):
-        _add(st, payload, at)
-    elif msg_type == ord("P"):
+        return _add(st, payload, at)
+    if msg_type == ord("P"):
         kv = v.key_value(payload)
         st.changes.append((at, kv.key, kv.value))
     elif msg_type in (ord("L"), ord("C")):
@@ -211,6 +232,7 @@ def _data_message(st: _State, msg_type: int, payload: bytes, at: int) -> None:
     elif msg_type in (ord("I"), ord("M"), ord("Q")):
         _common(st, msg_type, payload)
     # R (remove logged topic), F and B in the data section: nothing to keep
+    return False
 
 
 # ----------------------------------------------------------------------------- sections
@@ -235,25 +257,13 @@ def _definitions(st: _State) -> int:
                     st.bad += 1
             pos = end
             continue
-        if (size > 0 and end <= n and msg_type not in KNOWN_TYPES
-                and _next_plausible(st, end)):
-            pos = end  # a message type this reader does not know: skipped
-            continue
         nxt = resync(buf, st.u8, pos, st.plausible)
-        st.skip(pos, nxt)
+        if not (msg_type not in KNOWN_TYPES and size > 0 and nxt == end):
+            st.skip(pos, nxt)  # else a message of a type this reader does not know: skipped
         pos = nxt
     if pos < n:
         st.end_offset, st.last_type = pos, "?"
     return n
-
-
-def _next_plausible(st: _State, pos: int) -> bool:
-    n = len(st.buf)
-    if pos == n:
-        return True
-    if pos + 3 > n:
-        return False
-    return bool(st.plausible(st.u8, np.array([pos], dtype=np.int64))[0])
 
 
 def _segment(st: _State, pos: int, seg_end: int) -> None:
@@ -268,17 +278,9 @@ def _segment(st: _State, pos: int, seg_end: int) -> None:
                 st.end_offset, st.last_type = pos, "?"
             return
         starts = np.array(starts_list, dtype=np.int64)
-        bad_at = first_bad(u8, starts, seg_end)
-        good = starts[:bad_at]
-        if good.size:
-            types = u8[good + 2]
-            st.data_starts.append(good[types == _D])
-            for at in good[types != _D].tolist():
-                size = int(u8[at]) | (int(u8[at + 1]) << 8)
-                try:
-                    _data_message(st, int(u8[at + 2]), buf[at + 3:at + 3 + size], at)
-                except (v.MalformedMessageError, FormatError):
-                    st.bad += 1
+        end = first_bad(u8, starts, seg_end)
+        bad_at = _accept(st, starts, end, end < starts.size and _cut(st, int(starts[end]),
+                                                                      seg_end))
         if bad_at == starts.size:
             pos = after
             continue
@@ -289,17 +291,63 @@ def _segment(st: _State, pos: int, seg_end: int) -> None:
             return
         size, msg_type = HEADER.unpack_from(buf, q)
         end = q + 3 + size
-        if msg_type in KNOWN_TYPES and size > 0 and end > seg_end:
+        if _cut(st, q, seg_end):
             if seg_end == n:
                 st.end_offset, st.last_type = q, chr(msg_type)
             return  # before appended data: the logger stopped inside this message
-        if (msg_type not in KNOWN_TYPES and size > 0 and end <= seg_end
-                and _next_plausible(st, end)):
-            pos = end
-            continue
-        nxt = min(resync(buf, u8, q, st.plausible), seg_end)
-        st.skip(q, nxt)
+        nxt = min(resync(buf, u8, q, st.plausible, st.anchor), seg_end)
+        if not (msg_type not in KNOWN_TYPES and size > 0 and nxt == end):
+            st.skip(q, nxt)  # else a message of a type this reader does not know: skipped
         pos = nxt
+
+
+def _cut(st: _State, pos: int, limit: int) -> bool:
+    """Whether the message at ``pos`` is well-formed but runs past ``limit`` (the end of the
+    file or of an appended-data segment) and no readable message starts after it: the file
+    was cut there (or the logger stopped). Otherwise its header is junk."""
+    size = int(st.u8[pos]) | (int(st.u8[pos + 1]) << 8)
+    if pos + 3 + size <= limit:
+        return False
+    if not headers_ok(st.u8, np.array([pos], dtype=np.int64), pos + 3 + size)[0]:
+        return False
+    return resync(st.buf, st.u8, pos, st.plausible, st.anchor, limit) >= limit
+
+
+def _accept(st: _State, starts: IntArray, end: int, cut: bool) -> int:
+    """Take the messages ``starts[:end]`` (well-formed headers) in order; the index where
+    taking stopped (``end`` unless earlier).
+
+    Taking stops at a data message of an id not added before it or of the wrong size for its
+    topic, and at a non-data message that does not decode (the reader resynchronises there).
+    A non-data message (other than ``A`` or ``S``) just before a place where taking stops is
+    not taken either: its size field is the likeliest to be damaged (it led to the bad
+    header). An
+    ``A`` message may make a later data message valid: the check is redone after one.
+    ``cut``: the header at ``end`` is a message cut off by the end (nothing is held back for
+    it)."""
+    buf, u8 = st.buf, st.u8
+    done = 0
+    while True:
+        stop = done + first_bad_data(u8, starts[done:end], st.known_id, st.want_size)
+        hold = (stop < starts.size and stop > done and not (cut and stop == end)
+                and int(u8[starts[stop - 1] + 2]) not in (_D, _A, _S))
+        take = stop - 1 if hold else stop
+        chunk = starts[done:take]
+        types = u8[chunk + 2]
+        added = False
+        for i in np.flatnonzero(types != _D).tolist():
+            at = int(chunk[i])
+            size = int(u8[at]) | (int(u8[at + 1]) << 8)
+            try:
+                added |= _data_message(st, int(types[i]), buf[at + 3:at + 3 + size], at)
+            except (v.MalformedMessageError, FormatError):
+                head = chunk[:i]
+                st.data_starts.append(head[u8[head + 2] == _D])
+                return done + i
+        st.data_starts.append(chunk[types == _D])
+        done = take
+        if not added or done == end:
+            return done
 
 
 def _segments(st: _State, data_start: int) -> list[tuple[int, int]]:
@@ -307,32 +355,25 @@ def _segments(st: _State, data_start: int) -> list[tuple[int, int]]:
     bounds = [data_start]
     if st.incompat[0] & 1:
         for offset in st.appended:
-            if bounds[-1] <= offset <= n:
+            if offset >= n:
+                break  # beyond the end: the file was cut before it (reported as truncated)
+            if offset >= bounds[-1]:
                 bounds.append(offset)
             else:
-                st.bad += 1  # an appended-data offset outside the data: not used
+                st.bad += 1  # an offset before the data or going backwards: not used
     bounds.append(n)
     return [(a, b) for a, b in pairwise(bounds) if b > a]
 
 
 # ----------------------------------------------------------------------------- gathering
 
-def _gather(st: _State) -> tuple[list[TopicData], int, IntArray, npt.NDArray[np.uint64]]:
-    """Every wanted topic's rows; (topics, bad data messages, offsets and timestamps of the
-    timed rows, in file order)."""
+def _gather(st: _State) -> tuple[list[TopicData], IntArray, npt.NDArray[np.uint64]]:
+    """Every wanted topic's rows (data messages checked by :func:`_accept`); (topics, offsets
+    and timestamps of the timed rows, in file order)."""
     u8 = st.u8
     starts = (np.concatenate(st.data_starts) if st.data_starts
               else np.zeros(0, dtype=np.int64))
-    sizes = u8[starts].astype(np.int64) | (u8[starts + 1].astype(np.int64) << 8)
     ids = u8[starts + 3].astype(np.int64) | (u8[starts + 4].astype(np.int64) << 8)
-    added_at = np.full(1 << 16, np.iinfo(np.int64).max, dtype=np.int64)
-    for msg_id, topic in st.topics.items():
-        added_at[msg_id] = topic.at
-    known = added_at[ids] < starts
-    want = st.want_size[ids]
-    bad = int(np.count_nonzero(~known | ((want >= 0) & (want != sizes))))
-    keep = known & (want == sizes)
-    starts, ids = starts[keep], ids[keep]
     order = np.argsort(ids, kind="stable")
     ids_sorted = ids[order]
     topics: list[TopicData] = []
@@ -354,14 +395,14 @@ def _gather(st: _State) -> tuple[list[TopicData], int, IntArray, npt.NDArray[np.
         rows = raw.view(layout.dtype).reshape(-1)
         data = {name: rows[name] for name in layout.dtype.names or ()}
         topics.append(TopicData(topic.add.name, topic.add.multi_id, msg_id, layout.fields,
-                                _frozen(data)))
+                                frozen_map(data)))
     topics.sort(key=lambda t: (t.name, t.multi_id))
     if t_at:
         at_all = np.concatenate(t_at)
         ts_all = np.concatenate(t_val)
         by_pos = np.argsort(at_all, kind="stable")
-        return topics, bad, at_all[by_pos], ts_all[by_pos]
-    return topics, bad, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.uint64)
+        return topics, at_all[by_pos], ts_all[by_pos]
+    return topics, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.uint64)
 
 
 def _dated(start: int, at: IntArray, ts: npt.NDArray[np.uint64],
@@ -394,7 +435,7 @@ def read_ulog_bytes(buf: bytes, topics: Collection[str] | None = None) -> ULogFi
             _segment(st, seg_start, seg_end)
             if st.end_offset >= 0:
                 break
-    gathered, bad_data, t_at, t_val = _gather(st)
+    gathered, t_at, t_val = _gather(st)
     last = max(start, int(t_val.max())) if t_val.size else start
     change_t = _dated(start, t_at, t_val, [c[0] for c in st.changes])
     drop_t = _dated(start, t_at, t_val, [d[0] for d in st.dropouts])
@@ -403,17 +444,17 @@ def read_ulog_bytes(buf: bytes, topics: Collection[str] | None = None) -> ULogFi
     return ULogFile(
         version=buf[7], start_timestamp=start, last_timestamp=last,
         compat_flags=st.compat, incompat_flags=st.incompat, appended_offsets=st.appended,
-        formats=_frozen(st.formats), topics=tuple(gathered), info=_frozen(st.info),
-        info_types=_frozen(st.info_types),
-        info_multiple=_frozen({k: tuple(tuple(x) for x in lists)
+        formats=frozen_map(st.formats), topics=tuple(gathered), info=frozen_map(st.info),
+        info_types=frozen_map(st.info_types),
+        info_multiple=frozen_map({k: tuple(tuple(x) for x in lists)
                                for k, lists in st.info_multiple.items()}),
-        initial_parameters=_frozen(st.initial),
-        default_parameters=_frozen({k: _frozen(d) for k, d in st.defaults.items()}),
+        initial_parameters=frozen_map(st.initial),
+        default_parameters=frozen_map({k: frozen_map(d) for k, d in st.defaults.items()}),
         changed_parameters=tuple(ParameterChange(t, name, value) for t, (_, name, value)
                                  in zip(change_t, st.changes, strict=True)),
         dropouts=tuple(Dropout(t, ms) for t, (_, ms) in zip(drop_t, st.dropouts, strict=True)),
         logged=logged, sync_count=st.sync_count, skipped=tuple(st.skipped),
-        bad_messages=st.bad + bad_data,
+        bad_messages=st.bad,
         end_offset=st.end_offset if st.end_offset >= 0 else len(buf),
         last_type=st.last_type, file_size=len(buf))
 

@@ -8,16 +8,16 @@ what their declared type gives: ``int`` / ``float`` / ``bool`` for scalars, ``st
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
-import numpy as np
 import numpy.typing as npt
 
 from ductam_logs.parsers.ulog.formats import MessageFormat
 
-__all__ = ["Dropout", "LoggedMessage", "ParameterChange", "Skipped", "TopicData", "ULogFile"]
+__all__ = ["Dropout", "LoggedMessage", "ParameterChange", "Skipped", "TopicData", "ULogFile",
+           "Value", "frozen_map"]
 
 Value = int | float | bool | str | bytes
 
@@ -84,7 +84,8 @@ class Skipped:
     to_end: bool = False
 
 
-def _frozen(mapping: Mapping[Any, Any]) -> Mapping[Any, Any]:
+def frozen_map(mapping: Mapping[Any, Any]) -> Mapping[Any, Any]:
+    """A read-only copy of ``mapping``."""
     return MappingProxyType(dict(mapping))
 
 
@@ -137,7 +138,6 @@ class ULogFile:
     end_offset: int
     last_type: str
     file_size: int
-    added_names: frozenset[str] = field(default_factory=frozenset)
 
     @property
     def has_data_appended(self) -> bool:
@@ -163,7 +163,7 @@ class ULogFile:
         for m in self.logged:
             if m.tag >= 0:
                 out.setdefault(m.tag, []).append(m)
-        return _frozen({k: tuple(v) for k, v in out.items()})
+        return frozen_map({k: tuple(v) for k, v in out.items()})
 
     def version_release(self) -> str | None:
         """``ver_sw_release`` as ``v1.2.3`` (with `` (alpha)`` / `` (beta)`` / `` (RC)``),
@@ -178,6 +178,3 @@ class ULogFile:
                   else " (RC)" if kind < 255 else "")
         return f"v{(value >> 24) & 0xFF}.{(value >> 16) & 0xFF}.{(value >> 8) & 0xFF}{suffix}"
 
-
-def empty_array() -> npt.NDArray[np.float64]:
-    return np.zeros(0)

@@ -17,9 +17,11 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from ductam_logs.parsers.ulog.wire import KNOWN_TYPES, SYNC_MAGIC
+from ductam_logs.parsers.ulog.wire import KNOWN_TYPES, MAX_PAYLOAD, SYNC_MAGIC
 
-__all__ = ["CHAIN", "KNOWN_TABLE", "first_bad", "resync", "walk"]
+__all__ = ["CHAIN", "KNOWN_TABLE", "chain_ok", "first_bad", "first_bad_data", "headers_ok",
+           "resync",
+           "walk"]
 
 IntArray = npt.NDArray[np.int64]
 U8 = npt.NDArray[np.uint8]
@@ -31,6 +33,7 @@ _BLOCK: Final = 1 << 16
 #: Known message types as a 256-entry truth table.
 KNOWN_TABLE: Final = np.array([i in KNOWN_TYPES for i in range(256)], dtype=np.bool_)
 _SYNC_HEADER: Final = b"\x08\x00S" + SYNC_MAGIC
+_D: Final = ord("D")
 
 
 def walk(buf: bytes, pos: int, stop: int) -> tuple[list[int], int]:
@@ -51,15 +54,64 @@ def sizes_types(u8: U8, starts: IntArray) -> tuple[IntArray, U8]:
     return sizes, u8[starts + 2]
 
 
+#: Payload sizes a message type must have, as (smallest, largest).
+_SIZE_RULES: Final = {
+    "B": (40, MAX_PAYLOAD), "A": (4, 3 + 255), "R": (2, 2), "S": (8, 8), "O": (2, 2),
+    "L": (9, MAX_PAYLOAD), "C": (11, MAX_PAYLOAD),
+}
+_MIN_SIZE: Final = np.ones(256, dtype=np.int64)
+_MAX_SIZE: Final = np.full(256, MAX_PAYLOAD, dtype=np.int64)
+for _letter, (_lo, _hi) in _SIZE_RULES.items():
+    _MIN_SIZE[ord(_letter)], _MAX_SIZE[ord(_letter)] = _lo, _hi
+#: Types whose payload starts with a key length (after one flag byte for M and Q).
+_KEYED: Final = {ord("P"): 0, ord("I"): 0, ord("M"): 1, ord("Q"): 1}
+#: Levels of logged strings: ASCII '0'..'7' (as PX4 writes them) or 0..7.
+_LEVEL_OK: Final = np.zeros(256, dtype=np.bool_)
+_LEVEL_OK[list(range(8)) + list(range(ord("0"), ord("8")))] = True
+
+
+def headers_ok(u8: U8, starts: IntArray, limit: int) -> npt.NDArray[np.bool_]:
+    """Which ``starts`` (each at most ``len(u8) - 3``) hold a well-formed message: a known
+    type, a size its type allows, inside ``limit``; a key/value message's key length inside
+    it, a logged string's level 0..7. Data messages' ids are checked by the caller."""
+    sizes, types = sizes_types(u8, starts)
+    ok = (KNOWN_TABLE[types] & (sizes >= _MIN_SIZE[types]) & (sizes <= _MAX_SIZE[types])
+          & (starts + 3 + sizes <= limit))
+    for letter, skip in _KEYED.items():
+        at = np.flatnonzero(ok & (types == letter))
+        if at.size:
+            key_len = u8[starts[at] + 3 + skip].astype(np.int64)
+            ok[at] = (key_len > 0) & (1 + skip + key_len <= sizes[at])
+    for letter in (ord("L"), ord("C")):
+        at = np.flatnonzero(ok & (types == letter))
+        if at.size:
+            ok[at] = _LEVEL_OK[u8[starts[at] + 3]]
+    return ok
+
+
 def first_bad(u8: U8, starts: IntArray, limit: int) -> int:
-    """Index of the first start whose header is not a message (unknown type, size 0, or
-    running past ``limit``), or ``len(starts)``. Every start must be at most ``len(u8) - 3``."""
+    """Index of the first start whose header is not a well-formed message
+    (:func:`headers_ok`), or ``len(starts)``."""
+    if starts.size == 0:
+        return 0
+    hit = np.flatnonzero(~headers_ok(u8, starts, limit))
+    return int(hit[0]) if hit.size else int(starts.size)
+
+
+def first_bad_data(u8: U8, starts: IntArray, known_id: npt.NDArray[np.bool_],
+                   want_size: IntArray) -> int:
+    """Index of the first data (``D``) message among ``starts`` whose id is not known or
+    whose payload size is not ``want_size[id]``, or ``len(starts)``."""
     if starts.size == 0:
         return 0
     sizes, types = sizes_types(u8, starts)
-    bad = ~KNOWN_TABLE[types] | (sizes == 0) | (starts + 3 + sizes > limit)
-    hit = np.flatnonzero(bad)
-    return int(hit[0]) if hit.size else int(starts.size)
+    data = np.flatnonzero(types == _D)
+    if data.size == 0:
+        return int(starts.size)
+    at = starts[data]
+    ids = u8[at + 3].astype(np.int64) | (u8[at + 4].astype(np.int64) << 8)
+    hit = np.flatnonzero(~known_id[ids] | (want_size[ids] != sizes[data]))
+    return int(data[hit[0]]) if hit.size else int(starts.size)
 
 
 #: ``plausible(u8, starts) -> mask``: which candidate starts are plausible messages
@@ -68,7 +120,8 @@ def first_bad(u8: U8, starts: IntArray, limit: int) -> int:
 Plausible = Callable[[U8, IntArray], npt.NDArray[np.bool_]]
 
 
-def _chain_ok(u8: U8, start: int, plausible: Plausible) -> bool:
+def chain_ok(u8: U8, start: int, plausible: Plausible) -> bool:
+    """Whether :data:`CHAIN` plausible messages start at ``start`` (or fewer up to the end)."""
     n = u8.size
     pos = start
     for _ in range(CHAIN):
@@ -83,15 +136,19 @@ def _chain_ok(u8: U8, start: int, plausible: Plausible) -> bool:
     return True
 
 
-def resync(buf: bytes, u8: U8, pos: int, plausible: Plausible) -> int:
-    """The first offset after ``pos`` where readable messages start again, or ``len(buf)``."""
-    n = len(buf)
+def resync(buf: bytes, u8: U8, pos: int, plausible: Plausible,
+           anchor: Plausible | None = None, limit: int | None = None) -> int:
+    """The first offset after ``pos`` where readable messages start again, or ``limit``
+    (default: ``len(buf)``): a sync message, or a start that ``anchor`` accepts (default:
+    ``plausible``) followed by plausible messages (:data:`CHAIN` in all, or up to the end of
+    the file). The search stops at ``limit``."""
+    n = len(buf) if limit is None else limit
+    first = plausible if anchor is None else anchor
     at = pos + 1
     while at + 3 <= n:
         end = min(n - 3, at + _BLOCK)
         cand = np.arange(at, end + 1, dtype=np.int64)
-        mask = plausible(u8, cand)
-        cand = cand[mask]
+        cand = cand[first(u8, cand)]
         if cand.size:  # the next header must be plausible too (or the end of the file)
             nxt = cand + 3 + (u8[cand].astype(np.int64) | (u8[cand + 1].astype(np.int64) << 8))
             inside = nxt + 3 <= n
@@ -102,7 +159,7 @@ def resync(buf: bytes, u8: U8, pos: int, plausible: Plausible) -> int:
         for c in cand.tolist():
             if 0 <= sync < c:
                 return sync
-            if _chain_ok(u8, c, plausible):
+            if chain_ok(u8, c, plausible):
                 return int(c)
         if sync >= 0:
             return sync
