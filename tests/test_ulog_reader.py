@@ -233,7 +233,8 @@ def _is_subsequence(part: Sequence[bytes], whole: Sequence[bytes]) -> bool:
 
 def _untouched_rows(buf: bytes, hit: npt.NDArray[np.bool_]
                     ) -> dict[tuple[str, int], list[bytes]]:
-    """The rows of the intact log's data messages that no damaged byte (``hit``) falls in."""
+    """The rows of the intact log's data messages that no damaged byte (``hit``) falls in,
+    of the topics whose ``A`` message is intact too (without it nothing says what they are)."""
     log = read_ulog_bytes(buf, list(ULOG_TOPICS))
     by_id = {t.msg_id: (t.name, t.multi_id) for t in log.topics}
     rows = _rows(log)
@@ -241,12 +242,13 @@ def _untouched_rows(buf: bytes, hit: npt.NDArray[np.bool_]
     damaged = np.concatenate([[0], np.cumsum(hit)])
     out: dict[tuple[str, int], list[bytes]] = {k: [] for k in by_id.values()}
     for pos, size, msg_type in _messages(buf):
-        if msg_type != ord("D"):
-            continue
-        msg_id = struct.unpack_from("<H", buf, pos + 3)[0]
-        if msg_id in by_id and damaged[pos + 3 + size] == damaged[pos]:
+        intact = damaged[pos + 3 + size] == damaged[pos]
+        msg_id = struct.unpack_from("<H", buf, pos + 3)[0] if size >= 2 else -1
+        if msg_type == ord("A") and not intact:
+            by_id.pop(struct.unpack_from("<H", buf, pos + 4)[0], None)
+        if msg_type == ord("D") and msg_id in by_id and intact:
             out[by_id[msg_id]].append(buf[pos + 5:pos + 5 + sizes[msg_id]])
-    return out
+    return {k: rows for k, rows in out.items() if k in by_id.values()}
 
 
 def _overwrite(buf: bytes, rng: random.Random, places: int

@@ -120,13 +120,17 @@ class _State:
     known_id: npt.NDArray[np.bool_] = field(
         default_factory=lambda: np.zeros(1 << 16, dtype=np.bool_))
     want_size: IntArray = field(default_factory=lambda: np.full(1 << 16, -1, dtype=np.int64))
+    # data message ids whose rows are gathered (wanted topics with a usable layout)
+    gather_id: npt.NDArray[np.bool_] = field(
+        default_factory=lambda: np.zeros(1 << 16, dtype=np.bool_))
 
     def skip(self, start: int, end: int) -> None:
         if end > start:
             zeros = not self.u8[start:end].any()
             self.skipped.append(Skipped(start, end - start, zeros, end >= len(self.buf)))
 
-    def plausible(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
+    def _plausible(self, u8: npt.NDArray[np.uint8], starts: IntArray,
+                   unknown_ids: bool) -> npt.NDArray[np.bool_]:
         sizes = u8[starts].astype(np.int64) | (u8[starts + 1].astype(np.int64) << 8)
         types = u8[starts + 2]
         ok = headers_ok(u8, starts, u8.size)
@@ -134,9 +138,25 @@ class _State:
         if data.size:
             at = starts[data]
             ids = u8[at + 3].astype(np.int64) | (u8[at + 4].astype(np.int64) << 8)
-            want = self.want_size[ids]
-            ok[data] = self.known_id[ids] & ((want < 0) | (want == sizes[data]))
+            known = self.known_id[ids]
+            fits = known & (self.want_size[ids] == sizes[data])
+            ok[data] = fits | (~known if unknown_ids else False)
         return ok
+
+    def plausible(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
+        """Well-formed messages (:func:`headers_ok`) whose data messages have an added id
+        and their topic's size."""
+        return self._plausible(u8, starts, unknown_ids=False)
+
+    def follows(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
+        """Messages that may follow a resume point: as :meth:`plausible`, but a data message
+        of an id not added yet passes (its ``A`` message may be among those that follow)."""
+        return self._plausible(u8, starts, unknown_ids=True)
+
+    def strong(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
+        """Data messages of an added id and their topic's exact size (junk hardly ever has
+        both: a resume point by itself)."""
+        return self.plausible(u8, starts) & (u8[starts + 2] == _D)
 
     def anchor(self, u8: npt.NDArray[np.uint8], starts: IntArray) -> npt.NDArray[np.bool_]:
         """Where reading may resume in the data section: a plausible data message (its id
@@ -212,6 +232,7 @@ def _add(st: _State, payload: bytes, at: int) -> bool:
     st.known_id[add.msg_id] = True
     st.want_size[add.msg_id] = 2 + size if size <= MAX_ROW else 1 << 17  # never matches
     st.topics[add.msg_id] = _Topic(add, at, layout)
+    st.gather_id[add.msg_id] = layout is not None and layout.itemsize > 0
     return True
 
 
@@ -257,7 +278,7 @@ def _definitions(st: _State) -> int:
                     st.bad += 1
             pos = end
             continue
-        nxt = resync(buf, st.u8, pos, st.plausible)
+        nxt = resync(buf, st.u8, pos, st.follows)
         if not (msg_type not in KNOWN_TYPES and size > 0 and nxt == end):
             st.skip(pos, nxt)  # else a message of a type this reader does not know: skipped
         pos = nxt
@@ -295,7 +316,7 @@ def _segment(st: _State, pos: int, seg_end: int) -> None:
             if seg_end == n:
                 st.end_offset, st.last_type = q, chr(msg_type)
             return  # before appended data: the logger stopped inside this message
-        nxt = min(resync(buf, u8, q, st.plausible, st.anchor), seg_end)
+        nxt = min(resync(buf, u8, q, st.follows, st.anchor, st.strong), seg_end)
         if not (msg_type not in KNOWN_TYPES and size > 0 and nxt == end):
             st.skip(q, nxt)  # else a message of a type this reader does not know: skipped
         pos = nxt
@@ -310,7 +331,15 @@ def _cut(st: _State, pos: int, limit: int) -> bool:
         return False
     if not headers_ok(st.u8, np.array([pos], dtype=np.int64), pos + 3 + size)[0]:
         return False
-    return resync(st.buf, st.u8, pos, st.plausible, st.anchor, limit) >= limit
+    return resync(st.buf, st.u8, pos, st.follows, st.anchor, st.strong, limit) >= limit
+
+
+def _keep_data(st: _State, starts: IntArray) -> None:
+    """Keep the offsets of the data messages among ``starts`` whose rows are gathered."""
+    u8 = st.u8
+    data = starts[u8[starts + 2] == _D]
+    ids = u8[data + 3].astype(np.int64) | (u8[data + 4].astype(np.int64) << 8)
+    st.data_starts.append(data[st.gather_id[ids]])
 
 
 def _accept(st: _State, starts: IntArray, end: int, cut: bool) -> int:
@@ -341,10 +370,9 @@ def _accept(st: _State, starts: IntArray, end: int, cut: bool) -> int:
             try:
                 added |= _data_message(st, int(types[i]), buf[at + 3:at + 3 + size], at)
             except (v.MalformedMessageError, FormatError):
-                head = chunk[:i]
-                st.data_starts.append(head[u8[head + 2] == _D])
+                _keep_data(st, chunk[:i])
                 return done + i
-        st.data_starts.append(chunk[types == _D])
+        _keep_data(st, chunk)
         done = take
         if not added or done == end:
             return done
@@ -367,9 +395,12 @@ def _segments(st: _State, data_start: int) -> list[tuple[int, int]]:
 
 # ----------------------------------------------------------------------------- gathering
 
-def _gather(st: _State) -> tuple[list[TopicData], IntArray, npt.NDArray[np.uint64]]:
-    """Every wanted topic's rows (data messages checked by :func:`_accept`); (topics, offsets
-    and timestamps of the timed rows, in file order)."""
+_Times = list[tuple[IntArray, npt.NDArray[np.uint64]]]
+
+
+def _gather(st: _State) -> tuple[list[TopicData], _Times]:
+    """Every wanted topic's rows (data messages checked by :func:`_accept`); (topics, the
+    offsets and timestamps of each timed topic's rows)."""
     u8 = st.u8
     starts = (np.concatenate(st.data_starts) if st.data_starts
               else np.zeros(0, dtype=np.int64))
@@ -377,8 +408,7 @@ def _gather(st: _State) -> tuple[list[TopicData], IntArray, npt.NDArray[np.uint6
     order = np.argsort(ids, kind="stable")
     ids_sorted = ids[order]
     topics: list[TopicData] = []
-    t_at: list[IntArray] = []
-    t_val: list[npt.NDArray[np.uint64]] = []
+    times: _Times = []
     for msg_id, topic in st.topics.items():
         layout = topic.layout
         if layout is None or layout.itemsize == 0:
@@ -390,28 +420,25 @@ def _gather(st: _State) -> tuple[list[TopicData], IntArray, npt.NDArray[np.uint6
         raw = sliding_window_view(u8, layout.itemsize)[at + 5]
         if layout.timestamp_offset >= 0:
             off = layout.timestamp_offset
-            t_at.append(at)
-            t_val.append(np.ascontiguousarray(raw[:, off:off + 8]).view("<u8").reshape(-1))
+            times.append((at, np.ascontiguousarray(raw[:, off:off + 8]).view("<u8").reshape(-1)))
         rows = raw.view(layout.dtype).reshape(-1)
         data = {name: rows[name] for name in layout.dtype.names or ()}
         topics.append(TopicData(topic.add.name, topic.add.multi_id, msg_id, layout.fields,
                                 frozen_map(data)))
     topics.sort(key=lambda t: (t.name, t.multi_id))
-    if t_at:
-        at_all = np.concatenate(t_at)
-        ts_all = np.concatenate(t_val)
-        by_pos = np.argsort(at_all, kind="stable")
-        return topics, at_all[by_pos], ts_all[by_pos]
-    return topics, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.uint64)
+    return topics, times
 
 
-def _dated(start: int, at: IntArray, ts: npt.NDArray[np.uint64],
-           offsets: list[int]) -> list[int]:
+def _dated(start: int, times: _Times, offsets: list[int]) -> list[int]:
     """The largest data timestamp before each offset (at least ``start``)."""
     if not offsets:
         return []
-    if ts.size == 0:
+    if not times:
         return [start] * len(offsets)
+    at = np.concatenate([a for a, _ in times])
+    by_pos = np.argsort(at, kind="stable")
+    at = at[by_pos]
+    ts = np.concatenate([t for _, t in times])[by_pos]
     running = np.maximum.accumulate(np.maximum(ts, np.uint64(start)))
     idx = np.searchsorted(at, np.array(offsets, dtype=np.int64)) - 1
     return [int(running[i]) if i >= 0 else start for i in idx.tolist()]
@@ -435,10 +462,10 @@ def read_ulog_bytes(buf: bytes, topics: Collection[str] | None = None) -> ULogFi
             _segment(st, seg_start, seg_end)
             if st.end_offset >= 0:
                 break
-    gathered, t_at, t_val = _gather(st)
-    last = max(start, int(t_val.max())) if t_val.size else start
-    change_t = _dated(start, t_at, t_val, [c[0] for c in st.changes])
-    drop_t = _dated(start, t_at, t_val, [d[0] for d in st.dropouts])
+    gathered, times = _gather(st)
+    last = max([start] + [int(t.max()) for _, t in times])
+    change_t = _dated(start, times, [c[0] for c in st.changes])
+    drop_t = _dated(start, times, [d[0] for d in st.dropouts])
     logged = tuple(LoggedMessage(t_us, level, text, tag)
                    for _, level, tag, t_us, text in st.logged)
     return ULogFile(

@@ -77,13 +77,14 @@ def headers_ok(u8: U8, starts: IntArray, limit: int) -> npt.NDArray[np.bool_]:
     sizes, types = sizes_types(u8, starts)
     ok = (KNOWN_TABLE[types] & (sizes >= _MIN_SIZE[types]) & (sizes <= _MAX_SIZE[types])
           & (starts + 3 + sizes <= limit))
+    readable = starts + 4 + 1 <= u8.size  # the payload bytes checked below are in the file
     for letter, skip in _KEYED.items():
-        at = np.flatnonzero(ok & (types == letter))
+        at = np.flatnonzero(ok & (types == letter) & readable)
         if at.size:
             key_len = u8[starts[at] + 3 + skip].astype(np.int64)
             ok[at] = (key_len > 0) & (1 + skip + key_len <= sizes[at])
     for letter in (ord("L"), ord("C")):
-        at = np.flatnonzero(ok & (types == letter))
+        at = np.flatnonzero(ok & (types == letter) & readable)
         if at.size:
             ok[at] = _LEVEL_OK[u8[starts[at] + 3]]
     return ok
@@ -120,9 +121,16 @@ def first_bad_data(u8: U8, starts: IntArray, known_id: npt.NDArray[np.bool_],
 Plausible = Callable[[U8, IntArray], npt.NDArray[np.bool_]]
 
 
-def chain_ok(u8: U8, start: int, plausible: Plausible) -> bool:
-    """Whether :data:`CHAIN` plausible messages start at ``start`` (or fewer up to the end)."""
-    n = u8.size
+def _cut_tail(u8: U8, starts: IntArray, n: int) -> npt.NDArray[np.bool_]:
+    """Which ``starts`` hold a well-formed header whose message runs past ``n`` (the end)."""
+    sizes = u8[starts].astype(np.int64) | (u8[starts + 1].astype(np.int64) << 8)
+    return headers_ok(u8, starts, 1 << 62) & (starts + 3 + sizes > n)
+
+
+def chain_ok(u8: U8, start: int, plausible: Plausible, limit: int | None = None) -> bool:
+    """Whether :data:`CHAIN` plausible messages start at ``start`` (or fewer up to the end
+    ``limit``, default ``len(u8)``, possibly the last one cut off there)."""
+    n = u8.size if limit is None else limit
     pos = start
     for _ in range(CHAIN):
         if pos == n:
@@ -130,20 +138,27 @@ def chain_ok(u8: U8, start: int, plausible: Plausible) -> bool:
         if pos + 3 > n:
             return False
         arr = np.array([pos], dtype=np.int64)
+        if _cut_tail(u8, arr, n)[0]:
+            return True
         if not plausible(u8, arr)[0]:
             return False
         pos += 3 + (int(u8[pos]) | (int(u8[pos + 1]) << 8))
     return True
 
 
-def resync(buf: bytes, u8: U8, pos: int, plausible: Plausible,
-           anchor: Plausible | None = None, limit: int | None = None) -> int:
+def resync(buf: bytes, u8: U8, pos: int, follows: Plausible,
+           anchor: Plausible | None = None, strong: Plausible | None = None,
+           limit: int | None = None) -> int:
     """The first offset after ``pos`` where readable messages start again, or ``limit``
-    (default: ``len(buf)``): a sync message, or a start that ``anchor`` accepts (default:
-    ``plausible``) followed by plausible messages (:data:`CHAIN` in all, or up to the end of
-    the file). The search stops at ``limit``."""
+    (default: ``len(buf)``; the search stops there).
+
+    A resume point is a sync message, or a start that ``anchor`` accepts (default:
+    ``follows``) whose next message ``follows`` accepts (or which ends at the end of the
+    file), and which is either ``strong`` (e.g. a data message of a known id and its
+    topic's exact size: junk hardly ever looks like one) or followed by :data:`CHAIN`
+    messages in all that ``follows`` accepts."""
     n = len(buf) if limit is None else limit
-    first = plausible if anchor is None else anchor
+    first = follows if anchor is None else anchor
     at = pos + 1
     while at + 3 <= n:
         end = min(n - 3, at + _BLOCK)
@@ -153,13 +168,15 @@ def resync(buf: bytes, u8: U8, pos: int, plausible: Plausible,
             nxt = cand + 3 + (u8[cand].astype(np.int64) | (u8[cand + 1].astype(np.int64) << 8))
             inside = nxt + 3 <= n
             ok = nxt == n
-            ok[inside] |= plausible(u8, nxt[inside])
+            ok[inside] |= follows(u8, nxt[inside]) | _cut_tail(u8, nxt[inside], n)
             cand = cand[ok]
+        sure = (strong(u8, cand) if strong is not None and cand.size
+                else np.zeros(cand.size, dtype=np.bool_))
         sync = buf.find(_SYNC_HEADER, at, end + 3 + len(_SYNC_HEADER))
-        for c in cand.tolist():
+        for c, is_sure in zip(cand.tolist(), sure.tolist(), strict=True):
             if 0 <= sync < c:
                 return sync
-            if chain_ok(u8, c, plausible):
+            if is_sure or chain_ok(u8, c, follows, n):
                 return int(c)
         if sync >= 0:
             return sync
