@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import pytest
 from pyulog import ULog
 
 from ductam_logs.parsers.ulog.parser import ULOG_TOPICS
@@ -393,6 +394,23 @@ def test_a_message_of_an_unknown_type_is_skipped_silently(tmp_path: Path) -> Non
     assert not ours.corrupt
 
 
+def test_an_add_logged_message_given_again_keeps_the_rows_before_it(tmp_path: Path) -> None:
+    """A topic added twice with the same id, name and instance (a log's data section
+    appended to itself, as bench/bounds.py builds its large ULog): pyulog starts the topic
+    over at the second ``A`` message and drops the rows before it; our reader keeps them."""
+    buf = _written_log(tmp_path)
+    msgs = _messages(buf)
+    adds = [buf[p:p + 3 + size] for p, size, t in msgs if t == ord("A")]
+    at = msgs[len(msgs) // 2][0]
+    damaged = buf[:at] + b"".join(adds) + buf[at:]
+    ours = read_ulog_bytes(damaged, list(ULOG_TOPICS))
+    assert _ours(ours)["data"] == _ours(read_ulog_bytes(buf, list(ULOG_TOPICS)))["data"]
+    assert not ours.corrupt
+    ref = _pyulog(damaged, list(ULOG_TOPICS))
+    assert sum(len(d.data["timestamp"]) for d in ref.data_list) < sum(
+        len(t) for t in ours.topics)
+
+
 def test_implausible_sizes_and_nesting_cost_nothing(tmp_path: Path) -> None:
     """A format whose row cannot fit in a message (65535 x 65535 nested bytes) is never
     flattened; its data messages are left out; a header claiming 65535 bytes of junk is
@@ -411,3 +429,21 @@ def test_implausible_sizes_and_nesting_cost_nothing(tmp_path: Path) -> None:
     assert ours.skipped and ours.skipped[-1].to_end
     intact = read_ulog_bytes(buf, None)
     assert _ours(ours)["data"] == _ours(intact)["data"]
+
+
+def test_junk_payloads_are_not_taken_for_messages() -> None:
+    """What lets a damaged header that still looks like an info, parameter, logged or sync
+    message be recognised as junk (the reader then resynchronises instead of reading
+    kilobytes of data as one text message)."""
+    from ductam_logs.parsers.ulog import values
+
+    key = b"float MPC_XY_P"
+    assert values.key_value(bytes([len(key)]) + key + struct.pack("<f", 0.5)).value == 0.5
+    with pytest.raises(values.MalformedMessageError):
+        values.key_value(b"\x05\x01\x02 \xff\x03" + bytes(4))  # a key that is not text
+    head = b"6" + struct.pack("<Q", 1_000_000)
+    assert values.logged(head + b"hello", tagged=False)[2] == 1_000_000
+    with pytest.raises(values.MalformedMessageError):
+        values.logged(b"6" + struct.pack("<Q", 1 << 60) + b"hello", tagged=False)
+    with pytest.raises(values.MalformedMessageError):
+        values.sync(bytes(8))

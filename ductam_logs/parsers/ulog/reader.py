@@ -9,13 +9,16 @@ layout (:mod:`~ductam_logs.parsers.ulog.formats`). Appended data (incompat flag 
 segment by segment: each segment ends at the next appended-data offset and a message crossing
 it is dropped (the logger restarted there).
 
-Damaged bytes: a header with an unknown type and zero size (or one whose next header is not
-plausible either) starts a stretch of junk; reading resumes where a sync message starts or
-where a few plausible messages follow one another (:func:`~ductam_logs.parsers.ulog.walk.resync`),
-and the stretch is recorded in ``skipped``. A malformed message (a data message of an unknown
-id or of the wrong size for its topic, a format, info or logged text that does not fit its
-type) is left out and counted in ``bad_messages``. Unknown message types whose next header is
-plausible are skipped silently, as the specification asks.
+Damaged bytes: where a header is not a well-formed message (an unknown type whose payload
+holds a place to resume, a size its type cannot have, a data message of an id never added or
+of the wrong size for its topic, a message that does not decode), reading resumes at the next
+sync message, data message of a known id and exact size, or add-logged message of a known
+format followed by plausible messages (:func:`~ductam_logs.parsers.ulog.walk.resync`), and the
+stretch is recorded in ``skipped``; the non-data message before such a header goes with it
+(its size field is the likeliest to be damaged). Definitions that do not decode, add-logged
+messages naming no usable format (or an id already given to another topic) and unusable
+appended-data offsets are left out and counted in ``bad_messages``. Unknown message types
+are skipped silently, as the specification asks.
 """
 
 from __future__ import annotations
@@ -249,6 +252,7 @@ def _data_message(st: _State, msg_type: int, payload: bytes, at: int) -> bool:
     elif msg_type == ord("O"):
         st.dropouts.append((at, v.dropout(payload)))
     elif msg_type == ord("S"):
+        v.sync(payload)
         st.sync_count += 1
     elif msg_type in (ord("I"), ord("M"), ord("Q")):
         _common(st, msg_type, payload)

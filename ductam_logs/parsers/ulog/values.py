@@ -12,12 +12,18 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from typing import Final
 
 from ductam_logs.parsers.ulog.records import Value
-from ductam_logs.parsers.ulog.wire import BASIC_TYPES, U16, U64
+from ductam_logs.parsers.ulog.wire import BASIC_TYPES, SYNC_MAGIC, U16, U64
 
-__all__ = ["AddLogged", "FlagBits", "KeyValue", "MalformedMessageError", "add_logged", "dropout",
-           "flag_bits", "info_multiple", "key_value", "logged", "parameter_default", "text"]
+__all__ = ["MAX_TIME_US", "AddLogged", "FlagBits", "KeyValue", "MalformedMessageError",
+           "add_logged", "dropout", "flag_bits", "info_multiple", "key_value", "logged",
+           "parameter_default", "sync", "text"]
+
+
+#: Latest time a logged string may carry (us since boot, 285 years): a larger one is junk.
+MAX_TIME_US: Final = 1 << 53
 
 
 class MalformedMessageError(ValueError):
@@ -48,7 +54,10 @@ def key_value(payload: bytes) -> KeyValue:
     key_len = payload[0]
     if 1 + key_len > len(payload):
         raise MalformedMessageError("key longer than the message")
-    parts = text(payload[1:1 + key_len]).split(" ")
+    key_bytes = payload[1:1 + key_len]
+    if not key_bytes.isascii() or not key_bytes.decode("ascii").isprintable():
+        raise MalformedMessageError("key is not printable text")  # junk, not a key
+    parts = key_bytes.decode("ascii").split(" ")
     if len(parts) < 2:
         raise MalformedMessageError("key without a type")
     type_name, key = parts[0], parts[1]
@@ -119,7 +128,16 @@ def logged(payload: bytes, tagged: bool) -> tuple[int, int, int, str]:
     if len(payload) < head:
         raise MalformedMessageError("logged message too short")
     tag = U16.unpack_from(payload, 1)[0] if tagged else -1
-    return payload[0], tag, U64.unpack_from(payload, head - 8)[0], text(payload[head:])
+    t_us = U64.unpack_from(payload, head - 8)[0]
+    if t_us >= MAX_TIME_US:
+        raise MalformedMessageError("logged message dated beyond 2**53 us")  # junk
+    return payload[0], tag, t_us, text(payload[head:])
+
+
+def sync(payload: bytes) -> None:
+    """An ``S`` payload: the sync magic."""
+    if payload != SYNC_MAGIC:
+        raise MalformedMessageError("sync message without the sync magic")
 
 
 def dropout(payload: bytes) -> int:
