@@ -124,6 +124,15 @@ def test_shared_logs_with_appended_data_and_a_zero_tail(shared_data: Path) -> No
     assert not any(buf[end:]) and len(buf) - end > 500_000
     ats = read_ulog_bytes(buf, list(ULOG_TOPICS))
     assert ats.skipped == (Skipped(end, len(buf) - end, zeros=True, to_end=True),)
+    # what a user reads about it: where, how many bytes, what they were
+    from ductam_logs.model.trial import IssueKind
+    from ductam_logs.parsers.loader import load
+
+    said = [i.message for i in load(shared_data / "aerial" / "ats_tactip1_px4.ulg").issues
+            if i.kind is IssueKind.CORRUPTION]
+    assert said == [f"the ULog reader skipped bytes holding no valid message: {len(buf) - end} "
+                    f"bytes from byte {end} to the end of the file (all zeros); the readable "
+                    "messages are kept"]
 
 
 def _nested_dtype() -> np.dtype[np.void]:

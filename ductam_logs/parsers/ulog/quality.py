@@ -106,17 +106,15 @@ def _skipped_text(log: ULogFile) -> str:
     """The corruption issue's text: where bytes were skipped, how many malformed messages."""
     ranges = []
     for s in log.skipped[:_SHOWN_RANGES]:
-        notes = [note for note, on in (("zeros", s.zeros), ("to the end of the file", s.to_end))
-                 if on]
         ranges.append(f"{s.length} bytes from byte {s.offset}"
-                      + (f" ({', '.join(notes)})" if notes else ""))
+                      + (" to the end of the file" if s.to_end else "")
+                      + (" (all zeros)" if s.zeros else ""))
     if len(log.skipped) > _SHOWN_RANGES:
         rest = log.skipped[_SHOWN_RANGES:]
         ranges.append(f"{sum(s.length for s in rest)} bytes in {len(rest)} more places")
     parts = []
     if ranges:
-        parts.append("skipped corrupt bytes (not read: no valid message there): "
-                     + "; ".join(ranges))
+        parts.append("skipped bytes holding no valid message: " + "; ".join(ranges))
     if log.bad_messages:
         parts.append(f"left out {log.bad_messages} malformed messages (a data message of an "
                      "unknown id or of the wrong size, or a message that does not fit its type)")
