@@ -25,7 +25,8 @@ def test_zeros_after_the_magic_are_reported_not_crawled(tmp_path: Path) -> None:
     assert log.skipped == (Skipped(HEADER_BYTES, 3_000_000, zeros=True, to_end=True),)
     trial = load(path)
     corrupt = [i for i in trial.issues if i.kind is IssueKind.CORRUPTION]
-    assert any("3000000 bytes" in i.message and "not read" in i.message for i in corrupt)
+    assert any("holding no valid message: 3000000 bytes from byte 16 to the end of the file "
+               "(all zeros)" in i.message for i in corrupt)
 
 
 def test_real_logs_have_well_formed_definitions(shared_data: Path) -> None:
