@@ -200,7 +200,7 @@ def test_a_known_model_gap_is_counted_apart_in_the_index_and_tables(tmp_path: Pa
     assert o.ok and o.known_gaps == 1 and o.failed == 0
     index = result.index.read_text(encoding="utf-8")
     row = next(r for r in index.split("<tr>") if 'href="drawer-quad.html"' in r)
-    assert f'{o.passed}/0 <span class="na"' in row and "+1 known gap</span>" in row
+    assert f'{o.passed}/0<br><span class="na nowrap"' in row and "+1 known gap</span>" in row
     summary = index[index.index('id="summary"'):].split("</table>")[0]
     assert ">known model gaps</th>" in summary and summary.count("<td") == 6
     assert re.findall(r'<td class="num">(\d+)</td>', summary)[-1] == "1"

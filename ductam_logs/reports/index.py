@@ -204,8 +204,8 @@ def index_row(o: IndexEntry) -> str:
     for d in INDEX_METRICS:
         text, key = _fmt(o.metrics.get(d.name), d.index_scale)
         cells.append(f'<td class="num" data-sort="{key}">{text}</td>')
-    gaps = (f' <span class="na" title="claims that failed on this trial as their model_gap '
-            f'records (docs/sim_calibration.md)">+{o.known_gaps} known gap'
+    gaps = (f'<br><span class="na nowrap" title="claims that failed on this trial as their '
+            f'model_gap records (docs/sim_calibration.md)">+{o.known_gaps} known gap'
             f'{"s" if o.known_gaps > 1 else ""}</span>' if o.known_gaps else "")
     cells.append(f'<td class="num">{o.passed}/{o.failed}{gaps}</td>')
     verdict = o.verdict

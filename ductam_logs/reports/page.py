@@ -47,7 +47,7 @@ details > summary { font-size: 16px; font-weight: 600; color: var(--ink); margin
   table.sortable td:first-child { white-space: normal; word-break: break-word; }
   table.sortable td.wrap, td.wrap { max-width: 160px; }
   td.notes { min-width: 8em; max-width: 16em; }
-  td.nowrap { white-space: normal; }
+  td.nowrap, span.nowrap { white-space: normal; }
   th, td { overflow-wrap: anywhere; }
 }
 @media print {
@@ -68,7 +68,7 @@ th { background: var(--band); font-weight: 600; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; }
 td.wrap { word-break: break-all; max-width: 420px; }
 td.notes { min-width: 18em; max-width: 420px; overflow-wrap: anywhere; }
-td.nowrap { white-space: nowrap; }
+td.nowrap, span.nowrap { white-space: nowrap; }
 .kv th { width: 170px; background: none; }
 .pass { color: var(--pass); font-weight: 600; }
 .fail { color: var(--fail); font-weight: 600; }
