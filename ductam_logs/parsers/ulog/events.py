@@ -23,24 +23,15 @@ import numpy.typing as npt
 
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.segments import NAV_STATE_NAMES
+from ductam_logs.parsers.ulog.records import LoggedMessage
 from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
 
-__all__ = ["LoggedText", "build_events", "level_name"]
+__all__ = ["build_events", "level_name"]
 
 _ANSI: Final = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]")
 _MODES: Final = {0: "quad", 1: "duct"}
 _ARMED: Final = 2  # vehicle_status.ARMING_STATE_ARMED in every PX4 version
 _NAV_STATES: Final = NAV_STATE_NAMES
-
-
-@dataclass(frozen=True)
-class LoggedText:
-    """One logged string: time (us since boot), PX4 level byte, text, tag (-1 if untagged)."""
-
-    timestamp_us: int
-    level: int
-    text: str
-    tag: int = -1
 
 
 def level_name(level: int) -> str:
@@ -106,15 +97,15 @@ def _status_rows(rows: _Rows, table: TopicTable) -> None:
         rows.add(table.topic, t_us[idx], "info", ["info"] * len(texts), texts)
 
 
-def build_events(ctx: ULogContext, logged: Sequence[LoggedText],
+def build_events(ctx: ULogContext, logged: Sequence[LoggedMessage],
                  mode: TopicTable | None, status: TopicTable | None) -> Built:
     """The one events stream of a ULog (nothing when it has no events at all)."""
     rows = _Rows([], [], [], [], [])
     if logged:
         rows.add("logged_messages",
-                 np.array([m.timestamp_us for m in logged], dtype=np.float64), "log",
-                 [level_name(m.level) for m in logged],
-                 [_ANSI.sub("", m.text).rstrip() for m in logged])
+                 np.array([m.timestamp for m in logged], dtype=np.float64), "log",
+                 [level_name(m.log_level) for m in logged],
+                 [_ANSI.sub("", m.message).rstrip() for m in logged])
     if mode is not None and mode.has("mode"):
         _mode_rows(rows, mode)
     if status is not None:

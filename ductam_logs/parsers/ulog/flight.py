@@ -33,7 +33,7 @@ from ductam_logs.model.segments import (
     SegmentKind,
     intervals_from_samples,
 )
-from ductam_logs.parsers.ulog.events import LoggedText
+from ductam_logs.parsers.ulog.records import LoggedMessage
 from ductam_logs.parsers.ulog.topics import TopicTable, ULogContext
 
 __all__ = ["SEGMENT_TOPICS", "build_segments"]
@@ -97,15 +97,15 @@ def _armed_flags(ctx: ULogContext, table: TopicTable) -> list[Abort]:
     return aborts
 
 
-def _texts(ctx: ULogContext, logged: Sequence[LoggedText],
+def _texts(ctx: ULogContext, logged: Sequence[LoggedMessage],
            arming: Sequence[Interval]) -> list[Abort]:
     aborts = []
     for m in logged:
-        text = _ANSI.sub("", m.text).strip()
-        if not _ABORT_TEXT.search(text) or not ctx.keep_mask(np.array([m.timestamp_us],
+        text = _ANSI.sub("", m.message).strip()
+        if not _ABORT_TEXT.search(text) or not ctx.keep_mask(np.array([m.timestamp],
                                                                       dtype=np.float64))[0]:
             continue
-        t = float(ctx.trial_time(np.array([m.timestamp_us], dtype=np.float64))[0])
+        t = float(ctx.trial_time(np.array([m.timestamp], dtype=np.float64))[0])
         state = [i.value for i in arming if i.t_start_s <= t <= i.t_end_s]
         if state and "armed" not in state:
             continue
@@ -115,7 +115,7 @@ def _texts(ctx: ULogContext, logged: Sequence[LoggedText],
 
 
 def build_segments(ctx: ULogContext, tables: Mapping[str, tuple[TopicTable, ...]],
-                   logged: Sequence[LoggedText]) -> FlightSegments:
+                   logged: Sequence[LoggedMessage]) -> FlightSegments:
     """The flight segments of one ULog (instance 0 of each topic)."""
     intervals: list[Interval] = []
     aborts: list[Abort] = []

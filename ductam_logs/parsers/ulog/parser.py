@@ -66,7 +66,7 @@ from ductam_logs.parsers.ulog.estimator import (
     build_test_ratios,
     build_vibration,
 )
-from ductam_logs.parsers.ulog.events import LoggedText, build_events
+from ductam_logs.parsers.ulog.events import build_events
 from ductam_logs.parsers.ulog.flight import SEGMENT_TOPICS, build_segments
 from ductam_logs.parsers.ulog.motion import (
     build_acceleration,
@@ -79,7 +79,7 @@ from ductam_logs.parsers.ulog.params import build_parameters, unreadable_count
 from ductam_logs.parsers.ulog.quality import duct_idle, file_issues
 from ductam_logs.parsers.ulog.rates import build_rate_reference
 from ductam_logs.parsers.ulog.read import ULogRead, has_ulog_magic, read_ulog
-from ductam_logs.parsers.ulog.records import ULogFile
+from ductam_logs.parsers.ulog.records import LoggedMessage, ULogFile
 from ductam_logs.parsers.ulog.setpoints import build_attitude_reference, build_reference
 from ductam_logs.parsers.ulog.timecheck import time_window
 from ductam_logs.parsers.ulog.topics import Built, TopicTable, ULogContext
@@ -178,14 +178,10 @@ def _build_all(ctx: ULogContext, tables: Mapping[str, tuple[TopicTable, ...]]) -
     return built
 
 
-def _logged_texts(log: ULogFile) -> list[LoggedText]:
+def _logged_texts(log: ULogFile) -> list[LoggedMessage]:
     """Untagged messages first, then the tagged ones tag by tag (each in file order)."""
-    texts = [LoggedText(int(m.timestamp), int(m.log_level), str(m.message))
-             for m in log.logged_untagged]
-    for tag, messages in log.logged_tagged.items():
-        texts += [LoggedText(int(m.timestamp), int(m.log_level), str(m.message), int(tag))
-                  for m in messages]
-    return texts
+    return [*log.logged_untagged,
+            *(m for messages in log.logged_tagged.values() for m in messages)]
 
 
 def _short(value: object) -> str:
@@ -248,7 +244,7 @@ class ULogParser:
         tables = _tables(read)
         texts = _logged_texts(log)
         window = time_window(start_us, [t.timestamps_us() for ts in tables.values() for t in ts]
-                             + [np.array([m.timestamp_us for m in texts], dtype=np.float64)])
+                             + [np.array([m.timestamp for m in texts], dtype=np.float64)])
         ctx = ULogContext(source, conversion_for(frame), start_us, offset, options.vehicle,
                           options.bodies, window)
         built = _build_all(ctx, tables)
