@@ -647,7 +647,7 @@ def _warm_modules(trials: Iterable[TrialInput], formats: Iterable[str]) -> tuple
 
 
 def _end_imports(forked_figures: bool = False) -> None:
-    """Import what only the campaign's end uses (scipy.stats for the statistics, matplotlib for
+    """Import what only the campaign's end uses (scipy.special for the statistics, matplotlib for
     the figures, pyarrow for ``metrics.parquet``); with ``forked_figures`` (the figures are
     drawn in processes forked from this one) also draw one figure in memory, so that each of
     those processes inherits matplotlib's backends and fonts loaded

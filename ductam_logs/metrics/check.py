@@ -245,9 +245,9 @@ def _stats(values: Sequence[float]) -> tuple[float, tuple[float, float] | None]:
     mean = float(arr.mean())
     if arr.size < 2:
         return mean, None
-    from scipy.stats import t as student_t
+    from ductam_logs.metrics.student_t import t_ppf
 
-    half = float(student_t.ppf(0.975, arr.size - 1) * arr.std(ddof=1) / math.sqrt(arr.size))
+    half = float(t_ppf(0.975, arr.size - 1) * arr.std(ddof=1) / math.sqrt(arr.size))
     return mean, (mean - half, mean + half)
 
 

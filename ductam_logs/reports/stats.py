@@ -25,7 +25,8 @@ from functools import lru_cache
 from typing import TypeAlias
 
 import numpy as np
-from scipy import stats as st
+
+from ductam_logs.metrics.student_t import t_ppf, t_sf
 
 __all__ = [
     "CI_METHOD",
@@ -53,7 +54,7 @@ def _none(spread: float, *means: float) -> bool:
 def _t975(df: float) -> float:
     """The 0.975 quantile of Student's t with ``df`` degrees of freedom (memoized: a campaign
     asks for the same few df thousands of times)."""
-    return float(st.t.ppf(0.975, df))
+    return t_ppf(0.975, df)
 
 
 def _finite(values: Values) -> np.ndarray:
@@ -139,7 +140,7 @@ def _t_result(diff: float, se: float, df: float) -> tuple[float, float, float, f
     """(t, p two-sided, ci low, ci high) of a difference with standard error ``se``."""
     t = diff / se
     half = _t975(df) * se
-    return t, float(2.0 * st.t.sf(abs(t), df)), diff - half, diff + half
+    return t, 2.0 * t_sf(abs(t), df), diff - half, diff + half
 
 
 def welch(a: Values, b: Values) -> Difference:
