@@ -271,25 +271,3 @@ assert pools, "the figures were not drawn in forked workers"
             assert fa.read_bytes() == (tmp_path / "two" / fa.relative_to(tmp_path / "one")
                                        ).read_bytes(), fa.name
 
-
-def test_the_costliest_figures_are_handed_out_first(tmp_path: Path,
-                                                    carts: list[TrialTrace]) -> None:
-    """An overlay's cost is its number of axes (panels x columns), a box plot's 1; the forked
-    drawing starts the costliest first and keeps the given order among equals."""
-    import pandas as pd
-
-    from ductam_logs.reports.campaign_figures import costliest_first, metric_figure_jobs
-    from ductam_logs.reports.campaign_overlays import plan_overlays
-
-    overlays = plan_overlays(tmp_path, carts)
-    assert [o.job.cost for o in overlays] == [6.0]  # pitch, object, duct speed x duct, quad
-    g = group_table(pd.DataFrame({
-        "key": ["a", "b", "c", "d"], "status": ["ok"] * 4, "task": ["cart"] * 4,
-        "mode": ["duct", "duct", "quad", "quad"], "m.max_abs_pitch_deg": [1.0, 2.0, 3.0, 4.0],
-        "m.mean_abs_pitch_deg": [0.5, 1.0, 1.5, 2.0]}), ("task", "mode"))
-    boxes = metric_figure_jobs(tmp_path, g, (metric("max_abs_pitch_deg"),
-                                             metric("mean_abs_pitch_deg")))
-    assert [b.cost for b in boxes] == [1.0, 1.0]
-    jobs = [*boxes, overlays[0].job]
-    assert [j.stem for j in costliest_first(jobs)] == [overlays[0].job.stem,
-                                                       boxes[0].stem, boxes[1].stem]

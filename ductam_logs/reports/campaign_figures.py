@@ -38,8 +38,8 @@ from ductam_logs.metrics.catalog import MetricDef
 from ductam_logs.reports.escape import mpl_text
 
 __all__ = ["DRAWING_MODULES", "FORMATS", "FigureJob", "MetricGroups", "box_stats",
-           "content_digest", "costliest_first", "fixed_ticks", "metric_figure_jobs",
-           "publication_style", "render", "write_job", "write_metric_figures"]
+           "content_digest", "fixed_ticks", "metric_figure_jobs", "publication_style", "render",
+           "write_job", "write_metric_figures"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -128,17 +128,12 @@ class FigureJob:
         digest: :func:`content_digest` of the figure's inputs; the figure is not drawn again
             when both files exist and were written from the same digest (``.<stem>.sha256``
             beside them), so a campaign re-run with unchanged trials redraws nothing.
-        cost: how long the figure takes to draw, relative to a metric's box plot (1): the
-            number of its axes. Drawn in several processes, the costliest start first, so the
-            processes finish together (an overlay figure of 6 axes took 0.26 s of CPU against
-            0.075 s for a box plot, bench/README.md). Not part of the figure's content.
     """
 
     draw: Callable[[], Any]
     folder: Path
     stem: str
     digest: str
-    cost: float = 1.0
 
     @property
     def files(self) -> tuple[Path, ...]:
@@ -172,18 +167,11 @@ def write_job(job: FigureJob) -> tuple[Path, ...]:
     return job.files
 
 
-def costliest_first(jobs: Sequence[FigureJob]) -> list[FigureJob]:
-    """``jobs`` by :attr:`FigureJob.cost`, the largest first (ties keep their order): the order
-    :func:`render` hands them to its processes (longest processing time first)."""
-    return sorted(jobs, key=lambda j: -j.cost)
-
-
 def render(jobs: Sequence[FigureJob], workers: int = 1) -> tuple[Path, ...]:
     """Write every job not :meth:`~FigureJob.current`; returns all the jobs' files.
 
     With ``workers`` > 1 the figures are drawn in that many forked processes (when this
-    process may fork: POSIX and a single thread; otherwise, and if a worker dies, here), the
-    costliest (:attr:`FigureJob.cost`) first.
+    process may fork: POSIX and a single thread; otherwise, and if a worker dies, here).
     """
     import multiprocessing as mp
     import threading
@@ -197,7 +185,7 @@ def render(jobs: Sequence[FigureJob], workers: int = 1) -> tuple[Path, ...]:
         try:
             with ProcessPoolExecutor(min(workers, len(todo)),
                                      mp_context=mp.get_context("fork")) as pool:
-                list(pool.map(write_job, costliest_first(todo)))
+                list(pool.map(write_job, todo))
         except BrokenProcessPool:
             pass                # the rest below, in this process
         todo = [j for j in todo if not j.current()]

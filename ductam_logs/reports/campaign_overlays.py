@@ -227,9 +227,8 @@ def _job(task: str, columns: Sequence[tuple[str, Sequence[TrialTrace]]], folder:
             parts += [t.key, t.aligned_at, t.duct_unit]
             for s in t.series:
                 parts += [s.channel.value, s.t_s, s.values]
-    axes = len(columns) * len(panels_for(task, [t for _, trs in columns for t in trs]))
     return FigureJob(functools.partial(_draw, task, columns), folder, stem,
-                     content_digest(*parts), cost=float(axes))
+                     content_digest(*parts))
 
 
 def plan_overlays(out_dir: Path, traces: Sequence[TrialTrace]) -> tuple[OverlayFigure, ...]:

@@ -175,7 +175,11 @@ def write_campaign_stats(out_dir: Path, entries: Sequence[StatsEntry],
     files += [tables.markdown, tables.latex]
     found, problems = _traces(out_dir, entries, traces)
     overlays = plan_overlays(out_dir, found)
-    files += render([*metric_figure_jobs(out_dir, main, KEY_METRICS),
-                     *(o.job for o in overlays)], workers)
+    boxes = metric_figure_jobs(out_dir, main, KEY_METRICS)
+    # the overlays first: drawn in several processes, the longest first (an overlay has 2-6
+    # axes, 0.26 s of CPU for figure-8 against 0.075 s for a box plot of one axis; drawn last
+    # it kept one process busy while the other idled, bench/README.md)
+    render([*(o.job for o in overlays), *boxes], workers)
+    files += [f for job in (*boxes, *(o.job for o in overlays)) for f in job.files]
     return replace(result, files=tuple(files), overlays=overlays,
                    warnings=result.warnings + tuple(problems))
