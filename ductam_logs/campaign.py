@@ -62,6 +62,7 @@ from ductam_logs.reports.campaign_traces import (
 )
 from ductam_logs.reports.content import missing_streams
 from ductam_logs.reports.index import (
+    MetricTables,
     index_row,
     metric_row,
     metric_table,
@@ -570,13 +571,19 @@ def process_comparison(members: tuple[ComparisonMember, ...], out_dir: str,
 
 
 # --------------------------------------------------------------------------- executors
-def _pool_context() -> Any:
-    """``fork`` when it is safe (one thread, POSIX): workers start in milliseconds."""
+def _may_fork() -> bool:
+    """Whether this process may fork: POSIX, and a single thread (a thread holding a lock at
+    the fork would leave the child deadlocked on it)."""
     import multiprocessing as mp
 
-    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
-        return mp.get_context("fork")
-    return mp.get_context("spawn")
+    return "fork" in mp.get_all_start_methods() and threading.active_count() == 1
+
+
+def _pool_context() -> Any:
+    """``fork`` when it is safe (:func:`_may_fork`): workers start in milliseconds."""
+    import multiprocessing as mp
+
+    return mp.get_context("fork" if _may_fork() else "spawn")
 
 
 def _warm_imports(modules: Iterable[str] = ()) -> None:
@@ -654,6 +661,7 @@ def _end_imports(forked_figures: bool = False) -> None:
     (:func:`~ductam_logs.reports.campaign_report.warm_up_figures`)."""
     import matplotlib.figure  # noqa: F401
     import pyarrow.parquet  # noqa: F401
+    import scipy.special  # noqa: F401  (metrics/student_t.py: the t intervals and tests)
 
     import ductam_logs.reports.campaign_report  # noqa: F401
 
@@ -1051,6 +1059,14 @@ class _EndBuilder:
         """Make ``o``'s parts now."""
         self._parts[o.key] = (o, self._make(o))
 
+    def outcome(self, key: str) -> TrialOutcome:
+        """The outcome last added for ``key``.
+
+        Raises:
+            KeyError: none was added.
+        """
+        return self._parts[key][0]
+
     def parts(self, ordered: Sequence[TrialOutcome]) -> list[_EndParts]:
         """The parts of each of ``ordered`` (made now for one not added as it is)."""
         out = []
@@ -1058,6 +1074,145 @@ class _EndBuilder:
             hit = self._parts.get(o.key)
             out.append(hit[1] if hit is not None and hit[0] is o else self._make(o))
         return out
+
+
+@dataclass(frozen=True, eq=False)
+class _EndOutputs:
+    """What the campaign's end wrote (:func:`_write_end`): the files and the check's counts."""
+
+    tables: MetricTables
+    index: Path
+    passed: int
+    failed: int
+    known_gaps: int
+    blocking: int
+    stats: CampaignStats
+
+
+def _write_end(out: Path, ordered: Sequence[TrialOutcome], comparisons: Sequence[Path],
+               options: CampaignOptions, made: _EndBuilder) -> _EndOutputs:
+    """The campaign's end outputs from every trial's outcome, in the trials' order: the metric
+    tables, ``check.json``, the statistics and their figures (in ``options.jobs`` forked
+    processes), ``index.html``. ``made``: the per-trial parts made so far (the rest now);
+    ``comparisons``: the comparison pages written."""
+    from ductam_logs.reports.campaign_report import write_campaign_stats
+
+    parts = made.parts(ordered)
+    frame = metric_table(ordered, [p.metric_row for p in parts])
+    tables = write_metric_tables(out, ordered, frame)
+    check = campaign_check(ordered, options.setup, [p.observations for p in parts])
+    write_check_json(out, check)
+    # the figures in ``jobs`` forked processes, also after a Dask run: the pool has shut down
+    # and a closed Client stops its threads, so this process is single-threaded again (render
+    # checks that and draws here otherwise)
+    stats = write_campaign_stats(out, ordered, options.group_by, options.compare_groups,
+                                 workers=options.jobs, frame=frame,
+                                 traces=[p.trace for p in parts])
+    index = write_index(out, ordered, comparisons, check=check, stats=stats,
+                        rows=[p.index_row for p in parts])
+    return _EndOutputs(tables, index, check.passed, check.failed, check.known_gaps,
+                       check.blocking, stats)
+
+
+@dataclass(frozen=True, eq=False)
+class _EndRequest:
+    """To the end's process: every trial has its outcome, make the end outputs.
+
+    ``ordered``: the outcomes in the trials' order, each passed on already as its key (the
+    end's process has that very outcome, its parts made: an unpickled copy would not be it)."""
+
+    ordered: tuple[TrialOutcome | str, ...]
+    comparisons: tuple[Path, ...]
+    options: CampaignOptions
+
+
+def _end_server(conn: Any, out: Path, setup: Mapping[str, Mapping[str, float]]) -> None:
+    """The end's process (:class:`_ForkedEnd`): the end's imports and the figures' warm-up
+    first, then each outcome's parts as it arrives, then the outputs (:func:`_write_end`) on an
+    :class:`_EndRequest`; answers ``("ok", _EndOutputs)`` or ``("error", text)``. Returns when
+    the parent closes the connection (or dies: EOF)."""
+    _worker_init()                 # dies with the parent
+    _end_imports(True)             # the figures are drawn in processes forked from this one
+    made = _EndBuilder(out, setup)
+    try:
+        while True:
+            msg = conn.recv()
+            if isinstance(msg, TrialOutcome):
+                made.add(msg)
+                continue
+            try:
+                ordered = [made.outcome(o) if isinstance(o, str) else o for o in msg.ordered]
+                conn.send(("ok", _write_end(out, ordered, msg.comparisons, msg.options, made)))
+            except Exception as err:  # the parent makes the end itself and meets the error
+                conn.send(("error", f"{type(err).__name__}: {err}"))
+            return
+    except (EOFError, OSError):
+        return
+    finally:
+        conn.close()
+
+
+class _ForkedEnd:
+    """The campaign's end made in a process forked at the start, before the parent imports the
+    trials' libraries for its workers.
+
+    With local workers the start is serial: the parent imports what the trials need (about
+    1 s of CPU) and forks the workers after it, one core idle meanwhile. The end's process
+    does the end's imports (matplotlib, pyarrow.parquet, the statistics, about 0.8 s) and the
+    figures' warm-up on that core, instead of the parent doing them while both workers run;
+    then it makes each outcome's parts as the parent passes it on (:class:`_EndBuilder`) and
+    the outputs at the end (:func:`_write_end`, the same function as in one process: the same
+    bytes, tests/test_campaign_scale.py). If the process fails or dies, the parent makes the
+    end itself (the same outputs, or the same error raised here)."""
+
+    def __init__(self, out: Path, setup: Mapping[str, Mapping[str, float]]) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_end_server, args=(child, out, setup),
+                                 name="ductam-campaign-end")
+        self._proc.start()
+        child.close()
+        self._out = out
+        self._setup = setup
+        self._ok = True
+        self._sent: dict[str, TrialOutcome] = {}
+
+    def add(self, o: TrialOutcome) -> None:
+        """Pass ``o`` on (its parts are made there while the trials run)."""
+        if self._ok:
+            try:
+                self._conn.send(o)
+                self._sent[o.key] = o
+            except OSError:        # the process died: the end is made here
+                self._ok = False
+
+    def finish(self, ordered: Sequence[TrialOutcome], comparisons: Sequence[Path],
+               options: CampaignOptions) -> _EndOutputs:
+        """The end outputs, made there (or here if that failed)."""
+        try:
+            if self._ok:
+                self._conn.send(_EndRequest(
+                    tuple(o.key if self._sent.get(o.key) is o else o for o in ordered),
+                    tuple(comparisons), options))
+                kind, value = self._conn.recv()
+                if kind == "ok":
+                    return value
+        except (OSError, EOFError):
+            pass
+        finally:
+            self.close()
+        return _write_end(self._out, ordered, comparisons, options,
+                          _EndBuilder(self._out, self._setup))
+
+    def close(self) -> None:
+        """Close the connection (the process returns) and reap the process."""
+        self._conn.close()
+        self._proc.join(timeout=30.0)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
 
 
 # --------------------------------------------------------------------------- the campaign
@@ -1085,8 +1240,26 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
         raise ReportError(out, f"cannot create output directory: {err.strerror}") from err
     remove_stale_temp_files(out)
     state = {} if options.force else _load_state(out)
-    outcomes: dict[str, TrialOutcome] = {}
     export = _export_formats(options.export)
+    # Local workers: the end is made in a process forked now, while this one is single-
+    # threaded and before it imports the trials' libraries (_ForkedEnd).
+    forked_end = (_ForkedEnd(out, options.setup)
+                  if options.scheduler is None and options.jobs > 1 and len(trials) > 1
+                  and _may_fork() else None)
+    try:
+        return _run(options, trials, state, export, forked_end, progress, started)
+    finally:
+        if forked_end is not None:
+            forked_end.close()
+
+
+def _run(options: CampaignOptions, trials: Sequence[TrialInput],
+         state: Mapping[str, TrialOutcome], export: tuple[str, ...],
+         forked_end: _ForkedEnd | None, progress: Progress | None, started: float
+         ) -> CampaignResult:
+    """:func:`run_campaign` once the output directory and the end's process exist."""
+    out = options.out_dir
+    outcomes: dict[str, TrialOutcome] = {}
     # Every trial redone (no state, or --force) on local workers: the parent imports what the
     # trials need while the inputs are hashed; else that waits for the trials to redo.
     local = options.scheduler is None
@@ -1133,12 +1306,13 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
     saved = time.monotonic()
     state_file = _StateWriter(out)
     end_parts = _EndBuilder(out, options.setup)
+    parts_sink: _EndBuilder | _ForkedEnd = forked_end if forked_end is not None else end_parts
 
     def record(result: TrialOutcome) -> None:
         nonlocal saved
         outcomes[result.key] = result
         state_file.add(result)  # serialized now, while the other trials run
-        end_parts.add(result)   # its index row, table row, check observations and trace too
+        parts_sink.add(result)  # its index row, table row, check observations and trace too
         status = "ok" if result.ok else f"error: {result.error}"
         for w in result.warnings:
             bar.message(f"{result.key}: {w}")
@@ -1149,17 +1323,17 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
             saved = time.monotonic()
 
     # Local workers: forked from this process once it imported what every trial needs
-    # (shared, not imported again in each worker). The end's imports (and the figures'
-    # warm-up, 0.7-1.5 s of CPU in all) are done here with the first result, while the workers
-    # run: on a Dask cluster its workers are not on this machine's cores; with local workers
-    # the imports take their share of the cores from the trials, hidden in the trials' time.
+    # (shared, not imported again in each worker); the end's imports are done in the end's
+    # process (_ForkedEnd). Without it (Dask, or this process may not fork) the end's imports
+    # (and the figures' warm-up, about 0.8 s of CPU) are done here with the first result,
+    # while the workers run: on a Dask cluster its workers are not on this machine's cores.
     # Left until a core is free (the last task running), most of them came after the last
     # result: the last tasks are the shortest (largest first), a core is idle for less than
     # half a task (measured, bench/README.md). With one job, after the trials.
     if local and options.jobs > 1 and len(calls) > 1 and not warm_early:
         _warm_imports(_warm_modules([t for t in trials if t.key in redo], options.formats))
     forked_figures = options.jobs > 1
-    ended = False
+    ended = forked_end is not None
     for i, result in run_parallel(calls, options.jobs, options.scheduler):
         if not ended and (not local or options.jobs > 1):
             _end_imports(forked_figures)
@@ -1187,33 +1361,20 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
         record(result)
     if not ended:
         _end_imports(forked_figures)
-    from ductam_logs.reports.campaign_report import write_campaign_stats
-
     ordered = tuple(outcomes[t.key] for t in trials)
-    parts = end_parts.parts(ordered)
-    frame = metric_table(ordered, [p.metric_row for p in parts])
-    tables = write_metric_tables(out, ordered, frame)
     existing = [p for p in comparisons if p.is_file()]
-    check = campaign_check(ordered, options.setup, [p.observations for p in parts])
-    write_check_json(out, check)
-    # the figures in ``jobs`` forked processes, also after a Dask run: the pool has shut down
-    # and a closed Client stops its threads, so this process is single-threaded again (render
-    # checks that and draws here otherwise)
-    stats = write_campaign_stats(out, ordered, options.group_by, options.compare_groups,
-                                 workers=options.jobs, frame=frame,
-                                 traces=[p.trace for p in parts])
-    for w in stats.warnings:
+    end = (forked_end.finish(ordered, existing, options) if forked_end is not None
+           else _write_end(out, ordered, existing, options, end_parts))
+    for w in end.stats.warnings:
         bar.message(w)
-    index = write_index(out, ordered, existing, check=check, stats=stats,
-                        rows=[p.index_row for p in parts])
     state_file.save(ordered)
     bar.close()
-    return CampaignResult(ordered, index, tables.csv, tables.parquet, tuple(existing),
-                          redone=len(redo), reused=len(trials) - len(redo),
+    return CampaignResult(ordered, end.index, end.tables.csv, end.tables.parquet,
+                          tuple(existing), redone=len(redo), reused=len(trials) - len(redo),
                           seconds=time.perf_counter() - started,
-                          check_passed=check.passed, check_failed=check.failed,
-                          check_known_gaps=check.known_gaps, check_blocking=check.blocking,
-                          stats=stats)
+                          check_passed=end.passed, check_failed=end.failed,
+                          check_known_gaps=end.known_gaps, check_blocking=end.blocking,
+                          stats=end.stats)
 
 
 def _export_formats(formats: Sequence[str]) -> tuple[str, ...]:

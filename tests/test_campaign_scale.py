@@ -248,9 +248,23 @@ def test_the_end_built_as_results_arrive_is_the_end_built_at_once(
     write_metric_tables(whole, result.outcomes)
     check = campaign.campaign_check(result.outcomes)
     write_check_json(whole, check)
+    import ductam_logs.reports.campaign_report as cr
+
+    handed: list[str] = []
+    real_render = cr.render
+
+    def render(jobs: Any, workers: int = 1) -> Any:
+        handed.extend(j.stem for j in jobs)
+        return real_render(jobs, workers)
+
+    monkeypatch.setattr(cr, "render", render)
     stats = write_campaign_stats(whole, result.outcomes)
     write_index(whole, result.outcomes, list(result.comparisons), check=check, stats=stats)
     assert _tree(whole) == trees["as run"]
+    # the overlays (several axes each) are handed out first, the files listed as before
+    assert handed[0].startswith("overlay-") and not handed[-1].startswith("overlay-")
+    figures = [f.stem for f in stats.files if f.suffix == ".svg"]
+    assert figures[-1].startswith("overlay-") and not figures[0].startswith("overlay-")
 
 
 def test_the_end_parts_are_made_again_for_an_outcome_replaced_or_not_added(
@@ -299,3 +313,80 @@ for job in metric_figure_jobs(Path(sys.argv[1]), Groups(), KEY_METRICS[:2]):
                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     cold, warm = _tree(tmp_path / "cold"), _tree(tmp_path / "warm")
     assert len(cold) == 6 and cold == warm          # 2 figures x (pdf, svg, stamp)
+
+
+_END_ELSEWHERE = """
+import json, os, sys
+from pathlib import Path
+import ductam_logs.campaign as c
+
+root, out, how = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
+jobs = 1 if how == "one process" else 2
+real_write_end = c._write_end
+
+def spy(out_dir, *args, **kwargs):
+    with (out_dir.parent / f"{out_dir.name}.end-pid").open("a") as fh:
+        fh.write(f"{os.getpid()}\\n")
+    return real_write_end(out_dir, *args, **kwargs)
+
+c._write_end = spy
+if how == "end dies":
+    c._end_server = lambda *args: os._exit(3)
+elif how == "end fails":
+    def spy_once(out_dir, *args, **kwargs):
+        with (out_dir.parent / f"{out_dir.name}.end-pid").open("a") as fh:
+            fh.write(f"{os.getpid()}\\n")
+        if os.getpid() != parent:
+            raise RuntimeError("the end failed in its process")
+        return real_write_end(out_dir, *args, **kwargs)
+    c._write_end = spy_once
+parent = os.getpid()
+r = c.run_campaign(root, c.CampaignOptions(out, ("html",), jobs=jobs))
+pids = (out.parent / f"{out.name}.end-pid").read_text().split()
+print(json.dumps({
+    "end made in": ["parent" if int(p) == parent else "child" for p in pids],
+    "result": [r.check_passed, r.check_failed, r.check_known_gaps, r.check_blocking,
+               r.stats.used, r.stats.skipped, list(r.stats.warnings),
+               [o.stem for o in r.stats.overlays], [str(f) for f in r.stats.files],
+               str(r.index), str(r.csv), str(r.parquet), [str(p) for p in r.comparisons],
+               [o.key for o in r.outcomes], r.errors]}))
+"""
+
+
+def test_the_end_made_in_its_own_process_is_the_same_bytes(tmp_path: Path) -> None:
+    """With local workers the end is made in a process forked at the start (_ForkedEnd): the
+    same files and the same result as made in one process; when that process dies or fails,
+    the parent makes the end itself, the same again. Run in fresh interpreters: the end is
+    forked only from a single-threaded process (a pytest-xdist worker has threads)."""
+    root = _end_lab(tmp_path / "lab")
+    runs = {}
+    for how in ("one process", "end process", "end dies", "end fails"):
+        out = tmp_path / how.replace(" ", "-") / "out"
+        done = subprocess.run([sys.executable, "-c", _END_ELSEWHERE, str(root), str(out), how],
+                              capture_output=True, text=True, timeout=600, check=False,
+                              env={**os.environ, "PYTHONPATH": str(ROOT)})
+        assert done.returncode == 0, done.stderr[-3000:]
+        doc = json.loads(done.stdout.strip().splitlines()[-1])
+        runs[how] = (doc, _tree(out))
+    assert runs["one process"][0]["end made in"] == ["parent"]
+    assert runs["end process"][0]["end made in"] == ["child"]
+    assert runs["end dies"][0]["end made in"] == ["parent"]
+    assert runs["end fails"][0]["end made in"] == ["child", "parent"]
+    base_doc, base_tree = runs["one process"]
+    assert len(base_tree) > 20 and any(k.startswith("figures/") for k in base_tree)
+    for how in ("end process", "end dies", "end fails"):
+        doc, tree = runs[how]
+        assert tree == base_tree, how
+        assert json.dumps(doc["result"]).replace(how.replace(" ", "-"), "X") == \
+            json.dumps(base_doc["result"]).replace("one-process", "X"), how
+
+
+def test_the_statistics_unpickle_without_scipy() -> None:
+    """The campaign's parent unpickles the statistics its end's process made: the modules of
+    their classes import no scipy (scipy.special is imported at the first t interval)."""
+    code = ("import sys, ductam_logs.reports.campaign_stats, "
+            "ductam_logs.reports.campaign_overlays, ductam_logs.reports.campaign_figures; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('scipy', 'matplotlib')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.stdout.strip() == "[]"

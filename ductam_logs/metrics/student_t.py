@@ -5,16 +5,15 @@ functions the paper check and the campaign statistics need are ``scipy.special``
 and ``stdtr`` (about 0.15 s to import), which ``scipy.stats.t`` calls underneath. These return
 what ``scipy.stats.t.ppf(q, df)`` and ``scipy.stats.t.sf(x, df)`` return (location 0, scale 1),
 bit for bit, invalid arguments and the ends of the support included
-(tests/test_student_t.py compares them over a grid). scipy.special is imported with this
-module: the statistics (:mod:`ductam_logs.reports.stats`) import it at their import, with the
-campaign's end imports; the paper check (:mod:`.check`) only when it needs an interval.
+(tests/test_student_t.py compares them over a grid). scipy.special is imported at the first call
+(the campaign imports it with its other end imports); importing this module costs nothing, so
+that a process unpickling the campaign's statistics (which import this module) imports no
+scipy.
 """
 
 from __future__ import annotations
 
 import math
-
-from scipy.special import stdtr, stdtrit
 
 __all__ = ["t_ppf", "t_sf"]
 
@@ -30,6 +29,8 @@ def t_ppf(q: float, df: float) -> float:
         return -math.inf
     if q == 1.0:
         return math.inf
+    from scipy.special import stdtrit
+
     # scipy.stats applies scale 1 and location 0: ``* 1.0 + 0.0`` (which turns -0.0 into 0.0)
     return float(stdtrit(df, q)) * 1.0 + 0.0
 
@@ -45,4 +46,6 @@ def t_sf(x: float, df: float) -> float:
         return 1.0
     if x == math.inf:
         return 0.0
+    from scipy.special import stdtr
+
     return float(stdtr(df, -x))
