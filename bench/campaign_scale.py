@@ -19,6 +19,12 @@ Three parts, all printed by one command (goals on 2 quiet cores in brackets):
   loopback) against ``--jobs 2`` on the process pool, interleaved; trials per second of each
   [Dask within 10 % of the pool].
 
+* **ceiling** (``--ceiling N``): what the machine gives two independent processes of this
+  workload: two ``--jobs 1`` campaigns over the two halves of the trials, solo one after the
+  other against both at once, and a ``--jobs 1`` campaign of all of them, interleaved, N rounds;
+  prints ``h`` = sum of solo walls / pair wall, the serial part 1.85x needs with it, and (with
+  ``--timeline 2``) the ``--jobs 2`` ratio the measured serial part allows (Amdahl with ``h``).
+
 The trials (figure-8, duct and quad, seeds 0..N/2-1; about 5 MB each) are simulated once into
 ``--work`` and reused.
 
@@ -26,7 +32,7 @@ Usage::
 
     PYTHONPATH=$PWD /work/main/.venv/bin/python bench/campaign_scale.py \
         [--trials 20] [--runs 3] [--dask-trials 200] [--dask-runs 1] [--no-phases] \
-        [--work /tmp/ductam-bench-campaign]
+        [--timeline 2] [--ceiling 3] [--reference TREE] [--work /tmp/ductam-bench-campaign]
 """
 
 from __future__ import annotations
@@ -179,21 +185,23 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
 
     emit("imports (cli, campaign)", t0w, wall_clock(), t0c, clock())
 
-    def timed(module: Any, name: str, label: str) -> None:
+    def timed(module: Any, name: str, label: str, cpu: Any = clock) -> None:
         fn = getattr(module, name, None)
         if fn is None:
             return
 
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            w0, c0 = wall_clock(), clock()
+            w0, c0 = wall_clock(), cpu()
             try:
                 return fn(*args, **kwargs)
             finally:
-                emit(label, w0, wall_clock(), c0, clock())
+                emit(label, w0, wall_clock(), c0, cpu())
         wrapper.__module__, wrapper.__qualname__ = fn.__module__, fn.__qualname__
         setattr(module, name, wrapper)
 
-    for name, label in (("discover", "discover"), ("input_hash", "input hash"),
+    # the hashing runs in a thread beside the warm-up: its own CPU (the thread's)
+    timed(c, "input_hash", "input hash", time.thread_time)
+    for name, label in (("discover", "discover"),
                         ("process_trial", "trial"), ("process_comparison", "comparison"),
                         ("_warm_imports", "warm imports"),
                         ("_end_start", "end start"), ("write_metric_tables", "tables"),
@@ -219,9 +227,9 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
     c.run_parallel = marked
     end_imports = c._end_imports
 
-    def patch_end(*args: Any) -> None:
+    def patch_end(*args: Any, **kwargs: Any) -> None:
         """The statistics timed once imported (not before: the parent imports them late)."""
-        end_imports(*args)
+        end_imports(*args, **kwargs)
         import ductam_logs.reports.campaign_report as cr
 
         if not hasattr(cr.render, "__wrapped_here__"):
@@ -233,6 +241,20 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
 
     c._end_imports = patch_end
     timed(c, "_end_imports", "end imports")
+    timed(c, "_write_end", "end outputs")
+    timed(getattr(c, "_ForkedEnd", None), "finish", "end (the parent waits for it)")
+    server = getattr(c, "_end_server", None)
+    if server is not None:
+        def end_server(*args: Any) -> None:
+            """The end's process (forked): its own CPU and its figure processes' at its end."""
+            try:
+                server(*args)
+            finally:
+                mine = resource.getrusage(resource.RUSAGE_SELF)
+                kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+                emit("end process", 0.0, 0.0, 0.0, mine.ru_utime + mine.ru_stime)
+                emit("end process's children", 0.0, 0.0, 0.0, kids.ru_utime + kids.ru_stime)
+        c._end_server = end_server
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0, c0 = wall_clock(), clock()
     c.run_campaign(root, c.CampaignOptions(out_dir=out, jobs=jobs, force=True))
@@ -243,8 +265,9 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
     emit("process", t0w, wall_clock(), t0c, clock())
 
 
-def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0.0) -> None:
-    """Where the time of a ``--jobs N`` campaign goes, per process (CPU and wall)."""
+def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0.0) -> float:
+    """Where the time of a ``--jobs N`` campaign goes, per process (CPU and wall); returns the
+    serial part for ``jobs`` >= 2 (CPU s during which one core works), else 0."""
     out = work / f"out-timeline-j{jobs}"
     log = work / f"timeline-j{jobs}.jsonl"
     shutil.rmtree(out, ignore_errors=True)
@@ -258,13 +281,17 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0
         raise SystemExit(f"timeline child failed:\n{done.stderr[-3000:]}")
     rows = [json.loads(line) for line in log.read_text().splitlines()]
     parent = next(r[0] for r in rows if r[1] == "process")
-    pids = [parent, *sorted({r[0] for r in rows} - {parent})]
+    ender = next((r[0] for r in rows if r[1] == "end process"), None)
+    pids = [parent, *sorted({r[0] for r in rows} - {parent, ender})]
     name = {p: ("parent" if p == parent else f"w{i}") for i, p in enumerate(pids)}
+    if ender is not None:
+        name[ender] = "end"
     print(f"timeline of {tree} with --jobs {jobs} (load {os.getloadavg()[0]:.1f}; wall from "
           f"the process start, s; CPU of the process that ran the step, s):")
     for pid, label, w0, w1, c0, c1 in sorted(rows, key=lambda r: (r[2] or start, r[3])):
         if label in ("process", "children (workers, figures)", "input hash",
-                     "children at the pool's end") or (
+                     "children at the pool's end", "end process",
+                     "end process's children") or (
                 label == "end imports" and c1 - c0 < 0.001):
             continue
         print(f"  {name[pid]:>6} {w0 - start:7.3f}-{w1 - start:7.3f} wall {w1 - w0:6.3f} "
@@ -286,29 +313,59 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0
     par = next((r for r in rows if r[1] == "parallel (first submit to last result)"), None)
     pool_kids = next((r for r in rows if r[1] == "children at the pool's end"), None)
     if par is None or pool_kids is None or jobs < 2:
-        return
+        return 0.0
     run = next(r for r in rows if r[1] == "run_campaign")
     before, during, after = par[4], par[5] - par[4], proc[5] - par[5]
     tasks = sum(r[5] - r[4] for r in rows if r[1] in ("trial", "comparison"))
     workers = pool_kids[5]
     figures = kids[5] - pool_kids[5]
-    # the figures' processes draw while the parent waits: 2 of them share the cores
-    t2 = before + (workers + during) / jobs + after + figures / jobs
-    serial = before + after + figures / jobs
+    end_line = ""
+    end_during = pre = 0.0
+    if ender is not None:
+        # the end's process (forked at the start): its CPU before the first submit fills the
+        # core the parent leaves idle; until its outputs it shares the cores with the workers;
+        # its outputs (and its figure processes) come after the last result
+        own = next(r[5] for r in rows if r[1] == "end process")
+        figures = next(r[5] for r in rows if r[1] == "end process's children")
+        out_row = next(r for r in rows if r[0] == ender and r[1] == "end outputs")
+        outputs = out_row[5] - out_row[4]   # its own CPU (the figures' is theirs)
+        first = par[2]
+        for r in rows:
+            if r[0] == ender and r[3] > r[2] and r[1] != "end outputs":
+                share = min(1.0, max(0.0, (first - r[2]) / (r[3] - r[2])))
+                pre += share * (r[5] - r[4])
+        end_during = out_row[4] - pre
+        after += outputs
+        end_line = (f"; the end's process: {pre:.3f} s before the first submit (beside the "
+                    f"parent's start), {end_during:.3f} s while the workers run (end imports, "
+                    f"figures' warm-up, the per-trial parts), its outputs {outputs:.3f} s "
+                    f"after the last result (counted in 'after'), {own:.3f} s in all")
+    # before the first submit the parent's main thread works, the hashing thread and the end's
+    # process beside it; the figures' processes draw while the parent waits: they share the
+    # cores
+    hashing = sum(r[5] - r[4] for r in rows if r[1] == "input hash")   # the thread's CPU
+    main = before - hashing
+    beside = hashing + pre
+    t2 = max(main, beside) + (workers + during + end_during) / jobs + after + figures / jobs
+    serial = max(0.0, main - beside) + after
     print(f"  serial CPU: the parent before the first submit {before:.3f} s (imports, discovery, "
-          f"hashing, warm-up), after the last result {after:.3f} s (+ figures' processes "
-          f"{figures:.3f} s in {jobs}); while the workers run: the parent {during:.3f} s "
-          f"(end imports, the end's per-trial parts, state saves), the workers {workers:.3f} s "
-          f"(tasks {tasks:.3f} s)")
+          f"warm-up; the hashing thread's {hashing:.3f} s beside them), after the last result "
+          f"{after:.3f} s (+ figures' processes {figures:.3f} s in {jobs}); while the workers "
+          f"run: the parent {during:.3f} s (end imports, the end's per-trial parts, state "
+          f"saves), the workers {workers:.3f} s (tasks {tasks:.3f} s){end_line}")
+    print(f"  one core working: at the start {max(0.0, main - beside):.3f} s (the parent's main "
+          f"thread {main:.3f} s, beside it {beside:.3f} s), after the last result "
+          f"{after:.3f} s but the figures: {serial:.3f} s")
     print(f"  wall: before the first submit {par[2] - start:.3f} s, first submit to last result "
           f"{par[3] - par[2]:.3f} s, last result to the end {run[3] - par[3]:.3f} s")
     total = proc[5] + kids[5]
     print(f"  from these CPU times, --jobs {jobs} takes at least {t2:.2f} s on {jobs} free cores "
-          f"(serial {serial:.2f} s + the rest / {jobs}); Amdahl bound with this run's total "
+          f"(the start, the rest / {jobs}, the end); Amdahl bound with this run's total "
           f"CPU as T1 (the --jobs 1 work, same load): {total:.2f} / {t2:.2f} = "
           f"{total / t2:.2f}x" + (
               f"; with the phases' --jobs 1 CPU T1 = {t1:.2f} s (another load): "
               f"{t1 / t2:.2f}x" if t1 else "") + " (goal >= 1.85x)")
+    return serial
 
 
 def _lpt(loads: list[float], workers: int) -> list[float]:
@@ -424,6 +481,89 @@ def wall(root: Path, work: Path, runs: int, count: int) -> None:
     best = min(r[0] for r in one) / min(r[0] for r in two)
     print(f"  speed-up {m1 / m2:.2f}x (best-of-runs {best:.2f}x) goal >= 1.85x on 2 quiet "
           f"cores; load now {os.getloadavg()[0]:.1f}")
+
+
+# --------------------------------------------------------------------------- ceiling
+def halves(work: Path, source: Path) -> tuple[Path, Path]:
+    """The trials of ``source`` in two halves (hard links): seeds below half the count in
+    ``half-a``, the rest in ``half-b``, so each half holds as many duct as quad trials and a
+    comparison of its own."""
+    names = sorted(p.parent.name for p in source.glob("*/trial.toml"))
+    seeds = sorted({int(n.rsplit("-s", 1)[1]) for n in names})
+    low = set(seeds[:len(seeds) // 2])
+    out = []
+    for half, keep in (("half-a", True), ("half-b", False)):
+        root = work / half
+        wanted = [n for n in names if (int(n.rsplit("-s", 1)[1]) in low) == keep]
+        if not (root.is_dir() and sorted(p.name for p in root.iterdir()) == wanted):
+            shutil.rmtree(root, ignore_errors=True)
+            tmp = root.with_name(root.name + ".tmp")
+            shutil.rmtree(tmp, ignore_errors=True)
+            for n in wanted:
+                shutil.copytree(source / n, tmp / n, copy_function=os.link)
+            tmp.rename(root)
+        out.append(root)
+    return out[0], out[1]
+
+
+def _concurrently(cmds: list[list[str]]) -> tuple[float, float]:
+    """(wall s from starting every command at once to the last one's end, CPU s of them)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    procs = [subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_env(),
+                              cwd=ROOT) for c in cmds]
+    for c, p in zip(cmds, procs, strict=True):
+        _, err = p.communicate()
+        if p.returncode not in (0, 1):
+            raise SystemExit(f"failed ({p.returncode}): {' '.join(c)}\n{err.decode()[-2000:]}")
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+
+
+def ceiling(root: Path, work: Path, runs: int, count: int, serial: float) -> None:
+    """The hardware's own speed-up for this workload: two independent ``--jobs 1`` campaigns
+    over the two halves of the trials, one after the other (solo) against both at once (pair);
+    with a ``--jobs 1`` campaign of all the trials, interleaved. ``h`` = (solo a + solo b) /
+    pair is what two cores give two independent processes (memory bus, caches, frequency);
+    Amdahl with it: ``--jobs 2`` takes at least ``s + (T1 - s) / h`` for a serial part ``s``."""
+    a, b = halves(work, root)
+
+    def cmd(src: Path, name: str) -> list[str]:
+        return [*CLI, "--quiet", "campaign", str(src), "--format", "html,rerun", "--force",
+                "--out", str(work / f"out-ceiling-{name}"), "--jobs", "1"]
+
+    subprocess.run(cmd(a, "a"), capture_output=True, check=False, env=_env(), cwd=ROOT)  # warm
+    rows: list[tuple[float, float, float, float, float]] = []
+    cpus: list[tuple[float, float]] = []
+    for _ in range(runs):
+        load = os.getloadavg()[0]
+        solo_a, cpu_a = _timed(cmd(a, "a"))
+        solo_b, cpu_b = _timed(cmd(b, "b"))
+        pair, cpu_pair = _concurrently([cmd(a, "a"), cmd(b, "b")])
+        whole = _timed(cmd(root, "all"))[0]
+        rows.append((solo_a, solo_b, pair, whole, load))
+        cpus.append((cpu_a + cpu_b, cpu_pair))
+    print(f"hardware ceiling: 2 independent --jobs 1 campaigns of {count // 2} trials each "
+          f"(hard-linked halves), solo one after the other vs concurrently, and --jobs 1 of "
+          f"all {count}; interleaved, {runs} runs (wall s; CPU s: what the pair costs more "
+          f"than the two solo runs is the two cores' contention):")
+    for (sa, sb, pr, wh, ld), (cs, cp) in zip(rows, cpus, strict=True):
+        print(f"  load {ld:.1f}: solo {sa:.2f} + {sb:.2f} s, pair {pr:.2f} s: h = "
+              f"{(sa + sb) / pr:.2f}; CPU solo {cs:.2f} s, pair {cp:.2f} s ({cp / cs:.3f}x); "
+              f"--jobs 1 of {count}: {wh:.2f} s")
+    h = statistics.median((r[0] + r[1]) / r[2] for r in rows)
+    t1 = statistics.median(r[3] for r in rows)
+    need = (t1 / 1.85 - t1 / h) / (1.0 - 1.0 / h) if h > 1.85 else 0.0
+    print(f"  median h = {h:.2f}; T1 = {t1:.2f} s. For 1.85x the serial part must be at most "
+          f"{need:.2f} s" + (" (h itself is below 1.85: not reachable)" if h <= 1.85 else ""))
+    if serial:
+        print(f"  with the serial part measured above ({serial:.2f} s CPU, --timeline 2), "
+              f"--jobs 2 can reach at most T1 / (s + (T1 - s) / h) = {t1:.2f} / "
+              f"{serial + (t1 - serial) / h:.2f} = {t1 / (serial + (t1 - serial) / h):.2f}x")
+    else:
+        print("  (add --timeline 2 to measure the serial part and get the ratio it allows)")
+    print(f"  load now {os.getloadavg()[0]:.1f}")
 
 
 # --------------------------------------------------------------------------- dask
@@ -543,6 +683,9 @@ def main() -> None:
     parser.add_argument("--timeline", type=int, nargs="*", default=[], metavar="JOBS",
                         help="also log every step and task of a campaign with these --jobs "
                              "(e.g. --timeline 1 2): per process, wall and CPU")
+    parser.add_argument("--ceiling", type=int, default=0, metavar="RUNS",
+                        help="the hardware ceiling: 2 independent --jobs 1 campaigns over the "
+                             "two halves of the trials, solo vs concurrently (RUNS rounds)")
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout whose phases are measured too (e.g. main before)")
     parser.add_argument("--work", type=Path, default=Path("/tmp/ductam-bench-campaign"))
@@ -561,11 +704,15 @@ def main() -> None:
     trees = [ROOT] + ([args.reference.resolve()] if args.reference is not None else [])
     if args.phases:
         t1 = {tree: phases(root, work, tree) for tree in trees}
+    serial = 0.0
     for jobs in args.timeline:
         for tree in trees:
-            timeline(root, work, jobs, tree, t1.get(tree, 0.0))
+            s = timeline(root, work, jobs, tree, t1.get(tree, 0.0))
+            serial = s if tree == ROOT and s else serial
     if args.runs:
         wall(root, work, args.runs, args.trials)
+    if args.ceiling:
+        ceiling(root, work, args.ceiling, args.trials, serial)
     if args.dask_trials:
         dask_vs_pool(root, work, args.dask_trials, args.dask_runs, args.dask_profile)
     print(f"load average at end: {os.getloadavg()}")
