@@ -11,8 +11,9 @@ Three parts, all printed by one command (goals on 2 quiet cores in brackets):
   Amdahl's law gives for ``--jobs 2`` (the serial steps, plus the two workers' loads when the
   tasks are dealt out in the campaign's order, each to the first free worker).
 * **wall** (``--runs N``, ``0`` to skip): fresh ``ductam-report campaign --force`` processes,
-  ``--jobs 1`` and ``--jobs 2`` interleaved, medians of wall time and of CPU (user + system of
-  the process and its children), the load average before each run [>= 1.85x].
+  ``--jobs 1`` and ``--jobs 2`` interleaved (and those of ``--reference``), medians of wall
+  time and of CPU (user + system of the process and its children), the load average before
+  each run [>= 1.85x].
 * **dask** (``--dask-trials N``, ``0`` to skip): a campaign of N trials (the simulated ones
   hard-linked N / 20 times into separate directories) on a Dask cluster of separate worker
   processes started here (``dask scheduler`` and two ``dask worker --nthreads 1`` processes on
@@ -444,12 +445,12 @@ def phases(root: Path, work: Path, tree: Path = ROOT) -> float:
 
 
 # --------------------------------------------------------------------------- wall clock
-def _timed(cmd: list[str]) -> tuple[float, float]:
-    """(wall s, CPU s of the process and its children) of ``cmd``."""
+def _timed(cmd: list[str], tree: Path = ROOT) -> tuple[float, float]:
+    """(wall s, CPU s of the process and its children) of ``cmd`` (run with ``tree``'s code)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(),
-                          cwd=ROOT)
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(tree),
+                          cwd=tree)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode not in (0, 1):          # 1: a paper claim failed; the outputs are written
@@ -465,22 +466,26 @@ def _summary(label: str, rows: list[tuple[float, float, float]]) -> float:
     return wall
 
 
-def wall(root: Path, work: Path, runs: int, count: int) -> None:
+def wall(root: Path, work: Path, runs: int, count: int, trees: list[Path]) -> None:
+    """``--jobs 1`` and ``--jobs 2`` of every tree (this checkout, the reference), interleaved."""
     base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
-    one: list[tuple[float, float, float]] = []
-    two: list[tuple[float, float, float]] = []
+    rows: dict[tuple[Path, str], list[tuple[float, float, float]]] = {
+        (tree, jobs): [] for tree in trees for jobs in ("1", "2")}
     _timed([*base, "--out", str(work / "out-j2"), "--jobs", "2"])       # warm the page cache
     for _ in range(runs):
-        for jobs, rows in (("1", one), ("2", two)):
-            load = os.getloadavg()[0]
-            rows.append((*_timed([*base, "--out", str(work / f"out-j{jobs}"), "--jobs", jobs]),
-                         load))
+        for tree in trees:
+            for jobs in ("1", "2"):
+                load = os.getloadavg()[0]
+                rows[tree, jobs].append((*_timed([*base, "--out", str(work / f"out-j{jobs}"),
+                                                  "--jobs", jobs], tree), load))
     print(f"campaign of {count} trials, fresh processes, interleaved, {runs} runs each:")
-    m1 = _summary("--jobs 1", one)
-    m2 = _summary("--jobs 2", two)
-    best = min(r[0] for r in one) / min(r[0] for r in two)
-    print(f"  speed-up {m1 / m2:.2f}x (best-of-runs {best:.2f}x) goal >= 1.85x on 2 quiet "
-          f"cores; load now {os.getloadavg()[0]:.1f}")
+    for tree in trees:
+        print(f"  {tree}:")
+        m1 = _summary("--jobs 1", rows[tree, "1"])
+        m2 = _summary("--jobs 2", rows[tree, "2"])
+        best = min(r[0] for r in rows[tree, "1"]) / min(r[0] for r in rows[tree, "2"])
+        print(f"  speed-up {m1 / m2:.2f}x (best-of-runs {best:.2f}x) goal >= 1.85x on 2 quiet "
+              f"cores; load now {os.getloadavg()[0]:.1f}")
 
 
 # --------------------------------------------------------------------------- ceiling
@@ -710,7 +715,7 @@ def main() -> None:
             s = timeline(root, work, jobs, tree, t1.get(tree, 0.0))
             serial = s if tree == ROOT and s else serial
     if args.runs:
-        wall(root, work, args.runs, args.trials)
+        wall(root, work, args.runs, args.trials, trees)
     if args.ceiling:
         ceiling(root, work, args.ceiling, args.trials, serial)
     if args.dask_trials:
