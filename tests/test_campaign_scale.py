@@ -316,69 +316,79 @@ for job in metric_figure_jobs(Path(sys.argv[1]), Groups(), KEY_METRICS[:2]):
 
 
 _END_ELSEWHERE = """
-import json, os, sys
+import json, os, shutil, sys
 from pathlib import Path
 import ductam_logs.campaign as c
 
-root, out, how = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
-jobs = 1 if how == "one process" else 2
+root, out = Path(sys.argv[1]), Path(sys.argv[2])
+parent = os.getpid()
 real_write_end = c._write_end
 
 def spy(out_dir, *args, **kwargs):
-    with (out_dir.parent / f"{out_dir.name}.end-pid").open("a") as fh:
-        fh.write(f"{os.getpid()}\\n")
+    with (out_dir.parent / "end-pids").open("a") as fh:
+        fh.write(f"{out_dir.name} {'parent' if os.getpid() == parent else 'child'}\\n")
+    if os.getpid() != parent and out_dir.name == "fails":
+        raise RuntimeError("the end failed in its process")
     return real_write_end(out_dir, *args, **kwargs)
 
+def summary(r):
+    return [r.check_passed, r.check_failed, r.check_known_gaps, r.check_blocking,
+            r.stats.used, r.stats.skipped, list(r.stats.warnings),
+            [o.stem for o in r.stats.overlays], [Path(f).name for f in r.stats.files]]
+
 c._write_end = spy
-if how == "end dies":
-    c._end_server = lambda *args: os._exit(3)
-elif how == "end fails":
-    def spy_once(out_dir, *args, **kwargs):
-        with (out_dir.parent / f"{out_dir.name}.end-pid").open("a") as fh:
-            fh.write(f"{os.getpid()}\\n")
-        if os.getpid() != parent:
-            raise RuntimeError("the end failed in its process")
-        return real_write_end(out_dir, *args, **kwargs)
-    c._write_end = spy_once
-parent = os.getpid()
-r = c.run_campaign(root, c.CampaignOptions(out, ("html",), jobs=jobs))
-pids = (out.parent / f"{out.name}.end-pid").read_text().split()
-print(json.dumps({
-    "end made in": ["parent" if int(p) == parent else "child" for p in pids],
-    "result": [r.check_passed, r.check_failed, r.check_known_gaps, r.check_blocking,
-               r.stats.used, r.stats.skipped, list(r.stats.warnings),
-               [o.stem for o in r.stats.overlays], [str(f) for f in r.stats.files],
-               str(r.index), str(r.csv), str(r.parquet), [str(p) for p in r.comparisons],
-               [o.key for o in r.outcomes], r.errors]}))
+r = c.run_campaign(root, c.CampaignOptions(out, ("html",), jobs=2))
+docs = {"run": [summary(r), [o.key for o in r.outcomes], r.errors, Path(r.index).name]}
+# the end again from these outcomes, its process dying at once or failing: made here
+END = ("index.html", "metrics.csv", "metrics.parquet", "check.json", "groups.csv",
+       "comparisons.csv", "parameters.csv", "tables", "figures")
+real_server = c._end_server
+for how in ("dies", "fails"):
+    again = out.parent / how
+    shutil.copytree(out, again)
+    for name in END:
+        p = again / name
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    c._end_server = (lambda *args: os._exit(3)) if how == "dies" else real_server
+    end = c._ForkedEnd(again, {})
+    for o in r.outcomes:
+        end.add(o)
+    done = end.finish(r.outcomes, [again / Path(p).name for p in r.comparisons],
+                      c.CampaignOptions(again, ("html",), jobs=2))
+    docs[how] = [done.passed, done.failed, done.known_gaps, done.blocking, done.stats.used,
+                 done.stats.skipped, list(done.stats.warnings),
+                 [o.stem for o in done.stats.overlays], [Path(f).name for f in done.stats.files]]
+print(json.dumps(docs))
 """
 
 
 def test_the_end_made_in_its_own_process_is_the_same_bytes(tmp_path: Path) -> None:
     """With local workers the end is made in a process forked at the start (_ForkedEnd): the
     same files and the same result as made in one process; when that process dies or fails,
-    the parent makes the end itself, the same again. Run in fresh interpreters: the end is
-    forked only from a single-threaded process (a pytest-xdist worker has threads)."""
+    the parent makes the end itself, the same again. The forked runs are in a fresh
+    interpreter: the end is forked only from a single-threaded process (a pytest-xdist worker
+    has threads, so here the campaign makes its end in this process)."""
     root = _end_lab(tmp_path / "lab")
-    runs = {}
-    for how in ("one process", "end process", "end dies", "end fails"):
-        out = tmp_path / how.replace(" ", "-") / "out"
-        done = subprocess.run([sys.executable, "-c", _END_ELSEWHERE, str(root), str(out), how],
-                              capture_output=True, text=True, timeout=600, check=False,
-                              env={**os.environ, "PYTHONPATH": str(ROOT)})
-        assert done.returncode == 0, done.stderr[-3000:]
-        doc = json.loads(done.stdout.strip().splitlines()[-1])
-        runs[how] = (doc, _tree(out))
-    assert runs["one process"][0]["end made in"] == ["parent"]
-    assert runs["end process"][0]["end made in"] == ["child"]
-    assert runs["end dies"][0]["end made in"] == ["parent"]
-    assert runs["end fails"][0]["end made in"] == ["child", "parent"]
-    base_doc, base_tree = runs["one process"]
-    assert len(base_tree) > 20 and any(k.startswith("figures/") for k in base_tree)
-    for how in ("end process", "end dies", "end fails"):
-        doc, tree = runs[how]
-        assert tree == base_tree, how
-        assert json.dumps(doc["result"]).replace(how.replace(" ", "-"), "X") == \
-            json.dumps(base_doc["result"]).replace("one-process", "X"), how
+    one = run_campaign(root, CampaignOptions(tmp_path / "one" / "out", ("html",), jobs=1))
+    base = _tree(tmp_path / "one" / "out")
+    assert len(base) > 20 and any(k.startswith("figures/") for k in base)
+    work = tmp_path / "forked"
+    done = subprocess.run([sys.executable, "-c", _END_ELSEWHERE, str(root), str(work / "out")],
+                          capture_output=True, text=True, timeout=600, check=False,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0, done.stderr[-3000:]
+    docs = json.loads(done.stdout.strip().splitlines()[-1])
+    # which process made each end: the end's own (the campaign), the parent after the
+    # process died, the end's own and then the parent after it failed
+    assert (work / "end-pids").read_text().split("\n")[:-1] == [
+        "out child", "dies parent", "fails child", "fails parent"]
+    for how in ("out", "dies", "fails"):
+        assert _tree(work / how) == base, how
+    expected = [one.check_passed, one.check_failed, one.check_known_gaps, one.check_blocking,
+                one.stats.used, one.stats.skipped, list(one.stats.warnings),
+                [o.stem for o in one.stats.overlays], [f.name for f in one.stats.files]]
+    assert docs["run"] == [expected, [o.key for o in one.outcomes], one.errors, "index.html"]
+    assert docs["dies"] == expected and docs["fails"] == expected
 
 
 def test_the_statistics_unpickle_without_scipy() -> None:
