@@ -207,8 +207,19 @@ def _tree(out: Path) -> dict[str, bytes]:
             if p.is_file() and p.name != STATE_FILE}
 
 
+@pytest.fixture(scope="module")
+def end_lab_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Any, Path]:
+    """The lab of :func:`_end_lab` and its campaign in this process, ``jobs=1``: (the lab,
+    the result, the output directory; not to be changed: copy it)."""
+    base = tmp_path_factory.mktemp("end-lab")
+    root = _end_lab(base / "lab")
+    out = base / "out"
+    return root, run_campaign(root, CampaignOptions(out, ("html",), jobs=1)), out
+
+
 def test_the_end_built_as_results_arrive_is_the_end_built_at_once(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        end_lab_run: tuple[Path, Any, Path]) -> None:
     """The index, metric tables, check, statistics and figures are the same bytes whatever
     order the results arrive in (here: in the campaign's order, reversed, and shuffled), and
     the same as made from all the outcomes at once by the reports layer's own functions."""
@@ -218,7 +229,7 @@ def test_the_end_built_as_results_arrive_is_the_end_built_at_once(
     from ductam_logs.reports.campaign_report import write_campaign_stats
     from ductam_logs.reports.index import write_check_json, write_index, write_metric_tables
 
-    root = _end_lab(tmp_path / "lab")
+    root, first, first_out = end_lab_run
     real = campaign.run_parallel
 
     def reordered(order: str) -> Any:
@@ -231,8 +242,10 @@ def test_the_end_built_as_results_arrive_is_the_end_built_at_once(
             yield from results
         return run
 
-    trees = {}
-    for order in ("as run", "reversed", "shuffled"):
+    assert [o.ok for o in first.outcomes].count(False) == 1
+    shutil.copytree(first_out, tmp_path / "out-as run")
+    trees = {"as run": _tree(first_out)}
+    for order in ("reversed", "shuffled"):
         monkeypatch.setattr(campaign, "run_parallel", reordered(order))
         out = tmp_path / f"out-{order}"
         result = run_campaign(root, CampaignOptions(out, ("html",), jobs=1))
@@ -362,15 +375,15 @@ print(json.dumps(docs))
 """
 
 
-def test_the_end_made_in_its_own_process_is_the_same_bytes(tmp_path: Path) -> None:
+def test_the_end_made_in_its_own_process_is_the_same_bytes(
+        tmp_path: Path, end_lab_run: tuple[Path, Any, Path]) -> None:
     """With local workers the end is made in a process forked at the start (_ForkedEnd): the
     same files and the same result as made in one process; when that process dies or fails,
     the parent makes the end itself, the same again. The forked runs are in a fresh
     interpreter: the end is forked only from a single-threaded process (a pytest-xdist worker
     has threads, so here the campaign makes its end in this process)."""
-    root = _end_lab(tmp_path / "lab")
-    one = run_campaign(root, CampaignOptions(tmp_path / "one" / "out", ("html",), jobs=1))
-    base = _tree(tmp_path / "one" / "out")
+    root, one, one_out = end_lab_run
+    base = _tree(one_out)
     assert len(base) > 20 and any(k.startswith("figures/") for k in base)
     work = tmp_path / "forked"
     done = subprocess.run([sys.executable, "-c", _END_ELSEWHERE, str(root), str(work / "out")],
