@@ -270,4 +270,3 @@ assert pools, "the figures were not drawn in forked workers"
         for fa in o.files:
             assert fa.read_bytes() == (tmp_path / "two" / fa.relative_to(tmp_path / "one")
                                        ).read_bytes(), fa.name
-
