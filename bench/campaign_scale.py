@@ -17,8 +17,9 @@ Three parts, all printed by one command (goals on 2 quiet cores in brackets):
 * **dask** (``--dask-trials N``, ``0`` to skip): a campaign of N trials (the simulated ones
   hard-linked N / 20 times into separate directories) on a Dask cluster of separate worker
   processes started here (``dask scheduler`` and two ``dask worker --nthreads 1`` processes on
-  loopback) against ``--jobs 2`` on the process pool, interleaved; trials per second of each
-  [Dask within 10 % of the pool].
+  loopback, with the environment docs/campaign.md recommends, ``DASK_WORKER_ENV``; Dask's
+  defaults with ``--dask-defaults``) against ``--jobs 2`` on the process pool, interleaved;
+  trials per second of each [Dask within 10 % of the pool].
 
 * **ceiling** (``--ceiling N``): what the machine gives two independent processes of this
   workload: two ``--jobs 1`` campaigns over the two halves of the trials, solo one after the
@@ -32,8 +33,9 @@ The trials (figure-8, duct and quad, seeds 0..N/2-1; about 5 MB each) are simula
 Usage::
 
     PYTHONPATH=$PWD /work/main/.venv/bin/python bench/campaign_scale.py \
-        [--trials 20] [--runs 3] [--dask-trials 200] [--dask-runs 1] [--no-phases] \
-        [--timeline 2] [--ceiling 3] [--reference TREE] [--work /tmp/ductam-bench-campaign]
+        [--trials 20] [--runs 3] [--dask-trials 200] [--dask-runs 1] [--dask-defaults] \
+        [--no-phases] [--timeline 2] [--ceiling 3] [--reference TREE] \
+        [--work /tmp/ductam-bench-campaign]
 """
 
 from __future__ import annotations
@@ -577,18 +579,28 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _start_cluster(logs: Path, profile: bool) -> tuple[str, list[subprocess.Popen[bytes]]]:
-    """``dask scheduler`` and two ``dask worker --nthreads 1`` processes on loopback; without
-    ``profile`` the workers' statistical profiler is off (it samples the running task's stack
-    every 10 ms: measured here +20-40 % CPU per trial, +10 % without it)."""
+def _start_cluster(logs: Path, profile: bool, dask_defaults: bool = False
+                   ) -> tuple[str, list[subprocess.Popen[bytes]]]:
+    """``dask scheduler`` and two ``dask worker --nthreads 1`` processes on loopback, started as
+    docs/campaign.md tells a user to: with the environment ``DASK_WORKER_ENV`` of
+    :mod:`ductam_logs.cli.campaign_cmd` (the workers' profiler off, no
+    ``MALLOC_TRIM_THRESHOLD_`` in the workers, the event loops' health check every 1 s);
+    ``dask_defaults``: Dask's defaults instead, but the profiler off unless ``profile`` (it
+    samples the running task's stack every 10 ms: measured here +20-40 % CPU per trial)."""
+    from ductam_logs.cli.campaign_cmd import DASK_WORKER_ENV
+
     dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
     if dask is None:
         raise SystemExit("the `dask` command is not installed beside this Python")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = _env()
+    if not dask_defaults:
+        env.update(DASK_WORKER_ENV)
     if not profile:
         env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
+    else:
+        env.pop("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", None)
     logs.mkdir(parents=True, exist_ok=True)
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
@@ -643,9 +655,10 @@ def _worker_cpu(procs: list[subprocess.Popen[bytes]]) -> float:
     return total
 
 
-def dask_vs_pool(source: Path, work: Path, count: int, runs: int, profile: bool) -> None:
+def dask_vs_pool(source: Path, work: Path, count: int, runs: int, profile: bool,
+                 dask_defaults: bool = False) -> None:
     root = replicated_trials(work, source, count)
-    address, procs = _start_cluster(work / "dask-logs", profile)
+    address, procs = _start_cluster(work / "dask-logs", profile, dask_defaults)
     base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
     pool: list[tuple[float, float, float]] = []
     dask: list[tuple[float, float, float]] = []
@@ -661,8 +674,9 @@ def dask_vs_pool(source: Path, work: Path, count: int, runs: int, profile: bool)
     finally:
         _stop(procs)
     print(f"campaign of {count} trials, process pool (--jobs 2) vs Dask (scheduler + 2 worker "
-          f"processes x 1 thread, profiler {'on' if profile else 'off'}), interleaved, {runs} "
-          f"run(s) each:")
+          f"processes x 1 thread, profiler {'on' if profile else 'off'}, "
+          f"{'otherwise Dask defaults' if dask_defaults else 'DASK_WORKER_ENV'}), "
+          f"interleaved, {runs} run(s) each:")
     mp = _summary("pool", pool)
     md = _summary("dask (CPU includes the cluster's processes)", dask)
     print(f"  throughput: pool {count / mp:.2f} trials/s, dask {count / md:.2f} trials/s, "
@@ -684,6 +698,10 @@ def main() -> None:
     parser.add_argument("--dask-runs", type=int, default=1)
     parser.add_argument("--dask-profile", action="store_true",
                         help="keep the Dask workers' statistical profiler on (default off)")
+    parser.add_argument("--dask-defaults", action="store_true",
+                        help="start the cluster with Dask's defaults (but the profiler off "
+                             "unless --dask-profile), not the DASK_WORKER_ENV of "
+                             "ductam_logs.cli.campaign_cmd")
     parser.add_argument("--no-phases", dest="phases", action="store_false")
     parser.add_argument("--timeline", type=int, nargs="*", default=[], metavar="JOBS",
                         help="also log every step and task of a campaign with these --jobs "
@@ -719,7 +737,8 @@ def main() -> None:
     if args.ceiling:
         ceiling(root, work, args.ceiling, args.trials, serial)
     if args.dask_trials:
-        dask_vs_pool(root, work, args.dask_trials, args.dask_runs, args.dask_profile)
+        dask_vs_pool(root, work, args.dask_trials, args.dask_runs, args.dask_profile,
+                     args.dask_defaults)
     print(f"load average at end: {os.getloadavg()}")
 
 

@@ -27,6 +27,7 @@ from ductam_logs.campaign import (
     run_parallel,
     scheduler_address,
 )
+from ductam_logs.cli.campaign_cmd import DASK_WORKER_ENV
 from ductam_logs.cli.main import main
 from ductam_logs.errors import ReportError, UsageError
 from ductam_logs.model.trial import Mode
@@ -118,6 +119,8 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     address = f"tcp://127.0.0.1:{port}"
     logs = tmp_path_factory.mktemp("dask-logs")
     env = {**os.environ, "PYTHONPATH": str(ROOT),
+           # started as docs/campaign.md and the command's help tell a user to
+           **dict(DASK_WORKER_ENV),
            # a task whose worker dies fails at once (the default retries it 3 times)
            "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
@@ -182,3 +185,56 @@ def test_real_cluster_gives_the_pool_outputs_and_survives_a_killed_worker(
     assert sorted(results) == list(range(5))
     assert isinstance(results[1], ReportError) and "died" in str(results[1])
     assert {i: r for i, r in results.items() if i != 1} == {0: 0, 2: 2, 3: 3, 4: 4}
+
+
+def test_workers_started_with_the_documented_environment_run_without_the_trim_threshold(
+        dask_cluster: str) -> None:
+    """DASK_WORKER_ENV read by Dask itself: the nanny spawned each worker without
+    MALLOC_TRIM_THRESHOLD_ (its other variables kept), the profiler is off, the event loops'
+    health check runs every 1 s (bench/README.md "What a Dask cluster costs": 6-7 % of CPU per
+    trial for the first)."""
+    from distributed import Client
+
+    def settings() -> tuple[str | None, str | None, bool, str]:
+        """In a worker or the scheduler (a local function: shipped by value, not by name)."""
+        import os
+
+        import dask.config
+
+        return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OMP_NUM_THREADS"),
+                dask.config.get("distributed.worker.profile.enabled"),
+                str(dask.config.get("distributed.admin.tick.interval")))
+
+    with Client(dask_cluster, timeout="30s") as client:
+        client.wait_for_workers(2, timeout=120)  # a worker killed by another test is back
+        workers = client.run(settings)
+        scheduler = client.run_on_scheduler(settings)
+    assert sorted(workers.values()) == [(None, "1", False, "1s")] * 2
+    assert scheduler[3] == "1s"
+
+
+def test_the_documented_environment_changes_only_what_it_says() -> None:
+    """Dask's defaults set the trim threshold the environment takes out; the variable's name
+    keeps its case (``DASK_..._PRE_SPAWN_ENVIRON__MALLOC_TRIM_THRESHOLD_=None`` would add a
+    lower-case key and leave the real one set)."""
+    import copy
+
+    import dask.config
+
+    default = dask.config.get("distributed.nanny.pre-spawn-environ")
+    assert str(default["MALLOC_TRIM_THRESHOLD_"]) == "65536"
+    merged = dask.config.update(copy.deepcopy(dask.config.config),
+                                dask.config.collect_env(dict(DASK_WORKER_ENV)))
+    spawn = merged["distributed"]["nanny"]["pre-spawn-environ"]
+    assert spawn == {**default, "MALLOC_TRIM_THRESHOLD_": None}
+    assert merged["distributed"]["worker"]["profile"]["enabled"] is False
+    assert merged["distributed"]["admin"]["tick"]["interval"] == "1s"
+
+
+def test_the_campaign_help_prints_the_worker_environment(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["campaign", "--help"])
+    text = capsys.readouterr().out
+    for name, value in DASK_WORKER_ENV:
+        assert f'export {name}="{value}"' in text

@@ -34,10 +34,40 @@ when the manifests' [setup] pair tags pair the trials), parameters.csv, tables/r
 .tex (booktabs), figures/*.pdf and .svg. Failed trials are left out and counted. --export
 writes every trial with `ductam-report export` into --out/export/.
 
+For throughput on Dask, start the scheduler and workers with this environment (why:
+docs/campaign.md, "Running on many cores or a Dask cluster"):
+{dask_env}
+
 exit codes: 0 every trial reported; 1 a paper claim failed on some trial; 2 bad input (DIR
 missing or without any trial, bad options) or some trial could not be read (listed in the
 index).
 """
+
+
+#: The environment to start ``dask worker`` (and ``dask scheduler``) with for a campaign's
+#: throughput (docs/campaign.md "Running on many cores or a Dask cluster"; this command's help
+#: prints it; bench/campaign_scale.py starts its cluster with it). Measured on a simulated
+#: figure-8 trial (bench/dask_split.py, bench/README.md 2026-12-18 "What a Dask cluster costs"):
+#:
+#: * the workers' statistical profiler off: it samples the running task's stack every 10 ms
+#:   (20-40 % more CPU per trial);
+#: * ``MALLOC_TRIM_THRESHOLD_`` not set in the workers: Dask's nanny sets it to 65536 before it
+#:   spawns a worker (to hand freed memory back to the OS), which also turns off glibc's
+#:   dynamic mmap threshold, so every array over 128 KiB is mapped and unmapped anew: 6-7x the
+#:   page faults, +20-30 ms of CPU per trial (6-7 %); ``None`` in the nanny's
+#:   ``pre-spawn-environ`` leaves it out and keeps Dask's other variables there;
+#: * the event loops' health check every 1 s instead of every 20 ms: half of an idle
+#:   cluster's CPU (about 30 of 60 ms per s for a scheduler, two nannies and two workers).
+DASK_WORKER_ENV: tuple[tuple[str, str], ...] = (
+    ("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False"),
+    ("DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON", "{'MALLOC_TRIM_THRESHOLD_': None}"),
+    ("DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL", "1s"),
+)
+
+
+def _dask_env_lines() -> str:
+    """:data:`DASK_WORKER_ENV` as shell lines (``  export NAME="VALUE"``)."""
+    return "\n".join(f'  export {name}="{value}"' for name, value in DASK_WORKER_ENV)
 
 
 def add_parser(sub: Any) -> None:
@@ -46,7 +76,8 @@ def add_parser(sub: Any) -> None:
         description="Report every trial under DIR in parallel and write an index page with a "
                     "sortable table of key metrics and verdicts, plus metrics.csv / .parquet, "
                     "all into --out.",
-        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EXAMPLES.format(dask_env=_dask_env_lines()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("root", type=Path, metavar="DIR", help="directory searched for trials")
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
@@ -57,7 +88,8 @@ def add_parser(sub: Any) -> None:
                         "processes that draw the statistics' figures")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address (e.g. tcp://host:8786): the trials run on its "
-                        "workers instead of --jobs local processes")
+                        "workers instead of --jobs local processes (start them with the "
+                        "environment below)")
     p.add_argument("--format", dest="formats", default="html,rerun", metavar="LIST",
                    help="comma-separated outputs: html, rerun (default: html,rerun)")
     p.add_argument("--force", action="store_true", help="redo every trial, changed or not")
