@@ -18,8 +18,9 @@ Three parts, all printed by one command (goals on 2 quiet cores in brackets):
   hard-linked N / 20 times into separate directories) on a Dask cluster of separate worker
   processes started here (``dask scheduler`` and two ``dask worker --nthreads 1`` processes on
   loopback, with the environment docs/campaign.md recommends, ``DASK_WORKER_ENV``; Dask's
-  defaults with ``--dask-defaults``) against ``--jobs 2`` on the process pool, interleaved;
-  trials per second of each [Dask within 10 % of the pool].
+  defaults with ``--dask-setup defaults``, one cluster of each with ``both``) against
+  ``--jobs 2`` on the process pool, interleaved; trials per second of each and the CPU ratio
+  [Dask within 10 % of the pool].
 
 * **ceiling** (``--ceiling N``): what the machine gives two independent processes of this
   workload: two ``--jobs 1`` campaigns over the two halves of the trials, solo one after the
@@ -33,7 +34,7 @@ The trials (figure-8, duct and quad, seeds 0..N/2-1; about 5 MB each) are simula
 Usage::
 
     PYTHONPATH=$PWD /work/main/.venv/bin/python bench/campaign_scale.py \
-        [--trials 20] [--runs 3] [--dask-trials 200] [--dask-runs 1] [--dask-defaults] \
+        [--trials 20] [--runs 3] [--dask-trials 200] [--dask-runs 1] [--dask-setup both] \
         [--no-phases] [--timeline 2] [--ceiling 3] [--reference TREE] \
         [--work /tmp/ductam-bench-campaign]
 """
@@ -656,31 +657,47 @@ def _worker_cpu(procs: list[subprocess.Popen[bytes]]) -> float:
 
 
 def dask_vs_pool(source: Path, work: Path, count: int, runs: int, profile: bool,
-                 dask_defaults: bool = False) -> None:
+                 setups: tuple[str, ...] = ("recommended",)) -> None:
+    """The campaign on the pool and on one cluster per setup (``recommended``: started with
+    ``DASK_WORKER_ENV``; ``defaults``: Dask's defaults, the profiler off unless ``profile``),
+    interleaved run by run; the CPU of each Dask run also over the pool run just before it
+    (the same load)."""
     root = replicated_trials(work, source, count)
-    address, procs = _start_cluster(work / "dask-logs", profile, dask_defaults)
-    base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
-    pool: list[tuple[float, float, float]] = []
-    dask: list[tuple[float, float, float]] = []
+    clusters = []
     try:
+        for setup in setups:
+            clusters.append(_start_cluster(work / f"dask-logs-{setup}", profile,
+                                           dask_defaults=setup == "defaults"))
+        base = [*CLI, "--quiet", "campaign", str(root), "--format", "html,rerun", "--force"]
+        pool: list[tuple[float, float, float]] = []
+        dask: dict[str, list[tuple[float, float, float]]] = {k: [] for k in setups}
+        paired: dict[str, list[float]] = {k: [] for k in setups}
         for _ in range(runs):
             load = os.getloadavg()[0]
             pool.append((*_timed([*base, "--out", str(work / "out-pool"), "--jobs", "2"]), load))
-            load = os.getloadavg()[0]
-            before = _worker_cpu(procs)
-            w, cpu = _timed([*base, "--out", str(work / "out-dask"), "--scheduler", address,
-                             "--jobs", "2"])          # --jobs: the figures' processes
-            dask.append((w, cpu + _worker_cpu(procs) - before, load))
+            for setup, (address, procs) in zip(setups, clusters, strict=True):
+                load = os.getloadavg()[0]
+                before = _worker_cpu(procs)
+                w, cpu = _timed([*base, "--out", str(work / f"out-dask-{setup}"), "--scheduler",
+                                 address, "--jobs", "2"])   # --jobs: the figures' processes
+                dask[setup].append((w, cpu + _worker_cpu(procs) - before, load))
+                paired[setup].append(dask[setup][-1][1] / pool[-1][1])
     finally:
-        _stop(procs)
+        for _, procs in clusters:
+            _stop(procs)
     print(f"campaign of {count} trials, process pool (--jobs 2) vs Dask (scheduler + 2 worker "
-          f"processes x 1 thread, profiler {'on' if profile else 'off'}, "
-          f"{'otherwise Dask defaults' if dask_defaults else 'DASK_WORKER_ENV'}), "
-          f"interleaved, {runs} run(s) each:")
+          f"processes x 1 thread, profiler {'on' if profile else 'off'}; recommended: "
+          f"DASK_WORKER_ENV, defaults: Dask's), interleaved, {runs} run(s) each:")
     mp = _summary("pool", pool)
-    md = _summary("dask (CPU includes the cluster's processes)", dask)
-    print(f"  throughput: pool {count / mp:.2f} trials/s, dask {count / md:.2f} trials/s, "
-          f"dask/pool {mp / md:.2f} (goal >= 0.90); load now {os.getloadavg()[0]:.1f}")
+    cpu_pool = statistics.median(r[1] for r in pool)
+    for setup in setups:
+        md = _summary(f"dask {setup} (CPU includes the cluster's processes)", dask[setup])
+        cpu = statistics.median(r[1] for r in dask[setup])
+        print(f"  throughput: pool {count / mp:.2f} trials/s, dask {setup} {count / md:.2f} "
+              f"trials/s, dask/pool {mp / md:.2f} (goal >= 0.90); CPU dask/pool "
+              f"{cpu / cpu_pool:.3f} (medians), per run over the pool run before it: "
+              + ", ".join(f"{r:.3f}" for r in paired[setup])
+              + f"; load now {os.getloadavg()[0]:.1f}")
 
 
 def main() -> None:
@@ -698,10 +715,11 @@ def main() -> None:
     parser.add_argument("--dask-runs", type=int, default=1)
     parser.add_argument("--dask-profile", action="store_true",
                         help="keep the Dask workers' statistical profiler on (default off)")
-    parser.add_argument("--dask-defaults", action="store_true",
-                        help="start the cluster with Dask's defaults (but the profiler off "
-                             "unless --dask-profile), not the DASK_WORKER_ENV of "
-                             "ductam_logs.cli.campaign_cmd")
+    parser.add_argument("--dask-setup", choices=("recommended", "defaults", "both"),
+                        default="recommended",
+                        help="the cluster started with the DASK_WORKER_ENV of "
+                             "ductam_logs.cli.campaign_cmd (default), with Dask's defaults (the "
+                             "profiler off unless --dask-profile), or one of each, interleaved")
     parser.add_argument("--no-phases", dest="phases", action="store_false")
     parser.add_argument("--timeline", type=int, nargs="*", default=[], metavar="JOBS",
                         help="also log every step and task of a campaign with these --jobs "
@@ -737,8 +755,9 @@ def main() -> None:
     if args.ceiling:
         ceiling(root, work, args.ceiling, args.trials, serial)
     if args.dask_trials:
-        dask_vs_pool(root, work, args.dask_trials, args.dask_runs, args.dask_profile,
-                     args.dask_defaults)
+        setups = ("recommended", "defaults") if args.dask_setup == "both" else (
+            args.dask_setup,)
+        dask_vs_pool(root, work, args.dask_trials, args.dask_runs, args.dask_profile, setups)
     print(f"load average at end: {os.getloadavg()}")
 
 
