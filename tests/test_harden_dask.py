@@ -191,7 +191,7 @@ def test_workers_started_with_the_documented_environment_run_without_the_trim_th
         dask_cluster: str) -> None:
     """DASK_WORKER_ENV read by Dask itself: the nanny spawned each worker without
     MALLOC_TRIM_THRESHOLD_ (its other variables kept), the profiler is off, the event loops'
-    health check runs every 1 s (bench/README.md "What a Dask cluster costs": 6-7 % of CPU per
+    health check runs every 1 s (bench/README.md "What a Dask cluster costs": 5-12 % of CPU per
     trial for the first)."""
     from distributed import Client
 

@@ -53,8 +53,8 @@ index).
 #:   (20-40 % more CPU per trial);
 #: * ``MALLOC_TRIM_THRESHOLD_`` not set in the workers: Dask's nanny sets it to 65536 before it
 #:   spawns a worker (to hand freed memory back to the OS), which also turns off glibc's
-#:   dynamic mmap threshold, so every array over 128 KiB is mapped and unmapped anew: 6-7x the
-#:   page faults, +20-30 ms of CPU per trial (6-7 %); ``None`` in the nanny's
+#:   dynamic mmap threshold, so every array over 128 KiB is mapped and unmapped anew: 5-7x the
+#:   page faults, +20-45 ms of CPU per trial (5-12 %); ``None`` in the nanny's
 #:   ``pre-spawn-environ`` leaves it out and keeps Dask's other variables there;
 #: * the event loops' health check every 1 s instead of every 20 ms: half of an idle
 #:   cluster's CPU (about 30 of 60 ms per s for a scheduler, two nannies and two workers).
