@@ -2,8 +2,9 @@
 
 Runs the campaign command (``ductam-report campaign --force``, html+rerun) on N trials (the
 bench's simulated ones, hard-linked N / 20 times) once with ``--jobs 2`` on the process pool and
-once with ``--scheduler`` on a cluster started as :mod:`campaign_scale` starts it (``dask
-scheduler`` + two ``dask worker --nthreads 1``, profiler off), interleaved, and samples every
+``--dask-runs`` times with ``--scheduler`` on one cluster started as :mod:`campaign_scale`
+starts it (``dask scheduler`` + two ``dask worker --nthreads 1``; the first run pays the
+workers' imports), after ``--idle`` s of the idle cluster measured alone, and samples every
 thread of every process involved from ``/proc`` every 50 ms (user + system CPU of each thread;
 a thread that ends loses at most its last 50 ms). Prints per process and per thread, s of CPU:
 
