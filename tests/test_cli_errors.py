@@ -1,4 +1,8 @@
-"""The command line's mistakes, run as a user runs them (a subprocess): one short line, exit 2.
+"""The command line's mistakes as a user sees them: one short line, exit 2.
+
+The first test runs the command as a subprocess (``python -c`` with ``sys.exit(main())``, the
+entry point itself); the others call the same ``main`` in this process (tests/cli_inprocess.py:
+exit code, stdout and stderr as the subprocess gave them, argparse's exits included).
 
 Issue 15 item 16: ``campaign`` on a directory without trials, argparse mistakes, an unknown
 ``simulate --set`` name and ``campaign --help``'s account of where it writes.
@@ -12,6 +16,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_inprocess import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,9 +46,9 @@ def test_campaign_on_a_directory_without_trials_is_an_error(tmp_path: Path) -> N
     ("campaign", "lab", "--out", "o", "--jobs", "two"),  # bad type
     ("frobnicate",),                             # unknown command
 ])
-def test_argparse_mistakes_are_one_line_and_a_hint(argv: tuple[str, ...],
-                                                   tmp_path: Path) -> None:
-    proc = _run(*argv, cwd=tmp_path)
+def test_argparse_mistakes_are_one_line_and_a_hint(argv: tuple[str, ...], tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    proc = run_cli(capsys, *argv, cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.splitlines()
     assert len(lines) <= 2 and lines[0].startswith("error: ductam-report")
@@ -51,17 +56,19 @@ def test_argparse_mistakes_are_one_line_and_a_hint(argv: tuple[str, ...],
     assert lines[-1].endswith("--help' for the options)")
 
 
-def test_help_still_prints_the_usage(tmp_path: Path) -> None:
-    proc = _run("campaign", "--help", cwd=tmp_path)
+def test_help_still_prints_the_usage(tmp_path: Path,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    proc = run_cli(capsys, "campaign", "--help", cwd=tmp_path)
     assert proc.returncode == 0 and proc.stdout.startswith("usage: ductam-report campaign")
     text = " ".join(proc.stdout.split())
     assert "writes DIR/index.html" not in text
     assert "writes into --out (never into DIR): index.html" in text
 
 
-def test_unknown_set_name_is_one_short_line_with_close_matches(tmp_path: Path) -> None:
-    proc = _run("simulate", "figure8", "--mode", "duct", "--set", "gust_force_std=0.3",
-                "--out", str(tmp_path / "x"), cwd=tmp_path)
+def test_unknown_set_name_is_one_short_line_with_close_matches(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    proc = run_cli(capsys, "simulate", "figure8", "--mode", "duct", "--set",
+                   "gust_force_std=0.3", "--out", str(tmp_path / "x"), cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and len(proc.stderr) < 250
     assert proc.stderr.startswith("error: gust_force_std: unknown simulator parameter; close: ")

@@ -1,4 +1,8 @@
-"""`ductam-report inspect`: text and JSON on real files, exit codes on bad input."""
+"""`ductam-report inspect`: text and JSON on real files, exit codes on bad input.
+
+The first test runs the command as a user does (``python -m ductam_logs.cli.main``, a
+subprocess); the others call the same ``main`` in this process (tests/cli_inprocess.py: exit
+code, stdout and stderr as the subprocess gave them, without a Python start-up each)."""
 
 from __future__ import annotations
 
@@ -8,7 +12,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_inprocess import run_cli
 
+Cap = pytest.CaptureFixture[str]
 CLI = [sys.executable, "-m", "ductam_logs.cli.main"]
 
 
@@ -38,30 +44,31 @@ def test_json_shape_and_counts(shared_data: Path) -> None:
     assert pos["t_end_s"] == pytest.approx(5.46)
 
 
-def test_one_unreadable_path_exits_2_and_keeps_the_others(shared_data: Path,
-                                                          tmp_path: Path) -> None:
+def test_one_unreadable_path_exits_2_and_keeps_the_others(shared_data: Path, tmp_path: Path,
+                                                          capsys: Cap) -> None:
     bad = tmp_path / "broken.csv"
     bad.write_text("")
     good = shared_data / "mocap" / "motive_v1.21_rigid_body.csv"
-    proc = _run("inspect", str(good), str(bad))
+    proc = run_cli(capsys, "inspect", str(good), str(bad))
     assert proc.returncode == 2
     assert proc.stderr.strip() == f"error: {bad}: file is empty"
     assert "motive-csv" in proc.stdout and "Traceback" not in proc.stderr
 
 
-def test_text_output_lists_streams_and_warnings(shared_data: Path) -> None:
-    proc = _run("inspect", str(shared_data / "mocap" / "vicon_nexus_trajectories.csv"))
+def test_text_output_lists_streams_and_warnings(shared_data: Path, capsys: Cap) -> None:
+    proc = run_cli(capsys, "inspect",
+                   str(shared_data / "mocap" / "vicon_nexus_trajectories.csv"))
     assert proc.returncode == 0
     assert "markers" in proc.stdout and "warning: gap:" in proc.stdout
 
 
-def test_json_rates_parameters_and_segments(shared_data: Path) -> None:
+def test_json_rates_parameters_and_segments(shared_data: Path, capsys: Cap) -> None:
     import numpy as np
     import pyulog
 
     ulog = shared_data / "ulog" / "pyulog_sample.ulg"
     tracker = shared_data / "mocap" / "vicon_tracker_objects.csv"
-    proc = _run("inspect", str(ulog), str(tracker), "--json")
+    proc = run_cli(capsys, "inspect", str(ulog), str(tracker), "--json")
     assert proc.returncode == 0, proc.stderr
     src, vicon = json.loads(proc.stdout)["sources"]
     ref = pyulog.ULog(str(ulog), ["vehicle_attitude", "vehicle_status"])
@@ -82,16 +89,18 @@ def test_json_rates_parameters_and_segments(shared_data: Path) -> None:
     assert vicon["parameters"] is None
 
 
-def test_empty_directory_says_no_log_files(tmp_path: Path) -> None:
+def test_empty_directory_says_no_log_files(tmp_path: Path, capsys: Cap) -> None:
     empty = tmp_path / "nothing"
     (empty / "sub").mkdir(parents=True)
-    proc = _run("inspect", str(empty))
+    proc = run_cli(capsys, "inspect", str(empty))
     assert proc.returncode == 2
     assert proc.stderr.strip() == f"error: {empty}: no log files in {empty}"
 
 
-def test_text_shows_segments_parameters_and_the_idle_ducts(shared_data: Path) -> None:
-    proc = _run("inspect", str(shared_data / "ulog" / "pyulog_sample_px4_events.ulg"))
+def test_text_shows_segments_parameters_and_the_idle_ducts(shared_data: Path,
+                                                           capsys: Cap) -> None:
+    proc = run_cli(capsys, "inspect",
+                   str(shared_data / "ulog" / "pyulog_sample_px4_events.ulg"))
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "arming: disarmed" in out and "armed 14.94 .. 30.14" in out
@@ -101,9 +110,10 @@ def test_text_shows_segments_parameters_and_the_idle_ducts(shared_data: Path) ->
     assert "reads 0 in every message" not in out
 
 
-def test_text_names_the_topic_of_streams_that_share_kind_and_body(shared_data: Path) -> None:
-    proc = _run("inspect", str(shared_data / "mocap" / "motive_v1.21_rigid_body.csv"),
-                str(shared_data / "bags" / "evo_nav2_turtlebot.mcap"))
+def test_text_names_the_topic_of_streams_that_share_kind_and_body(
+        shared_data: Path, capsys: Cap) -> None:
+    proc = run_cli(capsys, "inspect", str(shared_data / "mocap" / "motive_v1.21_rigid_body.csv"),
+                   str(shared_data / "bags" / "evo_nav2_turtlebot.mcap"))
     assert proc.returncode == 0, proc.stderr
     labels = [line.split("  ")[1].strip() for line in proc.stdout.splitlines()
               if line.startswith("  ") and " samples " in line]

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_inprocess import run_cli
 
 from ductam_logs.errors import ParseError
 from ductam_logs.model import FrameConvention, Mode, Task, VehicleParams
@@ -129,11 +128,11 @@ def test_clock_offset_must_be_finite_and_the_message_names_it(tmp_path: Path,
 @pytest.mark.parametrize("body", [DEEP, '[vehicle]\nduct_channels = ["a", "b"]',
                                   "[vehicle]\nmass_kg = nan", "[vehicle]\nduct_channels = [0, -5]",
                                   '[[sources]]\npath = "flight.ulg"\nclock_offset_s = nan'])
-def test_cli_prints_one_error_line_and_exits_2(tmp_path: Path, body: str) -> None:
+def test_cli_prints_one_error_line_and_exits_2(tmp_path: Path, body: str,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
     sources = "" if "[[sources]]" in body else '\n[[sources]]\npath = "flight.ulg"\n'
     path = _write(tmp_path, body + sources)
-    proc = subprocess.run([sys.executable, "-m", "ductam_logs.cli.main", "inspect", str(tmp_path)],
-                          capture_output=True, text=True, check=False, timeout=120)
+    proc = run_cli(capsys, "inspect", str(tmp_path))   # main() in this process
     assert proc.returncode == 2
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {path}: "), proc.stderr[-2000:]

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_inprocess import run_cli
 
 from ductam_logs.errors import ParseError
 from ductam_logs.parsers import PARSERS, ParseOptions, Parser, detect, get_parser
@@ -86,11 +87,12 @@ def test_ulog_named_csv_is_read_as_ulog(shared_data: Path, tmp_path: Path) -> No
     assert detect(fake).name == "ulog"
 
 
-def test_cli_inspect_junk_exits_2_without_traceback(tmp_path: Path) -> None:
+def test_cli_inspect_junk_exits_2_without_traceback(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
     junk = tmp_path / "junk.ulg"
     junk.write_bytes(JUNK)
-    proc = subprocess.run([sys.executable, "-m", "ductam_logs.cli.main", "inspect", str(junk)],
-                          capture_output=True, text=True, check=False)
+    proc = run_cli(capsys, "inspect", str(junk))      # main() in this process: a traceback
+    # would be an exception here, failing the test
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
     assert proc.stderr.startswith(f"error: {junk}: ")
