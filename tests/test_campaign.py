@@ -128,20 +128,6 @@ def test_hash_changes_with_formats_and_content(campaign_root: Path) -> None:
     assert input_hash(trial, ("html",)) != input_hash(trial, ("html", "rerun"))
 
 
-def test_dask_local_cluster_gives_the_same_outcomes(campaign_root: Path, tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed", reason="dask.distributed not installed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        result = run_campaign(campaign_root, CampaignOptions(
-            tmp_path / "dask", ("html",), scheduler=cluster.scheduler_address, compare=False))
-    local = run_campaign(campaign_root, CampaignOptions(tmp_path / "local", ("html",),
-                                                        compare=False))
-    assert [(o.key, o.ok) for o in result.outcomes] == [(o.key, o.ok) for o in local.outcomes]
-    a = pd.read_parquet(result.parquet).drop(columns=["path"])
-    b = pd.read_parquet(local.parquet).drop(columns=["path"])
-    pd.testing.assert_frame_equal(a, b)
-
-
 def test_campaign_command_exit_codes(campaign_root: Path, tmp_path: Path,
                                      capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cli"
@@ -213,3 +199,21 @@ def test_a_known_model_gap_is_counted_apart_in_the_index_and_tables(tmp_path: Pa
     state_path.write_text(json.dumps(state), encoding="utf-8")
     again = run_campaign(root, CampaignOptions(tmp_path / "out", ("html",), jobs=1))
     assert again.redone == 1 and again.outcomes[0].known_gaps == 1
+
+
+# Last in the module: a Dask client leaves a thread behind in this process (distributed's
+# offload thread), and with more than one thread the campaign's pool starts its workers with
+# `spawn` (campaign._pool_context), each importing everything again, instead of `fork`: the
+# tests above with `--jobs 2` would pay that start-up for nothing.
+def test_dask_local_cluster_gives_the_same_outcomes(campaign_root: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed", reason="dask.distributed not installed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        result = run_campaign(campaign_root, CampaignOptions(
+            tmp_path / "dask", ("html",), scheduler=cluster.scheduler_address, compare=False))
+    local = run_campaign(campaign_root, CampaignOptions(tmp_path / "local", ("html",),
+                                                        compare=False))
+    assert [(o.key, o.ok) for o in result.outcomes] == [(o.key, o.ok) for o in local.outcomes]
+    a = pd.read_parquet(result.parquet).drop(columns=["path"])
+    b = pd.read_parquet(local.parquet).drop(columns=["path"])
+    pd.testing.assert_frame_equal(a, b)

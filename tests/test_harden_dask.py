@@ -22,6 +22,7 @@ import report_trials as rt
 
 from ductam_logs.campaign import (
     CampaignOptions,
+    CampaignResult,
     probe_scheduler,
     run_campaign,
     run_parallel,
@@ -160,24 +161,36 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
                 p.wait(timeout=30)
 
 
-def test_real_cluster_gives_the_pool_outputs_and_survives_a_killed_worker(
-        dask_cluster: str, tmp_path: Path) -> None:
-    root = tmp_path / "lab"
+@pytest.fixture(scope="module")
+def pool_lab(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, CampaignResult, Path]:
+    """Two figure-8 trials and a broken one, and their campaign on the local pool (2 jobs):
+    run before ``dask_cluster`` (the test asks for it first), while this process has no Dask
+    client yet. A client leaves distributed's offload thread behind, and with more than one
+    thread the pool starts its workers with ``spawn`` (campaign._pool_context), each importing
+    everything again, instead of ``fork``."""
+    base = tmp_path_factory.mktemp("pool-lab")
+    root = base / "lab"
     rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), root / "f8-duct")
     rt.write_trial_dir(rt.figure8(Mode.QUAD, laps=1, offset_m=0.07), root / "f8-quad")
     (root / "broken").mkdir()
     (root / "broken" / "trial.toml").write_text('name = "b"\n[[sources]]\npath = "no.ulg"\n',
                                                 encoding="utf-8")
+    pool = run_campaign(root, CampaignOptions(base / "pool", ("html",), jobs=2))
+    return root, pool, base / "pool"
+
+
+def test_real_cluster_gives_the_pool_outputs_and_survives_a_killed_worker(
+        pool_lab: tuple[Path, CampaignResult, Path], dask_cluster: str, tmp_path: Path) -> None:
+    root, pool, pool_out = pool_lab
     dask = run_campaign(root, CampaignOptions(tmp_path / "dask", ("html",),
                                               scheduler=dask_cluster))
-    pool = run_campaign(root, CampaignOptions(tmp_path / "pool", ("html",), jobs=2))
     assert [(o.key, o.ok, o.error) for o in dask.outcomes] == \
         [(o.key, o.ok, o.error) for o in pool.outcomes]
     assert [p.name for p in dask.comparisons] == [p.name for p in pool.comparisons] != []
     pd.testing.assert_frame_equal(pd.read_parquet(dask.parquet).drop(columns=["path"]),
                                   pd.read_parquet(pool.parquet).drop(columns=["path"]))
     assert sorted(p.name for p in (tmp_path / "dask").glob("*.html")) == \
-        sorted(p.name for p in (tmp_path / "pool").glob("*.html"))
+        sorted(p.name for p in pool_out.glob("*.html"))
     # a worker process killed mid-task: that task fails, the others are not lost
     calls = [(abs, (-i,)) for i in range(5)]
     calls[1] = (os._exit, (9,))  # type: ignore[assignment]
