@@ -62,39 +62,10 @@ class _Listener:
         self.sock.close()
 
 
-def test_scheduler_addresses_are_validated() -> None:
-    assert scheduler_address("127.0.0.1:8786") == "tcp://127.0.0.1:8786"
-    assert scheduler_address("tls://h:1") == "tls://h:1"
-    for bad in ("notaurl", "tcp://host", "tcp://host:port", "tcp://:8786"):
-        with pytest.raises(UsageError, match="HOST:PORT"):
-            scheduler_address(bad)
-
-
-@pytest.mark.parametrize("answer", [None, b"HTTP/1.1 200 OK\r\nContent-Length: 2\r\n\r\nhi"])
-def test_a_listener_that_is_not_a_scheduler_is_a_clear_error(answer: bytes | None) -> None:
-    listener = _Listener(answer)
-    try:
-        with pytest.raises(ReportError, match=r"did not answer|not a Dask scheduler"):
-            probe_scheduler(listener.address, timeout_s=1.0)
-    finally:
-        listener.close()
-
-
-def test_campaign_at_a_silent_listener_exits_with_one_line(tmp_path: Path) -> None:
-    listener = _Listener(None)
-    rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), tmp_path / "lab" / "f8")
-    try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "ductam_logs.cli.main", "campaign", str(tmp_path / "lab"),
-             "--out", str(tmp_path / "out"), "--scheduler", listener.address],
-            capture_output=True, text=True, timeout=120, check=False,
-            env={**os.environ, "PYTHONPATH": str(ROOT)})
-    finally:
-        listener.close()
-    assert proc.returncode == 2
-    assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1
-    assert main(["campaign", str(tmp_path / "lab"), "--out", str(tmp_path / "o2"),
-                 "--scheduler", "notaurl"]) == 2
+# The real-cluster test first: its pool campaign (``pool_lab``) must run while this process has
+# a single thread. The listeners below leave their accept threads behind and a Dask client its
+# offload thread; with more than one thread campaign._pool_context starts the pool's workers
+# with ``spawn`` (each importing everything again) instead of ``fork``.
 
 
 def _free_port() -> int:
@@ -162,12 +133,35 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 
 
 @pytest.fixture(scope="module")
+def silent_campaign(tmp_path_factory: pytest.TempPathFactory
+                    ) -> Iterator[tuple[subprocess.Popen[str], _Listener, Path]]:
+    """``ductam-report campaign --scheduler`` at a listener that accepts and never answers, as
+    a subprocess started here and left running: it waits the scheduler timeout (10 s,
+    ``campaign.SCHEDULER_TIMEOUT_S``) before it gives up, idle wall that the real-cluster test
+    (which asks for this fixture) fills; test_campaign_at_a_silent_listener_exits_with_one_line
+    then collects its exit code and stderr."""
+    listener = _Listener(None)
+    base = tmp_path_factory.mktemp("silent")
+    rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), base / "lab" / "f8")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ductam_logs.cli.main", "campaign", str(base / "lab"),
+         "--out", str(base / "out"), "--scheduler", listener.address],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        yield proc, listener, base / "lab"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate(timeout=30)
+        listener.close()
+
+
+@pytest.fixture(scope="module")
 def pool_lab(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, CampaignResult, Path]:
-    """Two figure-8 trials and a broken one, and their campaign on the local pool (2 jobs):
-    run before ``dask_cluster`` (the test asks for it first), while this process has no Dask
-    client yet. A client leaves distributed's offload thread behind, and with more than one
-    thread the pool starts its workers with ``spawn`` (campaign._pool_context), each importing
-    everything again, instead of ``fork``."""
+    """Two figure-8 trials and a broken one, and their campaign on the local pool (2 jobs),
+    made first (the real-cluster test asks for it before the listener and the cluster), while
+    this process has one thread: see the comment above ``_free_port``."""
     base = tmp_path_factory.mktemp("pool-lab")
     root = base / "lab"
     rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), root / "f8-duct")
@@ -180,7 +174,9 @@ def pool_lab(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, CampaignRe
 
 
 def test_real_cluster_gives_the_pool_outputs_and_survives_a_killed_worker(
-        pool_lab: tuple[Path, CampaignResult, Path], dask_cluster: str, tmp_path: Path) -> None:
+        pool_lab: tuple[Path, CampaignResult, Path],
+        silent_campaign: tuple[subprocess.Popen[str], _Listener, Path], dask_cluster: str,
+        tmp_path: Path) -> None:
     root, pool, pool_out = pool_lab
     dask = run_campaign(root, CampaignOptions(tmp_path / "dask", ("html",),
                                               scheduler=dask_cluster))
@@ -251,3 +247,34 @@ def test_the_campaign_help_prints_the_worker_environment(
     text = capsys.readouterr().out
     for name, value in DASK_WORKER_ENV:
         assert f'export {name}="{value}"' in text
+
+
+def test_scheduler_addresses_are_validated() -> None:
+    assert scheduler_address("127.0.0.1:8786") == "tcp://127.0.0.1:8786"
+    assert scheduler_address("tls://h:1") == "tls://h:1"
+    for bad in ("notaurl", "tcp://host", "tcp://host:port", "tcp://:8786"):
+        with pytest.raises(UsageError, match="HOST:PORT"):
+            scheduler_address(bad)
+
+
+@pytest.mark.parametrize("answer", [None, b"HTTP/1.1 200 OK\r\nContent-Length: 2\r\n\r\nhi"])
+def test_a_listener_that_is_not_a_scheduler_is_a_clear_error(answer: bytes | None) -> None:
+    listener = _Listener(answer)
+    try:
+        with pytest.raises(ReportError, match=r"did not answer|not a Dask scheduler"):
+            probe_scheduler(listener.address, timeout_s=1.0)
+    finally:
+        listener.close()
+
+
+def test_campaign_at_a_silent_listener_exits_with_one_line(
+        silent_campaign: tuple[subprocess.Popen[str], _Listener, Path], tmp_path: Path) -> None:
+    proc, listener, lab = silent_campaign
+    try:
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        listener.close()
+    assert proc.returncode == 2
+    assert stderr.startswith("error: ") and stderr.count("\n") == 1
+    assert main(["campaign", str(lab), "--out", str(tmp_path / "o2"),
+                 "--scheduler", "notaurl"]) == 2
