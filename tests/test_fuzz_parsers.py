@@ -22,23 +22,32 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pytest
 import report_trials as rt
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from ductam_logs.errors import DuctamError
 from ductam_logs.model.trial import Mode, Trial
 from ductam_logs.parsers.loader import load
 
+if TYPE_CHECKING:
+    from hypothesis import strategies as st
+
 EXAMPLES = int(os.environ.get("DUCTAM_FUZZ_EXAMPLES", "6"))
 #: A load slower than this (s) counts as a hang (a bound far above any honest parse here).
 STALL_S = 120
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
-                derandomize="DUCTAM_FUZZ_EXAMPLES" not in os.environ,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                       HealthCheck.function_scoped_fixture])
+
+
+def _fuzz_settings() -> Any:
+    """Hypothesis' settings for every fuzz test. Hypothesis is imported here, when a fuzz test
+    runs, not at collection: its import (~1.2 s CPU) was paid by every xdist worker."""
+    from hypothesis import HealthCheck, settings
+
+    return settings(max_examples=EXAMPLES, deadline=None, database=None,
+                    derandomize="DUCTAM_FUZZ_EXAMPLES" not in os.environ,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                           HealthCheck.function_scoped_fixture])
 
 #: (sample under ../shared/data, format name, file to mutate inside a bag directory or "").
 SHARED = [
@@ -73,13 +82,16 @@ def _bounded(seconds: int) -> Iterator[None]:
 
 
 def _span(n: int) -> st.SearchStrategy[tuple[int, int]]:
+    from hypothesis import strategies as st
+
     return st.tuples(st.integers(0, max(n - 1, 0)), st.integers(1, max(1, min(n, 4096))))
 
 
-@st.composite
-def mutations(draw: st.DrawFn, size: int) -> list[tuple[str, tuple[object, ...]]]:
-    """1 to 3 edits of a ``size``-byte file."""
-    ops = []
+def _mutations(draw: st.DrawFn, size: int) -> list[tuple[str, tuple[object, ...]]]:
+    """1 to 3 edits of a ``size``-byte file (the body of :func:`mutations`)."""
+    from hypothesis import strategies as st
+
+    ops: list[tuple[str, tuple[object, ...]]] = []
     for _ in range(draw(st.integers(1, 3))):
         kind = draw(st.sampled_from(["truncate", "flip", "junk", "delete", "duplicate",
                                      "swap"]))
@@ -95,6 +107,13 @@ def mutations(draw: st.DrawFn, size: int) -> list[tuple[str, tuple[object, ...]]
         else:
             ops.append((kind, (draw(_span(size)), draw(_span(size)))))
     return ops
+
+
+def mutations(size: int) -> st.SearchStrategy[list[tuple[str, tuple[object, ...]]]]:
+    """The strategy of 1 to 3 edits of a ``size``-byte file."""
+    from hypothesis import strategies as st
+
+    return st.composite(_mutations)(size)
 
 
 def mutate(data: bytes, ops: list[tuple[str, tuple[object, ...]]]) -> bytes:
@@ -151,6 +170,10 @@ def own_files(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _fuzz_file(original: Path, fmt: str, inner: str) -> None:
     data = (original / inner if inner else original).read_bytes()
+
+    from hypothesis import given
+
+    FUZZ = _fuzz_settings()  # named as before: the decorator line is part of the examples' seed
 
     @FUZZ
     @given(ops=mutations(len(data)))
