@@ -43,18 +43,20 @@ PAPER_RUN_MODULES = ("tests/test_metrics_check_full.py", "tests/test_readme.py")
 HEAVY_FIRST = (
     "paper-runs",
     "tests/test_report_pages.py",
-    "tests/test_sim_interactions.py",
     "tests/test_campaign.py",
-    "tests/test_harden_campaign.py",
-    "tests/test_mutations.py",
-    "tests/test_harden_dask.py",
-    "tests/test_inspect_cmd.py",
     "tests/test_sim_core.py",
     "tests/test_calibrate.py",
-    "tests/test_fuzz_parsers.py",
+    "tests/test_mutations.py",
+    "tests/test_campaign_scale.py",
+    "tests/test_harden_dask.py",
     "tests/test_report_browser.py",
+    "tests/test_fuzz_parsers.py",
+    "tests/test_harden_campaign.py",
     "tests/test_export.py",
+    "tests/test_sim_interactions.py",
     "tests/test_metrics_sim.py",
+    "tests/test_inspect_cmd.py",
+    "tests/test_ulog_reader.py",
 )
 
 
