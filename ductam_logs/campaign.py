@@ -897,7 +897,8 @@ def _load_state(out_dir: Path) -> dict[str, TrialOutcome]:
     return out
 
 
-#: At most this often (s) the state file is rewritten while trials finish (and at the end).
+#: At most this often (s) the state file is rewritten while trials finish, after the first
+#: finished trial (saved at once) and before the end (saved then).
 STATE_SAVE_INTERVAL_S = 1.0
 #: ``.NAME.HOST-PID.RANDOM.tmp``: a temporary output (ductam_logs.atomic.temp_prefix).
 _TEMP_NAME = re.compile(r"^\..+\.(?P<host>[A-Za-z0-9_]+)-(?P<pid>\d+)\.[^./]+\.tmp$")
@@ -1303,7 +1304,7 @@ def _run(options: CampaignOptions, trials: Sequence[TrialInput],
     calls += [(process_trial, (t, str(out), options.formats, digests[t.key], roots, export))
               for t in singles]
 
-    saved = time.monotonic()
+    saved: float | None = None          # the first finished trial is saved at once
     state_file = _StateWriter(out)
     end_parts = _EndBuilder(out, options.setup)
     parts_sink: _EndBuilder | _ForkedEnd = forked_end if forked_end is not None else end_parts
@@ -1317,8 +1318,9 @@ def _run(options: CampaignOptions, trials: Sequence[TrialInput],
         for w in result.warnings:
             bar.message(f"{result.key}: {w}")
         bar.step(result.key, status, f"{result.seconds:.2f} s, {', '.join(result.outputs)}")
-        if time.monotonic() - saved >= STATE_SAVE_INTERVAL_S:
+        if saved is None or time.monotonic() - saved >= STATE_SAVE_INTERVAL_S:
             # progress saved as trials finish: a re-run after a kill redoes only the rest
+            # (the first at once: a short campaign may finish within the interval)
             state_file.save(outcomes.values())
             saved = time.monotonic()
 

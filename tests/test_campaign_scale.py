@@ -413,3 +413,33 @@ def test_the_statistics_unpickle_without_scipy() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert done.stdout.strip() == "[]"
+
+
+class _StateAtEachStep(Progress):
+    """A progress bar that reads the campaign's state file at every finished trial."""
+
+    def __init__(self, total: int, state: Path) -> None:
+        super().__init__(total, quiet=True)
+        self._state = state
+        self.seen: list[list[str]] = []
+
+    def step(self, name: str, status: str = "ok", detail: str = "") -> None:
+        try:
+            trials = json.loads(self._state.read_text(encoding="utf-8"))["trials"]
+        except FileNotFoundError:
+            trials = {}
+        self.seen.append(sorted(trials))
+        super().step(name, status, detail)
+
+
+def test_the_first_finished_trial_is_saved_at_once(tmp_path: Path) -> None:
+    """A kill after the first trial keeps it for the re-run, however fast the trials are (the
+    state is rewritten at most once per STATE_SAVE_INTERVAL_S after that first one)."""
+    root = tmp_path / "lab"
+    for name in ("a", "b", "c"):
+        rt.write_trial_dir(rt.figure8(Mode.DUCT, laps=1), root / name, formats=("ulog",))
+    bar = _StateAtEachStep(3, tmp_path / "out" / STATE_FILE)
+    run_campaign(root, CampaignOptions(tmp_path / "out", ("html",), jobs=1, compare=False),
+                 bar)
+    first = bar.seen[1]
+    assert len(first) == 1 and bar.seen[0] == []
