@@ -90,7 +90,10 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     logs = tmp_path_factory.mktemp("dask-logs")
-    env = {**os.environ, "PYTHONPATH": str(ROOT),
+    # a LocalCluster run earlier in this process (tests/test_campaign.py) leaves Dask's
+    # MALLOC_TRIM_THRESHOLD_ in os.environ; a worker started from a shell without it is meant
+    env = {**{k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"},
+           "PYTHONPATH": str(ROOT),
            # started as docs/campaign.md and the command's help tell a user to
            **dict(DASK_WORKER_ENV),
            # a task whose worker dies fails at once (the default retries it 3 times)
