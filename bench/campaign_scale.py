@@ -42,6 +42,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import bisect
 import heapq
 import inspect
 import json
@@ -180,7 +181,7 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
     t0w, t0c = wall_clock(), clock()
     import ductam_logs.campaign as c
     import ductam_logs.cli.campaign_cmd
-    import ductam_logs.cli.main  # noqa: F401
+    import ductam_logs.cli.main
 
     def emit(label: str, w0: float, w1: float, c0: float, c1: float) -> None:
         line = json.dumps([os.getpid(), label, origin + w0, origin + w1, c0, c1])
@@ -222,12 +223,14 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
         when the pool shut down)."""
         w0, c0 = wall_clock(), clock()
         w1, c1 = w0, c0
-        for item in run_parallel(*args, **kwargs):
-            w1, c1 = wall_clock(), clock()
-            yield item
-        emit("parallel (first submit to last result)", w0, w1, c0, c1)
-        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
-        emit("children at the pool's end", 0.0, 0.0, 0.0, kids.ru_utime + kids.ru_stime)
+        try:
+            for item in run_parallel(*args, **kwargs):
+                w1, c1 = wall_clock(), clock()
+                yield item
+        finally:   # also when closed after the last result (the pool shuts down then)
+            emit("parallel (first submit to last result)", w0, w1, c0, c1)
+            kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+            emit("children at the pool's end", 0.0, 0.0, 0.0, kids.ru_utime + kids.ru_stime)
     c.run_parallel = marked
     end_imports = c._end_imports
 
@@ -259,14 +262,109 @@ def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
                 emit("end process", 0.0, 0.0, 0.0, mine.ru_utime + mine.ru_stime)
                 emit("end process's children", 0.0, 0.0, 0.0, kids.ru_utime + kids.ru_stime)
         c._end_server = end_server
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    w0, c0 = wall_clock(), clock()
-    c.run_campaign(root, c.CampaignOptions(out_dir=out, jobs=jobs, force=True))
-    emit("run_campaign", w0, wall_clock(), c0, clock())
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    emit("children (workers, figures)", 0.0, 0.0, 0.0,
-         after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    campaign = c.run_campaign
+
+    def run_campaign(*args: Any, **kwargs: Any) -> Any:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        w0, c0 = wall_clock(), clock()
+        try:
+            return campaign(*args, **kwargs)
+        finally:
+            emit("run_campaign", w0, wall_clock(), c0, clock())
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            emit("children (workers, figures)", 0.0, 0.0, 0.0,
+                 after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    c.run_campaign = run_campaign
+    # the command as ``ductam-report campaign`` runs it (its options, its return and the
+    # interpreter's exit after it); the campaign through the wrappers above
+    sys.argv = ["ductam-report", "-q", "campaign", str(root), "--out", str(out), "--jobs",
+                str(jobs), "--force"]
+    code = ductam_logs.cli.main.main()
     emit("process", t0w, wall_clock(), t0c, clock())
+    sys.exit(code)
+
+
+# --------------------------------------------------------------------------- core use
+class TreeSampler:
+    """Every ``period`` s, from a thread of this process: the CPU (user + system, in clock
+    ticks) of a process and all its descendants (``/proc/<pid>/stat``; a reaped child's CPU
+    moves into its parent's ``cutime``/``cstime``, which count too) and of the whole machine
+    (``/proc/stat``); ``samples`` holds ``(time.time(), tree CPU s, machine busy CPU s)``.
+    Linux only (elsewhere no samples). Its own cost: about 1 ms of CPU per sample."""
+
+    def __init__(self, root: int, period: float = 0.01) -> None:
+        import threading
+
+        self.root, self.period = root, period
+        self.samples: list[tuple[float, float, float]] = []
+        self._tick = float(os.sysconf("SC_CLK_TCK")) if hasattr(os, "sysconf") else 100.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="tree-sampler", daemon=True)
+
+    def __enter__(self) -> TreeSampler:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _stats(self) -> dict[int, tuple[int, float]]:
+        out: dict[int, tuple[int, float]] = {}
+        for name in os.listdir("/proc"):
+            if not name.isdigit():
+                continue
+            try:
+                with open(f"/proc/{name}/stat", "rb") as fh:
+                    text = fh.read()
+            except OSError:
+                continue
+            f = text[text.rindex(b")") + 2:].split()   # fields from the 3rd (state) on
+            out[int(name)] = (int(f[1]), sum(int(x) for x in f[11:15]) / self._tick)
+        return out
+
+    def _machine(self) -> float:
+        with open("/proc/stat", "rb") as fh:
+            f = fh.readline().split()[1:]
+        # user nice system idle iowait irq softirq steal: all but idle and iowait
+        return sum(int(x) for i, x in enumerate(f[:8]) if i not in (3, 4)) / self._tick
+
+    def _run(self) -> None:
+        if not os.path.isdir("/proc"):
+            return
+        while not self._stop.is_set():
+            procs = self._stats()
+            tree, todo = 0.0, [self.root]
+            kids: dict[int, list[int]] = {}
+            for pid, (ppid, _) in procs.items():
+                kids.setdefault(ppid, []).append(pid)
+            while todo:
+                pid = todo.pop()
+                if pid in procs:
+                    tree += procs[pid][1]
+                todo.extend(kids.get(pid, ()))
+            self.samples.append((time.time(), tree, self._machine()))
+            self._stop.wait(self.period)
+
+    def between(self, t0: float, t1: float) -> tuple[float, float]:
+        """(the tree's CPU s, the rest of the machine's CPU s) from ``t0`` to ``t1``
+        (``time.time()``), linearly interpolated between the samples."""
+        if len(self.samples) < 2 or t1 <= t0:
+            return 0.0, 0.0
+
+        def at(t: float) -> tuple[float, float]:
+            s = self.samples
+            if t <= s[0][0]:
+                return s[0][1], s[0][2]
+            if t >= s[-1][0]:
+                return s[-1][1], s[-1][2]
+            i = bisect.bisect_left([x[0] for x in s], t)
+            (ta, ca, ma), (tb, cb, mb) = s[i - 1], s[i]
+            k = (t - ta) / (tb - ta) if tb > ta else 0.0
+            return ca + k * (cb - ca), ma + k * (mb - ma)
+
+        (c0, m0), (c1, m1) = at(t0), at(t1)
+        return c1 - c0, max(0.0, (m1 - m0) - (c1 - c0))
 
 
 def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0.0) -> float:
@@ -279,10 +377,16 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0
     start = time.time()
     cmd = [sys.executable, str(Path(__file__).resolve()), "--_timeline-child", str(root),
            str(out), str(jobs), str(log)]
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(tree),
-                          cwd=tree)
-    if done.returncode != 0:
-        raise SystemExit(f"timeline child failed:\n{done.stderr[-3000:]}")
+    with subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          env=_env(tree), cwd=tree) as child:
+        with TreeSampler(child.pid) as sampler:
+            if hasattr(os, "waitid"):   # exited, not reaped yet: its last CPU still readable
+                os.waitid(os.P_PID, child.pid, os.WEXITED | os.WNOWAIT)
+            exited = time.time()
+            time.sleep(2 * sampler.period)
+        _, err = child.communicate()
+    if child.returncode not in (0, 1):      # 1: a paper claim failed (outputs written)
+        raise SystemExit(f"timeline child failed:\n{err[-3000:]}")
     rows = [json.loads(line) for line in log.read_text().splitlines()]
     parent = next(r[0] for r in rows if r[1] == "process")
     ender = next((r[0] for r in rows if r[1] == "end process"), None)
@@ -362,6 +466,7 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0
           f"{after:.3f} s but the figures: {serial:.3f} s")
     print(f"  wall: before the first submit {par[2] - start:.3f} s, first submit to last result "
           f"{par[3] - par[2]:.3f} s, last result to the end {run[3] - par[3]:.3f} s")
+    _core_use(rows, sampler, start, exited, jobs)
     total = proc[5] + kids[5]
     print(f"  from these CPU times, --jobs {jobs} takes at least {t2:.2f} s on {jobs} free cores "
           f"(the start, the rest / {jobs}, the end); Amdahl bound with this run's total "
@@ -370,6 +475,40 @@ def timeline(root: Path, work: Path, jobs: int, tree: Path = ROOT, t1: float = 0
               f"; with the phases' --jobs 1 CPU T1 = {t1:.2f} s (another load): "
               f"{t1 / t2:.2f}x" if t1 else "") + " (goal >= 1.85x)")
     return serial
+
+
+def _core_use(rows: list[list[Any]], sampler: TreeSampler, start: float, exited: float,
+              jobs: int) -> None:
+    """Where the wall of a ``--jobs N`` campaign goes beyond its CPU / N: per stretch of the
+    run, the campaign's CPU (its whole process tree, sampled) against N cores' worth, the
+    core time it left unused and what the rest of the machine used meanwhile."""
+    par = next(r for r in rows if r[1] == "parallel (first submit to last result)")
+    run = next(r for r in rows if r[1] == "run_campaign")
+    ends: dict[int, float] = {}
+    for r in rows:
+        if r[1] in ("trial", "comparison"):
+            ends[r[0]] = max(ends.get(r[0], 0.0), r[3])
+    first_idle = min(ends.values()) if ends else par[3]
+    marks = [("start: interpreter, imports, warm-up (to the first submit)", start, par[2]),
+             ("every worker busy (to the first worker's last task end)", par[2], first_idle),
+             ("tail: a worker idle (to the last result)", first_idle, par[3]),
+             ("end: outputs and figures (to run_campaign's return)", par[3], run[3]),
+             ("exit: the CLI's return and the interpreter's exit", run[3], exited)]
+    print(f"  core use ({len(sampler.samples)} samples of the process tree's CPU every "
+          f"{sampler.period * 1000:.0f} ms; 'unused' = {jobs} cores x wall - the campaign's "
+          f"CPU; 'others' = the rest of the machine's CPU in that stretch):")
+    tot_w = tot_c = tot_u = 0.0
+    for label, t0, t1 in marks:
+        wall_s = max(0.0, t1 - t0)
+        cpu, others = sampler.between(t0, t1)
+        unused = max(0.0, jobs * wall_s - cpu)
+        tot_w, tot_c, tot_u = tot_w + wall_s, tot_c + cpu, tot_u + unused
+        print(f"    {label:<62} wall {wall_s:6.3f}  CPU {cpu:6.3f}  cores "
+              f"{cpu / wall_s if wall_s else 0.0:4.2f}  unused {unused:6.3f}  others "
+              f"{others:6.3f}")
+    print(f"    {'all':<62} wall {tot_w:6.3f}  CPU {tot_c:6.3f}  cores "
+          f"{tot_c / tot_w if tot_w else 0.0:4.2f}  unused {tot_u:6.3f}; the wall beyond "
+          f"CPU / {jobs}: {tot_w - tot_c / jobs:.3f} s")
 
 
 def _lpt(loads: list[float], workers: int) -> list[float]:

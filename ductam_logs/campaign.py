@@ -39,7 +39,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field, replace
@@ -743,7 +743,7 @@ def probe_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Non
 
 
 def run_parallel(calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]], jobs: int,
-             scheduler: str | None) -> Iterator[tuple[int, Any]]:
+             scheduler: str | None) -> Generator[tuple[int, Any], None, None]:
     """Run ``fn(*args)`` for every call; yields (index, result or exception) as they finish."""
     if not calls:
         return
@@ -1190,19 +1190,29 @@ class _ForkedEnd:
                 self._ok = False
 
     def finish(self, ordered: Sequence[TrialOutcome], comparisons: Sequence[Path],
-               options: CampaignOptions) -> _EndOutputs:
-        """The end outputs, made there (or here if that failed)."""
+               options: CampaignOptions, meanwhile: Callable[[], None] = lambda: None
+               ) -> _EndOutputs:
+        """The end outputs, made there (or here if that failed); ``meanwhile`` is called once
+        the end's process has them to make, before waiting for it (the campaign shuts its pool
+        down then: the workers exit while the end is made)."""
+        waited = False
         try:
             if self._ok:
-                self._conn.send(_EndRequest(
-                    tuple(o.key if self._sent.get(o.key) is o else o for o in ordered),
-                    tuple(comparisons), options))
+                try:
+                    self._conn.send(_EndRequest(
+                        tuple(o.key if self._sent.get(o.key) is o else o for o in ordered),
+                        tuple(comparisons), options))
+                finally:
+                    waited = True
+                    meanwhile()
                 kind, value = self._conn.recv()
                 if kind == "ok":
                     return value
         except (OSError, EOFError):
             pass
         finally:
+            if not waited:
+                meanwhile()
             self.close()
         return _write_end(self._out, ordered, comparisons, options,
                           _EndBuilder(self._out, self._setup))
@@ -1336,37 +1346,28 @@ def _run(options: CampaignOptions, trials: Sequence[TrialInput],
         _warm_imports(_warm_modules([t for t in trials if t.key in redo], options.formats))
     forked_figures = options.jobs > 1
     ended = forked_end is not None
-    for i, result in run_parallel(calls, options.jobs, options.scheduler):
-        if not ended and (not local or options.jobs > 1):
+
+    def end_imports() -> None:
+        nonlocal ended
+        if not ended:
             _end_imports(forked_figures)
             ended = True
-        if i < n_compare:
-            members = calls[i][1][0]
-            if isinstance(result, BaseException):
-                bar.message(f"comparison failed: {type(result).__name__}: {result}")
-                for m in members:
-                    if m.write:
-                        record(TrialOutcome(m.trial.key, str(m.trial.path), ok=False,
-                                            input_hash=m.digest, error=f"worker failed: "
-                                            f"{type(result).__name__}: {result}"))
-                continue
-            for o in result.outcomes:
-                record(o)
-            if result.error:
-                bar.message(f"comparison {result.name} not written: {result.error}")
-            continue
-        trial = singles[i - n_compare]
-        if isinstance(result, BaseException):
-            result = TrialOutcome(trial.key, str(trial.path), ok=False,
-                                  input_hash=digests[trial.key],
-                                  error=f"worker failed: {type(result).__name__}: {result}")
-        record(result)
-    if not ended:
-        _end_imports(forked_figures)
-    ordered = tuple(outcomes[t.key] for t in trials)
-    existing = [p for p in comparisons if p.is_file()]
-    end = (forked_end.finish(ordered, existing, options) if forked_end is not None
-           else _write_end(out, ordered, existing, options, end_parts))
+
+    results = run_parallel(calls, options.jobs, options.scheduler)
+    try:
+        _collect(results, len(calls), n_compare, calls, singles, digests, record, bar,
+                 end_imports if not local or options.jobs > 1 else None)
+        if forked_end is None:
+            results.close()
+        end_imports()
+        ordered = tuple(outcomes[t.key] for t in trials)
+        existing = [p for p in comparisons if p.is_file()]
+        # with the end's process: the pool shuts down (its workers exit) while the end is made
+        end = (forked_end.finish(ordered, existing, options, meanwhile=results.close)
+               if forked_end is not None
+               else _write_end(out, ordered, existing, options, end_parts))
+    finally:
+        results.close()
     for w in end.stats.warnings:
         bar.message(w)
     state_file.save(ordered)
@@ -1377,6 +1378,45 @@ def _run(options: CampaignOptions, trials: Sequence[TrialInput],
                           check_passed=end.passed, check_failed=end.failed,
                           check_known_gaps=end.known_gaps, check_blocking=end.blocking,
                           stats=end.stats)
+
+
+def _collect(results: Iterator[tuple[int, Any]], count: int, n_compare: int,
+             calls: Sequence[tuple[Callable[..., Any], tuple[Any, ...]]],
+             singles: Sequence[TrialInput], digests: Mapping[str, str],
+             record: Callable[[TrialOutcome], None], bar: Progress,
+             first: Callable[[], None] | None) -> None:
+    """Record every task's outcomes as :func:`run_parallel` yields them, up to the ``count``-th
+    result (the generator is left open: its caller closes it, shutting the pool down).
+    ``first``: called with the first result (the end's imports while the workers run)."""
+    if count == 0:
+        return
+    for done, (i, result) in enumerate(results, start=1):
+        if first is not None:
+            first()
+            first = None
+        if i < n_compare:
+            members = calls[i][1][0]
+            if isinstance(result, BaseException):
+                bar.message(f"comparison failed: {type(result).__name__}: {result}")
+                for m in members:
+                    if m.write:
+                        record(TrialOutcome(m.trial.key, str(m.trial.path), ok=False,
+                                            input_hash=m.digest, error=f"worker failed: "
+                                            f"{type(result).__name__}: {result}"))
+            else:
+                for o in result.outcomes:
+                    record(o)
+                if result.error:
+                    bar.message(f"comparison {result.name} not written: {result.error}")
+        else:
+            trial = singles[i - n_compare]
+            if isinstance(result, BaseException):
+                result = TrialOutcome(trial.key, str(trial.path), ok=False,
+                                      input_hash=digests[trial.key],
+                                      error=f"worker failed: {type(result).__name__}: {result}")
+            record(result)
+        if done == count:
+            return
 
 
 def _export_formats(formats: Sequence[str]) -> tuple[str, ...]:

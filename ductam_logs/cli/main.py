@@ -11,6 +11,7 @@ unknown ones show a traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 from collections.abc import Sequence
@@ -54,7 +55,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the process exit code."""
+    """Entry point; returns the process exit code.
+
+    ``argv`` None: the process's own command line (the console script, ``python -m``), whose
+    interpreter exits on the return: the objects made so far are moved out of the cyclic
+    garbage collector's reach first (``gc.freeze``), so that the exit does not collect and free
+    them one by one (about 0.3 s of CPU with a campaign's libraries loaded, bench/README.md;
+    the operating system takes the memory back at once). Files are closed and streams flushed
+    as before; ``atexit`` handlers run. A list (a test, a caller in Python) leaves the
+    collector as it is."""
+    code = _command(argv)
+    if argv is None:
+        gc.freeze()
+    return code
+
+
+def _command(argv: Sequence[str] | None) -> int:
+    """:func:`main` but the exit's preparation."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
