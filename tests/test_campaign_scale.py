@@ -329,7 +329,7 @@ for job in metric_figure_jobs(Path(sys.argv[1]), Groups(), KEY_METRICS[:2]):
 
 
 _END_ELSEWHERE = """
-import json, os, shutil, sys
+import json, os, shutil, sys, time
 from pathlib import Path
 import ductam_logs.campaign as c
 
@@ -340,6 +340,13 @@ real_write_end = c._write_end
 def spy(out_dir, *args, **kwargs):
     with (out_dir.parent / "end-pids").open("a") as fh:
         fh.write(f"{out_dir.name} {'parent' if os.getpid() == parent else 'child'}\\n")
+    if os.getpid() != parent and out_dir.name == "out":
+        # the campaign's pool shuts down while this process makes the end, not after it
+        closed = out_dir.parent / "pool-closed"
+        deadline = time.monotonic() + 120.0
+        while not closed.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        (out_dir.parent / "pool-at-end").write_text("closed" if closed.exists() else "open")
     if os.getpid() != parent and out_dir.name == "fails":
         raise RuntimeError("the end failed in its process")
     return real_write_end(out_dir, *args, **kwargs)
@@ -349,13 +356,23 @@ def summary(r):
             r.stats.used, r.stats.skipped, list(r.stats.warnings),
             [o.stem for o in r.stats.overlays], [Path(f).name for f in r.stats.files]]
 
+real_run_parallel = c.run_parallel
+
+def run_parallel(*args, **kwargs):
+    try:
+        yield from real_run_parallel(*args, **kwargs)
+    finally:                       # the pool shut down, its workers joined
+        (out.parent / "pool-closed").write_text("")
+
 c._write_end = spy
+c.run_parallel = run_parallel
 r = c.run_campaign(root, c.CampaignOptions(out, ("html",), jobs=2))
 docs = {"run": [summary(r), [o.key for o in r.outcomes], r.errors, Path(r.index).name]}
 # the end again from these outcomes, its process dying at once or failing: made here
 END = ("index.html", "metrics.csv", "metrics.parquet", "check.json", "groups.csv",
        "comparisons.csv", "parameters.csv", "tables", "figures")
 real_server = c._end_server
+meanwhile = []
 for how in ("dies", "fails"):
     again = out.parent / how
     shutil.copytree(out, again)
@@ -367,10 +384,12 @@ for how in ("dies", "fails"):
     for o in r.outcomes:
         end.add(o)
     done = end.finish(r.outcomes, [again / Path(p).name for p in r.comparisons],
-                      c.CampaignOptions(again, ("html",), jobs=2))
+                      c.CampaignOptions(again, ("html",), jobs=2),
+                      meanwhile=lambda: meanwhile.append(how))
     docs[how] = [done.passed, done.failed, done.known_gaps, done.blocking, done.stats.used,
                  done.stats.skipped, list(done.stats.warnings),
                  [o.stem for o in done.stats.overlays], [Path(f).name for f in done.stats.files]]
+docs["meanwhile"] = meanwhile
 print(json.dumps(docs))
 """
 
@@ -379,9 +398,13 @@ def test_the_end_made_in_its_own_process_is_the_same_bytes(
         tmp_path: Path, end_lab_run: tuple[Path, Any, Path]) -> None:
     """With local workers the end is made in a process forked at the start (_ForkedEnd): the
     same files and the same result as made in one process; when that process dies or fails,
-    the parent makes the end itself, the same again. The forked runs are in a fresh
-    interpreter: the end is forked only from a single-threaded process (a pytest-xdist worker
-    has threads, so here the campaign makes its end in this process)."""
+    the parent makes the end itself, the same again. The campaign shuts its pool down once the
+    end's process has the request, while it makes the end (the end's process waits here for
+    the pool to close: it would wait in vain if the parent closed it after the reply); the
+    ``meanwhile`` of ``finish`` is called once also when the process is dead or fails. The
+    forked runs are in a fresh interpreter: the end is forked only from a single-threaded
+    process (a pytest-xdist worker has threads, so here the campaign makes its end in this
+    process)."""
     root, one, one_out = end_lab_run
     base = _tree(one_out)
     assert len(base) > 20 and any(k.startswith("figures/") for k in base)
@@ -402,6 +425,8 @@ def test_the_end_made_in_its_own_process_is_the_same_bytes(
                 [o.stem for o in one.stats.overlays], [f.name for f in one.stats.files]]
     assert docs["run"] == [expected, [o.key for o in one.outcomes], one.errors, "index.html"]
     assert docs["dies"] == expected and docs["fails"] == expected
+    assert (work / "pool-at-end").read_text() == "closed"
+    assert docs["meanwhile"] == ["dies", "fails"]
 
 
 def test_the_statistics_unpickle_without_scipy() -> None:
