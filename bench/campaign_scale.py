@@ -172,10 +172,12 @@ def _phases_child(root: Path, out: Path) -> None:
 
 
 def _timeline_child(root: Path, out: Path, jobs: int, log: Path) -> None:
-    """In a fresh process: the campaign with ``jobs`` local workers, every step and task logged
-    to ``log`` as one JSON line ``[pid, label, wall start, wall end, CPU start, CPU end]``
-    (``time.perf_counter`` / ``time.process_time`` of the process that ran it; the workers are
-    forked, so they inherit the wrappers)."""
+    """In a fresh process: ``ductam-report -q campaign ROOT --out OUT --jobs JOBS --force``
+    (``cli.main.main()`` on this process's argv, as the console script runs it, then this
+    interpreter's exit), every step and task logged to ``log`` as one JSON line
+    ``[pid, label, wall start, wall end, CPU start, CPU end]`` (``time.perf_counter`` /
+    ``time.process_time`` of the process that ran it; the workers are forked, so they inherit
+    the wrappers)."""
     wall_clock, clock = time.perf_counter, time.process_time
     origin = time.time() - wall_clock()  # the processes share one clock: absolute time
     t0w, t0c = wall_clock(), clock()
@@ -862,7 +864,8 @@ def main() -> None:
     parser.add_argument("--no-phases", dest="phases", action="store_false")
     parser.add_argument("--timeline", type=int, nargs="*", default=[], metavar="JOBS",
                         help="also log every step and task of a campaign with these --jobs "
-                             "(e.g. --timeline 1 2): per process, wall and CPU")
+                             "(e.g. --timeline 1 2): per process, wall and CPU; with 2 or more "
+                             "the core use per stretch (the process tree's CPU sampled)")
     parser.add_argument("--ceiling", type=int, default=0, metavar="RUNS",
                         help="the hardware ceiling: 2 independent --jobs 1 campaigns over the "
                              "two halves of the trials, solo vs concurrently (RUNS rounds)")
