@@ -175,6 +175,7 @@ class Browser:
         self._own: Chromium | None = None
         self.log = PageLog()
         self._session = ""
+        self.ready_at = 0.0                    # time.monotonic() when open() saw it ready
 
     def __enter__(self) -> Browser:
         if self._chromium is None:
@@ -186,9 +187,7 @@ class Browser:
         _, _, self._session = c.tab()
         c.busy = True
         c.logs[self._session] = self.log
-        self.call("Emulation.setDeviceMetricsOverride",
-                  {"width": self.width, "height": self.height, "deviceScaleFactor": 1,
-                   "mobile": False})
+        self._viewport(self.width, self.height)
         self.call("Emulation.setEmulatedMedia", {"media": ""})
         return self
 
@@ -217,16 +216,34 @@ class Browser:
         self._chromium.pump(seconds)
 
     # ----------------------------------------------------------------- page
-    def open(self, path: Path, ready: str = "true", timeout: float = 60.0) -> None:
-        """Navigate to ``path`` and wait until the JS expression ``ready`` is true."""
+    def open(self, path: Path, ready: str = "true", timeout: float = 60.0,
+             settle: float = 0.5) -> None:
+        """Navigate to ``path``, wait until the JS expression ``ready`` is true (polled every
+        50 ms), then collect events for ``settle`` seconds; :attr:`ready_at` is when it was
+        seen true (``time.monotonic``)."""
         self.call("Page.navigate", {"url": path.resolve().as_uri()})
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            self.pump(0.25)
+            self.pump(0.05)
             if self.eval(f"document.readyState === 'complete' && Boolean({ready})"):
-                self.pump(0.5)
+                self.ready_at = time.monotonic()
+                self.pump(settle)
                 return
         raise TimeoutError(f"{path}: {ready} not true after {timeout} s")
+
+    def watch_until(self, seconds_after_ready: float) -> None:
+        """Collect events until ``seconds_after_ready`` have passed since the page was ready
+        (at once if they have: the time spent on other checks meanwhile counts)."""
+        self.pump(self.ready_at + seconds_after_ready - time.monotonic())
+
+    def frames(self, count: int = 2) -> None:
+        """Wait until the page has drawn ``count`` animation frames (layout done)."""
+        self.eval(f"new Promise(r => {{ let n = {count}; const f = () => --n > 0 ? "
+                  "requestAnimationFrame(f) : r(true); requestAnimationFrame(f); })")
+
+    def _viewport(self, width: int, height: int) -> None:
+        self.call("Emulation.setDeviceMetricsOverride",
+                  {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False})
 
     def eval(self, expression: str) -> Any:
         reply = self.call("Runtime.evaluate", {"expression": expression, "returnByValue": True,
@@ -236,14 +253,33 @@ class Browser:
         return reply["result"].get("value")
 
     def screenshot(self, path: Path, clip: dict[str, float] | None = None) -> bytes:
-        """A PNG of the whole page (or of ``clip``: x, y, width, height in page pixels)."""
+        """A PNG of the whole page, at most 16000 px tall (or of ``clip``: x, y, width, height
+        in page pixels).
+
+        The whole page: when it is no wider than the window, the window is made as tall as
+        the page (same width, so the same layout) and its viewport captured, then set back:
+        one render of the page. ``captureBeyondViewport`` costs Chromium about 3x the CPU on a
+        tall page (bench/README.md, 2026-12-18 suitetime3); it is kept for clips and for a
+        page wider than its window.
+        """
         # optimizeForSpeed: a faster zlib level, the same pixels (PNG is lossless)
-        params: dict[str, Any] = {"format": "png", "captureBeyondViewport": True,
-                                  "optimizeForSpeed": True}
+        params: dict[str, Any] = {"format": "png", "optimizeForSpeed": True}
         if clip is None:
             size = self.eval("[document.documentElement.scrollWidth, "
                              "document.documentElement.scrollHeight]")
             clip = {"x": 0, "y": 0, "width": size[0], "height": min(size[1], 16000)}
+            if size[0] <= self.width:
+                self._viewport(self.width, max(int(clip["height"]), self.height))
+                try:
+                    self.frames()
+                    params["clip"] = {**clip, "scale": 1}
+                    data = base64.b64decode(self.call("Page.captureScreenshot", params)["data"])
+                finally:
+                    self._viewport(self.width, self.height)
+                    self.frames()
+                path.write_bytes(data)
+                return data
+        params["captureBeyondViewport"] = True
         params["clip"] = {**clip, "scale": 1}
         data = base64.b64decode(self.call("Page.captureScreenshot", params)["data"])
         path.write_bytes(data)

@@ -74,6 +74,11 @@ MEASURE = r"""
 """
 
 
+#: Seconds a page is watched after it is ready before its log and error box are read: late
+#: console errors, exceptions and requests land in them meanwhile.
+WATCH_S = 1.5
+
+
 def _chromium() -> None:
     if not CHROMIUM.is_file():
         pytest.skip(f"{CHROMIUM} not found: the browser tests need Debian's chromium "
@@ -105,6 +110,10 @@ def _check_page(chromium: Chromium, page: Path, width: int = 1400,
                 then: Callable[[Browser], None] | None = None) -> list[dict[str, Any]]:
     """Open ``page``, run every check of the module docstring, return the measured plots.
 
+    The plots are measured and the screenshot taken as soon as the page is ready; its log and
+    error box are read once it has been watched for ``WATCH_S`` seconds since (the time of the
+    measures and the pixel checks counts: no fixed sleep after them).
+
     ``then(browser)``: a test's own checks on the same loaded page afterwards (a page load costs
     Chromium 5-6 s CPU); the module's console / exception / request checks stay on what the
     page logged before them, as when each test loaded the page again.
@@ -113,8 +122,7 @@ def _check_page(chromium: Chromium, page: Path, width: int = 1400,
     html = page.read_text(encoding="utf-8")
     sections = html.count('<section class="panel"')
     with Browser(width, 1000, chromium) as browser:
-        browser.open(page, READY)
-        browser.pump(1.0)
+        browser.open(page, READY, settle=0.0)
         plots: list[dict[str, Any]] = browser.eval(MEASURE)
         assert len(plots) == sections > 0
         # one full-page screenshot, each plot's data area cut out of it (a clipped capture per
@@ -139,6 +147,8 @@ def _check_page(chromium: Chromium, page: Path, width: int = 1400,
                 area = _png_rgb(browser.screenshot(page.with_suffix(f".plot{i}.png"), clip))
             assert area.size > 0 and float(area.std()) > 0.01, \
                 f"plot {i} of {page.name} looks blank"
+        # the page watched for WATCH_S after it was ready (the checks above ran meanwhile)
+        browser.watch_until(WATCH_S)
         errors = browser.eval("document.getElementById('js-errors').textContent")
         log = PageLog(*(list(entries) for entries in (browser.log.console,
                                                        browser.log.exceptions,
