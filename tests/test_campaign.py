@@ -14,6 +14,7 @@ import ductam_logs
 from ductam_logs.campaign import (
     STATE_FILE,
     CampaignOptions,
+    CampaignResult,
     discover,
     input_hash,
     run_campaign,
@@ -94,10 +95,24 @@ def test_parallel_campaign_isolates_failures_and_writes_all_outputs(
     assert check["passed"] + check["failed"] + check["not_evaluated"] == len(check["claims"])
 
 
-def test_second_run_redoes_only_changed_trials(campaign_root: Path, tmp_path: Path) -> None:
-    out = tmp_path / "out"
-    opts = CampaignOptions(out, ("html",), jobs=1, compare=False)
+@pytest.fixture(scope="module")
+def html_run(campaign_root: Path, tmp_path_factory: pytest.TempPathFactory
+             ) -> tuple[CampaignOptions, CampaignResult, pd.DataFrame]:
+    """The campaign of ``campaign_root`` in this process, HTML only, no comparison; with its
+    Parquet table read at once. Its output directory is test_second_run's to change (the
+    later runs there rewrite the table); the LocalCluster test compares with the table read
+    here, so each campaign is run once."""
+    opts = CampaignOptions(tmp_path_factory.mktemp("html-run") / "out", ("html",), jobs=1,
+                           compare=False)
     first = run_campaign(campaign_root, opts)
+    return opts, first, pd.read_parquet(first.parquet)
+
+
+def test_second_run_redoes_only_changed_trials(
+        campaign_root: Path,
+        html_run: tuple[CampaignOptions, CampaignResult, pd.DataFrame]) -> None:
+    opts, first, _ = html_run
+    out = opts.out_dir
     assert first.redone == 5
     before = (out / "day1-f8-duct.html").stat().st_mtime_ns
     second = run_campaign(campaign_root, opts)
@@ -205,15 +220,17 @@ def test_a_known_model_gap_is_counted_apart_in_the_index_and_tables(tmp_path: Pa
 # offload thread), and with more than one thread the campaign's pool starts its workers with
 # `spawn` (campaign._pool_context), each importing everything again, instead of `fork`: the
 # tests above with `--jobs 2` would pay that start-up for nothing.
-def test_dask_local_cluster_gives_the_same_outcomes(campaign_root: Path, tmp_path: Path) -> None:
+def test_dask_local_cluster_gives_the_same_outcomes(
+        campaign_root: Path, tmp_path: Path,
+        html_run: tuple[CampaignOptions, CampaignResult, pd.DataFrame]) -> None:
     distributed = pytest.importorskip("distributed", reason="dask.distributed not installed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         result = run_campaign(campaign_root, CampaignOptions(
             tmp_path / "dask", ("html",), scheduler=cluster.scheduler_address, compare=False))
-    local = run_campaign(campaign_root, CampaignOptions(tmp_path / "local", ("html",),
-                                                        compare=False))
+    # the same campaign in this process (jobs=1, the default): html_run's first run
+    _, local, local_table = html_run
     assert [(o.key, o.ok) for o in result.outcomes] == [(o.key, o.ok) for o in local.outcomes]
     a = pd.read_parquet(result.parquet).drop(columns=["path"])
-    b = pd.read_parquet(local.parquet).drop(columns=["path"])
+    b = local_table.drop(columns=["path"])
     pd.testing.assert_frame_equal(a, b)
