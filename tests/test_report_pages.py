@@ -221,12 +221,12 @@ def _links_time_and_hides_on_click(browser: Browser, seen: dict[str, Any]) -> No
       return [host.x + legend.bbox.x0 + 30, host.y + legend.bbox.y0 + 14,
               item.renderers[0].visible];
     })()""")
-    browser.pump(0.3)
+    browser.frames()                       # scrolled into view and drawn
     for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
         browser.call("Input.dispatchMouseEvent", {"type": kind, "x": where[0],
                                                   "y": where[1], "button": "left",
                                                   "clickCount": 1})
-    browser.pump(0.5)
+    browser.frames()                       # the click handled and redrawn
     seen["hidden"] = browser.eval(r"""(() => {
       const v = Bokeh.index.roots.filter(v => v.model.type === "Figure").find(
           v => v.el.closest("section.panel").dataset.kind === "time");
@@ -239,7 +239,7 @@ def _print_media(browser: Browser, page: Path, seen: dict[str, Any]) -> None:
     """Print media on the loaded page: how many static images there are, how many are shown
     (taller than 50 px and decoded), how many canvas plots are still shown."""
     browser.call("Emulation.setEmulatedMedia", {"media": "print"})
-    browser.pump(0.5)
+    browser.frames()                       # laid out for print
     seen["print"] = browser.eval(r"""(() => {
       const imgs = [...document.querySelectorAll('img.print-only')];
       const plots = [...document.querySelectorAll('.screen-only')];
