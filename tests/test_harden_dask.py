@@ -117,7 +117,7 @@ def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
             except ReportError:
                 if time.monotonic() > deadline:
                     raise
-                time.sleep(0.5)
+                time.sleep(0.1)                 # a refused connect costs nothing
         _wait_for_workers(address, 2, 120)
         yield address
     finally:
