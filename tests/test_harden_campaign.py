@@ -71,6 +71,14 @@ def _children(pid: int) -> set[int]:
     return out
 
 
+def _running(pid: int) -> bool:
+    """The process exists and is not a zombie (exited, not yet reaped)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_sigkill_of_the_parent_then_a_rerun_redoes_only_unfinished_trials(
         tmp_path: Path) -> None:
@@ -102,11 +110,13 @@ def test_sigkill_of_the_parent_then_a_rerun_redoes_only_unfinished_trials(
         assert workers, "no worker processes seen"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
+        # a worker that exited is a zombie until whoever inherited it reaps it (under a
+        # subreaper such as bench/tree_cpu.py: only when the command ends), so the wait ends
+        # when none is running, as the assertion counts them
         deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        while time.monotonic() < deadline and any(_running(w) for w in workers):
             time.sleep(0.1)
-        alive = [w for w in workers if Path(f"/proc/{w}/stat").exists()
-                 and Path(f"/proc/{w}/stat").read_text().split()[2] != "Z"]
+        alive = [w for w in workers if _running(w)]
         assert not alive, f"workers outlived the killed campaign: {alive}"
     finally:
         if proc.poll() is None:
