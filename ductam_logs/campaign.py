@@ -49,6 +49,7 @@ from typing import TYPE_CHECKING, Any
 from ductam_logs import __version__
 from ductam_logs.atomic import temp_host, write_text_atomic
 from ductam_logs.errors import DuctamError, ReportError, UsageError
+from ductam_logs.forking import may_fork
 from ductam_logs.metrics.catalog import table_row
 from ductam_logs.metrics.check import CheckReport, Observation, evaluate_claims
 from ductam_logs.model.manifest import MANIFEST_NAME
@@ -571,19 +572,12 @@ def process_comparison(members: tuple[ComparisonMember, ...], out_dir: str,
 
 
 # --------------------------------------------------------------------------- executors
-def _may_fork() -> bool:
-    """Whether this process may fork: POSIX, and a single thread (a thread holding a lock at
-    the fork would leave the child deadlocked on it)."""
-    import multiprocessing as mp
-
-    return "fork" in mp.get_all_start_methods() and threading.active_count() == 1
-
-
 def _pool_context() -> Any:
-    """``fork`` when it is safe (:func:`_may_fork`): workers start in milliseconds."""
+    """``fork`` when it is safe (:func:`~ductam_logs.forking.may_fork`): workers start in
+    milliseconds."""
     import multiprocessing as mp
 
-    return mp.get_context("fork" if _may_fork() else "spawn")
+    return mp.get_context("fork" if may_fork() else "spawn")
 
 
 def _warm_imports(modules: Iterable[str] = ()) -> None:
@@ -1195,27 +1189,31 @@ class _ForkedEnd:
         """The end outputs, made there (or here if that failed); ``meanwhile`` is called once
         the end's process has them to make, before waiting for it (the campaign shuts its pool
         down then: the workers exit while the end is made)."""
-        waited = False
         try:
-            if self._ok:
-                try:
-                    self._conn.send(_EndRequest(
-                        tuple(o.key if self._sent.get(o.key) is o else o for o in ordered),
-                        tuple(comparisons), options))
-                finally:
-                    waited = True
-                    meanwhile()
+            try:
+                asked = self._ok and self._ask(_EndRequest(
+                    tuple(o.key if self._sent.get(o.key) is o else o for o in ordered),
+                    tuple(comparisons), options))
+            finally:
+                meanwhile()
+            if asked:
                 kind, value = self._conn.recv()
                 if kind == "ok":
                     return value
         except (OSError, EOFError):
             pass
         finally:
-            if not waited:
-                meanwhile()
             self.close()
         return _write_end(self._out, ordered, comparisons, options,
                           _EndBuilder(self._out, self._setup))
+
+    def _ask(self, request: _EndRequest) -> bool:
+        """Send ``request``; False if the process is gone (the end is made here)."""
+        try:
+            self._conn.send(request)
+        except OSError:
+            return False
+        return True
 
     def close(self) -> None:
         """Close the connection (the process returns) and reap the process."""
@@ -1256,7 +1254,7 @@ def run_campaign(root: Path, options: CampaignOptions, progress: Progress | None
     # threaded and before it imports the trials' libraries (_ForkedEnd).
     forked_end = (_ForkedEnd(out, options.setup)
                   if options.scheduler is None and options.jobs > 1 and len(trials) > 1
-                  and _may_fork() else None)
+                  and may_fork() else None)
     try:
         return _run(options, trials, state, export, forked_end, progress, started)
     finally:
@@ -1316,8 +1314,8 @@ def _run(options: CampaignOptions, trials: Sequence[TrialInput],
 
     saved: float | None = None          # the first finished trial is saved at once
     state_file = _StateWriter(out)
-    end_parts = _EndBuilder(out, options.setup)
-    parts_sink: _EndBuilder | _ForkedEnd = forked_end if forked_end is not None else end_parts
+    # each outcome's end parts: made in the end's process, or here
+    parts_sink = forked_end if forked_end is not None else _EndBuilder(out, options.setup)
 
     def record(result: TrialOutcome) -> None:
         nonlocal saved
@@ -1363,9 +1361,9 @@ def _run(options: CampaignOptions, trials: Sequence[TrialInput],
         ordered = tuple(outcomes[t.key] for t in trials)
         existing = [p for p in comparisons if p.is_file()]
         # with the end's process: the pool shuts down (its workers exit) while the end is made
-        end = (forked_end.finish(ordered, existing, options, meanwhile=results.close)
-               if forked_end is not None
-               else _write_end(out, ordered, existing, options, end_parts))
+        end = (parts_sink.finish(ordered, existing, options, meanwhile=results.close)
+               if isinstance(parts_sink, _ForkedEnd)
+               else _write_end(out, ordered, existing, options, parts_sink))
     finally:
         results.close()
     for w in end.stats.warnings:

@@ -30,15 +30,17 @@ ALLOWED: dict[str, frozenset[str]] = {
     "errors": frozenset({"errors"}),
     # atomic: the one atomic-file writer, on the ground floor with errors (every layer writes)
     "atomic": frozenset({"errors", "atomic"}),
-    "model": frozenset({"errors", "atomic", "model"}),
-    "parsers": frozenset({"errors", "model", "parsers"}),
-    "metrics": frozenset({"errors", "model", "metrics"}),
+    # forking: the one rule for when a process may fork (every layer that forks asks it)
+    "forking": frozenset({"forking"}),
+    "model": frozenset({"errors", "atomic", "forking", "model"}),
+    "parsers": frozenset({"errors", "forking", "model", "parsers"}),
+    "metrics": frozenset({"errors", "forking", "model", "metrics"}),
     # parsers.ros.typesys: the ROS message definitions shared by the parsers and the writers;
     # parsers.ros.cdr_bulk: the CDR layout of a message type (the MCAP writer encodes by it)
-    "sim": frozenset({"errors", "atomic", "model", "sim", "parsers.ros.typesys",
+    "sim": frozenset({"errors", "atomic", "forking", "model", "sim", "parsers.ros.typesys",
                       "parsers.ros.cdr_bulk"}),
-    "reports": frozenset({"errors", "atomic", "model", "metrics", "reports"}),
-    "export": frozenset({"errors", "atomic", "model", "metrics", "export"}),
+    "reports": frozenset({"errors", "atomic", "forking", "model", "metrics", "reports"}),
+    "export": frozenset({"errors", "atomic", "forking", "model", "metrics", "export"}),
 }
 #: Orchestration above the layers: may import anything.
 UNRESTRICTED = frozenset({"experiments", "campaign", "cli"})

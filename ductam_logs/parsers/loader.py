@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ductam_logs.errors import ParseError
+from ductam_logs.forking import may_fork
 from ductam_logs.model.manifest import MANIFEST_NAME, Manifest, SourceEntry, read_manifest
 from ductam_logs.model.schema import StreamKind
 from ductam_logs.model.segments import merge_segments
@@ -109,11 +110,9 @@ def _parse_sources(manifest: Manifest, jobs: int) -> list[SourceData]:
     second and later ones in ``jobs - 1`` forked worker processes while this process parses
     the first (serially where ``fork`` is not available or threads are running)."""
     import multiprocessing as mp
-    import threading
 
     entries = [(e.path, _options(e, manifest), e.format) for e in manifest.sources]
-    if (jobs < 2 or len(entries) < 2 or "fork" not in mp.get_all_start_methods()
-            or threading.active_count() > 1):
+    if jobs < 2 or len(entries) < 2 or not may_fork():
         return [load_source(*entry) for entry in entries]
     from concurrent.futures import ProcessPoolExecutor
 

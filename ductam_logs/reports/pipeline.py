@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ductam_logs.atomic import write_text_atomic
 from ductam_logs.errors import ReportError
+from ductam_logs.forking import may_fork
 from ductam_logs.model.trial import Trial
 from ductam_logs.reports.comparison import render_comparison_html
 from ductam_logs.reports.content import TrialReport
@@ -57,7 +58,7 @@ def report_trial(trial: Trial, out_dir: Path, stem: str, formats: Sequence[Outpu
                            own_clocks(report.alignment))
               if wanted & {Output.HTML, Output.RERUN} else None)
     rrd_name = trial_file(stem, Output.RERUN)
-    if jobs > 1 and wanted >= {Output.HTML, Output.RERUN} and _can_fork():
+    if jobs > 1 and wanted >= {Output.HTML, Output.RERUN} and may_fork():
         with _BackgroundRecording(report, out_dir, rrd_name, panels) as rrd:
             page = write_trial_html(report, out_dir, trial_file(stem, Output.HTML),
                                     back_link=back_link, panels=panels)
@@ -69,13 +70,6 @@ def report_trial(trial: Trial, out_dir: Path, stem: str, formats: Sequence[Outpu
     if Output.RERUN in wanted:
         outputs.append(write_recording(report, out_dir, rrd_name, panels=panels))
     return ReportedTrial(stem, report, tuple(outputs))
-
-
-def _can_fork() -> bool:
-    import multiprocessing as mp
-    import threading
-
-    return "fork" in mp.get_all_start_methods() and threading.active_count() == 1
 
 
 class _BackgroundRecording:
